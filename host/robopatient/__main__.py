@@ -1,0 +1,3 @@
+from robopatient.cli import main
+
+raise SystemExit(main())
