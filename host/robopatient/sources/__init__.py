@@ -1,0 +1,48 @@
+"""Force sources behind one interface (`Source`): serial board, NI-DAQ, emulator, replay.
+
+    source = open_source(config, "emulator")      # or "serial" (port=...), "nidaq", "replay" (path=...)
+    pipeline = make_pipeline(config, source)      # signal.Pipeline with the source's conversion
+    source.start()
+    raw = source.read(timeout=0.1)                # RawBlock or None; link state in source.status()
+    force = pipeline.process(raw)                 # signal.ForceBlock
+"""
+
+from __future__ import annotations
+
+from robopatient.clock import Clock
+from robopatient.config import Config
+from robopatient.sources.base import LinkEvent, LinkState, RawBlock, Source, SourceStatus, Units
+
+SOURCE_NAMES = ("serial", "nidaq", "emulator", "replay")
+
+
+def open_source(config: Config, name: str | None = None, *, port: str | None = None,
+                path: str | None = None, profile=None, clock: Clock | None = None) -> Source:
+    """A configured, not yet started source."""
+    name = name or config.acquisition.source
+    acq = config.acquisition
+    if name == "serial":
+        from robopatient.sources.serial_source import SerialSource
+        return SerialSource(acq.serial, port=port)
+    if name == "nidaq":
+        from robopatient.sources.nidaq import NidaqSource
+        return NidaqSource(acq.nidaq)
+    if name == "emulator":
+        from robopatient.sources.emulator_source import EmulatorSource
+        return EmulatorSource(acq.emulator, profile=profile, clock=clock)
+    if name == "replay":
+        from robopatient.sources.replay import ReplaySource
+        if not path:
+            raise ValueError("the replay source needs a trace file or folder (--path)")
+        return ReplaySource(path, speed=acq.replay.speed)
+    raise ValueError(f"unknown source {name!r}; expected one of {', '.join(SOURCE_NAMES)}")
+
+
+def make_pipeline(config: Config, source: Source):
+    """The signal pipeline for `source`, using its own conversion to newtons."""
+    from robopatient.signal import Calibration, Pipeline
+    return Pipeline(config.signal, config.plate, Calibration.of_source(source), processed=source.processed)
+
+
+__all__ = ["LinkEvent", "LinkState", "RawBlock", "Source", "SourceStatus", "Units", "SOURCE_NAMES",
+           "open_source", "make_pipeline"]

@@ -1,0 +1,210 @@
+"""What every force source gives: blocks of raw per-cell samples with device and host time.
+
+A source runs its own acquisition thread (or is stepped on a virtual clock) and hands out
+`RawBlock`s through `read(timeout)`. Values are in the source's own units (`units`): HX711
+counts for the board and the emulator, volts for the NI-DAQ, newtons for replay; the signal
+pipeline turns them into force. Link problems never raise into the consumer: they show in
+`status()` (state, gaps, counters) and in the link events, and `read` just returns None.
+"""
+
+from __future__ import annotations
+
+import enum
+import queue
+import threading
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class Units(enum.Enum):
+    COUNTS = "counts"
+    VOLTS = "volts"
+    NEWTONS = "newtons"
+
+
+class LinkState(enum.Enum):
+    CONNECTING = "connecting"
+    CONNECTED = "connected"
+    DISCONNECTED = "disconnected"  # lost; reconnecting with back-off
+    CLOSED = "closed"
+
+
+@dataclass
+class RawBlock:
+    seq: np.ndarray  # (n,) device sequence numbers (int64, -1 where the source has none)
+    t_device_s: np.ndarray  # (n,) device clock, unwrapped, seconds
+    t_host_s: np.ndarray  # (n,) host monotonic clock at arrival, seconds
+    values: np.ndarray  # (n, 4) per cell, in the source's units
+    status: np.ndarray  # (n, 4) uint8 per-cell status bits (protocol.Status)
+    board_total_n: np.ndarray  # (n,) the board's own calibrated total, NaN where absent
+
+    def __len__(self) -> int:
+        return len(self.t_device_s)
+
+    @staticmethod
+    def concat(blocks: list["RawBlock"]) -> "RawBlock":
+        return RawBlock(*(np.concatenate([getattr(b, f) for b in blocks]) for f in
+                          ("seq", "t_device_s", "t_host_s", "values", "status", "board_total_n")))
+
+
+@dataclass(frozen=True)
+class LinkEvent:
+    t_host_s: float
+    state: LinkState
+    message: str = ""
+    gap_s: float = 0.0  # on reconnect: time without data
+
+
+@dataclass
+class SourceStatus:
+    name: str
+    state: LinkState = LinkState.CONNECTING
+    configured_rate_hz: float = 0.0
+    rate_hz: float = 0.0  # measured over the last second of data
+    frames: int = 0
+    seq_gaps: int = 0
+    crc_errors: int = 0
+    framing_errors: int = 0
+    bytes_discarded: int = 0
+    reconnects: int = 0
+    gaps_s: list[float] = field(default_factory=list)  # data gaps caused by link loss
+    faults: list[bool] = field(default_factory=lambda: [False] * 4)  # per cell, latest sample
+    saturated: list[bool] = field(default_factory=lambda: [False] * 4)
+    message: str = ""  # last error, for the operator
+    info: dict | None = None  # board INFO fields
+    diag: dict | None = None  # latest board DIAG fields
+
+    def as_dict(self) -> dict:
+        d = dict(self.__dict__)
+        d["state"] = self.state.value
+        return d
+
+
+class RateMeter:
+    """Samples per second over a sliding window of host arrival times (device time if given)."""
+
+    def __init__(self, window_s: float = 1.0):
+        self.window_s = window_s
+        self._times: list[np.ndarray] = []
+
+    def add(self, t: np.ndarray) -> None:
+        if len(t):
+            self._times.append(np.asarray(t, dtype=float))
+            latest = self._times[-1][-1]
+            while self._times and self._times[0][-1] < latest - 4 * self.window_s:
+                self._times.pop(0)
+
+    def rate(self) -> float:
+        if not self._times:
+            return 0.0
+        t = np.concatenate(self._times)
+        t = t[t > t[-1] - self.window_s]
+        return (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 and t[-1] > t[0] else 0.0
+
+
+class DeviceClock:
+    """Unwraps the board's u32 microsecond counter (wraps after 71.6 min) into seconds."""
+
+    def __init__(self) -> None:
+        self._base = 0
+        self._last: int | None = None
+        self._resume_gap_s: float | None = None
+
+    def after_reconnect(self, gap_s: float) -> None:
+        """If the board rebooted meanwhile (its clock restarts), continue at last time + gap."""
+        self._resume_gap_s = gap_s
+
+    def seconds(self, t_us: np.ndarray) -> np.ndarray:
+        t_us = np.asarray(t_us, dtype=np.int64)
+        if len(t_us) == 0:
+            return t_us.astype(float)
+        if self._resume_gap_s is not None and self._last is not None:
+            if t_us[0] < self._last and self._last - t_us[0] < (1 << 31):  # restarted, not wrapped
+                self._base += self._last - int(t_us[0]) + int(self._resume_gap_s * 1e6)
+                self._last = int(t_us[0])
+            self._resume_gap_s = None
+        prev = np.concatenate([[self._last if self._last is not None else t_us[0]], t_us[:-1]])
+        # A backwards step of more than half the range is a wrap, not jitter.
+        wraps = np.cumsum((prev - t_us) > (1 << 31)) * (1 << 32)
+        out = (t_us + self._base + wraps) / 1e6
+        self._base += int(wraps[-1])
+        self._last = int(t_us[-1])
+        return out
+
+
+class Source(ABC):
+    """Common interface of serial, NI-DAQ, emulator and replay sources."""
+
+    name: str = "source"
+    units: Units = Units.COUNTS
+    processed: bool = False  # True: values already went through the reference processing
+
+    def __init__(self) -> None:
+        self._blocks: queue.Queue[RawBlock] = queue.Queue()
+        self._events: queue.Queue[LinkEvent] = queue.Queue()
+        self._status = SourceStatus(self.name)
+        self._status_lock = threading.Lock()
+
+    @abstractmethod
+    def start(self) -> None:
+        """Begin acquisition (opens the device; failures show in status, not as exceptions)."""
+
+    @abstractmethod
+    def close(self) -> None:
+        """Stop acquisition and release the device."""
+
+    def read(self, timeout: float | None = 0.1) -> RawBlock | None:
+        """The next block of samples, or None if none arrived within `timeout` seconds."""
+        try:
+            first = self._blocks.get(timeout=timeout) if timeout else self._blocks.get_nowait()
+        except queue.Empty:
+            return None
+        blocks = [first]
+        while True:  # coalesce whatever else is waiting: one pipeline call per read
+            try:
+                blocks.append(self._blocks.get_nowait())
+            except queue.Empty:
+                break
+        return blocks[0] if len(blocks) == 1 else RawBlock.concat(blocks)
+
+    def events(self) -> list[LinkEvent]:
+        """Link events since the last call (connected, lost, reconnected with the gap)."""
+        out = []
+        while True:
+            try:
+                out.append(self._events.get_nowait())
+            except queue.Empty:
+                return out
+
+    def status(self) -> SourceStatus:
+        with self._status_lock:
+            return SourceStatus(**{k: (list(v) if isinstance(v, list) else v)
+                                   for k, v in self._status.__dict__.items()})
+
+    def conversion(self) -> tuple[np.ndarray, np.ndarray]:
+        """(offset, newtons per unit) per cell: this source's own units-to-force conversion."""
+        return np.zeros(4), np.ones(4)
+
+    # -- helpers for subclasses
+
+    def _emit(self, block: RawBlock) -> None:
+        if len(block):
+            self._blocks.put(block)
+
+    def _event(self, event: LinkEvent) -> None:
+        with self._status_lock:
+            self._status.state = event.state
+            if event.message:
+                self._status.message = event.message
+            if event.gap_s:
+                self._status.gaps_s.append(event.gap_s)
+        self._events.put(event)
+
+    def __enter__(self):
+        self.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,252 @@
+"""A source that speaks the board protocol over a byte transport (serial port or in-process emulator).
+
+One implementation of the host side of firmware/PROTOCOL.md: connect (with back-off after a
+loss), GET_INFO + START on every connect, decode the stream, turn sample frames into RawBlocks,
+route ACK/NACK to waiting commands, keep the latest INFO and DIAG, count everything. Runs in its
+own thread on the real clock, or is pumped synchronously by `read()` on a virtual clock.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Protocol
+
+import numpy as np
+
+from robopatient.clock import Clock, RealClock
+from robopatient.protocol import (
+    Ack, Diag, Frame, GetInfo, Info, Nack, Reason, Sample, Start, StreamDecoder, encode, fields_of,
+)
+from robopatient.sources.base import DeviceClock, LinkEvent, LinkState, RateMeter, RawBlock, Source, Units
+
+_NIBBLES = np.arange(4) * 4
+
+
+class Transport(Protocol):
+    def open(self) -> None: ...  # raises OSError when the device is absent
+    def read(self, timeout: float) -> bytes: ...  # raises OSError when the device is lost
+    def write(self, data: bytes) -> None: ...
+    def close(self) -> None: ...
+
+
+class CommandError(RuntimeError):
+    """A command was refused (NACK, with its reason) or not answered in time."""
+
+
+class FramedSource(Source):
+    units = Units.COUNTS
+
+    def __init__(self, transport: Transport, name: str, rate_hz: float = 0.0,
+                 clock: Clock | None = None, reconnect_initial_s: float = 0.1,
+                 reconnect_max_s: float = 2.0, threaded: bool | None = None):
+        self.name = name
+        super().__init__()
+        self.transport = transport
+        self.clock = clock or RealClock()
+        self.threaded = (not self.clock.virtual) if threaded is None else threaded
+        self.requested_rate_hz = rate_hz
+        self._backoff = (reconnect_initial_s, reconnect_max_s)
+        self._next_try = 0.0
+        self._delay = reconnect_initial_s
+        self._connected = False
+        self._lost_at: float | None = None
+        self._last_data_host: float | None = None
+        self._decoder = StreamDecoder()
+        self._device_clock = DeviceClock()
+        self._rate = RateMeter()
+        self._cmd_seq = 0
+        self._pending: dict[int, tuple[threading.Event, list]] = {}
+        self._write_lock = threading.Lock()
+        self._pump_lock = threading.Lock()
+        self._running = False
+        self._thread: threading.Thread | None = None
+        self._status.configured_rate_hz = rate_hz
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def start(self, wait_info_s: float = 1.0) -> None:
+        """Start reading; wait up to `wait_info_s` for the board's INFO (its calibration)."""
+        self._running = True
+        if self.threaded:
+            self._thread = threading.Thread(target=self._run, name=f"{self.name}-reader", daemon=True)
+            self._thread.start()
+            deadline = time.monotonic() + wait_info_s
+            while self._status.info is None and time.monotonic() < deadline:
+                time.sleep(0.005)
+        else:
+            self._pump(0.0)
+
+    def close(self) -> None:
+        self._running = False
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        self._disconnect(None)
+        self._event(LinkEvent(self.clock.now(), LinkState.CLOSED))
+
+    def _run(self) -> None:
+        while self._running:
+            self._pump(0.02)
+
+    def read(self, timeout: float | None = 0.1) -> RawBlock | None:
+        if not self.threaded:
+            self._pump(0.0)
+            timeout = 0
+        return super().read(timeout)
+
+    # ------------------------------------------------------------------ connection
+
+    def _try_connect(self) -> None:
+        now = self.clock.now()
+        if now < self._next_try:
+            if self.threaded:
+                time.sleep(min(0.02, self._next_try - now))
+            return
+        try:
+            self.transport.open()
+        except OSError as exc:
+            self._next_try = now + self._delay
+            self._delay = min(self._delay * 2, self._backoff[1])
+            msg = f"{self.name}: cannot open ({exc}); retrying in {self._delay:.1f} s"
+            with self._status_lock:
+                self._status.message = msg
+            return
+        self._connected = True
+        self._delay = self._backoff[0]
+        self._decoder.reset_sequence()
+        gap = (now - self._lost_at) if self._lost_at is not None else 0.0
+        if self._lost_at is not None:
+            self._device_clock.after_reconnect(gap)
+            with self._status_lock:
+                self._status.reconnects += 1
+        self._event(LinkEvent(now, LinkState.CONNECTED, f"{self.name}: connected", gap_s=gap))
+        self._lost_at = None
+        # pyserial flushes input on open, so ask instead of waiting for boot messages.
+        self._send(GetInfo(seq=self._next_seq()))
+        self._send(Start(seq=self._next_seq(), rate_hz=int(round(self.requested_rate_hz))))
+
+    def _disconnect(self, reason: str | None) -> None:
+        if self._connected:
+            self._connected = False
+            try:
+                self.transport.close()
+            except OSError:
+                pass
+            if reason is not None:
+                now = self.clock.now()
+                self._lost_at = self._last_data_host if self._last_data_host is not None else now
+                self._next_try = now + self._delay
+                self._event(LinkEvent(now, LinkState.DISCONNECTED, f"{self.name}: link lost ({reason})"))
+        for event, _ in list(self._pending.values()):
+            event.set()
+
+    def _pump(self, timeout: float) -> None:
+        with self._pump_lock:
+            if not self._connected:
+                self._try_connect()
+                if not self._connected:
+                    return
+            try:
+                data = self.transport.read(timeout)
+            except OSError as exc:
+                self._disconnect(str(exc) or type(exc).__name__)
+                return
+            if data:
+                self._handle_bytes(data, self.clock.now())
+
+    # ------------------------------------------------------------------ frames
+
+    def _handle_bytes(self, data: bytes, t_host: float) -> None:
+        frames = self._decoder.feed(data)
+        samples = []
+        for f in frames:
+            if type(f) is Sample:
+                samples.append(f)
+            elif isinstance(f, (Ack, Nack)):
+                waiter = self._pending.get(f.cmd_seq)
+                if waiter is not None:
+                    waiter[1].append(f)
+                    waiter[0].set()
+            elif isinstance(f, Info):
+                with self._status_lock:
+                    self._status.info = fields_of(f)
+                    if self.requested_rate_hz == 0:
+                        self._status.configured_rate_hz = float(f.rate_hz)
+            elif isinstance(f, Diag):
+                with self._status_lock:
+                    self._status.diag = fields_of(f)
+        stats = self._decoder.stats
+        if samples:
+            block = self._samples_to_block(samples, t_host)
+            self._rate.add(block.t_device_s)
+            self._last_data_host = t_host
+            last_status = block.status[-1]
+        with self._status_lock:
+            s = self._status
+            s.frames, s.seq_gaps = stats.frames, stats.seq_gaps
+            s.crc_errors, s.framing_errors = stats.crc_errors, stats.framing_errors
+            s.bytes_discarded = stats.bytes_discarded
+            if samples:
+                s.rate_hz = self._rate.rate()
+                s.faults = [bool(x & 0x4) for x in last_status]
+                s.saturated = [bool(x & 0x2) for x in last_status]
+        if samples:
+            self._emit(block)
+
+    def _samples_to_block(self, samples: list[Sample], t_host: float) -> RawBlock:
+        n = len(samples)
+        counts = np.array([s.counts for s in samples], dtype=np.float64)
+        status_words = np.array([s.status for s in samples], dtype=np.int64)
+        t_us = np.array([s.t_us for s in samples], dtype=np.int64)
+        return RawBlock(
+            seq=np.array([s.seq for s in samples], dtype=np.int64),
+            t_device_s=self._device_clock.seconds(t_us),
+            t_host_s=np.full(n, t_host),
+            values=counts,
+            status=((status_words[:, None] >> _NIBBLES) & 0xF).astype(np.uint8),
+            board_total_n=np.array([s.total_mn for s in samples], dtype=np.float64) / 1000.0,
+        )
+
+    # ------------------------------------------------------------------ commands
+
+    def _next_seq(self) -> int:
+        self._cmd_seq = (self._cmd_seq + 1) & 0xFFFF
+        return self._cmd_seq
+
+    def _send(self, frame: Frame) -> None:
+        with self._write_lock:
+            try:
+                self.transport.write(encode(frame))
+            except OSError as exc:
+                self._disconnect(str(exc))
+
+    def command(self, frame_cls: type[Frame], timeout: float = 0.5, **fields) -> Ack:
+        """Send a command and wait for its ACK; raise CommandError on NACK or time-out."""
+        seq = self._next_seq()
+        event, box = threading.Event(), []
+        self._pending[seq] = (event, box)
+        try:
+            self._send(frame_cls(seq=seq, **fields))
+            deadline = time.monotonic() + timeout
+            while not box and time.monotonic() < deadline and self._connected:
+                if self.threaded:
+                    event.wait(min(0.05, max(0.0, deadline - time.monotonic())))
+                else:
+                    self._pump(0.01)
+                    if self.clock.virtual:
+                        self.clock.advance(0.01)
+        finally:
+            self._pending.pop(seq, None)
+        if not box:
+            raise CommandError(f"{self.name}: no answer to {frame_cls.__name__} within {timeout:.1f} s")
+        reply = box[0]
+        if isinstance(reply, Nack):
+            raise CommandError(f"{self.name}: {frame_cls.__name__} refused: {Reason(reply.reason).name}")
+        return reply
+
+    def conversion(self) -> tuple[np.ndarray, np.ndarray]:
+        """Counts to newtons from the board's own tare offsets and scales (its INFO reply)."""
+        info = self.status().info
+        if info is None:
+            return super().conversion()
+        return np.asarray(info["offsets"], dtype=float), 1.0 / np.asarray(info["scales"], dtype=float)

@@ -1,0 +1,148 @@
+"""Force profiles for the board emulator: what the "hand" does, as per-cell newtons over time."""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from robopatient.reference_format import read_trace
+
+
+def cell_weights(cop_mm: tuple[float, float], cell_positions_mm: list[list[float]]) -> np.ndarray:
+    """Share of a point load at `cop_mm` carried by each corner cell (bilinear, sums to 1).
+
+    Statics of a rigid plate on four corner supports: the inverse of the centre-of-pressure
+    formula x = sum(F_i x_i) / sum(F_i) for this layout.
+    """
+    pos = np.asarray(cell_positions_mm, dtype=float)
+    lo, hi = pos.min(axis=0), pos.max(axis=0)
+    u, v = np.clip((np.asarray(cop_mm) - lo) / (hi - lo), 0.0, 1.0)
+    w = []
+    for x, y in pos:
+        wu = u if x > (lo[0] + hi[0]) / 2 else 1 - u
+        wv = v if y > (lo[1] + hi[1]) / 2 else 1 - v
+        w.append(wu * wv)
+    return np.asarray(w)
+
+
+class Profile(Protocol):
+    def force_at(self, t_s: float) -> np.ndarray:
+        """Per-cell force in N (shape (4,)) at emulator time t_s."""
+
+
+@dataclass
+class Rest:
+    def force_at(self, t_s: float) -> np.ndarray:
+        return np.zeros(4)
+
+
+@dataclass
+class Press:
+    """A scripted press: rest, smooth rise to `peak_n`, hold, smooth release; optionally repeated."""
+
+    peak_n: float = 15.0
+    start_s: float = 1.0
+    rise_s: float = 0.8
+    hold_s: float = 1.0
+    release_s: float = 0.6
+    period_s: float = 0.0  # > 0: repeat every period_s
+    weights: tuple[float, float, float, float] = (0.25, 0.25, 0.25, 0.25)
+
+    def total_at(self, t_s: float) -> float:
+        t = t_s - self.start_s
+        if self.period_s > 0 and t > 0:
+            t %= self.period_s
+        if t <= 0:
+            return 0.0
+        ramp = lambda x: 0.5 - 0.5 * np.cos(np.pi * min(max(x, 0.0), 1.0))  # noqa: E731
+        if t < self.rise_s:
+            return self.peak_n * ramp(t / self.rise_s)
+        t -= self.rise_s
+        if t < self.hold_s:
+            return self.peak_n
+        t -= self.hold_s
+        if t < self.release_s:
+            return self.peak_n * (1 - ramp(t / self.release_s))
+        return 0.0
+
+    def force_at(self, t_s: float) -> np.ndarray:
+        return self.total_at(t_s) * np.asarray(self.weights)
+
+
+class TraceProfile:
+    """A recorded total-force trace (reference format), spread over the cells; loops if asked.
+
+    The study's traces are floored at 1 N at rest; the floor is removed so the emulated plate
+    rests at 0 N like a real tared plate and the pipeline's floor puts it back.
+    """
+
+    def __init__(self, path: str | Path, weights=(0.25, 0.25, 0.25, 0.25), loop: bool = True,
+                 floor_n: float = 1.0):
+        trace = read_trace(path)
+        self.t = trace.time_s - trace.time_s[0]
+        self.f = np.maximum(trace.force_n - floor_n, 0.0)
+        self.weights = np.asarray(weights)
+        self.loop = loop
+        self.duration = float(self.t[-1]) if len(self.t) > 1 else 0.0
+
+    def force_at(self, t_s: float) -> np.ndarray:
+        if self.loop and self.duration > 0:
+            t_s %= self.duration
+        return float(np.interp(t_s, self.t, self.f)) * self.weights
+
+
+class LiveProfile:
+    """Force driven live through an API (the kiosk demo: mouse button or space bar).
+
+    `set_pressed(True)` makes the force rise toward `press_target_n` like a hand pressing into
+    silicone (first-order approach), `False` lets it fall back; `set_force` sets a target directly.
+    Thread-safe: the UI thread sets, the emulator thread reads.
+    """
+
+    def __init__(self, press_target_n: float = 22.0, rise_tau_s: float = 0.6, fall_tau_s: float = 0.25,
+                 weights=(0.25, 0.25, 0.25, 0.25)):
+        self.press_target_n = press_target_n
+        self.rise_tau_s, self.fall_tau_s = rise_tau_s, fall_tau_s
+        self.weights = np.asarray(weights, dtype=float)
+        self._target = 0.0
+        self._force = 0.0
+        self._t_last: float | None = None
+        self._lock = threading.Lock()
+
+    def set_pressed(self, pressed: bool) -> None:
+        self.set_force(self.press_target_n if pressed else 0.0)
+
+    def set_force(self, total_n: float) -> None:
+        with self._lock:
+            self._target = max(0.0, float(total_n))
+
+    def set_weights(self, weights) -> None:
+        with self._lock:
+            self.weights = np.asarray(weights, dtype=float)
+
+    def force_at(self, t_s: float) -> np.ndarray:
+        with self._lock:
+            if self._t_last is not None and t_s > self._t_last:
+                tau = self.rise_tau_s if self._target > self._force else self.fall_tau_s
+                self._force += (self._target - self._force) * (1 - np.exp(-(t_s - self._t_last) / tau))
+            self._t_last = t_s
+            return self._force * self.weights
+
+
+def parse_profile(spec: str) -> Profile:
+    """`rest`, `press[:peak_n[:period_s]]`, `trace:FILE` or `live` (from the command line)."""
+    name, _, arg = spec.partition(":")
+    if name == "rest":
+        return Rest()
+    if name == "press":
+        parts = [float(x) for x in arg.split(":") if x] if arg else []
+        return Press(peak_n=parts[0] if parts else 15.0, period_s=parts[1] if len(parts) > 1 else 4.0)
+    if name == "trace":
+        return TraceProfile(arg)
+    if name == "live":
+        return LiveProfile()
+    raise ValueError(f"unknown force profile {spec!r}; use rest, press[:PEAK[:PERIOD]], trace:FILE or live")
