@@ -59,7 +59,7 @@ def fit_cell(weights_kg: list[float], readings: list[float], rest_reading: float
     if len(forces) < 2 or np.ptp(forces) == 0:
         raise ValueError("a calibration fit needs at least two different known weights")
     slope, offset = np.polyfit(forces, values, 1)
-    if slope == 0 or not np.isfinite(slope):
+    if np.ptp(values) == 0 or not np.isfinite(slope):
         raise ValueError("the cell's reading does not change with the weight: check its wiring")
     pred = offset + slope * forces
     ss_res = float(np.sum((values - pred) ** 2))

@@ -1,0 +1,76 @@
+"""The in-process emulator on a virtual clock, and device-clock unwrapping."""
+
+import numpy as np
+import pytest
+
+from robopatient.clock import VirtualClock
+from robopatient.config import Config
+from robopatient.sources import LinkState, RawBlock, make_pipeline, open_source
+from robopatient.sources.base import DeviceClock
+from robopatient.sources.profiles import LiveProfile, Press
+
+
+def run_virtual(src, clock, seconds, dt=0.01):
+    blocks = []
+    for _ in range(int(seconds / dt)):
+        clock.advance(dt)
+        if (b := src.read()) is not None:
+            blocks.append(b)
+    return blocks
+
+
+def test_scripted_press_through_the_pipeline_on_a_virtual_clock():
+    clock = VirtualClock()
+    config = Config()
+    config.acquisition.emulator.rate_hz = 1000
+    src = open_source(config, "emulator", profile=Press(peak_n=12.0, start_s=0.5), clock=clock)
+    src.start()
+    run_virtual(src, clock, 0.2)
+    pipe = make_pipeline(config, src)
+    force = [pipe.process(b) for b in run_virtual(src, clock, 3.0)]
+    src.close()
+    total = np.concatenate([f.filtered_n for f in force])
+    assert total[0] == 1.0  # at rest: the floor
+    assert total.max() == pytest.approx(12.0, abs=0.3)  # the board's calibration is applied
+    assert 2500 < len(total) < 3100
+
+
+def test_live_profile_rises_on_press_and_falls_on_release():
+    clock = VirtualClock()
+    live = LiveProfile()
+    config = Config()
+    src = open_source(config, "emulator", profile=live, clock=clock)
+    src.start()
+    pipe = make_pipeline(config, src)
+    live.set_pressed(True)
+    pressed = np.concatenate([pipe.process(b).filtered_n for b in run_virtual(src, clock, 2.0)])
+    live.set_pressed(False)
+    released = np.concatenate([pipe.process(b).filtered_n for b in run_virtual(src, clock, 2.0)])
+    src.close()
+    assert pressed[5] < 5 < pressed[-1] and pressed[-1] > 18
+    assert np.all(np.diff(pressed[10:]) > -0.5)  # rises (noise aside)
+    assert released[-1] == 1.0
+
+
+def test_unplugged_emulator_reconnects_and_time_continues():
+    clock = VirtualClock()
+    src = open_source(Config(), "emulator", clock=clock)
+    src.start()
+    first = RawBlock.concat(run_virtual(src, clock, 1.0))
+    src.emulator.unplug(0.5)
+    second = RawBlock.concat(run_virtual(src, clock, 2.0))
+    events = src.events()
+    src.close()
+    assert [e.state for e in events if e.state != LinkState.CLOSED][-2:] == [LinkState.DISCONNECTED,
+                                                                            LinkState.CONNECTED]
+    gap = second.t_device_s[0] - first.t_device_s[-1]
+    assert 0.4 < gap < 1.0  # the rebooted board's clock restarted; the host continues it
+    assert src.status().reconnects == 1
+
+
+def test_device_clock_unwraps_the_32_bit_microsecond_counter():
+    clock = DeviceClock()
+    a = clock.seconds(np.array([2**32 - 20_000, 2**32 - 10_000]))
+    b = clock.seconds(np.array([0, 10_000, 20_000]))
+    t = np.concatenate([a, b])
+    np.testing.assert_allclose(np.diff(t), 0.01)
