@@ -52,6 +52,9 @@ class SerialConfig:
     reconnect_initial_s: float = 0.1
     reconnect_max_s: float = 2.0
     read_timeout_s: float = 0.05
+    # Reads closer together than this are batched: at 80 Hz (12.5 ms) it never delays a
+    # frame; at 1 kHz it bounds the wake-ups (CPU) at the cost of at most this much latency.
+    min_read_interval_s: float = 0.004
 
 
 @dataclass
@@ -110,37 +113,94 @@ class SignalConfig:
 
 
 @dataclass
+class PPOConfig:
+    """Hyper-parameters of one PPO preset; the defaults are the study's (preset `paper`)."""
+
+    policy: Literal["joint", "factored"] = "joint"  # factored: amplitude head x pitch head
+    hidden: list[int] = field(default_factory=lambda: [64, 64])  # actor and critic alike
+    activation: Literal["tanh", "relu"] = "tanh"
+    init: Literal["default", "orthogonal"] = "default"  # default: torch's nn.Linear init
+    policy_init_gain: float = 0.01  # orthogonal init of the policy output layer (~uniform start)
+    lr: float = 3e-4
+    critic_lr: float = 0.0  # 0: same as lr
+    clip: float = 0.2
+    epochs: int = 10
+    minibatch: int = 64
+    update_every: int = 64  # new transitions between updates
+    window: int = 0  # 0: learn from the transitions since the last update, then drop them;
+    # N > 0: learn from the last N transitions (a sliding window), kept across updates
+    ratio_reference: Literal["behaviour", "previous"] = "behaviour"  # see learning/README.md
+    entropy_start: float = 0.01
+    entropy_end: float = 0.01
+    entropy_decay_trials: int = 0  # linear from start to end over this many learned trials
+    value_coef: float = 0.5
+    normalize_advantage: bool = False
+    max_grad_norm: float = 0.5  # 0: no clipping
+    log_std_init: float = -0.5  # continuous actions: initial log std (normalised action units)
+
+
+@dataclass
 class LearningConfig:
     agent: Literal["paper", "interactive", "thompson", "random"] = "interactive"
     action_space: Literal["discrete", "continuous"] = "discrete"
     amplitudes: list[float] = field(default_factory=lambda: [1.0, 1 / 3, 1 / 9, 1 / 27])
     pitches: list[float] = field(default_factory=lambda: [0.7, 0.9, 1.1, 1.3])
+    # Continuous option: a box of pitch factors and amplitude in dB (1/27 = -28.6 dB).
+    pitch_range: list[float] = field(default_factory=lambda: [0.7, 1.3])
+    amplitude_db_range: list[float] = field(default_factory=lambda: [-28.63, 0.0])
     observation: Literal["target", "trigger_force", "both"] = "target"
+    # Forces are normalised as (F - centre) / scale: 5..20 N -> -1..1.
+    force_centre_n: float = 12.5
+    force_scale_n: float = 7.5
     reward_agree: float = 1.0
     reward_disagree: float = 0.0
     reward_no_answer: float = 0.5
     stop_window: int = 10
     stop_min_agree: int = 8
+    thompson_prior: list[float] = field(default_factory=lambda: [1.0, 1.0])  # Beta(a, b)
+    torch_threads: int = 1  # tiny nets run fastest on one thread; 0 leaves torch's default
+    paper: PPOConfig = field(default_factory=PPOConfig)
+    interactive: PPOConfig = field(default_factory=lambda: PPOConfig(
+        policy="factored", hidden=[32], init="orthogonal", lr=0.03, epochs=4, minibatch=64,
+        update_every=1, window=64, ratio_reference="previous", entropy_start=0.02,
+        entropy_end=0.0, entropy_decay_trials=100))
     seed: int = 0
 
 
 @dataclass
 class AudioConfig:
-    backend: Literal["sounddevice", "none"] = "sounddevice"
-    device: str = ""  # empty: the default output device
+    """Pain-sound output (robopatient.audio). The variant grid repeats the study's action values."""
+
+    backend: Literal["sounddevice", "none"] = "sounddevice"  # "none": silent, keeps timing
+    device: str = ""  # empty: the default output device; else an index or part of the name
     samplerate: int = 48_000
-    blocksize: int = 256
-    latency: str = "low"  # "low", "high" or seconds as a string
-    pitch_mode: Literal["resample", "preserve-duration"] = "resample"
+    blocksize: int = 256  # frames per callback; 0 lets the host API choose
+    channels: int = 2  # the mono mix is copied to every channel
+    latency: str = "low"  # "low", "high" or seconds as a string, e.g. "0.01"
+    pitch_mode: Literal["resample", "preserve-duration"] = "resample"  # resample = the study
     bank: str = ""  # empty: the default voices shipped in sounds/
-    retrigger: Literal["cut", "mix"] = "cut"
+    retrigger: Literal["cut", "mix"] = "cut"  # a trigger while a voice plays: fade it out, or overlay
+    fade_ms: float = 5.0  # fade-out of a cut voice (no click)
+    amplitudes: list[float] = field(default_factory=lambda: [1.0, 1 / 3, 1 / 9, 1 / 27])
+    pitches: list[float] = field(default_factory=lambda: [0.7, 0.9, 1.1, 1.3])
+    continuous_slots: int = 8  # variants rendered on demand for the continuous action space
 
 
 @dataclass
 class FaceConfig:
-    pack: str = ""  # empty: the built-in drawn face
+    """The pain face (robopatient.face): a pack of frames, or the built-in drawn face."""
+
+    pack: str = ""  # empty: the built-in drawn face; else a folder of frames 0..N.png per identity
+    # voice -> identity sub-folder of the pack; empty: a sub-folder named like the voice or ending
+    # in "_<voice>" (the reference layout white_male/, white_female/), else the pack folder itself
+    identities: dict[str, str] = field(default_factory=dict)
+    crop: list[int] = field(default_factory=list)  # [x, y, width, height] in frame pixels; empty: none
+    rotation_deg: float = 0.0  # applied to every frame of the pack after the crop
+    scale: float = 1.0  # applied after the rotation
     intensity_per_n: float = 5.0  # PI = 5 x F: 20 N is full pain
     max_intensity: int = 100
+    smoothing_s: float = 0.05  # time constant of the displayed intensity following the force
+    drawn_style: Literal["auto", "male", "female"] = "auto"  # auto: follows the voice
 
 
 # --------------------------------------------------------------------------- session and UI
@@ -148,34 +208,89 @@ class FaceConfig:
 
 @dataclass
 class SessionConfig:
+    """The study protocol (robopatient.session); defaults are the reference study's."""
+
     voices: list[str] = field(default_factory=lambda: ["male", "female"])
     counterbalance: bool = True  # even participant numbers start with the second voice
-    familiarisation_trials: int = 6
+    familiarisation_trials: int = 6  # per voice, before the main trials; they do not train
+    # The study's practice trials played the recorded sound (amplitude 1, pitch 1).
+    familiarisation_amplitude: float = 1.0
+    familiarisation_pitch: float = 1.0
+    familiarisation_intro_s: float = 3.0  # "practice" prompt before each voice's practice trials
     trials_per_voice: int = 120
-    block_size: int = 10
+    block_size: int = 10  # target and track constant within a block
     targets_n: list[float] = field(default_factory=lambda: [5.0, 10.0, 15.0, 20.0])
     tracks: int = 3
+    tare_at_start: bool = True  # no-load tare (signal.tare_s) when a session starts or resumes
     ready_s: float = 1.0
     palpation_s: float = 5.0
     decision_s: float = 3.0
-    break_after_trial: int = 60
+    break_after_trial: int = 60  # main trial of each voice after which to break; 0: no break
     break_s: float = 90.0
     voice_break_s: float = 300.0
-    repeat_unreached: bool = False
+    repeat_unreached: bool = False  # repeat a trial whose force never reached the target
     answer_keys: dict[str, str] = field(default_factory=lambda: {"1": "agree", "0": "disagree"})
+    onset_timeout_s: float = 1.0  # how long to wait for the audio path to report a sound onset
+    virtual_step_s: float = 0.25  # --fast: virtual-clock step (crossings still found per frame)
     data_dir: str = "robopatient-data"
     seed: int = 0
 
 
 @dataclass
 class UIConfig:
+    """The kiosk windows (robopatient.ui)."""
+
     participant_screen: int = 0
     operator_screen: int = -1  # -1: same screen as the participant window
-    rotation_deg: int = 0  # the reference back-projection used -90
-    mirror: bool = False
-    scale: float = 1.0  # the reference used 2
+    rotation_deg: Literal[0, 90, 180, 270, -90, -180, -270] = 0  # the reference back-projection used -90
+    mirror: bool = False  # horizontal flip, for a projector behind a screen
+    scale: float = 1.0  # the reference used 2; content is scaled about the window centre
     fullscreen: bool = True
     display_hz: float = 60.0
+    bar_full_scale_n: float = 0.0  # 0: the largest session target (20 N)
+    show_touch_buttons: bool = True  # on-screen Agree / Disagree during the decision window
+    hide_cursor: bool = True  # over the participant window
+    plot_window_s: float = 10.0  # operator live plot history
+    # Operator shortcuts: a modifier chord, so a participant cannot hit them by accident.
+    shortcut_pause: str = "Ctrl+Shift+P"
+    shortcut_resume: str = "Ctrl+Shift+R"
+    shortcut_abort: str = "Ctrl+Shift+A"
+    shortcut_quit: str = "Ctrl+Shift+Q"
+    shortcut_operator: str = "Ctrl+Shift+O"  # show / raise the operator window
+    demo_press_key: str = "Space"  # demo: hold to press the emulated plate (or hold the mouse)
+
+
+# --------------------------------------------------------------------------- analysis
+
+
+@dataclass
+class AnalysisConfig:
+    """`robopatient analyze`: windows and data-quality thresholds (floor: signal.floor_n)."""
+
+    window_trials: int = 24  # compare the first and the last N main trials of each voice
+    rest_window_s: float = 0.1  # resting level = median force over the trace's first 100 ms
+    floor_tolerance_n: float = 0.5  # "at the floor" = within this of signal.floor_n (the dead-band)
+    mostly_missing_fraction: float = 0.5  # warn when more answers than this are missing
+    short_trace_fraction: float = 0.95  # warn below this fraction of the session's median length
+    alpha: float = 0.05  # significance level used in the report's sentences
+
+
+# --------------------------------------------------------------------------- selftest
+
+
+@dataclass
+class SelftestConfig:
+    """`robopatient selftest`: how long each check runs and what counts as a pass."""
+
+    source_s: float = 2.5  # board check: long enough for two DIAG reports (1 s period)
+    rate_tolerance: float = 0.05  # measured sample rate within 5 % of the configured one
+    audio_latency_max_ms: float = 50.0  # cue trigger to first sample at the DAC
+    audio_timeout_s: float = 2.0  # a stream that has not called back by then is not running
+    display_timeout_s: float = 30.0  # Qt start-up in a child process (slow first start from a bundle)
+    # A 1 kHz session (252 trials, traces as text) takes ~200 MB; leave room for several.
+    min_free_mb: float = 1000.0
+    session_trials: int = 5  # autopilot trials run headless on a virtual clock
+    session_timeout_s: float = 120.0
 
 
 @dataclass
@@ -188,6 +303,8 @@ class Config:
     face: FaceConfig = field(default_factory=FaceConfig)
     session: SessionConfig = field(default_factory=SessionConfig)
     ui: UIConfig = field(default_factory=UIConfig)
+    analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
+    selftest: SelftestConfig = field(default_factory=SelftestConfig)
 
 
 # --------------------------------------------------------------------------- loading and validation

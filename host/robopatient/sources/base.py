@@ -9,6 +9,7 @@ pipeline turns them into force. Link problems never raise into the consumer: the
 
 from __future__ import annotations
 
+import collections
 import enum
 import queue
 import threading
@@ -83,24 +84,20 @@ class SourceStatus:
 
 
 class RateMeter:
-    """Samples per second over a sliding window of host arrival times (device time if given)."""
+    """Samples per second over a sliding window of sample times (cheap to feed per sample)."""
 
     def __init__(self, window_s: float = 1.0):
         self.window_s = window_s
-        self._times: list[np.ndarray] = []
+        self._times: collections.deque[float] = collections.deque()
 
     def add(self, t: np.ndarray) -> None:
-        if len(t):
-            self._times.append(np.asarray(t, dtype=float))
-            latest = self._times[-1][-1]
-            while self._times and self._times[0][-1] < latest - 4 * self.window_s:
-                self._times.pop(0)
+        self._times.extend(t.tolist())
+        horizon = self._times[-1] - self.window_s if self._times else 0.0
+        while self._times and self._times[0] < horizon:
+            self._times.popleft()
 
     def rate(self) -> float:
-        if not self._times:
-            return 0.0
-        t = np.concatenate(self._times)
-        t = t[t > t[-1] - self.window_s]
+        t = self._times
         return (len(t) - 1) / (t[-1] - t[0]) if len(t) > 1 and t[-1] > t[0] else 0.0
 
 
@@ -120,6 +117,10 @@ class DeviceClock:
         t_us = np.asarray(t_us, dtype=np.int64)
         if len(t_us) == 0:
             return t_us.astype(float)
+        if self._resume_gap_s is None and self._last is not None and t_us[0] >= self._last \
+                and t_us[-1] >= t_us[0] and (len(t_us) < 3 or np.all(t_us[1:] >= t_us[:-1])):
+            self._last = int(t_us[-1])  # the usual case: no wrap in this block
+            return (t_us + self._base) / 1e6
         if self._resume_gap_s is not None and self._last is not None:
             if t_us[0] < self._last and self._last - t_us[0] < (1 << 31):  # restarted, not wrapped
                 self._base += self._last - int(t_us[0]) + int(self._resume_gap_s * 1e6)

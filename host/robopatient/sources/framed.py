@@ -39,12 +39,11 @@ class FramedSource(Source):
 
     def __init__(self, transport: Transport, name: str, rate_hz: float = 0.0,
                  clock: Clock | None = None, reconnect_initial_s: float = 0.1,
-                 reconnect_max_s: float = 2.0, threaded: bool | None = None):
+                 reconnect_max_s: float = 2.0):
         self.name = name
         super().__init__()
         self.transport = transport
         self.clock = clock or RealClock()
-        self.threaded = (not self.clock.virtual) if threaded is None else threaded
         self.requested_rate_hz = rate_hz
         self._backoff = (reconnect_initial_s, reconnect_max_s)
         self._next_try = 0.0
@@ -56,51 +55,39 @@ class FramedSource(Source):
         self._device_clock = DeviceClock()
         self._rate = RateMeter()
         self._cmd_seq = 0
-        self._pending: dict[int, tuple[threading.Event, list]] = {}
+        self._pending: dict[int, list] = {}
         self._write_lock = threading.Lock()
         self._pump_lock = threading.Lock()
-        self._running = False
-        self._thread: threading.Thread | None = None
         self._status.configured_rate_hz = rate_hz
 
     # ------------------------------------------------------------------ lifecycle
+    # No reader thread: the consumer's read() does the I/O, so a frame costs one wake-up
+    # (a thread hand-off per frame cost more CPU than decoding it). The OS buffers the port
+    # while the consumer is busy (4 KiB on a pty: 130 ms at 1 kHz).
 
     def start(self, wait_info_s: float = 1.0) -> None:
-        """Start reading; wait up to `wait_info_s` for the board's INFO (its calibration)."""
-        self._running = True
-        if self.threaded:
-            self._thread = threading.Thread(target=self._run, name=f"{self.name}-reader", daemon=True)
-            self._thread.start()
-            deadline = time.monotonic() + wait_info_s
-            while self._status.info is None and time.monotonic() < deadline:
-                time.sleep(0.005)
-        else:
-            self._pump(0.0)
-
-    def close(self) -> None:
-        self._running = False
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-        self._disconnect(None)
-        self._event(LinkEvent(self.clock.now(), LinkState.CLOSED))
-
-    def _run(self) -> None:
-        while self._running:
+        """Connect; wait up to `wait_info_s` for the board's INFO (its calibration)."""
+        deadline = time.monotonic() + (0.0 if self.clock.virtual else wait_info_s)
+        self._pump(0.0)
+        while self._status.info is None and time.monotonic() < deadline:
             self._pump(0.02)
 
+    def close(self) -> None:
+        with self._pump_lock:
+            self._disconnect(None)
+        self._event(LinkEvent(self.clock.now(), LinkState.CLOSED))
+
     def read(self, timeout: float | None = 0.1) -> RawBlock | None:
-        if not self.threaded:
-            self._pump(0.0)
-            timeout = 0
-        return super().read(timeout)
+        """Wait up to `timeout` for bytes (not on a virtual clock), decode them, return the samples."""
+        if self._blocks.empty():
+            self._pump(0.0 if self.clock.virtual else (timeout or 0.0))
+        return super().read(0)
 
     # ------------------------------------------------------------------ connection
 
     def _try_connect(self) -> None:
         now = self.clock.now()
         if now < self._next_try:
-            if self.threaded:
-                time.sleep(min(0.02, self._next_try - now))
             return
         try:
             self.transport.open()
@@ -137,14 +124,14 @@ class FramedSource(Source):
                 self._lost_at = self._last_data_host if self._last_data_host is not None else now
                 self._next_try = now + self._delay
                 self._event(LinkEvent(now, LinkState.DISCONNECTED, f"{self.name}: link lost ({reason})"))
-        for event, _ in list(self._pending.values()):
-            event.set()
 
     def _pump(self, timeout: float) -> None:
         with self._pump_lock:
             if not self._connected:
                 self._try_connect()
                 if not self._connected:
+                    if not self.clock.virtual:  # wait out the back-off, within the caller's timeout
+                        time.sleep(max(0.0, min(timeout, self._next_try - self.clock.now())))
                     return
             try:
                 data = self.transport.read(timeout)
@@ -163,10 +150,9 @@ class FramedSource(Source):
             if type(f) is Sample:
                 samples.append(f)
             elif isinstance(f, (Ack, Nack)):
-                waiter = self._pending.get(f.cmd_seq)
-                if waiter is not None:
-                    waiter[1].append(f)
-                    waiter[0].set()
+                box = self._pending.get(f.cmd_seq)
+                if box is not None:
+                    box.append(f)
             elif isinstance(f, Info):
                 with self._status_lock:
                     self._status.info = fields_of(f)
@@ -187,25 +173,27 @@ class FramedSource(Source):
             s.crc_errors, s.framing_errors = stats.crc_errors, stats.framing_errors
             s.bytes_discarded = stats.bytes_discarded
             if samples:
-                s.rate_hz = self._rate.rate()
-                s.faults = [bool(x & 0x4) for x in last_status]
-                s.saturated = [bool(x & 0x2) for x in last_status]
+                s.faults = (last_status & 0x4).astype(bool).tolist()
+                s.saturated = (last_status & 0x2).astype(bool).tolist()
         if samples:
             self._emit(block)
 
     def _samples_to_block(self, samples: list[Sample], t_host: float) -> RawBlock:
-        n = len(samples)
-        counts = np.array([s.counts for s in samples], dtype=np.float64)
-        status_words = np.array([s.status for s in samples], dtype=np.int64)
-        t_us = np.array([s.t_us for s in samples], dtype=np.int64)
+        # One array build for all fields: per-call numpy overhead dominates at 1 kHz.
+        rows = np.array([(s.seq, s.t_us, *s.counts, s.status, s.total_mn) for s in samples], dtype=np.int64)
         return RawBlock(
-            seq=np.array([s.seq for s in samples], dtype=np.int64),
-            t_device_s=self._device_clock.seconds(t_us),
-            t_host_s=np.full(n, t_host),
-            values=counts,
-            status=((status_words[:, None] >> _NIBBLES) & 0xF).astype(np.uint8),
-            board_total_n=np.array([s.total_mn for s in samples], dtype=np.float64) / 1000.0,
+            seq=rows[:, 0],
+            t_device_s=self._device_clock.seconds(rows[:, 1]),
+            t_host_s=np.full(len(samples), t_host),
+            values=rows[:, 2:6].astype(np.float64),
+            status=((rows[:, 6:7] >> _NIBBLES) & 0xF).astype(np.uint8),
+            board_total_n=rows[:, 7] / 1000.0,
         )
+
+    def status(self):
+        with self._status_lock:
+            self._status.rate_hz = self._rate.rate()
+        return super().status()
 
     # ------------------------------------------------------------------ commands
 
@@ -223,18 +211,15 @@ class FramedSource(Source):
     def command(self, frame_cls: type[Frame], timeout: float = 0.5, **fields) -> Ack:
         """Send a command and wait for its ACK; raise CommandError on NACK or time-out."""
         seq = self._next_seq()
-        event, box = threading.Event(), []
-        self._pending[seq] = (event, box)
+        box: list = []
+        self._pending[seq] = box
         try:
             self._send(frame_cls(seq=seq, **fields))
             deadline = time.monotonic() + timeout
             while not box and time.monotonic() < deadline and self._connected:
-                if self.threaded:
-                    event.wait(min(0.05, max(0.0, deadline - time.monotonic())))
-                else:
-                    self._pump(0.01)
-                    if self.clock.virtual:
-                        self.clock.advance(0.01)
+                self._pump(0.01)  # whichever thread pumps routes the answer into box
+                if self.clock.virtual and not box:
+                    self.clock.advance(0.01)  # e.g. TARE needs samples: let board time pass
         finally:
             self._pending.pop(seq, None)
         if not box:

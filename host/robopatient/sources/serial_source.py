@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import select
+import time
+
 import serial
 from serial.tools import list_ports
 
@@ -12,9 +16,11 @@ from robopatient.sources.framed import FramedSource
 
 
 class SerialTransport:
-    def __init__(self, port: str, baudrate: int, read_timeout_s: float):
+    def __init__(self, port: str, baudrate: int, read_timeout_s: float, min_read_interval_s: float = 0.0):
         self.port, self.baudrate, self.read_timeout_s = port, baudrate, read_timeout_s
+        self.min_read_interval_s = min_read_interval_s
         self._ser: serial.Serial | None = None
+        self._last_read = 0.0
 
     def open(self) -> None:
         try:
@@ -28,14 +34,40 @@ class SerialTransport:
         if ser is None:
             raise OSError("port not open")
         try:
-            ser.timeout = timeout
-            # Block for the first byte, then take everything already waiting in one go.
-            data = ser.read(1)
-            waiting = ser.in_waiting
-            return data + ser.read(waiting) if waiting else data
-        except (serial.SerialException, OSError, TypeError) as exc:
-            # pyserial raises SerialException (or TypeError from a closed fd) when the port vanishes.
+            data = self._read_posix(ser, timeout) if os.name == "posix" else self._read_pyserial(ser, timeout)
+        except (serial.SerialException, OSError, TypeError, ValueError) as exc:
+            # The port vanished (unplugged, pty closed): pyserial raises SerialException, a
+            # closed fd gives OSError/TypeError/ValueError.
             raise OSError(f"{self.port}: {exc}") from exc
+        if data and self.min_read_interval_s > 0:
+            # A read sooner than min_read_interval after the previous one waits out the rest, so
+            # a fast stream is read in batches (CPU) while a lone frame is read at once.
+            wait = self._last_read + self.min_read_interval_s - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+                data += self._read_posix(ser, 0) if os.name == "posix" else self._read_pyserial(ser, 0)
+            self._last_read = time.monotonic()
+        return data
+
+    @staticmethod
+    def _read_posix(ser: serial.Serial, timeout: float) -> bytes:
+        # select + os.read on the port's fd: one wake-up per batch. pyserial's read() loops with
+        # a Timeout object per call, which costs several times more CPU per frame at 1 kHz.
+        fd = ser.fileno()
+        if not select.select([fd], [], [], timeout)[0]:
+            return b""
+        data = os.read(fd, 65536)
+        if not data:  # readable but empty: the other end is gone (pty master closed)
+            raise OSError("device disconnected")
+        return data
+
+    @staticmethod
+    def _read_pyserial(ser: serial.Serial, timeout: float) -> bytes:
+        if ser.timeout != timeout:  # each change is a port reconfiguration: only when needed
+            ser.timeout = timeout
+        data = ser.read(1)
+        waiting = ser.in_waiting
+        return data + ser.read(waiting) if waiting else data
 
     def write(self, data: bytes) -> None:
         if self._ser is None:
@@ -86,7 +118,8 @@ class SerialSource(FramedSource):
     def __init__(self, config: SerialConfig | None = None, port: str | None = None, rate_hz: float = 0.0):
         config = config or SerialConfig()
         port = port or config.port or find_board(config)
-        super().__init__(SerialTransport(port, config.baudrate, config.read_timeout_s),
+        super().__init__(SerialTransport(port, config.baudrate, config.read_timeout_s,
+                                         config.min_read_interval_s),
                          name=f"serial:{port}", rate_hz=rate_hz,
                          reconnect_initial_s=config.reconnect_initial_s,
                          reconnect_max_s=config.reconnect_max_s)
