@@ -74,3 +74,21 @@ def test_device_clock_unwraps_the_32_bit_microsecond_counter():
     b = clock.seconds(np.array([0, 10_000, 20_000]))
     t = np.concatenate([a, b])
     np.testing.assert_allclose(np.diff(t), 0.01)
+
+
+def test_emulator_plays_a_recorded_study_trace(study_data):
+    from robopatient.reference_format import read_trace
+    from robopatient.sources.profiles import TraceProfile
+    path = study_data / "S6" / "Female" / "T10 S6.txt"
+    recorded = read_trace(path).force_n
+    clock = VirtualClock()
+    config = Config()
+    config.acquisition.emulator.rate_hz = 1000
+    config.acquisition.emulator.noise_n = 0.0
+    src = open_source(config, "emulator", profile=TraceProfile(path, loop=False), clock=clock)
+    src.start()
+    pipe = make_pipeline(config, src)
+    total = np.concatenate([pipe.process(b).filtered_n for b in run_virtual(src, clock, 3.0)])
+    src.close()
+    # Re-processed (moving average again, 1 kHz board): peak within the dead-band of the original.
+    assert total.max() == pytest.approx(recorded.max(), abs=0.6)

@@ -113,3 +113,26 @@ def test_missing_port_is_reported_not_raised(tmp_path):
     st = src.status()
     src.close()
     assert st.frames == 0 and "cannot open" in st.message
+
+
+def test_probe_finds_a_board_on_a_port(emulator, tmp_path):
+    from robopatient.sources.serial_source import probe_port
+    emu = emulator("--rate", "80")
+    assert probe_port(emu.pty, 500_000)
+    other = tmp_path / "not-a-board"
+    assert not probe_port(str(other), 500_000)
+
+
+def test_saturated_channel_is_flagged(emulator, drain):
+    emu = emulator("--rate", "80")
+    src = _source(emu.pty)
+    src.start()
+    try:
+        emu.send("saturate 2")
+        blocks = drain(src, 0.4)
+    finally:
+        st = src.status()
+        src.close()
+    raw = RawBlock.concat(blocks)
+    assert st.saturated == [False, True, False, False]
+    assert raw.values[-1, 1] == 2**23 - 1

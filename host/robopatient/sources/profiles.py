@@ -76,15 +76,15 @@ class Press:
 class TraceProfile:
     """A recorded total-force trace (reference format), spread over the cells; loops if asked.
 
-    The study's traces are floored at 1 N at rest; the floor is removed so the emulated plate
-    rests at 0 N like a real tared plate and the pipeline's floor puts it back.
+    The study's traces are floored at 1 N at rest; samples at the floor become 0 N so the
+    emulated plate rests like a real tared plate, and the pipeline's floor puts them back.
     """
 
     def __init__(self, path: str | Path, weights=(0.25, 0.25, 0.25, 0.25), loop: bool = True,
                  floor_n: float = 1.0):
         trace = read_trace(path)
         self.t = trace.time_s - trace.time_s[0]
-        self.f = np.maximum(trace.force_n - floor_n, 0.0)
+        self.f = np.where(trace.force_n <= floor_n, 0.0, trace.force_n)
         self.weights = np.asarray(weights)
         self.loop = loop
         self.duration = float(self.t[-1]) if len(self.t) > 1 else 0.0
