@@ -207,6 +207,30 @@ class FaceConfig:
 
 
 @dataclass
+class AutopilotConfig:
+    """The simulated participant of `session run --autopilot` (robopatient.session.autopilot).
+
+    Press defaults are from the study's main-trial traces (S4-S8, every third trial): force
+    rises ~1.0 s into the window (median; quartiles 0.73-1.25 s), peaks ~0.7 s later at a median
+    41 N (10-90 %: 21-68 N) whatever the target - far past it - and 16 of 1200 presses never
+    reached the target. Times and forces are log-normal around the medians.
+    """
+
+    onset_median_s: float = 0.95
+    onset_log_sd: float = 0.35
+    rise_median_s: float = 0.7
+    rise_log_sd: float = 0.3
+    hold_s: float = 0.25
+    release_s: float = 0.8
+    peak_median_n: float = 41.0
+    peak_log_sd: float = 0.4
+    p_short: float = 0.013  # the press stops below the target
+    cop_sd_mm: float = 20.0  # where the hand presses, around the plate centre
+    answer_median_s: float = 0.8  # key press after the decision window opens
+    answer_log_sd: float = 0.35
+
+
+@dataclass
 class SessionConfig:
     """The study protocol (robopatient.session); defaults are the reference study's."""
 
@@ -234,6 +258,7 @@ class SessionConfig:
     virtual_step_s: float = 0.25  # --fast: virtual-clock step (crossings still found per frame)
     data_dir: str = "robopatient-data"
     seed: int = 0
+    autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
 
 
 @dataclass
@@ -258,6 +283,15 @@ class UIConfig:
     shortcut_quit: str = "Ctrl+Shift+Q"
     shortcut_operator: str = "Ctrl+Shift+O"  # show / raise the operator window
     demo_press_key: str = "Space"  # demo: hold to press the emulated plate (or hold the mouse)
+    calibration_capture_s: float = 2.0  # averaging time of each calibration reading
+    calibration_min_r2: float = 0.98  # a cell fit below this is refused (weight missing / misplaced)
+    # `robopatient kiosk --demo`: every phase of the study, shortened for a visitor (--full: the study's).
+    demo_familiarisation_trials: int = 2
+    demo_trials_per_voice: int = 6
+    demo_block_size: int = 2
+    demo_break_after_trial: int = 3
+    demo_break_s: float = 10.0
+    demo_voice_break_s: float = 15.0
 
 
 # --------------------------------------------------------------------------- analysis

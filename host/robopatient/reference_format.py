@@ -72,6 +72,12 @@ def parse_trace_name(name: str) -> tuple[int, int] | None:
     return (int(m.group(1)), int(m.group(2))) if m else None
 
 
+def parse_table_name(name: str) -> tuple[int, int] | None:
+    """(subject, number of trials) from `S<k> Exp T<n>.txt`, else None."""
+    m = _TABLE_RE.match(name)
+    return (int(m.group(1)), int(m.group(2))) if m else None
+
+
 def find_table(folder: str | Path) -> Path | None:
     """The `S<k> Exp T<n>.txt` table in a voice folder, if any."""
     for p in sorted(Path(folder).iterdir()):
