@@ -1,0 +1,213 @@
+"""Variants: a track rendered at an amplitude level and a pitch factor, at the output rate.
+
+The study's action is (amplitude level, pitch factor) for the current voice and track. The
+discrete grid (amplitudes 1, 1/3, 1/9, 1/27 x pitches 0.7, 0.9, 1.1, 1.3) is indexed by
+`VariantGrid`: ``index = track * (n_amp * n_pitch) + amplitude_index * n_pitch + pitch_index``.
+
+Pitch modes:
+- ``"resample"`` (the reference): played `pitch` times faster, so pitch and duration change
+  together. One soxr conversion does it: the samples are read as if recorded at
+  ``rate * pitch`` and converted to the output rate (duration / pitch, frequencies x pitch).
+- ``"preserve-duration"``: the same resampling (so the pitch is exactly `pitch` times the
+  original), then WSOLA time-scale modification (`wsola`, numpy) stretches it back to the
+  track's duration: 30 ms Hann segments at 50 % overlap, each taken within +-10 ms of its
+  nominal place where it best continues the previous one (waveform similarity), so the pitch
+  periods line up and level and pitch are kept (Verhelst & Roelands, ICASSP 1993).
+  Hand-written because the libraries checked do not fit: pedalboard (Rubber Band) and pytsmod
+  are GPL-3 and pyrubberband needs the GPL rubberband program (the kiosk ships an MIT bundle);
+  stftpitchshift (MIT)
+  missed the pitch of a 105 Hz voice by up to 10 % at factor 0.7 and lost 15-35 % of the level;
+  librosa (phase vocoder) pulls numba, llvmlite and scikit-learn into the bundle; audiotsm has
+  had no release since 2017.
+Every variant ends with a 2 ms raised-cosine fade-in and fade-out, so a variant starting or
+ending never clicks, and the player plays exactly what was rendered.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal, NamedTuple, Sequence
+
+import numpy as np
+
+PitchMode = Literal["resample", "preserve-duration"]
+DECLICK_S = 0.002
+PITCH_RANGE = (0.25, 4.0)  # outside this a voice is no longer a voice; reject early
+WSOLA_FRAME_S = 0.03  # segments of >= 2 periods of a 70 Hz voice (a male voice at pitch 0.7)
+WSOLA_TOLERANCE_S = 0.01  # search +-10 ms: more than half the longest period
+
+
+class VariantKey(NamedTuple):
+    """What a variant is: track index in the voice, linear amplitude, pitch factor."""
+
+    track: int
+    amplitude: float
+    pitch: float
+
+
+@dataclass(frozen=True)
+class VariantGrid:
+    """The discrete action grid and its flat index scheme."""
+
+    amplitudes: tuple[float, ...]
+    pitches: tuple[float, ...]
+    tracks: int = 3
+
+    @property
+    def per_track(self) -> int:
+        return len(self.amplitudes) * len(self.pitches)
+
+    @property
+    def size(self) -> int:
+        return self.tracks * self.per_track
+
+    def index(self, track: int, amplitude_index: int, pitch_index: int) -> int:
+        if not (0 <= track < self.tracks and 0 <= amplitude_index < len(self.amplitudes)
+                and 0 <= pitch_index < len(self.pitches)):
+            raise IndexError(f"variant (track {track}, amplitude #{amplitude_index}, pitch "
+                             f"#{pitch_index}) is outside the grid {self.tracks} x "
+                             f"{len(self.amplitudes)} x {len(self.pitches)}")
+        return track * self.per_track + amplitude_index * len(self.pitches) + pitch_index
+
+    def key(self, index: int) -> VariantKey:
+        if not 0 <= index < self.size:
+            raise IndexError(f"variant index {index} is outside 0..{self.size - 1}")
+        track, rest = divmod(index, self.per_track)
+        a, p = divmod(rest, len(self.pitches))
+        return VariantKey(track, self.amplitudes[a], self.pitches[p])
+
+    def keys(self) -> list[VariantKey]:
+        return [self.key(i) for i in range(self.size)]
+
+    def find(self, track: int, amplitude: float, pitch: float, rel_tol: float = 1e-4) -> int | None:
+        """The grid index of (track, amplitude, pitch) if both values are on the grid, else None."""
+        a = _position(self.amplitudes, amplitude, rel_tol)
+        p = _position(self.pitches, pitch, rel_tol)
+        if a is None or p is None or not 0 <= track < self.tracks:
+            return None
+        return self.index(track, a, p)
+
+
+def _position(values: Sequence[float], x: float, rel_tol: float) -> int | None:
+    for i, v in enumerate(values):
+        if math.isclose(v, x, rel_tol=rel_tol):
+            return i
+    return None
+
+
+def check_pitch(pitch: float) -> None:
+    if not (PITCH_RANGE[0] <= pitch <= PITCH_RANGE[1]) or not math.isfinite(pitch):
+        raise ValueError(f"pitch factor {pitch} is outside {PITCH_RANGE[0]}..{PITCH_RANGE[1]}")
+
+
+def check_amplitude(amplitude: float) -> None:
+    if not (0.0 <= amplitude <= 1.0) or not math.isfinite(amplitude):
+        raise ValueError(f"amplitude {amplitude} is outside 0..1")
+
+
+def resample(x: np.ndarray, in_rate: float, out_rate: float) -> np.ndarray:
+    """Band-limited sample-rate conversion (soxr, 'HQ'); float32 out."""
+    import soxr  # libsoxr: arbitrary (also irrational) ratios, used by many audio tools
+
+    if in_rate == out_rate:
+        return x.astype(np.float32, copy=True)
+    return soxr.resample(x.astype(np.float32, copy=False), in_rate, out_rate, quality="HQ")
+
+
+def pitch_resample(x: np.ndarray, rate: float, pitch: float, out_rate: float) -> np.ndarray:
+    """The reference: play `pitch` times faster (duration / pitch)."""
+    check_pitch(pitch)
+    return resample(x, rate * pitch, out_rate)
+
+
+def wsola(x: np.ndarray, stretch: float, frame: int, tolerance: int) -> np.ndarray:
+    """Time-stretch `x` to round(len(x) * stretch) samples, keeping its pitch (WSOLA)."""
+    hs = frame // 2  # synthesis hop: Hann windows at 50 % overlap sum to 1
+    ha = hs / stretch  # analysis hop
+    out_len = int(round(len(x) * stretch))
+    win = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(frame) / frame)
+    n_frames = out_len // hs + 2
+    t = tolerance
+    # Padding: `pos` may reach -t at the start and the search runs past the end.
+    xp = np.concatenate([np.zeros(t), x.astype(np.float64), np.zeros(frame + 2 * t + hs + int(ha) + 2)])
+    y = np.zeros(n_frames * hs + frame)
+    wsum = np.zeros_like(y)
+    nfft = 1 << (frame + 2 * tolerance - 1).bit_length()  # cross-correlation by FFT
+    prev = 0
+    for k in range(n_frames):
+        nominal = int(round(k * ha))
+        if k == 0:
+            pos = 0
+        else:
+            # The natural continuation of the previous segment, searched for near `nominal`.
+            target = xp[prev + hs + t:prev + hs + t + frame]
+            region = xp[nominal:nominal + frame + 2 * t]
+            c = np.fft.irfft(np.fft.rfft(region, nfft) * np.conj(np.fft.rfft(target, nfft)), nfft)
+            c = c[:2 * t + 1]  # lags 0..2t of target inside region
+            pos = min(max(nominal + int(np.argmax(c)) - t, -t), len(x))
+        y[k * hs:k * hs + frame] += xp[pos + t:pos + t + frame] * win
+        wsum[k * hs:k * hs + frame] += win
+        prev = pos
+    y, wsum = y[:out_len], wsum[:out_len]
+    return np.where(wsum > 1e-3, y / np.maximum(wsum, 1e-3), 0.0)
+
+
+def pitch_preserve_duration(x: np.ndarray, rate: float, pitch: float, out_rate: float) -> np.ndarray:
+    """Shift pitch by `pitch`, keep the duration: resample (pitch), then WSOLA (duration)."""
+    check_pitch(pitch)
+    length = int(round(len(x) * out_rate / rate))  # the track's duration at out_rate
+    y = pitch_resample(x, rate, pitch, out_rate)
+    if pitch != 1.0:
+        y = wsola(y, length / len(y), int(WSOLA_FRAME_S * out_rate), int(WSOLA_TOLERANCE_S * out_rate))
+    out = np.zeros(length, np.float32)
+    out[:min(length, len(y))] = y[:length]
+    return out
+
+
+def declick(y: np.ndarray, rate: float) -> np.ndarray:
+    """Raised-cosine fade-in and fade-out of DECLICK_S, in place; returns y."""
+    n = min(len(y) // 2, max(1, int(DECLICK_S * rate)))
+    ramp = (0.5 - 0.5 * np.cos(np.pi * (np.arange(n) + 1) / (n + 1))).astype(np.float32)
+    y[:n] *= ramp
+    y[len(y) - n:] *= ramp[::-1]
+    return y
+
+
+def render_pitch(x: np.ndarray, rate: float, pitch: float, out_rate: float,
+                 mode: PitchMode) -> np.ndarray:
+    """The track at `pitch`, at `out_rate`, amplitude 1, declicked."""
+    if mode == "resample":
+        y = pitch_resample(x, rate, pitch, out_rate)
+    elif mode == "preserve-duration":
+        y = pitch_preserve_duration(x, rate, pitch, out_rate)
+    else:
+        raise ValueError(f"pitch mode {mode!r} is not 'resample' or 'preserve-duration'")
+    return declick(np.ascontiguousarray(y, dtype=np.float32), out_rate)
+
+
+def render_variant(x: np.ndarray, rate: float, amplitude: float, pitch: float, out_rate: float,
+                   mode: PitchMode = "resample") -> np.ndarray:
+    """One variant (also for continuous actions): float32 at `out_rate`."""
+    check_amplitude(amplitude)
+    y = render_pitch(x, rate, pitch, out_rate, mode)
+    y *= np.float32(amplitude)
+    return y
+
+
+def render_grid(tracks: Sequence[tuple[np.ndarray, float]], grid: VariantGrid, out_rate: float,
+                mode: PitchMode = "resample") -> list[np.ndarray]:
+    """Every grid variant of the given (samples, rate) tracks, in index order.
+
+    The pitch processing runs once per (track, pitch); amplitudes are products of those."""
+    if len(tracks) != grid.tracks:
+        raise ValueError(f"the grid has {grid.tracks} tracks, the voice has {len(tracks)}")
+    for a in grid.amplitudes:
+        check_amplitude(a)
+    out: list[np.ndarray] = [np.empty(0, np.float32)] * grid.size
+    for t, (x, rate) in enumerate(tracks):
+        for p, pitch in enumerate(grid.pitches):
+            base = render_pitch(x, rate, pitch, out_rate, mode)
+            for a, amplitude in enumerate(grid.amplitudes):
+                out[grid.index(t, a, p)] = base * np.float32(amplitude)
+    return out

@@ -1,0 +1,1 @@
+"""Audio tests (a package, so the JACK fixtures are torn down when these tests end)."""

@@ -1,0 +1,158 @@
+"""Variant rendering: index scheme, amplitude levels, pitch modes, resampling quality, speed."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from robopatient.audio.bank import load_bank
+from robopatient.audio.variants import (VariantGrid, VariantKey, declick, render_grid,
+                                        render_variant, resample)
+
+AMPS = (1.0, 1 / 3, 1 / 9, 1 / 27)
+PITCHES = (0.7, 0.9, 1.1, 1.3)
+GRID = VariantGrid(AMPS, PITCHES, 3)
+
+
+def _tone(freq: float, rate: int, seconds: float = 0.5, amp: float = 0.4) -> np.ndarray:
+    t = np.arange(int(rate * seconds)) / rate
+    return (amp * np.sin(2 * np.pi * freq * t)).astype(np.float32)
+
+
+def _peak_freq(x: np.ndarray, rate: float) -> float:
+    spec = np.abs(np.fft.rfft(x * np.hanning(len(x)), n=1 << 18))
+    return float(np.argmax(spec) * rate / (1 << 18))
+
+
+def test_index_scheme_round_trips():
+    assert GRID.size == 48 and GRID.per_track == 16
+    seen = set()
+    for t in range(3):
+        for a in range(4):
+            for p in range(4):
+                i = GRID.index(t, a, p)
+                assert GRID.key(i) == VariantKey(t, AMPS[a], PITCHES[p])
+                seen.add(i)
+    assert seen == set(range(48))
+    assert GRID.index(1, 2, 3) == 1 * 16 + 2 * 4 + 3
+    assert GRID.find(2, 0.333333, 1.1) == GRID.index(2, 1, 2)  # a TOML-rounded 1/3 still matches
+    assert GRID.find(2, 0.5, 1.1) is None and GRID.find(0, 1.0, 1.0) is None
+    with pytest.raises(IndexError, match="outside the grid"):
+        GRID.index(3, 0, 0)
+    with pytest.raises(IndexError, match="outside 0..47"):
+        GRID.key(48)
+
+
+@pytest.mark.parametrize("pitch", PITCHES)
+def test_resample_mode_changes_pitch_and_duration(pitch):
+    x = _tone(440.0, 96_000)
+    y = render_variant(x, 96_000, 1.0, pitch, 48_000, "resample")
+    assert len(y) == pytest.approx(len(x) / 2 / pitch, abs=2)
+    assert _peak_freq(y, 48_000) == pytest.approx(440.0 * pitch, rel=2e-3)
+
+
+@pytest.mark.parametrize("pitch", PITCHES)
+def test_preserve_duration_mode_changes_pitch_only(pitch):
+    x = _tone(300.0, 48_000, seconds=0.8)
+    y = render_variant(x, 48_000, 1.0, pitch, 48_000, "preserve-duration")
+    assert len(y) == len(x)
+    assert _peak_freq(y, 48_000) == pytest.approx(300.0 * pitch, rel=2e-3)
+    mid = slice(len(y) // 4, 3 * len(y) // 4)  # WSOLA keeps the level
+    assert np.sqrt(np.mean(y[mid] ** 2)) == pytest.approx(np.sqrt(np.mean(x[mid] ** 2)), rel=0.02)
+
+
+@pytest.mark.parametrize("voice", ["male", "female"])
+def test_preserve_duration_on_the_voices(voice):
+    """Every default track: same length, F0 x pitch (autocorrelation estimate), same level."""
+    bank = load_bank()
+    for track in bank.tracks(voice):
+        x = track.samples
+        f0 = _median_f0(x, 48_000)
+        for pitch in PITCHES:
+            y = render_variant(x, 48_000, 1.0, pitch, 48_000, "preserve-duration")
+            assert len(y) == len(x)
+            assert _median_f0(y, 48_000) / f0 == pytest.approx(pitch, rel=0.02), (track.name, pitch)
+            assert np.sqrt(np.mean(y**2)) == pytest.approx(np.sqrt(np.mean(x**2)), rel=0.05)
+
+
+def _median_f0(x: np.ndarray, rate: int) -> float:
+    n, hop = int(0.04 * rate), int(0.01 * rate)
+    frames = [x[i:i + n] for i in range(0, len(x) - n, hop)]
+    loud = max(float(np.sqrt(np.mean(f**2))) for f in frames)
+    f0 = []
+    for f in frames:
+        if np.sqrt(np.mean(f**2)) < 0.1 * loud:
+            continue
+        seg = (f - f.mean()) * np.hanning(n)
+        ac = np.correlate(seg, seg, "full")[n - 1:]
+        lo, hi = rate // 600, rate // 50
+        f0.append(rate / (lo + np.argmax(ac[lo:hi])))
+    return float(np.median(f0))
+
+
+def test_resampler_is_band_limited():
+    """A 30 kHz tone at 96 kHz has no place at 48 kHz: a proper resampler removes it
+    (plain decimation would fold it to 18 kHz at full level)."""
+    x = _tone(30_000.0, 96_000) + _tone(1_000.0, 96_000)
+    y = resample(x, 96_000, 48_000)
+    spec = np.abs(np.fft.rfft(y * np.hanning(len(y))))
+    freqs = np.fft.rfftfreq(len(y), 1 / 48_000)
+    alias = spec[np.abs(freqs - 18_000) < 200].max()
+    wanted = spec[np.abs(freqs - 1_000) < 200].max()
+    assert alias < wanted * 1e-3
+    naive = x[::2]
+    naive_spec = np.abs(np.fft.rfft(naive * np.hanning(len(naive))))
+    assert naive_spec[np.abs(freqs - 18_000) < 200].max() > wanted * 0.5  # the test can fail
+
+
+def test_amplitude_levels_are_exact():
+    bank = load_bank()
+    tracks = [(t.samples, t.samplerate) for t in bank.tracks("male")]
+    variants = render_grid(tracks, GRID, 48_000)
+    for t in range(3):
+        for p in range(4):
+            full = variants[GRID.index(t, 0, p)]
+            for a in range(1, 4):
+                v = variants[GRID.index(t, a, p)]
+                assert np.dot(v, full) / np.dot(full, full) == pytest.approx(AMPS[a], rel=1e-5)
+
+
+def test_declick_fades_both_ends():
+    y = declick(np.ones(1000, np.float32), 48_000)
+    n = int(0.002 * 48_000)
+    assert 0 < y[0] < 0.01 and 0 < y[-1] < 0.01
+    assert np.all(np.diff(y[:n]) > 0) and y[n] == 1.0
+    assert np.max(np.abs(np.diff(y))) < 0.02  # no step
+
+
+def test_continuous_values_render():
+    x = _tone(200.0, 48_000)
+    y = render_variant(x, 48_000, 0.2, 1.17, 48_000)
+    assert _peak_freq(y, 48_000) == pytest.approx(200.0 * 1.17, rel=2e-3)
+    assert np.max(np.abs(y)) == pytest.approx(0.4 * 0.2, rel=0.02)
+
+
+@pytest.mark.parametrize("amplitude,pitch,match", [
+    (1.5, 1.0, "amplitude 1.5 is outside 0..1"), (-0.1, 1.0, "amplitude -0.1"),
+    (1.0, 0.1, "pitch factor 0.1 is outside"), (1.0, float("nan"), "pitch factor nan")])
+def test_bad_values_are_refused(amplitude, pitch, match):
+    with pytest.raises(ValueError, match=match):
+        render_variant(_tone(200.0, 48_000), 48_000, amplitude, pitch, 48_000)
+
+
+def test_bad_mode_is_refused():
+    with pytest.raises(ValueError, match="pitch mode 'fast'"):
+        render_variant(_tone(200.0, 48_000), 48_000, 1.0, 1.0, 48_000, "fast")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("mode", ["resample", "preserve-duration"])
+def test_rendering_every_variant_is_fast(mode):
+    """6 tracks x 16 variants; target < 2 s (generous bound here, the bench prints the time)."""
+    bank = load_bank()
+    t0 = time.perf_counter()
+    for voice in bank.voices:
+        out = render_grid([(t.samples, t.samplerate) for t in bank.tracks(voice)], GRID, 48_000, mode)
+        assert len(out) == 48 and all(v.dtype == np.float32 and len(v) > 0 for v in out)
+    assert time.perf_counter() - t0 < 6.0
