@@ -204,7 +204,8 @@ class FramedSource(Source):
     def _send(self, frame: Frame) -> None:
         with self._write_lock:
             try:
-                self.transport.write(encode(frame))
+                # A leading delimiter closes whatever line noise left in the board's receiver.
+                self.transport.write(b"\x00" + encode(frame))
             except OSError as exc:
                 self._disconnect(str(exc))
 
