@@ -123,6 +123,10 @@ class PPOConfig:
     policy_init_gain: float = 0.01  # orthogonal init of the policy output layer (~uniform start)
     lr: float = 3e-4
     critic_lr: float = 0.0  # 0: same as lr
+    # Learning-rate factor of the actor's force-dependent weights (all but its output bias, which
+    # every force shares): < 1 lets what is learned at one force carry over to the others.
+    force_lr_scale: float = 1.0
+    adam_betas: list[float] = field(default_factory=lambda: [0.9, 0.999])
     clip: float = 0.2
     epochs: int = 10
     minibatch: int = 64
@@ -160,10 +164,11 @@ class LearningConfig:
     thompson_prior: list[float] = field(default_factory=lambda: [1.0, 1.0])  # Beta(a, b)
     torch_threads: int = 1  # tiny nets run fastest on one thread; 0 leaves torch's default
     paper: PPOConfig = field(default_factory=PPOConfig)
+    # Chosen by measuring with `robopatient bench learn`; why: learning/README.md.
     interactive: PPOConfig = field(default_factory=lambda: PPOConfig(
-        policy="factored", hidden=[32], init="orthogonal", lr=0.03, epochs=4, minibatch=64,
-        update_every=1, window=64, ratio_reference="previous", entropy_start=0.02,
-        entropy_end=0.0, entropy_decay_trials=100))
+        policy="factored", hidden=[], init="orthogonal", lr=0.03, force_lr_scale=0.3,
+        adam_betas=[0.5, 0.999], epochs=4, minibatch=64, update_every=1, window=16,
+        ratio_reference="previous", entropy_start=0.15, entropy_end=0.0, entropy_decay_trials=60))
     seed: int = 0
 
 

@@ -1,0 +1,260 @@
+"""PPO (clipped surrogate) for one-step episodes: one trial = one action = one reward.
+
+With one-step episodes the return is the reward, so the advantage is reward - V(obs). The agent
+stores each action's log-probability when it acts (the answer arrives seconds later) and, on
+`feedback`, appends (obs, action, log-prob, reward) to its buffer; every `update_every` new
+transitions it runs `epochs` passes of minibatch Adam over the buffer (all of it since the last
+update when `window` = 0, as in the study; otherwise the last `window` transitions).
+
+Loss per minibatch: clipped surrogate + value_coef * (V - r)^2 - entropy_coef * entropy.
+`ratio_reference` says what the ratio's denominator is: "behaviour" = the policy that chose the
+action (textbook PPO; right when each transition is used in one update only), "previous" = the
+policy just before this update (a trust region per update; for a sliding window whose old
+transitions were chosen by much older policies - see learning/README.md).
+
+Torch on the CPU with its own `torch.Generator`: seeded runs are deterministic and
+`state_dict()` holds networks, optimiser, buffer and generator, so a resumed agent continues
+exactly. Everything in the state is safe for `torch.load(..., weights_only=True)`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+import torch
+from scipy.stats import norm
+from torch import nn
+from torch.distributions import Normal
+
+from robopatient.config import ConfigError, LearningConfig, PPOConfig
+from robopatient.learning.agent import Agent, Decision
+
+
+def clipped_surrogate_loss(log_prob: torch.Tensor, old_log_prob: torch.Tensor,
+                           advantage: torch.Tensor, clip: float) -> torch.Tensor:
+    """PPO's policy loss: -mean(min(r A, clip(r, 1 - eps, 1 + eps) A)), r = exp(logp - logp_old)."""
+    ratio = torch.exp(log_prob - old_log_prob)
+    clipped = torch.clamp(ratio, 1.0 - clip, 1.0 + clip)
+    return -torch.min(ratio * advantage, clipped * advantage).mean()
+
+
+def entropy_coefficient(preset: PPOConfig, learned: int) -> float:
+    """Linear schedule from entropy_start to entropy_end over entropy_decay_trials."""
+    if preset.entropy_decay_trials <= 0:
+        return preset.entropy_start
+    w = min(learned / preset.entropy_decay_trials, 1.0)
+    return preset.entropy_start + w * (preset.entropy_end - preset.entropy_start)
+
+
+def mlp(sizes: list[int], activation: str, init: str, out_gain: float) -> nn.Sequential:
+    act = {"tanh": nn.Tanh, "relu": nn.ReLU}[activation]
+    layers: list[nn.Module] = []
+    for i, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:])):
+        linear = nn.Linear(n_in, n_out)
+        last = i == len(sizes) - 2
+        if init == "orthogonal":  # the usual PPO initialisation; a small last layer starts ~uniform
+            nn.init.orthogonal_(linear.weight, out_gain if last else float(np.sqrt(2.0)))
+            nn.init.zeros_(linear.bias)
+        layers.append(linear)
+        if not last:
+            layers.append(act())
+    return nn.Sequential(*layers)
+
+
+def check_preset(preset: PPOConfig, where: str) -> None:
+    problems = []
+    for key in ("epochs", "minibatch", "update_every"):
+        if getattr(preset, key) < 1:
+            problems.append(f"{key} must be >= 1")
+    if preset.window < 0:
+        problems.append("window must be >= 0")
+    if preset.window and preset.window < preset.update_every:
+        problems.append("window must be 0 or >= update_every (else transitions are never learned from)")
+    if not preset.lr > 0 or preset.critic_lr < 0 or preset.force_lr_scale < 0 or not 0 < preset.clip < 1:
+        problems.append("lr must be > 0, critic_lr >= 0, force_lr_scale >= 0 and 0 < clip < 1")
+    if len(preset.adam_betas) != 2 or not all(0 <= b < 1 for b in preset.adam_betas):
+        problems.append("adam_betas must be two numbers in [0, 1)")
+    if any(h < 1 for h in preset.hidden):
+        problems.append("hidden layer sizes must be >= 1")
+    if problems:
+        raise ConfigError(f"{where}: " + "; ".join(problems))
+
+
+class PPOAgent(Agent):
+    kind = "ppo"
+
+    def __init__(self, config: LearningConfig, seed: int, name: str, preset: PPOConfig):
+        super().__init__(config, seed, name)
+        check_preset(preset, f"learning.{name}")
+        self.preset = preset
+        self.discrete = self.space.kind == "discrete"
+        self.factored = self.discrete and preset.policy == "factored"
+        n_amp, n_pitch = self.space.shape
+        n_out = (n_amp + n_pitch if self.factored else self.space.n) if self.discrete else 2
+        with torch.random.fork_rng(devices=[]):  # seeded init without touching the global stream
+            torch.manual_seed(self.seed)
+            self.actor = mlp([self.obs_size, *preset.hidden, n_out], preset.activation, preset.init,
+                             preset.policy_init_gain)
+            self.critic = mlp([self.obs_size, *preset.hidden, 1], preset.activation, preset.init, 1.0)
+        # The actor's output bias is the part every force shares; the rest is force-dependent.
+        shared = [self.actor[-1].bias]
+        per_force = [q for q in self.actor.parameters() if q is not self.actor[-1].bias]
+        if not self.discrete:
+            self.log_std = nn.Parameter(torch.full((2,), float(preset.log_std_init)))
+            shared.append(self.log_std)
+        self.optimizer = torch.optim.Adam([
+            {"params": shared, "lr": preset.lr},
+            {"params": per_force, "lr": preset.lr * preset.force_lr_scale},
+            {"params": list(self.critic.parameters()), "lr": preset.critic_lr or preset.lr}],
+            betas=(preset.adam_betas[0], preset.adam_betas[1]))
+        self.generator = torch.Generator().manual_seed(self.seed)
+        self.buffer: list[tuple[list[float], Any, float, float]] = []  # (obs, action, log-prob, reward)
+        self.pending = 0  # transitions since the last update
+        self.learned = 0  # transitions learned from in total (drives the entropy schedule)
+        self.updates = 0
+
+    # ----------------------------------------------------------------- policy
+
+    def _log_probs_all(self, obs: torch.Tensor) -> torch.Tensor:
+        """Discrete: log pi(a | obs) for every action, [batch, n]."""
+        out = self.actor(obs)
+        if not self.factored:
+            return torch.log_softmax(out, dim=-1)
+        n_amp, n_pitch = self.space.shape
+        la = torch.log_softmax(out[:, :n_amp], dim=-1)
+        lp = torch.log_softmax(out[:, n_amp:], dim=-1)
+        return (la[:, :, None] + lp[:, None, :]).reshape(obs.shape[0], -1)
+
+    def _gaussian(self, obs: torch.Tensor) -> Normal:
+        return Normal(self.actor(obs), torch.exp(self.log_std))
+
+    def _log_prob_entropy(self, obs: torch.Tensor, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        if self.discrete:
+            logp = self._log_probs_all(obs)
+            entropy = -(logp.exp() * logp).sum(-1)
+            return logp.gather(1, actions[:, None]).squeeze(1), entropy
+        dist = self._gaussian(obs)
+        return dist.log_prob(actions).sum(-1), dist.entropy().sum(-1)
+
+    def _choose(self, obs: np.ndarray) -> Decision:
+        with torch.inference_mode():
+            o = torch.from_numpy(obs)[None]
+            value = float(self.critic(o)[0, 0])
+            if self.discrete:
+                logp = self._log_probs_all(o)[0]
+                probs = logp.exp()
+                a = int(torch.multinomial(probs, 1, generator=self.generator))
+                amp, pitch = self.space.values(a)
+                return Decision(obs, amp, pitch, a, None, probs.double().numpy(), float(logp[a]), value)
+            dist = self._gaussian(o)
+            u = dist.loc[0] + dist.scale[0] * torch.randn(2, generator=self.generator)
+            amp, pitch = self.space.continuous_values(u.numpy())
+            return Decision(obs, amp, pitch, self.space.cell_of(u.numpy()), u.numpy().copy(), None,
+                            float(dist.log_prob(u[None]).sum()), value)
+
+    def policy_table(self, forces: list[float]) -> np.ndarray:
+        obs = torch.from_numpy(self.observations(forces))
+        with torch.inference_mode():
+            if self.discrete:
+                return self._log_probs_all(obs).exp().double().numpy().reshape(len(forces), *self.space.shape)
+            dist = self._gaussian(obs)
+            mean, std = dist.loc.double().numpy(), dist.scale.double().numpy()
+        # Gaussian mass per grid cell; clipping puts the tails into the outer cells.
+        amp_iv, pitch_iv = self.space.level_intervals()
+        tables = []
+        for m, s in zip(mean, std):
+            p_pitch = norm.cdf(pitch_iv[:, 1], m[0], s[0]) - norm.cdf(pitch_iv[:, 0], m[0], s[0])
+            p_amp = norm.cdf(amp_iv[:, 1], m[1], s[1]) - norm.cdf(amp_iv[:, 0], m[1], s[1])
+            tables.append(np.outer(p_amp, p_pitch))
+        return np.stack(tables)
+
+    def _best_actions(self, forces, table):
+        if self.discrete:
+            return super()._best_actions(forces, table)
+        with torch.inference_mode():  # continuous: the policy's mean sound
+            means = self.actor(torch.from_numpy(self.observations(forces))).numpy()
+        return [(self.space.cell_of(m), *self.space.continuous_values(m)) for m in means]
+
+    def _p_agree_estimates(self, forces, best):
+        # PPO has no per-action value: the critic's V(obs) is the expected reward of the current
+        # policy there, which approaches the chosen sound's as the policy concentrates on it.
+        with torch.inference_mode():
+            values = self.critic(torch.from_numpy(self.observations(forces)))[:, 0].numpy()
+        return [self._reward_to_p(float(v)) for v in values]
+
+    # ----------------------------------------------------------------- learning
+
+    def _learn(self, decision: Decision, reward: float) -> bool:
+        action = int(decision.action) if self.discrete else [float(v) for v in decision.u]
+        self.buffer.append(([float(v) for v in decision.obs], action, float(decision.log_prob), reward))
+        if self.preset.window:
+            del self.buffer[:-self.preset.window]
+        self.pending += 1
+        self.learned += 1
+        if self.pending < self.preset.update_every:
+            return False
+        self._update()
+        return True
+
+    def _update(self) -> None:
+        p = self.preset
+        obs = torch.tensor([t[0] for t in self.buffer], dtype=torch.float32)
+        actions = torch.tensor([t[1] for t in self.buffer],
+                               dtype=torch.long if self.discrete else torch.float32)
+        rewards = torch.tensor([t[3] for t in self.buffer], dtype=torch.float32)
+        with torch.no_grad():
+            advantage = rewards - self.critic(obs)[:, 0]
+            if p.ratio_reference == "previous":
+                old_log_prob = self._log_prob_entropy(obs, actions)[0]
+            else:
+                old_log_prob = torch.tensor([t[2] for t in self.buffer], dtype=torch.float32)
+            if p.normalize_advantage and len(self.buffer) > 1:
+                advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-8)
+        entropy_coef = entropy_coefficient(p, self.learned)
+        params = [q for g in self.optimizer.param_groups for q in g["params"]]
+        n = len(self.buffer)
+        for _ in range(p.epochs):
+            order = torch.randperm(n, generator=self.generator)
+            for start in range(0, n, p.minibatch):
+                idx = order[start:start + p.minibatch]
+                log_prob, entropy = self._log_prob_entropy(obs[idx], actions[idx])
+                value_loss = (self.critic(obs[idx])[:, 0] - rewards[idx]).pow(2).mean()
+                loss = (clipped_surrogate_loss(log_prob, old_log_prob[idx], advantage[idx], p.clip)
+                        + p.value_coef * value_loss - entropy_coef * entropy.mean())
+                self.optimizer.zero_grad()
+                loss.backward()
+                if p.max_grad_norm > 0:
+                    nn.utils.clip_grad_norm_(params, p.max_grad_norm)
+                self.optimizer.step()
+        if not p.window:
+            self.buffer.clear()
+        self.pending = 0
+        self.updates += 1
+
+    # ----------------------------------------------------------------- state
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "name": self.name, "seed": self.seed,
+                "preset": dataclasses.asdict(self.preset), "action_space": self.space.kind,
+                "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+                "log_std": None if self.discrete else self.log_std.detach().clone(),
+                "optimizer": self.optimizer.state_dict(), "generator": self.generator.get_state(),
+                "buffer": [list(t) for t in self.buffer], "pending": self.pending,
+                "learned": self.learned, "updates": self.updates}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self._check_state(state, self.kind)
+        if state["preset"] != dataclasses.asdict(self.preset) or state["action_space"] != self.space.kind:
+            raise ValueError(f"state of agent {self.name!r} was saved with other hyper-parameters or "
+                             f"action space; make the agent from the same configuration")
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        if not self.discrete:
+            with torch.no_grad():
+                self.log_std.copy_(state["log_std"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.generator.set_state(state["generator"])
+        self.buffer = [tuple(t) for t in state["buffer"]]
+        self.pending, self.learned, self.updates = int(state["pending"]), int(state["learned"]), int(state["updates"])

@@ -1,0 +1,171 @@
+"""`robopatient session run`: a whole session, headless - on the autopilot or with keys on stdin.
+
+    robopatient session run --autopilot S5_Male.json S5_Female.json --fast --out DIR
+    robopatient session run --participant P7 --source serial --out DIR     # live: type 1 / 0 + Enter
+
+The first line printed is `SESSION <folder>`. `--fast` runs on a virtual clock (emulator only,
+silent audio): a full 2 x (6 + 120) session takes seconds. Exit status 0 when the session
+ended, 1 if it ended with an error or was aborted, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from robopatient.clock import RealClock, VirtualClock
+from robopatient.config import Config, ConfigError, load_config
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", help="TOML config file (defaults: the study's numbers)")
+    parser.add_argument("--participant", help="participant id, e.g. P7 (default: from the autopilot file)")
+    parser.add_argument("--autopilot", nargs="+", metavar="FILE",
+                        help="simulated participant(s): robopatient.participant/1 files, one per voice "
+                             "in session order (one serves all), or 'parametric'")
+    parser.add_argument("--fast", action="store_true", help="virtual clock (emulator only, silent)")
+    parser.add_argument("--out", help="data folder for the session folder (default: session.data_dir)")
+    parser.add_argument("--source", choices=("serial", "nidaq", "emulator"), help="force source")
+    parser.add_argument("--port", help="serial port")
+    parser.add_argument("--audio", choices=("sounddevice", "none"), help="audio backend")
+    parser.add_argument("--agent", help="learning agent (paper, interactive, thompson, random)")
+    parser.add_argument("--voices", help="voice order, comma-separated (overrides counterbalancing)")
+    parser.add_argument("--quiet", action="store_true", help="no line per trial")
+
+
+def _fail(message: str) -> int:
+    print(f"robopatient session: {message}", file=sys.stderr)
+    return 2
+
+
+def _participant_from(participants: list[Any]) -> str:
+    """`S5_Male` -> `S5`: the participant part of a simulated participant's id."""
+    pid = participants[0].id
+    for v in ("_male", "_female"):
+        if pid.lower().endswith(v):
+            return pid[: -len(v)]
+    return pid
+
+
+def open_parts(config: Config, options: dict[str, Any]):
+    """Clock, started source and player for a run (new or resumed) from its options."""
+    from robopatient.audio.player import AudioDeviceError, open_player
+    from robopatient.sources import open_source
+
+    fast = bool(options.get("fast"))
+    source_name = options.get("source") or config.acquisition.source
+    if fast and source_name != "emulator":
+        raise ConfigError("--fast runs on a virtual clock, which only the emulator source follows")
+    if fast and not options.get("autopilot"):
+        raise ConfigError("--fast needs --autopilot: nobody can press keys on a virtual clock")
+    if options.get("autopilot") and source_name != "emulator":
+        raise ConfigError("the autopilot presses on the emulated plate: use the emulator source")
+    clock = VirtualClock() if fast else RealClock()
+    audio = config.audio
+    if fast or options.get("audio"):
+        audio = dataclasses.replace(audio, backend="none" if fast else options["audio"])
+    try:
+        player = open_player(audio)
+    except AudioDeviceError as exc:
+        raise ConfigError(str(exc)) from exc
+    source = open_source(config, source_name, port=options.get("port"), clock=clock)
+    source.start()
+    return clock, source, player
+
+
+def drive(engine, source, autopilot, quiet: bool) -> int:
+    """Run an engine to its end, printing one line per trial; returns the exit status."""
+    t0 = time.perf_counter()
+    if not quiet:
+        engine.add_listener(_printer(len(engine.plan)))
+    try:
+        if engine.virtual:
+            engine.run_virtual(autopilot)
+        else:
+            engine.start()
+            if autopilot is not None:
+                autopilot.start()
+            else:
+                _keys_from_stdin(engine)
+            engine.wait()
+    except KeyboardInterrupt:
+        engine.abort()
+        engine.wait(5.0)
+    finally:
+        if autopilot is not None:
+            autopilot.stop()
+        engine.close()
+    snap = engine.snapshot()
+    print(f"END {snap.state} completed={snap.completed}/{snap.total} aborted={int(snap.aborted)} "
+          f"wall={time.perf_counter() - t0:.2f}s folder={engine.folder}"
+          + (f" error={snap.error}" if snap.error else ""), flush=True)
+    return 1 if (snap.error or snap.aborted) else 0
+
+
+def _printer(total: int):
+    def show(ev) -> None:
+        if ev.kind == "trial":
+            d = ev.data
+            answer = d["answer"] or ("-" if "unreached" in d["flags"] else "n")
+            print(f"trial {d['seq']}/{total} {d['voice']} {d['phase']} #{d['trial']} target {d['target_n']:g} N "
+                  f"track {d['track']} amp {d['amplitude'] or 0:.3g} pitch {d['pitch'] or 0:.3g} -> {answer}"
+                  + ("" if d["valid"] else f" INVALID ({d['flags']})"), flush=True)
+        elif ev.kind in ("error", "link") or (ev.kind == "state" and ev.data["state"] in ("paused", "end")):
+            print(f"{ev.kind}: {ev.data}", flush=True)
+    return show
+
+
+def _keys_from_stdin(engine) -> None:
+    def read() -> None:
+        for line in sys.stdin:
+            key = line.strip()
+            if key == "q":
+                engine.abort()
+                return
+            if key:
+                engine.answer(key)
+    threading.Thread(target=read, name="stdin-keys", daemon=True).start()
+
+
+def run(args: argparse.Namespace) -> int:
+    from robopatient.learning import ParticipantFileError
+    from robopatient.session.autopilot import Autopilot, load_participants
+    from robopatient.session.engine import new_session
+
+    try:
+        config = load_config(args.config)
+        if args.agent:
+            config = dataclasses.replace(config, learning=dataclasses.replace(config.learning, agent=args.agent))
+        participants = load_participants(args.autopilot) if args.autopilot else []
+    except (ConfigError, ParticipantFileError, ValueError) as exc:
+        return _fail(str(exc))
+    pid = args.participant or (_participant_from(participants) if participants else None)
+    if not pid:
+        return _fail("give --participant (or an --autopilot file, whose id names the participant)")
+    specs = [a if a.startswith("parametric") else str(Path(a).resolve()) for a in (args.autopilot or [])]
+    options = {"fast": args.fast, "source": args.source, "port": args.port, "audio": args.audio,
+               "autopilot": specs}
+    try:
+        clock, source, player = open_parts(config, options)
+    except (ConfigError, ValueError) as exc:
+        return _fail(str(exc))
+    try:
+        voices = args.voices.split(",") if args.voices else None
+        engine = new_session(config, source, pid, data_dir=args.out, player=player, clock=clock,
+                             voices=voices, extra_meta={"run_options": options})
+        autopilot = Autopilot(engine, source, participants) if participants else None
+    except (ConfigError, ValueError) as exc:
+        source.close()
+        player.close()
+        return _fail(str(exc))
+    print(f"SESSION {engine.folder}", flush=True)
+    try:
+        return drive(engine, source, autopilot, args.quiet)
+    finally:
+        source.close()
+        player.close()

@@ -1,0 +1,697 @@
+"""The session engine: source -> pipeline -> machine -> audio trigger, agent, logs.
+
+Threads on the real clock:
+- the acquisition thread (`start()`) reads the source, runs the pipeline and the machine, and
+  calls `player.trigger` inside the call that processes the crossing frame: a sound never
+  waits for the UI, the disk or the agent;
+- one worker thread runs everything slow, in order: the agent's update, policy tables, the
+  commit of each attempt (fsync'd files), preparing the next attempt (agent.act, variant), and
+  event-log writes. The machine waits in `learn` until the commit is done, while the force bar
+  keeps moving.
+On a VirtualClock nothing is threaded: `step()` runs one iteration and worker jobs run inline,
+their results delivered at the next step (so the machine is never re-entered).
+
+Frames on a virtual clock all arrive at the read; their host times are set to when the board
+sent them (read time minus their device-time age), so a coarse virtual step still times every
+frame, the crossing and the trigger as a real-time run would with an instant link.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pickle
+import platform
+import queue
+import sys
+import threading
+import zlib
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from robopatient import __version__
+from robopatient.clock import Clock, RealClock
+from robopatient.config import Config, ConfigError, config_from_dict, config_to_dict
+from robopatient.learning import StopRule, build_observation, reward_for
+from robopatient.session import logs
+from robopatient.session.logs import ResumePoint, SessionLog, recover
+from robopatient.session.machine import Input, Machine, Planned, State, TrialRecord, PROMPTS
+from robopatient.session.schedule import (MAIN, STREAM_AGENT, PlannedTrial, build_plan, check_config,
+                                          derive_seed, participant_number, session_entropy)
+from robopatient.sources.base import LinkState, Source
+
+AgentFactory = Callable[..., Any]  # (LearningConfig, seed, name) -> learning.Agent
+
+
+def default_agent_factory(learning_config, seed: int, name: str | None = None):
+    """learning.make_agent; the numpy-only baselines are made directly because make_agent's
+    module imports torch (seconds), which a resumed thompson/random session does not need."""
+    name = name or learning_config.agent
+    if name in ("thompson", "random"):
+        from robopatient.learning.baselines import RandomAgent, ThompsonAgent
+        return (ThompsonAgent if name == "thompson" else RandomAgent)(learning_config, seed)
+    from robopatient.learning import make_agent
+    return make_agent(learning_config, seed, name)
+
+
+@dataclass(frozen=True)
+class SessionEvent:
+    t: float  # host clock
+    kind: str  # state, trigger, answer, cue, link, trial, run, error, key
+    data: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SessionSnapshot:
+    """What a display needs, at one instant. Immutable; `policy` is a read-only array."""
+
+    t: float
+    state: str
+    prompt: str
+    voice: str
+    voice_index: int
+    n_voices: int
+    seq: int  # 1-based position of the current (or next) trial in the session; 0 at the end
+    total: int  # planned trials
+    trial: int  # within the voice's familiarisation or main trials
+    trials_in_phase: int
+    familiarisation: bool
+    block: int
+    target_n: float
+    track: int
+    force_n: float  # latest filtered total
+    reached: bool  # the target was reached this trial: the bar is red
+    countdown_s: float | None  # time left in a timed state
+    answer: str | None  # this trial's counted answer so far
+    last_answer: str | None  # the previous judged trial's
+    completed: int  # committed valid trials
+    stop_rule_met: bool  # for the current voice
+    agrees_in_window: int
+    forces_n: tuple[float, ...]
+    policy: np.ndarray | None  # [force][amplitude][pitch] probabilities of the current voice's agent
+    mapping: tuple[Any, ...]  # learning.MappingRow per force
+    link: str  # LinkState value
+    link_message: str
+    paused_reason: str
+    aborted: bool
+    error: str
+    folder: str
+
+
+@dataclass
+class _View:
+    """Learning state shown in snapshots, replaced whole by the worker."""
+
+    voice: str = ""
+    policy: np.ndarray | None = None
+    mapping: tuple[Any, ...] = ()
+
+
+class SessionEngine:
+    def __init__(self, config: Config, source: Source, log: SessionLog, plan: list[PlannedTrial],
+                 start: tuple[int, int] | None, state: dict[str, Any], *, participant_id: str,
+                 entropy: list[int], player=None, clock: Clock | None = None, pipeline=None,
+                 agent_factory: AgentFactory | None = None, completed: int = 0):
+        self.config = config
+        self.source = source
+        self.log = log
+        self.folder = log.folder
+        self.plan = plan
+        self.participant_id = participant_id
+        self.entropy = entropy
+        self.clock = clock or RealClock()
+        self.virtual = bool(self.clock.virtual)
+        if pipeline is None:
+            from robopatient.sources import make_pipeline
+            pipeline = make_pipeline(config, source)
+        self.pipeline = pipeline
+        self._owns_player = player is None
+        if player is None:
+            from robopatient.audio.player import open_player
+            player = open_player(dataclasses.replace(config.audio, backend="none"))
+        self.player = player
+        learn = config.learning
+        self._act_at_crossing = learn.observation != "target"
+        if self._act_at_crossing and learn.action_space == "continuous":
+            raise ConfigError("learning.observation needs the trigger force, but continuous actions "
+                              "must be rendered before the trial: use observation = 'target'")
+        factory = agent_factory or default_agent_factory
+        self.voices = list(dict.fromkeys(t.voice for t in plan))
+        self.agents = {}
+        self.stop_rules = {}
+        self._agent_bytes: dict[str, bytes] = {}  # pickled state of agents unchanged since
+        for v in self.voices:                      # the last checkpoint (pickling costs ~5 ms)
+            agent = factory(learn, state["seeds"][v])
+            blob = state["agents"][v]
+            agent.load_state_dict(pickle.loads(blob) if isinstance(blob, bytes) else blob)
+            self._agent_bytes[v] = blob if isinstance(blob, bytes) else pickle.dumps(blob, protocol=4)
+            self.agents[v] = agent
+            rule = StopRule.from_config(learn)
+            rule.load_state_dict(state["stop_rules"][v])
+            self.stop_rules[v] = rule
+        self.completed = completed
+        self.machine = Machine(config.session, plan, self, start)
+        self._inputs: queue.SimpleQueue[Input] = queue.SimpleQueue()
+        self._results: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
+        self._events_out: deque[SessionEvent] = deque(maxlen=10_000)
+        self._listeners: list[Callable[[SessionEvent], None]] = []
+        self._log_batch: list[dict[str, Any]] = []
+        self._last_flush = self.clock.now()
+        self._taring = False
+        self._link_lost = False
+        self._view = _View()
+        self._lock = threading.Lock()  # the event batch: events come from the caller's thread too
+        self._executor = None if self.virtual else ThreadPoolExecutor(1, thread_name_prefix="session-worker")
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._ended = threading.Event()
+        self._snapshot: SessionSnapshot | None = None
+        self.machine.link_up = source.status().state == LinkState.CONNECTED
+        self._started = False
+
+    # ================================================================ public API
+
+    def start(self) -> None:
+        """Begin: the tare, then the next trial. On the real clock this starts the threads."""
+        if self._started:
+            return
+        self._started = True
+        now = self.clock.now()
+        self.event("run", now, run=self.log.run, participant=self.participant_id,
+                   virtual=self.virtual, position=list(self.machine.position or []),
+                   source=self.source.name, calibration=_calibration(self.pipeline),
+                   started=datetime.now().isoformat(timespec="seconds"))
+        self.machine.handle("start", now)
+        self._publish(now)
+        if not self.virtual:
+            self._thread = threading.Thread(target=self._run, name="session-acquisition", daemon=True)
+            self._thread.start()
+
+    def step(self) -> bool:
+        """One iteration (virtual clock, or a caller driving a real clock itself). False at the end."""
+        if not self._started:
+            self.start()
+        self._iteration(0.0)
+        return self.machine.state != State.END
+
+    def run_virtual(self, autopilot=None, max_steps: int | None = None) -> None:
+        """Advance the virtual clock and step until the session ends."""
+        if not self.virtual:
+            raise RuntimeError("run_virtual needs a VirtualClock; call start() on the real clock")
+        step_s = self.config.session.virtual_step_s
+        steps = 0
+        while self.step():
+            now = self.clock.now()
+            wake = now + step_s
+            if self.machine.deadline is not None:
+                wake = min(wake, self.machine.deadline)
+            if autopilot is not None:
+                due = autopilot.next_due()
+                if due is not None:
+                    wake = min(wake, due)
+            self.clock.advance(max(wake - now, 1e-4))
+            if autopilot is not None:
+                autopilot.poll(self.clock.now())
+            steps += 1
+            if max_steps is not None and steps >= max_steps:
+                break
+
+    def answer(self, key: str, t: float | None = None) -> None:
+        """A key press (any thread). Unknown keys are logged and ignored."""
+        t = self.clock.now() if t is None else float(t)
+        value = self.config.session.answer_keys.get(str(key))
+        if value is None:
+            self._inputs.put(Input(t, "key", key=str(key)))
+            return
+        self._inputs.put(Input(t, "answer", key=str(key), value=value))
+
+    def pause(self, message: str = "") -> None:
+        self._inputs.put(Input(self.clock.now(), "pause", message=message))
+
+    def resume(self) -> None:
+        self._inputs.put(Input(self.clock.now(), "resume"))
+
+    def abort(self) -> None:
+        self._inputs.put(Input(self.clock.now(), "abort"))
+
+    def snapshot(self) -> SessionSnapshot:
+        snap = self._snapshot
+        if snap is None:
+            self._publish(self.clock.now())
+            snap = self._snapshot
+        return snap
+
+    def events(self) -> list[SessionEvent]:
+        out = []
+        while self._events_out:
+            try:
+                out.append(self._events_out.popleft())
+            except IndexError:
+                break
+        return out
+
+    def add_listener(self, fn: Callable[[SessionEvent], None]) -> None:
+        self._listeners.append(fn)
+
+    @property
+    def state(self) -> State:
+        return self.machine.state
+
+    def wait(self, timeout: float | None = None) -> bool:
+        return self._ended.wait(timeout)
+
+    def close(self) -> None:
+        """Stop the threads and flush the event log; the source and a given player stay open."""
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=5.0)
+        self._flush_events(force=True)
+        if self._executor is not None:
+            self._executor.shutdown(wait=True)
+        if self._owns_player:
+            self.player.close()
+
+    def __enter__(self) -> "SessionEngine":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    # ================================================================ the loop
+
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set() and self.machine.state != State.END:
+                self._iteration(0.005)
+            self._publish(self.clock.now())
+        finally:
+            self._ended.set()
+
+    def _iteration(self, timeout: float) -> None:
+        # "now" is taken before the read: a frame stamped during the read is then never judged
+        # after a deadline that passed later than it arrived.
+        before = self.clock.now()
+        raw = self.source.read(timeout)
+        now = self.clock.now() if self.virtual else before
+        inputs = self._drain_inputs()
+        inputs.extend(self._link_inputs())
+        block = None
+        if raw is not None and len(raw):
+            block = self.pipeline.process(raw)
+            if self.virtual:
+                block.t_host_s = now - (block.t_device_s[-1] - block.t_device_s)
+            else:
+                now = max(now, float(block.t_host_s[-1]))
+            if self._taring and not self.pipeline.taring:
+                self._taring = False
+                inputs.append(Input(float(block.t_host_s[-1]), "tared"))
+                self.event("tared", float(block.t_host_s[-1]), calibration=_calibration(self.pipeline))
+        self.machine.feed(block, inputs, now)
+        while True:  # worker results (inline jobs on a virtual clock finish within this step)
+            results = self._drain_results()
+            if not results:
+                break
+            for kind, payload in results:
+                self._deliver(kind, payload, now)
+        if not self.virtual and now - self._last_flush > 0.5:
+            self._flush_events()
+        self._publish(now)
+        if self.machine.state == State.END:
+            self._flush_events(force=True)
+            self._ended.set()
+
+    def _drain_inputs(self) -> list[Input]:
+        out = []
+        while True:
+            try:
+                inp = self._inputs.get_nowait()
+            except queue.Empty:
+                break
+            if inp.kind == "key":
+                self.event("key", inp.t, key=inp.key, message="not an answer key")
+            else:
+                out.append(inp)
+        return out
+
+    def _link_inputs(self) -> list[Input]:
+        out = []
+        for ev in self.source.events():
+            self.event("link", ev.t_host_s, state=ev.state.value, message=ev.message, gap_s=ev.gap_s)
+            if ev.state in (LinkState.DISCONNECTED, LinkState.CLOSED):
+                self._link_lost = True
+                out.append(Input(ev.t_host_s, "link_lost", message=ev.message))
+            elif ev.state == LinkState.CONNECTED and (self._link_lost or not self.machine.link_up):
+                self._link_lost = False
+                self.pipeline.reset_filters()
+                out.append(Input(ev.t_host_s, "link_back", message=ev.message))
+        return out
+
+    def _deliver(self, kind: str, payload: Any, now: float) -> None:
+        if kind == "failed":
+            self.event("error", now, message=payload)
+            self.machine.handle("fail", now, message=payload)
+        elif kind == "committed":
+            planned, row = payload
+            self.event("trial", now, **row)
+            self.machine.handle("committed", now, planned=planned)
+        else:
+            self.machine.handle(kind, now, planned=payload)
+
+    def _drain_results(self) -> list[tuple[str, Any]]:
+        out = []
+        while True:
+            try:
+                out.append(self._results.get_nowait())
+            except queue.Empty:
+                return out
+
+    # ================================================================ Effects (called by the machine)
+
+    def play(self, record: TrialRecord, t: float):
+        return self.player.trigger(record.variant)
+
+    def choose_at_crossing(self, record: TrialRecord, force_n: float) -> None:
+        trial = record.trial
+        agent = self.agents[trial.voice]
+        decision = agent.act(build_observation(trial.target_n, force_n, self.config.learning))
+        self._agent_bytes.pop(trial.voice, None)
+        record.decision, record.amplitude, record.pitch = decision, decision.amplitude, decision.pitch
+        record.variant = self.player.prepare(trial.track - 1, decision.amplitude, decision.pitch)
+
+    def cue(self, name: str, t: float) -> None:
+        try:
+            self.player.play_cue(name)
+        except KeyError as exc:  # a player without this cue: the protocol goes on, the log says so
+            self.event("error", t, message=str(exc))
+            return
+        self.event("cue", t, name=name)
+
+    def tare(self, t: float) -> None:
+        self.pipeline.start_tare()
+        self._taring = True
+        self.event("tare", t, seconds=self.config.signal.tare_s)
+
+    def prepare(self, index: int, attempt: int) -> None:
+        self._submit("planned", lambda: self._job_plan(index, attempt))
+
+    def commit(self, record: TrialRecord, next_pos: tuple[int, int] | None) -> None:
+        with self._lock:
+            batch, self._log_batch = self._log_batch, []
+        self._submit("committed", lambda: self._job_commit(record, next_pos, batch))
+
+    def event(self, kind: str, t: float, **data: Any) -> None:
+        ev = SessionEvent(t, kind, data)
+        self._events_out.append(ev)
+        with self._lock:
+            self._log_batch.append({"t": t, "run": self.log.run, "kind": kind, **data})
+        for fn in self._listeners:
+            fn(ev)
+
+    # ================================================================ worker jobs
+
+    def _submit(self, kind: str, job: Callable[[], Any]) -> None:
+        def run() -> None:
+            try:
+                result = job()
+            except Exception as exc:  # reported to the machine and the log; the session stops
+                self._results.put(("failed", f"{type(exc).__name__}: {exc}"))
+                return
+            self._results.put((kind, result))
+
+        if self._executor is None:
+            run()
+        else:
+            self._executor.submit(run)
+
+    def _flush_events(self, force: bool = False) -> None:
+        with self._lock:
+            batch, self._log_batch = self._log_batch, []
+        if not batch:
+            return
+        self._last_flush = self.clock.now()
+        if self._executor is None or force:
+            if self._executor is not None:
+                self._executor.submit(self.log.append_events, batch).result()
+            else:
+                self.log.append_events(batch)
+        else:
+            self._executor.submit(self.log.append_events, batch)
+
+    def _job_plan(self, index: int, attempt: int) -> Planned:
+        trial = self.plan[index]
+        c = self.config.session
+        if self.player.voice != trial.voice:  # O(1): every voice was rendered at start
+            self.player.set_voice(trial.voice)
+        agent = self.agents[trial.voice]
+        planned = Planned(index, attempt)
+        if trial.phase != MAIN:
+            planned.amplitude, planned.pitch = c.familiarisation_amplitude, c.familiarisation_pitch
+            planned.variant = self.player.prepare(trial.track - 1, planned.amplitude, planned.pitch)
+        elif not self._act_at_crossing:
+            decision = agent.act(build_observation(trial.target_n, None, self.config.learning))
+            self._agent_bytes.pop(trial.voice, None)
+            planned.decision, planned.amplitude, planned.pitch = decision, decision.amplitude, decision.pitch
+            planned.variant = self.player.prepare(trial.track - 1, decision.amplitude, decision.pitch)
+        if self._view.voice != trial.voice or self._view.policy is None:
+            self._update_view(trial.voice)
+        return planned
+
+    def _update_view(self, voice: str) -> None:
+        agent = self.agents[voice]
+        forces = list(self.config.session.targets_n)
+        policy = np.asarray(agent.policy_table(forces), dtype=float)
+        policy.setflags(write=False)
+        self._view = _View(voice, policy, tuple(agent.learned_mapping(forces)))
+
+    def _job_commit(self, rec: TrialRecord, next_pos: tuple[int, int] | None,
+                    events: list[dict[str, Any]]) -> tuple[Planned | None, dict[str, Any]]:
+        """Reward and learn, write the attempt durably, prepare the next one."""
+        self.log.append_events(events)
+        trial = rec.trial
+        agent, rule = self.agents[trial.voice], self.stop_rules[trial.voice]
+        onset = self._onset(rec)
+        if rec.crossing is not None and not np.isfinite(onset):
+            rec.flags.append("no_onset")
+        answer = rec.answer.value if rec.answer is not None else None
+        reward, updated = None, False
+        if rec.learns:
+            reward = reward_for(answer, self.config.learning)
+            updated = bool(agent.feedback(rec.decision, reward))
+            self._agent_bytes.pop(trial.voice, None)
+            rule.record(answer)
+        if rec.valid:
+            self.completed += 1
+        samples, n = _samples_bytes(rec)
+        seq, attempt = trial.seq, rec.attempt
+        d = rec.decision
+        t_answer = rec.answer.t if rec.answer is not None else None
+        row = {
+            "seq": seq, "attempt": attempt, "valid": rec.valid, "run": self.log.run, "voice": trial.voice,
+            "phase": trial.phase, "trial": trial.trial, "block": trial.block, "target_n": trial.target_n,
+            "track": trial.track, "action": getattr(d, "action", None), "amplitude": rec.amplitude,
+            "pitch": rec.pitch, "probs": _probs(d), "t_ready_s": rec.t_ready, "t_palpation_s": rec.t_palpate,
+            "trigger_frame": rec.crossing.seq if rec.crossing else None,
+            "t_trigger_device_s": rec.crossing.t_device_s if rec.crossing else None,
+            "t_trigger_host_s": rec.crossing.t_host_s if rec.crossing else None,
+            "t_sound_call_s": self._call_time(rec), "onset_s": onset,
+            "onset_delay_s": onset - rec.crossing.t_host_s if rec.crossing else None,
+            "force_at_trigger_n": rec.crossing.force_n if rec.crossing else None,
+            "peak_n": _peak(rec), "answer": answer or "", "answer_key": rec.answer.key if rec.answer else "",
+            "t_answer_s": t_answer,
+            "latency_s": (t_answer - onset) if t_answer is not None and np.isfinite(onset) else None,
+            "reward": reward, "learned": rec.learns, "updated": updated, "stop_met": rule.met,
+            "other_keys": ";".join(f"{a.key}@{a.t:.3f}" for a in rec.early_answers + rec.later_answers),
+            "flags": ";".join(rec.flags), "samples": SessionLog.samples_name(seq, attempt), "n_samples": n,
+            "checkpoint": SessionLog.checkpoint_name(seq, attempt),
+            "wall_time": datetime.now().isoformat(timespec="milliseconds"),
+        }
+        self.log.commit(row, samples, self._state(next_pos))
+        self._update_view(trial.voice)
+        planned = self._job_plan(*next_pos) if next_pos is not None else None
+        return planned, {k: v for k, v in row.items() if k in _TRIAL_EVENT_KEYS}
+
+    def _call_time(self, rec: TrialRecord) -> float | None:
+        """When player.trigger was called (real clock: the Trigger's own monotonic stamp)."""
+        if rec.sound is None:
+            return None
+        return rec.t_sound_call if self.virtual else float(rec.sound.t_trigger)
+
+    def _onset(self, rec: TrialRecord) -> float:
+        """Sound onset on the session's clock (virtual: the call time plus the player's delay)."""
+        tr = rec.sound
+        if tr is None:
+            return float("nan")
+        onset = tr.onset_monotonic(timeout=self.config.session.onset_timeout_s)
+        if onset is None:
+            return float("nan")
+        if self.virtual:
+            return rec.t_sound_call + (onset - tr.t_trigger)
+        return float(onset)
+
+    def _state(self, next_pos: tuple[int, int] | None) -> dict[str, Any]:
+        for v, agent in self.agents.items():
+            if v not in self._agent_bytes:
+                self._agent_bytes[v] = pickle.dumps(agent.state_dict(), protocol=4)
+        return {"format": 1, "position": list(next_pos) if next_pos else None, "completed": self.completed,
+                "seeds": {v: self.agents[v].seed for v in self.voices}, "agents": dict(self._agent_bytes),
+                "stop_rules": {v: r.state_dict() for v, r in self.stop_rules.items()}}
+
+    # ================================================================ snapshots
+
+    def _publish(self, now: float) -> None:
+        m = self.machine
+        trial = m.current if m.state != State.END else None
+        rec = m.record
+        view = self._view
+        rule_voice = trial.voice if trial else view.voice
+        rule = self.stop_rules.get(rule_voice)
+        status = self.source.status()
+        n_in_phase = 0
+        if trial is not None:
+            c = self.config.session
+            n_in_phase = c.familiarisation_trials if trial.familiarisation else c.trials_per_voice
+        self._snapshot = SessionSnapshot(
+            t=now, state=m.state.value, prompt=PROMPTS[m.state], voice=trial.voice if trial else "",
+            voice_index=trial.voice_index if trial else len(self.voices) - 1, n_voices=len(self.voices),
+            seq=trial.seq if trial else 0, total=len(self.plan), trial=trial.trial if trial else 0,
+            trials_in_phase=n_in_phase, familiarisation=bool(trial and trial.familiarisation),
+            block=trial.block if trial else 0, target_n=trial.target_n if trial else float("nan"),
+            track=trial.track if trial else 0, force_n=m.force_n,
+            reached=bool(rec is not None and rec.crossing is not None),
+            countdown_s=None if m.deadline is None else max(0.0, m.deadline - now),
+            answer=rec.answer.value if rec is not None and rec.answer is not None else None,
+            last_answer=m.last_answer, completed=self.completed,
+            stop_rule_met=bool(rule and rule.met), agrees_in_window=rule.agrees_in_window if rule else 0,
+            forces_n=tuple(self.config.session.targets_n),
+            policy=view.policy if view.voice == rule_voice else None,
+            mapping=view.mapping if view.voice == rule_voice else (),
+            link=status.state.value, link_message=status.message, paused_reason=m.paused_reason,
+            aborted=m.aborted, error=m.error, folder=str(self.folder))
+
+
+_TRIAL_EVENT_KEYS = ("seq", "attempt", "valid", "voice", "phase", "trial", "target_n", "track", "amplitude",
+                     "pitch", "answer", "reward", "flags", "onset_delay_s", "latency_s")
+
+
+def _probs(decision: Any) -> str:
+    probs = getattr(decision, "probs", None)
+    return "" if probs is None else ";".join(f"{p:.5f}" for p in np.asarray(probs).ravel())
+
+
+def _peak(rec: TrialRecord) -> float | None:
+    peaks = [float(b.filtered_n[i:j].max()) for b, i, j, ph in rec.samples if ph in ("palpate", "trigger") and j > i]
+    return max(peaks) if peaks else None
+
+
+def _samples_bytes(rec: TrialRecord) -> tuple[bytes, int]:
+    parts = [(b, i, j, ph) for b, i, j, ph in rec.samples if j > i]
+    if not parts:
+        return (",".join(logs.SAMPLE_COLUMNS) + "\n").encode("ascii"), 0
+
+    def cat(name: str) -> np.ndarray:
+        return np.concatenate([getattr(b, name)[i:j] for b, i, j, _ in parts])
+
+    phase = [ph for _, i, j, ph in parts for _ in range(j - i)]
+    data = logs.samples_csv(cat("seq"), cat("t_device_s"), cat("t_host_s"), cat("cells_n"), cat("total_n"),
+                            cat("filtered_n"), cat("status"), phase)
+    return data, len(phase)
+
+
+def _calibration(pipeline) -> dict[str, Any]:
+    return pipeline.calibration.as_dict()
+
+
+# ==================================================================== creating and resuming
+
+
+def _software() -> dict[str, str]:
+    out = {"robopatient": __version__, "python": sys.version.split()[0], "numpy": np.__version__,
+           "platform": platform.platform()}
+    for name in ("torch", "scipy", "sounddevice"):
+        mod = sys.modules.get(name)
+        if mod is not None:
+            out[name] = getattr(mod, "__version__", "?")
+    return out
+
+
+def new_session(config: Config, source: Source, participant_id: str, *, data_dir: str | Path | None = None,
+                player=None, clock: Clock | None = None, pipeline=None,
+                agent_factory: AgentFactory | None = None, voices: list[str] | None = None,
+                extra_meta: dict[str, Any] | None = None) -> SessionEngine:
+    """Create the session folder and an engine ready to `start()` (the source already started)."""
+    check_config(config.session)
+    if not participant_id or not participant_id.strip():
+        raise ConfigError("a participant id is needed (e.g. P7)")
+    plan = build_plan(config.session, participant_id, voices)
+    entropy = session_entropy(config.session, participant_id)
+    factory = agent_factory or default_agent_factory
+    order = list(dict.fromkeys(t.voice for t in plan))
+    seeds = {v: derive_seed(entropy, STREAM_AGENT, zlib.crc32(v.encode("utf-8"))) for v in order}
+    agents = {v: factory(config.learning, seeds[v]) for v in order}
+    state = {"format": 1, "position": [0, 1], "completed": 0, "seeds": seeds,
+             "agents": {v: a.state_dict() for v, a in agents.items()},
+             "stop_rules": {v: StopRule.from_config(config.learning).state_dict() for v in order}}
+    if pipeline is None:
+        from robopatient.sources import make_pipeline
+        pipeline = make_pipeline(config, source)
+    status = source.status()
+    meta = {
+        "schema": logs.SCHEMA, "participant": participant_id,
+        "participant_number": participant_number(participant_id), "voices": order,
+        "created": datetime.now().isoformat(timespec="seconds"), "software": _software(),
+        "seeds": {"session": config.session.seed, "entropy": entropy, "agents": seeds},
+        "agent": {"name": config.learning.agent, "class": type(next(iter(agents.values()))).__name__},
+        "source": {"name": source.name, "info": status.info, "configured_rate_hz": status.configured_rate_hz,
+                   "state": status.state.value},
+        "calibration": _calibration(pipeline), "audio": _audio_meta(player, config),
+        "clock": "virtual" if (clock is not None and clock.virtual) else "real",
+        "host": {"node": platform.node()},
+        "plan": [t.to_dict() for t in plan], "config": config_to_dict(config),
+        **(extra_meta or {}),
+    }
+    log = SessionLog.create(data_dir or config.session.data_dir, participant_id, meta, state)
+    return SessionEngine(config, source, log, plan, (0, 1), state, participant_id=participant_id,
+                         entropy=entropy, player=player, clock=clock, pipeline=pipeline,
+                         agent_factory=factory)
+
+
+def _audio_meta(player, config: Config) -> dict[str, Any]:
+    if player is None:
+        return {"backend": "none", "note": "silent player made by the engine"}
+    return {"backend": getattr(player, "backend", "?"), "latency_s": getattr(player, "latency_s", None),
+            "device": getattr(player, "device_name", config.audio.device), "voices": getattr(player, "voices", [])}
+
+
+def load_session_config(meta: dict[str, Any]) -> Config:
+    try:
+        return config_from_dict(meta["config"])
+    except ConfigError as exc:
+        raise logs.SessionLogError("session.json", f"config: {exc}") from exc
+
+
+def resume_session(folder: str | Path, source: Source, *, player=None, clock: Clock | None = None,
+                   pipeline=None, agent_factory: AgentFactory | None = None,
+                   point: ResumePoint | None = None) -> SessionEngine:
+    """An engine that continues the session in `folder` at its next trial (see logs.recover)."""
+    point = point or recover(folder)
+    meta = point.meta
+    config = load_session_config(meta)
+    plan = [PlannedTrial.from_dict(d) for d in meta["plan"]]
+    participant = meta["participant"]
+    log = SessionLog(folder, run=point.run)
+    engine = SessionEngine(config, source, log, plan, point.next_position, point.state,
+                           participant_id=participant, entropy=meta["seeds"]["entropy"], player=player,
+                           clock=clock, pipeline=pipeline, agent_factory=agent_factory,
+                           completed=int(point.state.get("completed", 0)))
+    if point.discarded:
+        engine.event("discarded", engine.clock.now(), files=point.discarded)
+    rebuilt = build_plan(config.session, participant, meta["voices"])
+    if [t.to_dict() for t in rebuilt] != meta["plan"]:
+        engine.event("warning", engine.clock.now(),
+                     message="this software builds a different plan; the session keeps its own")
+    return engine

@@ -1,0 +1,442 @@
+"""The session folder: what is written, in which order, and how a resume reads it back.
+
+Layout of `<data_dir>/<participant>_<YYYYmmdd-HHMMSS>/`::
+
+    session.json                 written once at creation: schema, participant, voice order,
+                                 seeds, the plan, config, software versions, source/device info,
+                                 calibration, audio, autopilot (if any)
+    trials.csv                   one row per attempt (TRIAL_COLUMNS), appended and fsync'd; the
+                                 row is the commit point of its attempt
+    samples/<seq>-<attempt>.csv  the attempt's force samples (SAMPLE_COLUMNS), ready..select
+    checkpoints/start.pkl        agents and stop rules before the first trial
+    checkpoints/<seq>-<attempt>.pkl   the same after the attempt (after the agent's update)
+    events.jsonl                 everything that happened (states, triggers, answers, cues, link,
+                                 runs), one JSON object per line
+    discarded/<run>/             what a resume found half-written (never deleted)
+
+Commit order of one attempt: samples file and checkpoint (each written to a temporary file,
+fsync'd, renamed, directory fsync'd), then the trials.csv row in one write + fsync. A crash at
+any moment leaves either a committed attempt (row present: everything it names exists) or
+leftovers without a row, which `recover` moves to discarded/ together with a half-written last
+row (a last line without its newline). Anything else that does not parse is corruption:
+`SessionLogError` names the file and line and nothing is changed.
+
+Rows with valid = 0 are attempts that must not count (link lost, paused, aborted, or unreached
+with repeat): the same trial follows as attempt + 1.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import pickle
+import re
+import shutil
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SCHEMA = "robopatient.session/1"
+META = "session.json"
+TRIALS = "trials.csv"
+EVENTS = "events.jsonl"
+SAMPLES_DIR = "samples"
+CHECKPOINTS_DIR = "checkpoints"
+DISCARDED_DIR = "discarded"
+START_CHECKPOINT = "start.pkl"
+
+TRIAL_COLUMNS = (
+    "seq", "attempt", "valid", "run", "voice", "phase", "trial", "block", "target_n", "track",
+    "action", "amplitude", "pitch", "probs", "t_ready_s", "t_palpation_s", "trigger_frame",
+    "t_trigger_device_s", "t_trigger_host_s", "t_sound_call_s", "onset_s", "onset_delay_s", "force_at_trigger_n",
+    "peak_n", "answer", "answer_key", "t_answer_s", "latency_s", "reward", "learned", "updated",
+    "stop_met", "other_keys", "flags", "samples", "n_samples", "checkpoint", "wall_time")
+SAMPLE_COLUMNS = ("seq", "t_device_s", "t_host_s", "cell1_n", "cell2_n", "cell3_n", "cell4_n",
+                  "total_n", "filtered_n", "status", "phase")
+
+
+class SessionLogError(ValueError):
+    """A session folder that cannot be used as it is; the message names the file (and line)."""
+
+    def __init__(self, path: str | Path, message: str):
+        self.path = Path(path)
+        super().__init__(f"{path}: {message}")
+
+
+# --------------------------------------------------------------------------- writing primitives
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Temporary file, fsync, rename, fsync the directory: the file is whole or absent."""
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    _fsync_dir(path.parent)
+
+
+def append_durable(path: Path, data: bytes, fsync: bool = True) -> None:
+    """One write of whole lines, then fsync."""
+    with open(path, "ab") as f:
+        f.write(data)
+        f.flush()
+        if fsync:
+            os.fsync(f.fileno())
+
+
+def format_value(v: Any) -> str:
+    """CSV text of a value: '' for None/NaN, 1/0 for bools, shortest exact repr for floats."""
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, (float, np.floating)):
+        return "" if not np.isfinite(v) else repr(float(v))
+    return str(v)
+
+
+def csv_line(values: list[Any]) -> bytes:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([format_value(v) for v in values])
+    return buf.getvalue().encode("utf-8")
+
+
+def samples_csv(seq: np.ndarray, t_device: np.ndarray, t_host: np.ndarray, cells: np.ndarray,
+                total: np.ndarray, filtered: np.ndarray, status: np.ndarray, phase: list[str]) -> bytes:
+    """The samples file of one attempt. Formatted by hand over Python lists (np.savetxt cannot
+    mix in the text phase column and is slower than this)."""
+    packed = (status.astype(np.int64) << (np.arange(status.shape[1]) * 4)).sum(axis=1)
+    cols = [np.asarray(seq).tolist(), t_device.tolist(), t_host.tolist(), *cells.T.tolist(), total.tolist(),
+            filtered.tolist(), packed.tolist(), phase]
+    fmt = "{},{:.6f},{:.6f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{},{}".format
+    return ("\n".join([",".join(SAMPLE_COLUMNS)] + [fmt(*r) for r in zip(*cols)]) + "\n").encode("ascii")
+
+
+def read_samples(path: Path) -> dict[str, np.ndarray]:
+    """A samples file as arrays (numbers as float64; phase as str)."""
+    try:
+        lines = Path(path).read_text(encoding="ascii").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SessionLogError(path, f"cannot read samples: {exc}") from exc
+    if not lines or tuple(lines[0].split(",")) != SAMPLE_COLUMNS:
+        raise SessionLogError(path, f"line 1: expected columns {','.join(SAMPLE_COLUMNS)}")
+    body = lines[1:]
+    if not body:
+        return {**{name: np.empty(0) for name in SAMPLE_COLUMNS[:-1]}, "phase": np.empty(0, dtype=str)}
+    try:
+        # numpy's C parser: ~10x faster than the csv module on 3000-line files.
+        numbers = np.loadtxt(body, delimiter=",", usecols=range(len(SAMPLE_COLUMNS) - 1), dtype=np.float64,
+                             ndmin=2).reshape(len(body), len(SAMPLE_COLUMNS) - 1)
+        phase = np.array([line.rsplit(",", 1)[1] for line in body], dtype=str)
+    except (ValueError, IndexError) as exc:
+        raise SessionLogError(path, f"samples do not parse: {exc}") from exc
+    out = {name: numbers[:, i] for i, name in enumerate(SAMPLE_COLUMNS[:-1])}
+    out["phase"] = phase
+    return out
+
+
+# --------------------------------------------------------------------------- the folder
+
+
+def safe_name(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_") or "participant"
+
+
+class SessionLog:
+    """Writer of one session folder (creation, per-attempt commits, events)."""
+
+    def __init__(self, folder: str | Path, run: int = 1):
+        self.folder = Path(folder)
+        self.run = run
+
+    @classmethod
+    def create(cls, data_dir: str | Path, participant_id: str, meta: dict[str, Any],
+               start_state: dict[str, Any], when: datetime | None = None) -> "SessionLog":
+        when = when or datetime.now()
+        data_dir = Path(data_dir)
+        data_dir.mkdir(parents=True, exist_ok=True)
+        base = f"{safe_name(participant_id)}_{when:%Y%m%d-%H%M%S}"
+        # Built under a hidden name and renamed when complete: a crash while creating leaves
+        # no half session folder to resume.
+        staging = data_dir / f".creating-{base}-{os.getpid()}"
+        staging.mkdir()
+        (staging / SAMPLES_DIR).mkdir()
+        (staging / CHECKPOINTS_DIR).mkdir()
+        write_atomic(staging / CHECKPOINTS_DIR / START_CHECKPOINT, pickle.dumps(start_state, protocol=4))
+        write_atomic(staging / TRIALS, csv_line(list(TRIAL_COLUMNS)))
+        write_atomic(staging / META, (json.dumps(meta, indent=1, default=_json_default) + "\n").encode("utf-8"))
+        folder, n = data_dir / base, 1
+        while True:
+            try:
+                os.rename(staging, folder)  # fails if folder exists and is not empty
+                break
+            except OSError:
+                if not folder.exists():
+                    raise
+                n += 1  # two sessions in one second: never share a folder
+                folder = data_dir / f"{base}-{n}"
+        _fsync_dir(data_dir)
+        return cls(folder)
+
+    @staticmethod
+    def samples_name(seq: int, attempt: int) -> str:
+        return f"{SAMPLES_DIR}/{seq:03d}-{attempt}.csv"
+
+    @staticmethod
+    def checkpoint_name(seq: int, attempt: int) -> str:
+        return f"{CHECKPOINTS_DIR}/{seq:03d}-{attempt}.pkl"
+
+    def commit(self, row: dict[str, Any], samples: bytes, state: dict[str, Any]) -> None:
+        """Write one attempt durably; the trials.csv row goes last (see the module docstring)."""
+        if set(row) != set(TRIAL_COLUMNS):
+            raise ValueError(f"trial row columns differ from TRIAL_COLUMNS: {sorted(set(row) ^ set(TRIAL_COLUMNS))}")
+        write_atomic(self.folder / row["samples"], samples)
+        write_atomic(self.folder / row["checkpoint"], pickle.dumps(state, protocol=4))
+        append_durable(self.folder / TRIALS, csv_line([row[c] for c in TRIAL_COLUMNS]))
+
+    def append_events(self, events: list[dict[str, Any]]) -> None:
+        """Appended without fsync: the event log is informational (a process crash keeps it,
+        a power loss may lose its last lines); the trials are what must survive."""
+        if events:
+            text = "".join(json.dumps(e, default=_json_default) + "\n" for e in events)
+            append_durable(self.folder / EVENTS, text.encode("utf-8"), fsync=False)
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, Path):
+        return str(o)
+    if hasattr(o, "value"):  # enums
+        return o.value
+    raise TypeError(f"cannot write {type(o).__name__} to JSON")
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def read_meta(folder: str | Path) -> dict[str, Any]:
+    path = Path(folder) / META
+    if not path.is_file():
+        raise SessionLogError(folder, f"not a session folder: no {META}")
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise SessionLogError(path, f"cannot read: {exc}") from exc
+    if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
+        raise SessionLogError(path, f"expected a JSON object with schema {SCHEMA!r}")
+    for key in ("participant", "plan", "config"):
+        if key not in meta:
+            raise SessionLogError(path, f"field {key!r} is missing")
+    return meta
+
+
+@dataclass
+class TrialsFile:
+    rows: list[dict[str, str]]
+    partial: bytes  # a half-written last line (no newline), b"" if none
+    complete_bytes: int  # length of the file without the partial line
+
+
+def read_trials(folder: str | Path) -> TrialsFile:
+    """trials.csv as string dicts; a half-written last line is returned apart, never parsed.
+    A complete line that does not parse is corruption (SessionLogError with the line)."""
+    path = Path(folder) / TRIALS
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise SessionLogError(path, f"cannot read: {exc.strerror or exc}") from exc
+    end = data.rfind(b"\n") + 1
+    complete, partial = data[:end], data[end:]
+    try:
+        lines = complete.decode("utf-8").splitlines()
+    except UnicodeDecodeError as exc:
+        raise SessionLogError(path, f"not UTF-8 text: {exc}") from exc
+    if not lines:
+        if partial:  # the header itself was cut: this file was never a valid log
+            raise SessionLogError(path, "line 1: the header is incomplete (truncated file)")
+        raise SessionLogError(path, "empty file (no header)")
+    header = next(csv.reader([lines[0]]))
+    if tuple(header) != TRIAL_COLUMNS:
+        raise SessionLogError(path, f"line 1: expected the header {','.join(TRIAL_COLUMNS)}")
+    rows = []
+    for number, values in enumerate(csv.reader(lines[1:]), start=2):
+        if len(values) != len(TRIAL_COLUMNS):
+            raise SessionLogError(path, f"line {number}: {len(values)} fields, expected "
+                                        f"{len(TRIAL_COLUMNS)} (corrupt or truncated log)")
+        row = dict(zip(TRIAL_COLUMNS, values))
+        try:
+            int(row["seq"]), int(row["attempt"]), int(row["run"]), int(row["n_samples"])
+            if row["valid"] not in ("0", "1"):
+                raise ValueError(f"valid {row['valid']!r} is not 0 or 1")
+        except ValueError as exc:
+            raise SessionLogError(path, f"line {number}: {exc}") from exc
+        row["_line"] = str(number)
+        rows.append(row)
+    return TrialsFile(rows, partial, len(complete))
+
+
+def load_checkpoint(path: Path) -> dict[str, Any]:
+    try:
+        with open(path, "rb") as f:
+            state = pickle.load(f)  # our own file, written by SessionLog.commit
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ValueError) as exc:
+        raise SessionLogError(path, f"cannot load checkpoint: {exc}") from exc
+    if not isinstance(state, dict) or "agents" not in state:
+        raise SessionLogError(path, "not a session checkpoint")
+    return state
+
+
+def _count_lines(path: Path) -> int:
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        return -1
+    return data.count(b"\n")
+
+
+@dataclass
+class ResumePoint:
+    meta: dict[str, Any]
+    rows: list[dict[str, str]]
+    next_position: tuple[int, int] | None  # (plan index, attempt); None: the session is complete
+    state: dict[str, Any]  # the last checkpoint
+    run: int  # the number of the run that resumes
+    discarded: list[str] = field(default_factory=list)  # what was moved to discarded/
+
+
+def check_rows(folder: Path, rows: list[dict[str, str]], plan: list[dict[str, Any]]) -> tuple[int, int] | None:
+    """Check every row against the plan and its files; return the next (index, attempt)."""
+    path = folder / TRIALS
+    index, attempt = 0, 1
+    for row in rows:
+        line = row["_line"]
+        if index >= len(plan):
+            raise SessionLogError(path, f"line {line}: a row after the last planned trial")
+        want = plan[index]
+        got = (int(row["seq"]), int(row["attempt"]))
+        if got != (want["seq"], attempt):
+            raise SessionLogError(path, f"line {line}: expected trial {want['seq']} attempt {attempt}, "
+                                        f"got trial {got[0]} attempt {got[1]} (trials out of order or twice)")
+        for key in ("voice", "phase", "trial", "track"):
+            if row[key] != str(want[key]):
+                raise SessionLogError(path, f"line {line}: {key} {row[key]!r} differs from the plan "
+                                            f"({want[key]!r}) in session.json")
+        if float(row["target_n"]) != float(want["target_n"]):
+            raise SessionLogError(path, f"line {line}: target_n {row['target_n']} differs from the plan")
+        samples = folder / row["samples"]
+        if not samples.is_file():
+            raise SessionLogError(samples, f"missing: trials.csv line {line} names it (corrupt log)")
+        if _count_lines(samples) != int(row["n_samples"]) + 1:
+            raise SessionLogError(samples, f"truncated or corrupt: trials.csv line {line} says "
+                                           f"{row['n_samples']} samples")
+        if not (folder / row["checkpoint"]).is_file():
+            raise SessionLogError(folder / row["checkpoint"], f"missing: trials.csv line {line} names it")
+        if row["valid"] == "1":
+            index, attempt = index + 1, 1
+        else:
+            attempt += 1
+    return (index, attempt) if index < len(plan) else None
+
+
+def recover(folder: str | Path) -> ResumePoint:
+    """Check a session folder and make it resumable: leftovers of an attempt that did not
+    commit (and a half-written last row) move to discarded/<run>/. Corruption raises
+    SessionLogError before anything is moved."""
+    folder = Path(folder)
+    meta = read_meta(folder)
+    if "imported_from" in meta:
+        raise SessionLogError(folder, "an imported session is complete as it is and cannot be resumed")
+    trials = read_trials(folder)
+    next_pos = check_rows(folder, trials.rows, meta["plan"])
+    last = folder / (trials.rows[-1]["checkpoint"] if trials.rows else f"{CHECKPOINTS_DIR}/{START_CHECKPOINT}")
+    if not last.is_file():
+        raise SessionLogError(last, "missing: the session cannot continue without it")
+    state = load_checkpoint(last)
+    run = max([int(r["run"]) for r in trials.rows] + [_last_run(folder)]) + 1
+
+    referenced = {r["samples"] for r in trials.rows} | {r["checkpoint"] for r in trials.rows}
+    referenced.add(f"{CHECKPOINTS_DIR}/{START_CHECKPOINT}")
+    leftovers = [p for sub in (SAMPLES_DIR, CHECKPOINTS_DIR) for p in sorted((folder / sub).glob("*"))
+                 if f"{sub}/{p.name}" not in referenced]
+    leftovers += [p for p in folder.glob("*.tmp")]
+    discarded: list[str] = []
+    if leftovers or trials.partial:
+        target = _fresh_dir(folder / DISCARDED_DIR / f"run{run}")
+        for p in leftovers:
+            dest = target / (p.parent.name + "-" + p.name if p.parent != folder else p.name)
+            shutil.move(str(p), dest)
+            discarded.append(str(dest.relative_to(folder)))
+        if trials.partial:
+            write_atomic(target / "trials-partial-line.txt", trials.partial)
+            with open(folder / TRIALS, "r+b") as f:
+                f.truncate(trials.complete_bytes)
+                f.flush()
+                os.fsync(f.fileno())
+            discarded.append(str((target / "trials-partial-line.txt").relative_to(folder)))
+        _fsync_dir(folder)
+    _repair_events(folder, run, discarded)
+    return ResumePoint(meta, trials.rows, next_pos, state, run, discarded)
+
+
+def _last_run(folder: Path) -> int:
+    """The highest run number in the event log (a run may have ended before its first commit)."""
+    path = folder / EVENTS
+    if not path.is_file():
+        return 1
+    best = 1
+    for line in path.read_bytes().splitlines():
+        try:
+            best = max(best, int(json.loads(line).get("run", 1)))
+        except (ValueError, AttributeError, TypeError):
+            continue  # a half-written line; _repair_events moves it away
+    return best
+
+
+def _repair_events(folder: Path, run: int, discarded: list[str]) -> None:
+    """The event log is informational: a half-written last line is moved away like a row."""
+    path = folder / EVENTS
+    if not path.is_file():
+        return
+    data = path.read_bytes()
+    end = data.rfind(b"\n") + 1
+    if end < len(data):
+        target = _fresh_dir(folder / DISCARDED_DIR / f"run{run}-events")
+        write_atomic(target / "events-partial-line.txt", data[end:])
+        with open(path, "r+b") as f:
+            f.truncate(end)
+            os.fsync(f.fileno())
+        discarded.append(str((target / "events-partial-line.txt").relative_to(folder)))
+
+
+def _fresh_dir(path: Path) -> Path:
+    """A new folder at path (or path-2, -3...): discarded files never overwrite earlier ones."""
+    candidate, n = path, 1
+    while candidate.exists():
+        n += 1
+        candidate = path.with_name(f"{path.name}-{n}")
+    candidate.mkdir(parents=True)
+    return candidate
+
+
+def committed_rows(folder: str | Path, valid_only: bool = True) -> list[dict[str, str]]:
+    """Read-only view of the committed rows (a half-written last row is ignored), e.g. for
+    export and analysis while a session may still be running."""
+    rows = read_trials(folder).rows
+    return [r for r in rows if r["valid"] == "1"] if valid_only else rows

@@ -1,0 +1,217 @@
+"""`robopatient bench ui`: participant-window frame time, force-to-screen delay, UI-thread blocking.
+
+One live kiosk (controller, engine, emulator, both windows; offscreen when there is no display)
+runs a demo session on the real clock; the emulated plate is pressed and released every 0.8 s
+(LiveProfile), so the face sweeps its levels and the bar goes green and red.
+
+- frame_ms: the participant window is updated 60 times a second; per update the time of
+  `tick()` (snapshot -> view) plus a synchronous `repaint()`;
+- force_to_screen_ms: the age of the force sample on screen when the paint ends (its host
+  arrival time as stamped by the source; includes the wait for the next 60 Hz tick);
+- ui_block_ms_max_during_learning: while that runs, a worker thread makes the agents learn as the
+  engine's worker does after each trial (feedback -> PPO update, then the policy table and the
+  mapping for the console): the study's preset ("paper": 10 epochs over 64 transitions) and the
+  default ("interactive": an update per trial). A 1 ms heartbeat timer on the UI thread measures
+  the longest time the UI thread could not run while an update was in progress (and elsewhere).
+  The updates run beside the session rather than inside it because reaching the paper preset's
+  64th trial takes ten minutes of real-time palpation; the thread arrangement is the engine's.
+
+Targets (issue 7): frame_ms_median < 8 ms, no UI-thread block > 50 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import tempfile
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+TARGETS = {"frame_ms_median": 8.0, "ui_block_ms_max": 50.0}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--seconds", type=float, default=8.0, help="length of the frame-time run (default 8 s)")
+    parser.add_argument("--paper-updates", type=int, default=3, help="PPO updates of the study's preset (default 3)")
+    parser.add_argument("--interactive-updates", type=int, default=30,
+                        help="updates of the default (interactive) preset (default 30)")
+
+
+def _pct(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else float("nan")
+
+
+def learn_in_thread(config, presets: dict[str, int], log: list[tuple[str, float, float, bool]],
+                    done: threading.Event) -> threading.Thread:
+    """A worker thread: per preset, trials of act -> feedback -> policy table + mapping until the
+    agent has updated `presets[name]` times; every feedback call's wall time goes into `log`."""
+    from robopatient.learning import build_observation, make_agent
+
+    def work() -> None:
+        rng = np.random.default_rng(0)
+        forces = list(config.session.targets_n)
+        try:
+            for name, n_updates in presets.items():
+                agent = make_agent(dataclasses.replace(config.learning, agent=name), seed=1)
+                updated = 0
+                while updated < n_updates:
+                    target = float(rng.choice(forces))
+                    decision = agent.act(build_observation(target, None, config.learning))
+                    t0 = time.perf_counter()
+                    up = bool(agent.feedback(decision, float(rng.random() < 0.5)))
+                    agent.policy_table(forces)
+                    agent.learned_mapping(forces)
+                    log.append((name, t0, time.perf_counter(), up))
+                    updated += up
+                    time.sleep(0.002)  # trials are seconds apart; this only keeps the loop from spinning
+        finally:
+            done.set()
+
+    thread = threading.Thread(target=work, name="bench-learner", daemon=True)
+    thread.start()
+    return thread
+
+
+def measure(config, seconds: float, presets: dict[str, int]) -> dict[str, Any]:
+    from PySide6.QtCore import QEventLoop, Qt, QTimer
+    from PySide6.QtWidgets import QApplication
+
+    from robopatient.audio import open_player
+    from robopatient.clock import RealClock
+    from robopatient.sources import open_source
+    from robopatient.sources.profiles import LiveProfile
+    from robopatient.ui.controller import KioskController
+    from robopatient.ui.kiosk import demo_session
+
+    app = QApplication.instance()
+    live = LiveProfile()
+    source = open_source(config, "emulator", profile=live, clock=RealClock())
+    source.start()
+    player = open_player(config.audio)
+    c = KioskController(config, source, player, clock=RealClock(), live_profile=live,
+                        data_dir=tempfile.mkdtemp(prefix="robopatient-bench-ui-"), kiosk=False,
+                        session_overrides=demo_session(config.ui))
+    c.show(windowed=True, drive_display=False)
+    frames: list[tuple[float, float, float, float]] = []  # (end, frame ms, force-to-screen ms, frame CPU ms)
+    beats: list[float] = []
+    updates: list[tuple[str, float, float, bool]] = []
+    learned = threading.Event()
+    phase = {"learning_from": None}
+    try:
+        if not c.start_session("B1"):
+            raise RuntimeError(c.operator.message.text())
+        c.participant.prepare_frames()
+        loop = QEventLoop()
+
+        def frame() -> None:
+            t0, cpu0 = time.perf_counter(), time.thread_time()
+            c.tick()
+            c.participant.repaint()
+            t1, cpu1 = time.perf_counter(), time.thread_time()
+            age = (time.monotonic() - c.shown_sample_t) * 1000 if c.shown_sample_t is not None else float("nan")
+            frames.append((t1, (t1 - t0) * 1000, age, (cpu1 - cpu0) * 1000))
+
+        def toggle() -> None:
+            live.set_pressed(not live._target)
+
+        def start_learning() -> None:
+            phase["learning_from"] = time.perf_counter()
+            learn_in_thread(config, presets, updates, learned)
+
+        timers = []
+        for interval, fn in ((round(1000 / 60), frame), (800, toggle), (1, lambda: beats.append(time.perf_counter()))):
+            t = QTimer()
+            t.setTimerType(Qt.PreciseTimer)
+            t.setInterval(interval)
+            t.timeout.connect(fn)
+            timers.append(t)
+        settle_ms = int(config.signal.tare_s * 1000) + 300  # after the session's tare
+        QTimer.singleShot(settle_ms, lambda: [t.start() for t in timers])
+        QTimer.singleShot(settle_ms + int(seconds * 1000), start_learning)
+        poll = QTimer()
+        poll.setInterval(50)
+        poll.timeout.connect(lambda: loop.quit() if learned.is_set() else None)
+        poll.start()
+        guard = QTimer()
+        guard.singleShot(int((seconds + 600) * 1000), loop.quit)  # never hang a benchmark
+        loop.exec()
+        for t in timers + [poll]:
+            t.stop()
+    finally:
+        c.dispose()
+        source.close()
+        player.close()
+        app.processEvents()
+    split = phase["learning_from"] or float("inf")
+    quiet = [f for f in frames if f[0] < split]
+    busy = [f for f in frames if f[0] >= split]
+    t = np.asarray(beats)
+    gaps = np.diff(t) * 1000
+    during = np.zeros(len(gaps), dtype=bool)
+    for _, s, e, up in updates:
+        if up:  # a gap counts if it overlaps an update
+            during |= (t[1:] > s) & (t[:-1] < e)
+    out: dict[str, Any] = {
+        "frames": len(quiet), "updates_per_s": len(quiet) / seconds,
+        "frame_ms_median": _pct([f[1] for f in quiet], 50), "frame_ms_p99": _pct([f[1] for f in quiet], 99),
+        # CPU time of the UI thread per frame: the render cost without the machine's stalls.
+        "frame_cpu_ms_median": _pct([f[3] for f in quiet], 50), "frame_cpu_ms_p99": _pct([f[3] for f in quiet], 99),
+        "force_to_screen_ms_median": _pct([f[2] for f in quiet], 50),
+        "force_to_screen_ms_p99": _pct([f[2] for f in quiet], 99),
+        "frame_ms_median_while_learning": _pct([f[1] for f in busy], 50),
+        "frame_ms_p99_while_learning": _pct([f[1] for f in busy], 99),
+        "ui_block_ms_max_during_learning": float(gaps[during].max()) if during.any() else float("nan"),
+        "ui_block_ms_max_outside_learning": float(gaps[~during].max()) if (~during).any() else float("nan"),
+        # Side by side: on a shared machine the maximum is set by its random stalls; the p99
+        # during updates against the p99 elsewhere shows what learning adds.
+        "ui_gap_ms_p99_during_learning": _pct(list(gaps[during]), 99),
+        "ui_gap_ms_p99_outside_learning": _pct(list(gaps[~during]), 99),
+        "ui_heartbeat_gap_ms_median": _pct(list(gaps), 50),
+    }
+    for name in presets:
+        ms = [(e - s) * 1000 for n, s, e, up in updates if n == name and up]
+        out[f"{name}_updates"] = len(ms)
+        out[f"{name}_update_ms_max"] = max(ms, default=float("nan"))
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+    from PySide6.QtWidgets import QApplication
+
+    from robopatient.config import Config
+
+    app = QApplication.instance() or QApplication(["robopatient-bench-ui"])  # noqa: F841 (kept alive)
+    config = Config()
+    config = dataclasses.replace(config, audio=dataclasses.replace(config.audio, backend="none"))
+    result: dict[str, Any] = {"platform": QApplication.platformName()}
+    result.update(measure(config, args.seconds, {"paper": args.paper_updates, "interactive": args.interactive_updates}))
+    result["targets"] = TARGETS
+    result["meets_targets"] = bool(result["frame_ms_median"] < TARGETS["frame_ms_median"]
+                                   and result["ui_block_ms_max_during_learning"] <= TARGETS["ui_block_ms_max"])
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(f"participant window ({result['platform']}): {result['frames']} updates, "
+              f"{result['updates_per_s']:.1f}/s; frame median {result['frame_ms_median']:.2f} ms, "
+              f"p99 {result['frame_ms_p99']:.2f} ms (target median < {TARGETS['frame_ms_median']:g} ms); "
+              f"UI-thread CPU per frame median {result['frame_cpu_ms_median']:.2f} ms, "
+              f"p99 {result['frame_cpu_ms_p99']:.2f} ms")
+        print(f"force frame to screen: median {result['force_to_screen_ms_median']:.1f} ms, "
+              f"p99 {result['force_to_screen_ms_p99']:.1f} ms")
+        print(f"learning on a worker thread: paper {result['paper_updates']} updates (longest "
+              f"{result['paper_update_ms_max']:.0f} ms), interactive {result['interactive_updates']} (longest "
+              f"{result['interactive_update_ms_max']:.0f} ms); longest UI-thread block during an update "
+              f"{result['ui_block_ms_max_during_learning']:.1f} ms, elsewhere "
+              f"{result['ui_block_ms_max_outside_learning']:.1f} ms (target <= {TARGETS['ui_block_ms_max']:g} ms); "
+              f"heartbeat gap p99 {result['ui_gap_ms_p99_during_learning']:.1f} ms during updates vs "
+              f"{result['ui_gap_ms_p99_outside_learning']:.1f} ms elsewhere; "
+              f"frame median {result['frame_ms_median_while_learning']:.2f} ms while learning")
+    return 0

@@ -1,0 +1,422 @@
+"""The kiosk controller: one session engine, two windows, the inputs, the screens.
+
+The engine runs the protocol on its own threads (acquisition, worker); the controller polls
+`engine.snapshot()` at display rate and drains `engine.events()` for the operator's tables, so
+no I/O or learning ever runs on the UI thread. On a VirtualClock (tests, `kiosk --speed`) a
+pacer thread steps the engine at a multiple of real time instead.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import math
+import threading
+import time
+from pathlib import Path
+
+from PySide6.QtCore import QCoreApplication, QEvent, QObject, QTimer, Signal
+from PySide6.QtGui import QGuiApplication
+from PySide6.QtWidgets import QApplication
+
+from robopatient.config import Config, ConfigError, load_config
+from robopatient.face import load_face
+from robopatient.sources import make_pipeline
+from robopatient.sources.base import LinkState
+from robopatient.ui.feed import ForceFeed, IdleReader, TappedPipeline
+from robopatient.ui.input import KioskInput, add_shortcut
+from robopatient.ui.operator import OperatorWindow, TrialRow
+from robopatient.ui.participant import ParticipantWindow
+from robopatient.ui.screens import place_window
+from robopatient.ui.view import ParticipantView, mapping_lines, participant_view
+
+LINK_BANNER = "Board disconnected - reconnecting..."
+
+
+def trial_row(data: dict) -> TrialRow:
+    """A TrialRow from the engine's "trial" event."""
+    flags = str(data.get("flags") or "").split(";")
+    reached = "unreached" not in flags
+    answer = data.get("answer") or ("-" if not reached else "none")
+
+    def num(key: str) -> float:
+        v = data.get(key)
+        return float(v) if v is not None else math.nan
+
+    return TrialRow(int(data.get("seq", 0)), str(data.get("voice", "")), str(data.get("phase", "")),
+                    int(data.get("trial", 0)), num("target_n"), int(data.get("track") or 0), num("amplitude"),
+                    num("pitch"), reached, answer, num("latency_s"), bool(data.get("valid", True)))
+
+
+class VirtualPacer:
+    """Steps an engine on a VirtualClock at `speed` x real time, in a thread (not the UI's)."""
+
+    def __init__(self, engine, clock, speed: float = 10.0, autopilot=None):
+        self.engine, self.clock, self.speed, self.autopilot = engine, clock, speed, autopilot
+        self.error: BaseException | None = None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="virtual-pacer", daemon=True)
+
+    def start(self) -> "VirtualPacer":
+        self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        real0, virt0 = time.monotonic(), self.clock.now()
+        try:
+            while not self._stop.is_set() and self.engine.state.value != "end":
+                self.engine.run_virtual(self.autopilot, max_steps=1)
+                ahead = (self.clock.now() - virt0) / self.speed - (time.monotonic() - real0)
+                if ahead > 0:
+                    time.sleep(min(ahead, 0.1))
+        except BaseException as exc:  # reported to the controller, shown to the operator
+            self.error = exc
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive() and self._thread is not threading.current_thread():
+            self._thread.join(timeout=5.0)
+
+
+class KioskController(QObject):
+    session_started = Signal(object)  # the engine, before its start(): attach listeners here
+
+    def __init__(self, config: Config, source, player=None, *, clock=None, live_profile=None,
+                 data_dir: str | Path | None = None, kiosk: bool = True, speed: float = 10.0,
+                 autopilot_factory=None, session_overrides: dict | None = None, agent_factory=None):
+        super().__init__()
+        self.config = config
+        self.source, self.player, self.clock = source, player, clock
+        self.virtual = bool(clock is not None and clock.virtual)
+        self.live_profile = live_profile  # demo: LiveProfile driven by mouse / space bar
+        self.data_dir = data_dir
+        self.speed = speed
+        self.autopilot_factory = autopilot_factory  # (engine) -> autopilot, virtual clock only
+        self.session_overrides = session_overrides or {}
+        self.agent_factory = agent_factory  # None: the engine's default (learning.make_agent)
+        self.feed = ForceFeed()
+        self.engine = None
+        self.pacer: VirtualPacer | None = None
+        self.idle: IdleReader | None = None
+        self._pipeline = None
+        self._faces: dict[str, object] = {}
+        self.face_error = ""  # a face pack that could not load (the drawn face is shown instead)
+        self.shown_sample_t: float | None = None  # host arrival time of the force last shown
+        self._mappings: dict[str, tuple] = {}
+        self._voice = ""
+        self._ended_reported = False
+        self._shut = False
+        self._windowed = False
+        self._closing: threading.Thread | None = None  # engine.close() of the last session
+        self.wizard = None
+        s = config.session
+        ui = config.ui
+        self.participant = ParticipantWindow(ui, config.face, self._face_for(s.voices[0]), s.answer_keys,
+                                             full_scale_n=max(s.targets_n))
+        self.operator = OperatorWindow(config)
+        if kiosk:
+            self.participant.allow_close = False
+            self.operator.guard_close = True
+            self.operator.close_requested.connect(self._close_requested)
+        self.input = KioskInput(s.answer_keys, ui.demo_press_key if live_profile is not None else "",
+                                (self.participant, self.operator))
+        QApplication.instance().installEventFilter(self.input)
+        self.input.answer.connect(self.answer)
+        self.input.press.connect(self.press)
+        self.participant.answered.connect(lambda key: self.answer(key, time.monotonic()))
+        self.participant.pressed.connect(self.press)
+        op = self.operator
+        op.start_requested.connect(self.start_session)
+        op.pause_requested.connect(self.pause)
+        op.resume_requested.connect(self.resume)
+        op.abort_requested.connect(self.abort)
+        op.calibrate_requested.connect(self.calibrate)
+        self.shortcuts = [add_shortcut(self.operator, seq, fn) for seq, fn in (
+            (ui.shortcut_pause, self.pause), (ui.shortcut_resume, self.resume), (ui.shortcut_abort, self.abort),
+            (ui.shortcut_quit, self.quit), (ui.shortcut_operator, self.raise_operator))]
+        app = QGuiApplication.instance()
+        app.screenAdded.connect(self._screens_changed)
+        app.screenRemoved.connect(self._screens_changed)
+        self._display = QTimer(self)
+        self._display.setInterval(max(1, int(round(1000.0 / ui.display_hz))))
+        self._display.timeout.connect(self.tick)
+        self._slow = QTimer(self)
+        self._slow.setInterval(200)
+        self._slow.timeout.connect(self.tick_slow)
+        self.kiosk = kiosk
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def show(self, windowed: bool = False, drive_display: bool = True) -> None:
+        """Show both windows; drive_display False: the caller calls tick() (the benchmark)."""
+        self.place_windows(windowed)
+        # The agents need torch (~1-2 s to import): load it now, off the UI thread, so that
+        # pressing Start does not freeze the windows.
+        threading.Thread(target=importlib.import_module, args=("robopatient.learning.agents",),
+                         name="warm-up", daemon=True).start()
+        if drive_display:
+            self._display.start()
+        self._slow.start()
+        self._start_idle()
+
+    def place_windows(self, windowed: bool | None = None) -> None:
+        """(Re)place both windows on their configured screens; called again on screen changes."""
+        if windowed is not None:
+            self._windowed = windowed
+        windowed = self._windowed
+        ui = self.config.ui
+        place_window(self.participant, ui.participant_screen, fullscreen=ui.fullscreen and not windowed,
+                     frameless=self.kiosk and not windowed, size=(1280, 800))
+        op_screen = ui.participant_screen if ui.operator_screen < 0 else ui.operator_screen
+        place_window(self.operator, op_screen, fullscreen=False, frameless=False, size=(1500, 900),
+                     offset=(40, 40) if op_screen == ui.participant_screen else (0, 0))
+
+    def _screens_changed(self, _screen=None) -> None:
+        self.place_windows()
+
+    def _start_idle(self) -> None:
+        if self.virtual or self.idle is not None:
+            return
+        self._pipeline = make_pipeline(self.config, self.source)
+        self.idle = IdleReader(self.source, self._pipeline, self.feed).start()
+
+    def _stop_idle(self) -> None:
+        if self.idle is not None:
+            self.idle.stop()
+            self.idle = None
+
+    def _face_for(self, voice: str):
+        face = self._faces.get(voice)
+        if face is None:
+            try:
+                face = load_face(self.config.face, voice, 512)
+            except ValueError as exc:  # FacePackError: fall back to the drawn face, say why
+                self.face_error = str(exc)
+                face = load_face(dataclasses.replace(self.config.face, pack=""), voice, 512)
+            self._faces[voice] = face
+        return face
+
+    # ------------------------------------------------------------------ session control
+
+    def start_session(self, participant_id: str, first_voice: str = "", config_path: str = "") -> bool:
+        if self.engine is not None and self.engine.state.value != "end":
+            self.operator.show_message("A session is running; abort it first.", error=True)
+            return False
+        try:
+            config = load_config(config_path) if config_path else self.config
+            if self.session_overrides:
+                config = dataclasses.replace(config, session=dataclasses.replace(config.session,
+                                                                                  **self.session_overrides))
+            voices = None
+            if first_voice:
+                voices = [first_voice] + [v for v in config.session.voices if v != first_voice]
+        except (ConfigError, ValueError) as exc:
+            self.operator.show_message(str(exc), error=True)
+            return False
+        from robopatient.session.engine import new_session
+        self._stop_idle()
+        pipeline = TappedPipeline(make_pipeline(config, self.source), self.feed)
+        try:
+            engine = new_session(config, self.source, participant_id, data_dir=self.data_dir, player=self.player,
+                                 clock=self.clock, pipeline=pipeline, voices=voices,
+                                 agent_factory=self.agent_factory,
+                                 extra_meta={"kiosk": {"demo": self.live_profile is not None}})
+        except (ConfigError, ValueError, OSError) as exc:
+            self.operator.show_message(f"Cannot start: {exc}", error=True)
+            self._start_idle()
+            return False
+        self.engine = engine
+        self._mappings.clear()
+        self._ended_reported = False
+        self.operator.clear_session()
+        self.operator.set_running(True)
+        self.operator.show_message(f"Session folder: {engine.folder}")
+        self.session_started.emit(engine)  # before start(): listeners see every event
+        if self.virtual:
+            autopilot = self.autopilot_factory(engine) if self.autopilot_factory else None
+            engine.start()
+            if self.speed > 0:  # speed 0: the caller steps the engine (tests)
+                self.pacer = VirtualPacer(engine, self.clock, self.speed, autopilot).start()
+        else:
+            engine.start()
+        return True
+
+    def answer(self, key: str, t: float | None = None) -> None:
+        if self.engine is not None:
+            # A virtual clock has its own time line: let the engine stamp the key.
+            self.engine.answer(key, None if self.virtual else t)
+
+    def press(self, held: bool) -> None:
+        if self.live_profile is not None:
+            self.live_profile.set_pressed(held)
+
+    def pause(self) -> None:
+        if self.engine is not None:
+            self.engine.pause("paused by the operator")
+
+    def resume(self) -> None:
+        if self.engine is not None:
+            self.engine.resume()
+
+    def abort(self) -> None:
+        if self.engine is not None:
+            self.engine.abort()
+
+    def _close_requested(self) -> None:
+        if self.engine is not None and self.engine.state.value != "end":
+            self.operator.show_message(f"A session is running: abort it ({self.config.ui.shortcut_abort}) "
+                                       "before closing.", error=True)
+            return
+        self.quit()
+
+    def raise_operator(self) -> None:
+        self.operator.show()
+        self.operator.raise_()
+        self.operator.activateWindow()
+
+    def calibrate(self) -> None:
+        if self.engine is not None and self.engine.state.value != "end":
+            self.operator.show_message("Calibrate between sessions.", error=True)
+            return
+        from robopatient.ui.calibration import CalibrationWizard
+        self._start_idle()
+        ui = self.config.ui
+        wizard = CalibrationWizard(self.source, self.feed, self.config.signal, ui.calibration_capture_s,
+                                   pipeline=self._pipeline, min_r2=ui.calibration_min_r2, parent=self.operator)
+        wizard.saved.connect(self._recalibrated)
+        wizard.show()
+        self.wizard = wizard
+
+    def _recalibrated(self) -> None:
+        """The board holds new scales: the idle pipeline must convert with them."""
+        self._stop_idle()
+        self._start_idle()
+
+    # ------------------------------------------------------------------ display
+
+    def _banner(self, link: str) -> str:
+        return LINK_BANNER if link not in (LinkState.CONNECTED.value, "") else ""
+
+    def tick(self) -> None:
+        """Display rate: the participant window. The force comes from the feed, the freshest
+        sample (and its arrival time, for the latency benchmark); the state from the engine."""
+        engine = self.engine
+        latest = self.feed.latest()
+        self.shown_sample_t = latest[0] if latest else None
+        if engine is None:
+            st = self.source.status()
+            view = ParticipantView("idle", force_n=latest[1] if latest else 0.0, banner=self._banner(st.state.value))
+        else:
+            snap = engine.snapshot()
+            if snap.voice and snap.voice != self._voice:
+                self._voice = snap.voice
+                self.participant.set_face(self._face_for(snap.voice))
+            if snap.voice and snap.mapping:
+                self._mappings[snap.voice] = snap.mapping
+            view = participant_view(snap, self._banner(snap.link))
+            if snap.state == "learn":  # between trials: keep the last trial's screen, live force
+                last = self.participant.view
+                view = dataclasses.replace(last, force_n=view.force_n, banner=view.banner, countdown_s=None)
+            if snap.state == "end" and self._mappings:
+                view = dataclasses.replace(view, mapping=self._all_mappings())
+            if latest is not None:
+                view = dataclasses.replace(view, force_n=latest[1])
+        self.participant.show_view(view)
+
+    def _all_mappings(self) -> tuple:
+        voices = list(self._mappings)
+        out = []
+        for v in voices:
+            out.extend(mapping_lines(self._mappings[v], v if len(voices) > 1 else ""))
+        return tuple(out)
+
+    def tick_slow(self) -> None:
+        """A few Hz: the operator console."""
+        op = self.operator
+        op.show_status(self.source.status())
+        engine = self.engine
+        target = None
+        if engine is not None:
+            snap = engine.snapshot()
+            for ev in engine.events():
+                if ev.kind == "trial":
+                    op.add_trial(trial_row(ev.data))
+                elif ev.kind == "error":
+                    op.show_message(str(ev.data.get("message", "")), error=True)
+            state = snap.state
+            detail = f" - {snap.paused_reason}" if snap.paused_reason else ""
+            trial = f"  {snap.voice} {'practice' if snap.familiarisation else 'trial'} {snap.trial}/" \
+                    f"{snap.trials_in_phase}" if snap.trial else ""
+            op.show_state(f"{state}{detail}{trial}")
+            if not math.isnan(snap.target_n) and state in ("ready", "palpate", "trigger", "select"):
+                target = snap.target_n
+            op.show_policy(snap.policy)
+            ended = state == "end"
+            if snap.mapping and (snap.stop_rule_met or ended):
+                title = "End of session" if ended else f"Stop rule met ({snap.agrees_in_window} Agree in the window)"
+                op.show_mapping(self._all_mappings() if ended else mapping_lines(snap.mapping), title)
+            op.set_running(not ended, paused=state == "paused")
+            if snap.error:
+                op.show_message(snap.error, error=True)
+            if self.pacer is not None and self.pacer.error is not None:
+                op.show_message(f"session stopped: {self.pacer.error}", error=True)
+            if ended and not self._ended_reported:
+                self._ended_reported = True
+                self._finish_session()
+        op.show_plot(self.feed.window(self.config.ui.plot_window_s), target)
+
+    def _finish_session(self) -> None:
+        engine = self.engine
+        if self.pacer is not None:
+            self.pacer.stop()
+            self.pacer = None
+        for ev in engine.events():
+            if ev.kind == "trial":
+                self.operator.add_trial(trial_row(ev.data))
+        # close() joins the engine's threads and flushes its event log: not on the UI thread.
+        self._closing = threading.Thread(target=engine.close, name="session-close", daemon=True)
+        self._closing.start()
+        self.operator.set_running(False)
+        self._start_idle()
+
+    # ------------------------------------------------------------------ shutdown
+
+    def quit(self) -> None:
+        self.shutdown()
+        QApplication.instance().quit()
+
+    def shutdown(self) -> None:
+        if self._shut:
+            return
+        self._shut = True
+        self._display.stop()
+        self._slow.stop()
+        if self.pacer is not None:
+            self.pacer.stop()
+        engine = self.engine
+        if engine is not None and engine.state.value != "end":  # quitting mid-session: log the abort
+            engine.abort()
+            if self.virtual:
+                engine.step()
+            else:
+                engine.wait(2.0)
+        if engine is not None:
+            engine.close()
+        if self._closing is not None:
+            self._closing.join(timeout=5.0)
+        self._stop_idle()
+        app = QApplication.instance()
+        app.removeEventFilter(self.input)
+        app.screenAdded.disconnect(self._screens_changed)
+        app.screenRemoved.disconnect(self._screens_changed)
+        self.participant.allow_close = True
+        self.operator.guard_close = False
+        self.participant.close()
+        self.operator.close()
+
+    def dispose(self) -> None:
+        """Delete the windows now: Qt objects left for interpreter exit can crash it (pyqtgraph)."""
+        self.shutdown()
+        for w in (self.participant, self.operator):
+            w.deleteLater()
+        QCoreApplication.sendPostedEvents(None, QEvent.DeferredDelete)

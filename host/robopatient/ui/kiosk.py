@@ -1,0 +1,192 @@
+"""`robopatient kiosk`: the participant and operator windows around one session engine.
+
+    robopatient kiosk --demo                         # emulator; hold the mouse button or Space to press
+    robopatient kiosk --source serial [--port P]     # the real plate
+    robopatient kiosk --demo --screenshot shot.png --exit-after 5   # headless check: two PNGs, then exit
+
+The demo runs every phase of the study (tare, practice, trials, break, voice switch, end with the
+learned mapping) with the default voices and the drawn face, shortened for a visitor
+(`ui.demo_*`; `--full` for the study's numbers). `--autopilot parametric --speed 20` lets a
+simulated participant do the pressing and answering on an accelerated (virtual) clock.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import tempfile
+from pathlib import Path
+
+from robopatient.config import Config, ConfigError, load_config
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", help="TOML config file (default: the study's numbers)")
+    parser.add_argument("--demo", action="store_true",
+                        help="emulated plate driven by the mouse button / space bar; starts a session at once")
+    parser.add_argument("--full", action="store_true", help="demo: the full study protocol instead of the short one")
+    parser.add_argument("--source", choices=("serial", "nidaq", "emulator", "replay"),
+                        help="force source (default: acquisition.source; emulator with --demo)")
+    parser.add_argument("--port", help="serial port of the board (default: found by USB id)")
+    parser.add_argument("--path", help="replay: a trace file or folder")
+    parser.add_argument("--participant", help="participant id; with --start the session begins at once")
+    parser.add_argument("--voice", default="", help="first voice (default: counterbalanced by participant number)")
+    parser.add_argument("--start", action="store_true", help="start the session immediately (needs --participant)")
+    parser.add_argument("--data-dir", help="session folders go here (default: session.data_dir; demo: a temp folder)")
+    parser.add_argument("--windowed", action="store_true", help="ordinary windows instead of the kiosk's fullscreen")
+    parser.add_argument("--fullscreen", action="store_true", help="demo: fullscreen participant window")
+    parser.add_argument("--autopilot", action="append", metavar="SPEC",
+                        help="simulated participant: 'parametric' or a participant file (per voice; repeatable)")
+    parser.add_argument("--speed", type=float, default=0.0,
+                        help="run on a virtual clock at this multiple of real time (with --autopilot)")
+    parser.add_argument("--screenshot", metavar="PATH",
+                        help="with --exit-after: save the participant window to PATH and the operator window "
+                             "to PATH with -operator before the extension")
+    parser.add_argument("--exit-after", type=float, metavar="S", help="quit after S seconds")
+
+
+def operator_path(path: str | Path) -> Path:
+    p = Path(path)
+    return p.with_name(f"{p.stem}-operator{p.suffix or '.png'}")
+
+
+def demo_session(ui) -> dict:
+    """SessionConfig overrides of the short demo protocol."""
+    return {"familiarisation_trials": ui.demo_familiarisation_trials, "trials_per_voice": ui.demo_trials_per_voice,
+            "block_size": ui.demo_block_size, "break_after_trial": ui.demo_break_after_trial,
+            "break_s": ui.demo_break_s, "voice_break_s": ui.demo_voice_break_s}
+
+
+def _check(args: argparse.Namespace) -> str | None:
+    if args.screenshot and args.exit_after is None:
+        return "--screenshot needs --exit-after S (when to take it)"
+    if args.exit_after is not None and args.exit_after < 0:
+        return "--exit-after must be >= 0 seconds"
+    if args.start and not (args.participant or args.demo):
+        return "--start needs --participant ID"
+    if args.speed and not args.autopilot:
+        return "--speed runs a virtual clock, which only a simulated participant can use: add --autopilot"
+    if args.speed < 0:
+        return "--speed must be > 0"
+    if args.autopilot and (args.source or "emulator") != "emulator" and not args.demo:
+        return "--autopilot presses the emulated plate: use --source emulator or --demo"
+    return None
+
+
+def _open_player(config: Config, messages: list[str]):
+    from robopatient.audio import AudioDeviceError, open_player
+    try:
+        return open_player(config.audio)
+    except AudioDeviceError as exc:
+        messages.append(f"no sound output ({str(exc).splitlines()[0]}); running silent")
+        return open_player(dataclasses.replace(config.audio, backend="none"))
+
+
+def run(args: argparse.Namespace) -> int:
+    problem = _check(args)
+    if problem:
+        print(f"robopatient kiosk: {problem}", file=sys.stderr)
+        return 2
+    try:
+        config = load_config(args.config)
+    except ConfigError as exc:
+        print(f"robopatient kiosk: {exc}", file=sys.stderr)
+        return 2
+    autopilot_specs = args.autopilot or []
+    demo = args.demo or bool(autopilot_specs)
+    if args.demo and not args.fullscreen:
+        config = dataclasses.replace(config, ui=dataclasses.replace(config.ui, fullscreen=False, hide_cursor=False))
+
+    from PySide6.QtCore import QTimer
+    from PySide6.QtWidgets import QApplication
+
+    from robopatient.clock import RealClock, VirtualClock
+    from robopatient.sources import open_source
+    from robopatient.sources.profiles import LiveProfile
+    from robopatient.ui.controller import KioskController
+
+    app = QApplication.instance() or QApplication([sys.argv[0]])
+    app.setApplicationName("Robopatient")
+    clock = VirtualClock() if args.speed else RealClock()
+    source_name = "emulator" if demo else (args.source or config.acquisition.source)
+    live = LiveProfile() if (source_name == "emulator" and not autopilot_specs) else None
+    try:
+        source = open_source(config, source_name, port=args.port, path=args.path, profile=live, clock=clock)
+    except (ValueError, OSError) as exc:
+        print(f"robopatient kiosk: {exc}", file=sys.stderr)
+        return 2
+    source.start()
+    messages: list[str] = []
+    player = _open_player(config, messages)
+    data_dir = args.data_dir or (tempfile.mkdtemp(prefix="robopatient-demo-") if demo else None)
+    autopilot_factory = None
+    if autopilot_specs:
+        from robopatient.session.autopilot import Autopilot, load_participants
+        participants = load_participants(autopilot_specs)
+
+        def autopilot_factory(engine):
+            pilot = Autopilot(engine, source, participants)
+            if not clock.virtual:
+                pilot.start()
+            return pilot
+    overrides = demo_session(config.ui) if (demo and not args.full) else None
+    controller = KioskController(config, source, player, clock=clock, live_profile=live, data_dir=data_dir,
+                                 kiosk=not args.windowed, speed=args.speed or 1.0,
+                                 autopilot_factory=autopilot_factory if clock.virtual else None,
+                                 session_overrides=overrides)
+    if autopilot_specs and not clock.virtual:
+        controller.session_started.connect(autopilot_factory)
+    controller.show(windowed=args.windowed)
+    for m in messages + ([controller.face_error] if controller.face_error else []):
+        controller.operator.show_message(m, error=True)
+        print(f"robopatient kiosk: {m}", file=sys.stderr)
+    participant = args.participant or ("D1" if demo else "")
+    if participant:
+        controller.operator.participant.setText(participant)
+    if args.voice:
+        i = controller.operator.first_voice.findData(args.voice)
+        if i < 0:
+            print(f"robopatient kiosk: unknown voice {args.voice!r}; session.voices are "
+                  f"{', '.join(config.session.voices)}", file=sys.stderr)
+            controller.dispose()
+            return 2
+        controller.operator.first_voice.setCurrentIndex(i)
+    if demo or args.start:
+        QTimer.singleShot(0, lambda: controller.start_session(participant, args.voice))
+    if data_dir and demo:
+        print(f"robopatient kiosk: session logs in {data_dir}")
+    result = {"code": 0}
+    if args.exit_after is not None:
+        def finish() -> None:
+            if args.screenshot:
+                result["code"] = 0 if save_screenshots(controller, args.screenshot) else 1
+            controller.quit()
+        QTimer.singleShot(int(args.exit_after * 1000), finish)
+    try:
+        app.exec()
+    finally:
+        controller.dispose()
+        source.close()
+        player.close()
+    return result["code"]
+
+
+def save_screenshots(controller, path: str | Path) -> bool:
+    """Render both windows to PNG (the participant window with every face frame ready)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    from PySide6.QtWidgets import QApplication
+    controller.tick()
+    controller.tick_slow()
+    QApplication.processEvents()  # layouts follow the new texts
+    controller.participant.prepare_frames()
+    controller.participant.repaint()
+    ok = controller.participant.grab().save(str(path))
+    ok = controller.operator.grab().save(str(operator_path(path))) and ok
+    if ok:
+        print(f"robopatient kiosk: wrote {path} and {operator_path(path)}")
+    else:
+        print(f"robopatient kiosk: could not write {path}", file=sys.stderr)
+    return ok
+

@@ -1,0 +1,37 @@
+"""Which screen a window goes on, and putting it there (again when screens come and go)."""
+
+from __future__ import annotations
+
+from PySide6.QtCore import Qt
+from PySide6.QtGui import QGuiApplication
+from PySide6.QtWidgets import QWidget
+
+
+def pick_screen(screens: list, index: int, primary=None):
+    """The configured screen, or the primary one when that screen is absent (unplugged projector)."""
+    if 0 <= index < len(screens):
+        return screens[index]
+    return primary if primary is not None else (screens[0] if screens else None)
+
+
+def place_window(window: QWidget, screen_index: int, *, fullscreen: bool, frameless: bool,
+                 size: tuple[int, int] = (1280, 800), offset: tuple[int, int] = (0, 0)) -> None:
+    app = QGuiApplication.instance()
+    screen = pick_screen(app.screens(), screen_index, app.primaryScreen())
+    flags = window.windowFlags()
+    wanted = (flags | Qt.FramelessWindowHint) if frameless else (flags & ~Qt.FramelessWindowHint)
+    if wanted != flags:
+        window.setWindowFlags(wanted)
+    if screen is not None:
+        geo = screen.availableGeometry()
+        if window.windowHandle() is not None:
+            window.windowHandle().setScreen(screen)
+        if app.platformName() == "offscreen":  # headless renders: the asked size, not the dummy 800 px screen
+            window.resize(*size)
+        else:
+            window.resize(min(size[0], geo.width()), min(size[1], geo.height()))
+        window.move(geo.x() + offset[0], geo.y() + offset[1])
+    if fullscreen:
+        window.showFullScreen()
+    else:
+        window.showNormal()
