@@ -27,6 +27,8 @@ from robopatient.sources.profiles import Profile, Rest
 FW_VERSION = (1, 0, 0)
 BOARD_ID = 0x454D5531  # "EMU1"
 INT24_MIN, INT24_MAX = -(1 << 23), (1 << 23) - 1
+# Plain ints: IntFlag arithmetic costs microseconds per sample at 1 kHz on a virtual clock.
+_NOT_READY, _SATURATED, _FAULT = int(Status.NOT_READY), int(Status.SATURATED), int(Status.FAULT)
 
 
 @dataclass
@@ -66,7 +68,7 @@ class BoardModel:
         self._out = bytearray(b"\x00")  # boot sync delimiter
         self._rx = bytearray()
         self._tare: dict | None = None
-        self._last_counts = np.zeros(4)
+        self._last_counts = [0, 0, 0, 0]
         self.load_calibration()
         self.reset_diagnostics()
 
@@ -94,29 +96,33 @@ class BoardModel:
         self.seq = (self.seq + 1) & 0xFFFF
         self.frames_sent += 1
 
-    def _read_chips(self, t_s: float) -> tuple[np.ndarray, list[int]]:
-        force = np.asarray(self.profile.force_at(t_s - self.t0), dtype=float)
-        noise = self._rng.normal(0.0, self.config.noise_n, 4) * self._cpn
-        counts = np.rint(self._offsets + self._cpn * force + noise)
-        status = [0] * 4
+    def _read_chips(self, t_s: float) -> tuple[list[int], list[int]]:
+        force = self.profile.force_at(t_s - self.t0)
+        noise = self._rng.normal(0.0, self.config.noise_n, 4)
+        counts = np.rint(self._offsets + self._cpn * (force + noise)).tolist()
+        status = [0, 0, 0, 0]
+        faults, diag = self.faults, self.diag
         for ch in range(4):
-            if ch in self.faults.saturate_channels:
+            if ch in faults.saturate_channels:
                 counts[ch] = INT24_MAX
-            if ch in self.faults.dead_channels:
+            if ch in faults.dead_channels:
                 counts[ch] = self._last_counts[ch]
-                status[ch] = Status.NOT_READY | Status.FAULT
+                status[ch] = _NOT_READY | _FAULT
                 continue
             if counts[ch] >= INT24_MAX or counts[ch] <= INT24_MIN:
                 counts[ch] = min(max(counts[ch], INT24_MIN), INT24_MAX)
-                status[ch] |= Status.SATURATED
-                self.diag["saturated"][ch] += 1
-            self.diag["good"][ch] += 1
+                status[ch] |= _SATURATED
+                diag["saturated"][ch] += 1
+            diag["good"][ch] += 1
+        counts = [int(c) for c in counts]
         self._last_counts = counts
-        return counts.astype(np.int64), status
+        return counts, status
 
-    def _total_mn(self, counts: np.ndarray, status: list[int]) -> int:
-        total = sum((counts[i] - self.cal_offsets[i]) / self.cal_scales[i]
-                    for i in range(4) if not status[i] & Status.FAULT)
+    def _total_mn(self, counts: list[int], status: list[int]) -> int:
+        total = 0.0
+        for i in range(4):
+            if not status[i] & _FAULT:
+                total += (counts[i] - self.cal_offsets[i]) / self.cal_scales[i]
         return int(min(max(round(total * 1000), -(2**31)), 2**31 - 1))
 
     def _sample(self, t_s: float) -> None:
@@ -137,7 +143,7 @@ class BoardModel:
             self.seq = (self.seq + 1) & 0xFFFF  # the board made it; the wire lost it
             return
         start = len(self._out)
-        self._send(Sample, t_s, counts=tuple(int(c) for c in counts), status=pack_status(status),
+        self._send(Sample, t_s, counts=tuple(counts), status=pack_status(status),
                    total_mn=self._total_mn(counts, status))
         if self.faults.corrupt_next > 0:
             self.faults.corrupt_next -= 1
