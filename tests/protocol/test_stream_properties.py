@@ -109,3 +109,20 @@ def test_sequence_gaps_count_missing_frames_across_wrap():
     for seq in (65533, 65534, 1, 2, 5):
         dec.feed(encode(Sample(seq=seq)))
     assert dec.stats.seq_gaps == 2 + 2  # 65535, 0 missing; 3, 4 missing
+
+
+def test_a_rebooted_board_is_a_restart_not_thousands_of_gaps():
+    dec = StreamDecoder()
+    for seq in (4000, 4001, 0, 1, 2):
+        dec.feed(encode(Sample(seq=seq)))
+    assert dec.stats.seq_gaps == 0 and dec.stats.restarts == 1
+
+
+def test_resync_drops_a_partial_first_frame_without_an_error():
+    wire = encode(Sample(seq=1)) + encode(Sample(seq=2))
+    dec = StreamDecoder()
+    dec.resync()
+    got = dec.feed(wire[5:])  # the port opened in the middle of frame 1
+    assert got == [Sample(seq=2)]
+    assert dec.stats.crc_errors == dec.stats.framing_errors == 0
+    _check_accounting(dec)

@@ -92,3 +92,10 @@ def test_emulator_plays_a_recorded_study_trace(study_data):
     src.close()
     # Re-processed (moving average again, 1 kHz board): peak within the dead-band of the original.
     assert total.max() == pytest.approx(recorded.max(), abs=0.6)
+
+
+def test_device_clock_continues_after_a_board_reboot():
+    clock = DeviceClock()
+    a = clock.seconds(np.array([5_000_000, 5_012_500]))
+    b = clock.seconds(np.array([12_500, 25_000]))  # rebooted: its clock restarted near 0
+    assert b[0] > a[-1] and b[1] - b[0] == pytest.approx(0.0125)

@@ -23,6 +23,7 @@ class StreamStats:
     crc_errors: int = 0
     framing_errors: int = 0  # cobs, short, version, type, length, overlong runs
     seq_gaps: int = 0  # frames missing according to the sequence numbers
+    restarts: int = 0  # sequence went backwards: the board rebooted (not counted as gaps)
     bytes_total: int = 0
     bytes_ok: int = 0
     bytes_discarded: int = 0
@@ -39,6 +40,7 @@ class StreamDecoder:
         self.stats = StreamStats()
         self._buf = bytearray()
         self._last_seq: int | None = None
+        self._syncing = False
 
     @property
     def bytes_pending(self) -> int:
@@ -47,6 +49,11 @@ class StreamDecoder:
     def reset_sequence(self) -> None:
         """Forget the last sequence number (after a reconnect the gap is reported by the source)."""
         self._last_seq = None
+
+    def resync(self) -> None:
+        """After opening a port on a board that is already streaming, the first packet may be the
+        tail of a frame: if it does not decode, drop it without counting an error."""
+        self._syncing = True
 
     def feed(self, chunk: bytes) -> list[Frame]:
         stats = self.stats
@@ -65,15 +72,23 @@ class StreamDecoder:
             if not packet:  # idle delimiter (the board sends one at boot to sync)
                 stats.bytes_discarded += 1
                 continue
+            syncing, self._syncing = self._syncing, False
             try:
                 frame = decode(packet)
             except FrameError as exc:
-                self._discard(len(packet) + 1, exc.kind)
+                if syncing:  # the tail of a frame sent before we opened the port: not an error
+                    stats.bytes_discarded += len(packet) + 1
+                else:
+                    self._discard(len(packet) + 1, exc.kind)
                 continue
             stats.frames += 1
             stats.bytes_ok += len(packet) + 1
             if self._last_seq is not None:
-                stats.seq_gaps += (frame.seq - self._last_seq - 1) & 0xFFFF
+                gap = (frame.seq - self._last_seq - 1) & 0xFFFF
+                if gap >= 0x8000:  # half the range backwards: a reboot, not 30 000 lost frames
+                    stats.restarts += 1
+                else:
+                    stats.seq_gaps += gap
             self._last_seq = frame.seq
             frames.append(frame)
         if len(buf) > MAX_PENDING:

@@ -66,6 +66,7 @@ class SourceStatus:
     rate_hz: float = 0.0  # measured over the last second of data
     frames: int = 0
     seq_gaps: int = 0
+    restarts: int = 0  # board reboots seen in the stream (sequence and clock restarted)
     crc_errors: int = 0
     framing_errors: int = 0
     bytes_discarded: int = 0
@@ -102,35 +103,34 @@ class RateMeter:
 
 
 class DeviceClock:
-    """Unwraps the board's u32 microsecond counter (wraps after 71.6 min) into seconds."""
+    """The board's u32 microsecond counter (wraps after 71.6 min) as continuous seconds.
+
+    A backwards step of more than half the range is a wrap; a smaller one is a reboot of the
+    board: its new count (time since boot) is added to the last time (plus the link gap, if any).
+    """
 
     def __init__(self) -> None:
         self._base = 0
         self._last: int | None = None
-        self._resume_gap_s: float | None = None
+        self._resume_gap_us = 0
 
     def after_reconnect(self, gap_s: float) -> None:
-        """If the board rebooted meanwhile (its clock restarts), continue at last time + gap."""
-        self._resume_gap_s = gap_s
+        self._resume_gap_us = int(gap_s * 1e6)
 
     def seconds(self, t_us: np.ndarray) -> np.ndarray:
         t_us = np.asarray(t_us, dtype=np.int64)
         if len(t_us) == 0:
             return t_us.astype(float)
-        if self._resume_gap_s is None and self._last is not None and t_us[0] >= self._last \
-                and t_us[-1] >= t_us[0] and (len(t_us) < 3 or np.all(t_us[1:] >= t_us[:-1])):
-            self._last = int(t_us[-1])  # the usual case: no wrap in this block
-            return (t_us + self._base) / 1e6
-        if self._resume_gap_s is not None and self._last is not None:
-            if t_us[0] < self._last and self._last - t_us[0] < (1 << 31):  # restarted, not wrapped
-                self._base += self._last - int(t_us[0]) + int(self._resume_gap_s * 1e6)
-                self._last = int(t_us[0])
-            self._resume_gap_s = None
         prev = np.concatenate([[self._last if self._last is not None else t_us[0]], t_us[:-1]])
-        # A backwards step of more than half the range is a wrap, not jitter.
-        wraps = np.cumsum((prev - t_us) > (1 << 31)) * (1 << 32)
-        out = (t_us + self._base + wraps) / 1e6
-        self._base += int(wraps[-1])
+        step = t_us - prev
+        if step.min() >= 0:  # the usual case
+            out = (t_us + self._base) / 1e6
+        else:
+            jump = np.where(step < -(1 << 31), 1 << 32, np.where(step < 0, prev + self._resume_gap_us, 0))
+            offsets = self._base + np.cumsum(jump)
+            out = (t_us + offsets) / 1e6
+            self._base = int(offsets[-1])
+        self._resume_gap_us = 0
         self._last = int(t_us[-1])
         return out
 

@@ -101,6 +101,7 @@ class FramedSource(Source):
         self._connected = True
         self._delay = self._backoff[0]
         self._decoder.reset_sequence()
+        self._decoder.resync()
         gap = (now - self._lost_at) if self._lost_at is not None else 0.0
         if self._lost_at is not None:
             self._device_clock.after_reconnect(gap)
@@ -169,7 +170,7 @@ class FramedSource(Source):
             last_status = block.status[-1]
         with self._status_lock:
             s = self._status
-            s.frames, s.seq_gaps = stats.frames, stats.seq_gaps
+            s.frames, s.seq_gaps, s.restarts = stats.frames, stats.seq_gaps, stats.restarts
             s.crc_errors, s.framing_errors = stats.crc_errors, stats.framing_errors
             s.bytes_discarded = stats.bytes_discarded
             if samples:

@@ -50,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
     if args.tare:
         pipeline.start_tare()
     totals: list[np.ndarray] = []
+    times: list[np.ndarray] = []
     t0 = time.monotonic()
     last_print = 0.0
     interactive = sys.stdout.isatty() and not args.json
@@ -62,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
                 continue
             force = pipeline.process(raw)
             totals.append(force.filtered_n)
+            times.append(force.t_device_s)
             now = time.monotonic()
             if not args.json and now - last_print > 0.25:
                 last_print = now
@@ -72,9 +74,12 @@ def run(args: argparse.Namespace) -> int:
         elapsed = time.monotonic() - t0
         source.close()
     total = np.concatenate(totals) if totals else np.zeros(0)
+    t_dev = np.concatenate(times) if times else np.zeros(0)
+    # Measured on the device clock: frames queued while connecting do not inflate it.
+    span = float(t_dev[-1] - t_dev[0]) if len(t_dev) > 1 else 0.0
     summary = {
         "source": status.name, "frames": int(len(total)), "duration_s": round(elapsed, 3),
-        "rate_hz": round(len(total) / elapsed, 3) if elapsed > 0 else 0.0,
+        "rate_hz": round((len(total) - 1) / span, 3) if span > 0 else 0.0,
         "configured_rate_hz": status.configured_rate_hz, "seq_gaps": status.seq_gaps,
         "crc_errors": status.crc_errors, "framing_errors": status.framing_errors,
         "reconnects": status.reconnects, "gaps_s": [round(g, 3) for g in status.gaps_s],
