@@ -10,11 +10,12 @@ contact it sits on the floor (1.00 N); well above it means contact at the start 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from robopatient.analysis.loading import Session
+from robopatient.analysis.loading import AGREE, NO_ANSWER, Session
 from robopatient.reference_format import Trace
 
 
@@ -85,3 +86,11 @@ def trial_records(sessions: list[Session], rest_window_s: float) -> list[TrialRe
                 m.duration_s, m.max_force_n, m.min_force_n, m.resting_n,
                 m.reached if tr.trace is not None else None, m.trigger_time_s))
     return out
+
+
+def cumulative_agree(choices: Sequence[str]) -> np.ndarray:
+    """P(Agree) after each trial: Agrees so far / answered so far (nan before the first answer)."""
+    agree = np.cumsum([c == AGREE for c in choices], dtype=float)
+    answered = np.cumsum([c != NO_ANSWER for c in choices], dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(answered > 0, agree / np.maximum(answered, 1), np.nan)

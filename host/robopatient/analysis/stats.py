@@ -17,6 +17,7 @@ import numpy as np
 from scipy import stats
 
 from robopatient.analysis.loading import AGREE, DISAGREE, NO_ANSWER
+from robopatient.analysis.measures import cumulative_agree  # noqa: F401  (part of this API)
 
 FISHER = "Fisher exact test (two-sided)"
 CHI2_UNIFORM = "Chi-square goodness-of-fit test against a uniform distribution"
@@ -104,14 +105,6 @@ def rates(choices: Sequence[str]) -> Rates:
     if unknown:
         raise ValueError(f"unknown choice(s) {sorted(unknown)}")
     return Rates(len(choices), c[AGREE], c[DISAGREE], c[NO_ANSWER])
-
-
-def cumulative_agree(choices: Sequence[str]) -> np.ndarray:
-    """P(Agree) after each trial: Agrees so far / answered so far (nan before the first answer)."""
-    agree = np.cumsum([c == AGREE for c in choices], dtype=float)
-    answered = np.cumsum([c != NO_ANSWER for c in choices], dtype=float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(answered > 0, agree / np.maximum(answered, 1), np.nan)
 
 
 def describe(values: Sequence[float] | np.ndarray) -> dict[str, float]:

@@ -18,7 +18,7 @@ from PySide6.QtWidgets import (QComboBox, QFileDialog, QFormLayout, QGridLayout,
                                QHeaderView, QLabel, QLineEdit, QMainWindow, QPlainTextEdit, QPushButton,
                                QSplitter, QTableWidget, QTableWidgetItem, QVBoxLayout, QWidget)
 
-from robopatient.analysis.stats import cumulative_agree
+from robopatient.analysis.measures import cumulative_agree  # no scipy: fast kiosk start
 from robopatient.config import Config
 from robopatient.ui.feed import FeedWindow
 from robopatient.ui.view import MappingLine

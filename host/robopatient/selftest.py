@@ -1,0 +1,578 @@
+"""`robopatient selftest`: check a set-up in one command and say what to fix.
+
+    robopatient selftest [--source serial|nidaq|emulator|replay] [--audio sounddevice|none]
+                         [--display PLATFORM] [--data-dir DIR] [--config FILE] [--json]
+
+Checks, in order: the board (link, sample rate and drops, the board's own diagnostics), the audio
+output (a short cue; trigger-to-output latency where the backend reports it), the display (Qt
+opens a window, the configured screens exist), the data folder (writable, enough free space) and a
+short autopilot session run headless through the session engine. Each check gives PASS, FAIL
+(with a remedy) or SKIP (does not apply, or cannot run because an earlier check failed); the
+exit code is 0 only when nothing failed, 1 otherwise, 2 for a bad command line or config.
+
+The display check runs Qt in a child process (this program again with `--probe-display`): Qt
+aborts the whole process when no platform plugin can start, and the table must still be printed.
+Thresholds and durations are in config.py (`[selftest]`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import dataclasses
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from robopatient.config import Config, ConfigError, SelftestConfig, UIConfig, load_config
+from robopatient.protocol import CalStatus
+from robopatient.sources import SOURCE_NAMES, LinkState, SourceStatus, make_pipeline, open_source
+
+Outcome = Literal["PASS", "FAIL", "SKIP"]
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    name: str
+    outcome: Outcome
+    detail: str
+    remedy: str = ""  # what to do; given for every FAIL
+
+    @property
+    def failed(self) -> bool:
+        return self.outcome == "FAIL"
+
+
+def _fail(name: str, detail: str, remedy: str) -> CheckResult:
+    return CheckResult(name, "FAIL", detail, remedy)
+
+
+# --------------------------------------------------------------------------- board
+
+LINK_REMEDY = {
+    "serial": "Plug the board into USB and check the cable; close other programs that hold the port "
+              "(robopatient monitor, Arduino IDE, serial terminals); name the port with --port "
+              "(Windows: COMn in Device Manager; Linux: /dev/ttyUSB0 or /dev/ttyACM0, and add the user "
+              "to the 'dialout' group). If the port opens but no data arrives, flash the firmware "
+              "(firmware/README.md).",
+    "nidaq": "Install the NI-DAQmx driver, check the device name in NI MAX against "
+             "acquisition.nidaq.device, and the USB cable; or use --source serial.",
+    "emulator": "The built-in emulator always connects: please report this as a bug, with the output "
+                "of `robopatient monitor --source emulator --duration 3`.",
+    "replay": "Give a readable `T<n> S<k>.txt` trace, or a folder of them, with --path.",
+}
+RATE_REMEDY = ("Plug the board straight into the PC or into a powered hub with a short, good USB cable; "
+               "close programs that load the CPU; `robopatient monitor --duration 10` shows drops and "
+               "errors live.")
+CELL_REMEDY = ("Check the wiring of that load cell and its HX711 board (hardware/README.md): power, "
+               "clock and data lines, and the connector.")
+SATURATION_REMEDY = ("Take any load off the plate; if it stays saturated, the cell or its wiring is "
+                     "faulty (hardware/README.md).")
+CALIBRATION_REMEDY = ("Calibrate the plate: kiosk operator window -> Calibration (tare, known weights "
+                      "per cell, save to the board); hardware/README.md describes the procedure.")
+POWER_REMEDY = "Power the board from a good USB port or powered hub; a watchdog reset means a firmware fault."
+# DIAG reset_cause bits (MCUSR, firmware/PROTOCOL.md) that mean trouble.
+RESET_BROWN_OUT, RESET_WATCHDOG = 0x04, 0x08
+
+
+@dataclass
+class BoardReading:
+    """What the board check saw: the source's status after reading it for `duration_s`."""
+
+    source: str  # source kind: serial, nidaq, emulator, replay
+    status: SourceStatus | None
+    samples: int = 0
+    device_span_s: float = 0.0  # device time from the first to the last sample
+    duration_s: float = 0.0
+    framed: bool = False  # speaks the board protocol (INFO, DIAG); NI-DAQ and replay do not
+    median_force_n: float = float("nan")
+    error: str = ""  # the source could not be opened or started
+
+
+def read_board(config: Config, source_name: str, *, port: str | None = None,
+               path: str | None = None, source=None) -> BoardReading:
+    """Open (or take) a source, read it through the signal pipeline for `selftest.source_s`
+    seconds, close it. `source`: an already created, not started source (tests pass an emulator
+    with injected faults); default: `open_source(config, source_name, ...)`."""
+    from robopatient.sources.framed import FramedSource
+
+    duration = config.selftest.source_s
+    try:
+        if source is None:
+            source = open_source(config, source_name, port=port, path=path)
+        source.start()
+    except (OSError, ValueError, RuntimeError) as exc:  # no board found, no driver, bad --path
+        return BoardReading(source_name, None, error=str(exc))
+    reading = BoardReading(source_name, None, framed=isinstance(source, FramedSource))
+    forces: list[np.ndarray] = []
+    first = last = None
+    t0 = time.monotonic()
+    try:
+        pipeline = make_pipeline(config, source)
+        while time.monotonic() - t0 < duration:
+            raw = source.read(timeout=0.1)
+            if raw is None or len(raw) == 0:
+                continue
+            reading.samples += len(raw)
+            first = raw.t_device_s[0] if first is None else first
+            last = raw.t_device_s[-1]
+            forces.append(pipeline.process(raw).filtered_n)
+    finally:
+        reading.duration_s = time.monotonic() - t0
+        reading.status = source.status()
+        source.close()
+    if first is not None:
+        reading.device_span_s = float(last - first)
+        reading.median_force_n = float(np.median(np.concatenate(forces)))
+    return reading
+
+
+def judge_link(r: BoardReading) -> CheckResult:
+    name, remedy = "board link", LINK_REMEDY.get(r.source, LINK_REMEDY["serial"])
+    if r.error:
+        return _fail(name, r.error, remedy)
+    s = r.status
+    if s.state != LinkState.CONNECTED:
+        return _fail(name, f"{s.name}: not connected after {r.duration_s:.1f} s"
+                     + (f" ({s.message})" if s.message else ""), remedy)
+    if r.samples == 0:
+        return _fail(name, f"{s.name}: connected, but no samples in {r.duration_s:.1f} s", remedy)
+    about = ""
+    if s.info:
+        fw = ".".join(str(v) for v in s.info.get("fw_version", ()))
+        about = f", firmware {fw}, protocol {s.info.get('protocol')}"
+    return CheckResult(name, "PASS", f"{s.name}{about}; {r.samples} samples in {r.duration_s:.1f} s, "
+                                     f"resting force {r.median_force_n:.2f} N")
+
+
+def judge_rate(r: BoardReading, tolerance: float) -> CheckResult:
+    name = "board rate"
+    if r.error or r.samples < 2 or r.device_span_s <= 0:
+        return CheckResult(name, "SKIP", "no data (see board link)")
+    s = r.status
+    rate = (r.samples - 1) / r.device_span_s
+    configured = s.configured_rate_hz
+    problems = []
+    if configured > 0 and abs(rate / configured - 1.0) > tolerance:
+        problems.append(f"{rate:.1f} Hz measured, {configured:.0f} Hz configured")
+    for count, what in ((s.seq_gaps, "dropped frames (sequence gaps)"), (s.crc_errors, "CRC errors"),
+                        (s.framing_errors, "framing errors"), (s.reconnects, "reconnects")):
+        if count:
+            problems.append(f"{count} {what}")
+    if problems:
+        return _fail(name, "; ".join(problems), RATE_REMEDY)
+    return CheckResult(name, "PASS", f"{rate:.1f} Hz (configured {configured:.0f} Hz), no drops, "
+                                     "no CRC or framing errors")
+
+
+def judge_diagnostics(r: BoardReading) -> CheckResult:
+    name = "board diagnostics"
+    if r.error or r.status is None or r.status.state != LinkState.CONNECTED:
+        return CheckResult(name, "SKIP", "no data (see board link)")
+    s = r.status
+    if not r.framed:
+        return CheckResult(name, "SKIP", f"{s.name} has no board diagnostics")
+    if s.diag is None:
+        return _fail(name, f"no DIAG report in {r.duration_s:.1f} s",
+                     "Flash the current firmware (firmware/README.md): it reports diagnostics every second.")
+    d, problems, remedies = s.diag, [], []
+    for ch in range(4):
+        cell = f"cell {ch + 1}"
+        if s.faults[ch] or d["rate_dhz"][ch] == 0:
+            problems.append(f"{cell} not responding")
+            remedies.append(CELL_REMEDY)
+        elif d["fault"][ch]:
+            problems.append(f"{cell} had {d['fault'][ch]} faults since the board started")
+            remedies.append(CELL_REMEDY)
+        if s.saturated[ch]:
+            problems.append(f"{cell} saturated")
+            remedies.append(SATURATION_REMEDY)
+    if d["rx_errors"] or d["uart_overruns"]:
+        problems.append(f"{d['rx_errors']} corrupted commands, {d['uart_overruns']} UART overruns")
+        remedies.append(RATE_REMEDY)
+    cal = (s.info or {}).get("cal_status", CalStatus.LOADED)
+    if cal != CalStatus.LOADED:
+        problems.append(f"calibration {CalStatus(cal).name.lower()}: default scales in use")
+        remedies.append(CALIBRATION_REMEDY)
+    if d["reset_cause"] & (RESET_BROWN_OUT | RESET_WATCHDOG):
+        problems.append("last reset by " + ("brown-out" if d["reset_cause"] & RESET_BROWN_OUT else "watchdog"))
+        remedies.append(POWER_REMEDY)
+    if problems:
+        return _fail(name, "; ".join(problems), " ".join(dict.fromkeys(remedies)))
+    rates = "/".join(f"{v / 10:.0f}" for v in d["rate_dhz"])
+    return CheckResult(name, "PASS", f"4 cells responding ({rates} Hz), none saturated, calibration "
+                                     f"loaded, up {d['uptime_s']} s")
+
+
+def check_board(config: Config, source_name: str, *, port: str | None = None,
+                path: str | None = None, source=None) -> list[CheckResult]:
+    r = read_board(config, source_name, port=port, path=path, source=source)
+    return [judge_link(r), judge_rate(r, config.selftest.rate_tolerance), judge_diagnostics(r)]
+
+
+# --------------------------------------------------------------------------- audio
+
+AUDIO_DEVICE_REMEDY = ("Connect speakers or headphones and check that the system shows an output device; "
+                       "choose one with audio.device (its index or part of its name, as listed); or run "
+                       "silently with --audio none.")
+AUDIO_LATENCY_REMEDY = ("Lower the output latency: audio.latency = \"low\" or seconds such as \"0.01\", "
+                        "audio.blocksize = 256; on Windows choose a WASAPI or ASIO device in audio.device.")
+AUDIO_CUES = 3
+
+
+def check_audio(config: Config, backend: str | None = None) -> CheckResult:
+    """Open the player (renders every variant of the configured bank), play a short cue a few
+    times and take the median trigger-to-output latency from the player's onset reports."""
+    from robopatient.audio.bank import BankError
+    from robopatient.audio.player import AudioDeviceError, open_player
+
+    name, cfg = "audio output", config.selftest
+    audio = dataclasses.replace(config.audio, backend=backend) if backend else config.audio
+    try:
+        player = open_player(audio)
+    except AudioDeviceError as exc:
+        return _fail(name, " ".join(ln.strip() for ln in str(exc).splitlines()), AUDIO_DEVICE_REMEDY)
+    except (BankError, ConfigError, OSError) as exc:
+        return _fail(name, str(exc), "Point audio.bank at a bank folder with a bank.toml (sounds/README.md), "
+                                     "or leave it empty for the default voices.")
+    try:
+        tracks = sum(len(t) for t in player.bank.voices.values())
+        variants = sum(g.size for g in player.grids.values())
+        bank = f"{variants} variants of the {tracks} tracks of {player.bank.name!r} rendered in {player.render_s:.2f} s"
+        latencies = []
+        for _ in range(AUDIO_CUES):
+            cue = player.play_cue("palpation_start")
+            onset = cue.onset_monotonic(timeout=cfg.audio_timeout_s)
+            if onset is None:
+                return _fail(name, f"{player.backend}: the output stream did not play the cue within "
+                                   f"{cfg.audio_timeout_s:.0f} s", AUDIO_DEVICE_REMEDY)
+            latencies.append((onset - cue.t_trigger) * 1e3)
+            time.sleep(cue.duration_s)  # let it play out: the operator hears it
+        latency_ms = float(np.median(latencies))  # one late callback (a stalled machine) is not the device
+        if player.backend == "none":
+            return CheckResult(name, "PASS", f"backend none: silent, no output device checked; {bank}")
+        device = getattr(player, "device_name", "?")
+        detail = (f"{device}: cue reached the output {latency_ms:.1f} ms after the trigger (median of "
+                  f"{AUDIO_CUES} cues; stream latency {player.latency_s * 1e3:.1f} ms); {bank}")
+        if latency_ms > cfg.audio_latency_max_ms:
+            return _fail(name, detail + f"; more than {cfg.audio_latency_max_ms:.0f} ms", AUDIO_LATENCY_REMEDY)
+        return CheckResult(name, "PASS", detail)
+    finally:
+        player.close()
+
+
+# --------------------------------------------------------------------------- display
+
+DISPLAY_REMEDY = ("Run it in the desktop session that shows the kiosk (over SSH: DISPLAY=:0, or the "
+                  "Wayland session's WAYLAND_DISPLAY); on Linux install the Qt libraries in "
+                  "scripts/apt-packages.txt (libxcb-cursor0, libxkbcommon0, libegl1). For a headless "
+                  "check only: --display offscreen.")
+SCREEN_REMEDY = ("Connect and switch on the screen or projector, or set ui.participant_screen / "
+                 "ui.operator_screen (0 = first screen, -1 = operator on the participant's screen).")
+
+
+def _self_command() -> list[str]:
+    """How to run this program again: the bundle's executable, or this Python with -m."""
+    if getattr(sys, "frozen", False):
+        return [sys.executable]
+    return [sys.executable, "-m", "robopatient"]
+
+
+def probe_display() -> int:
+    """The child's side: create a window, render it, print platform and screens as JSON."""
+    from PySide6.QtWidgets import QApplication, QLabel  # only here: the display check is Qt's
+
+    app = QApplication.instance() or QApplication(["robopatient-selftest"])
+    window = QLabel("Robopatient self-test")
+    window.resize(320, 200)
+    window.show()
+    app.processEvents()
+    image = window.grab().toImage()
+    window.close()
+    screens = [{"name": s.name(), "width": s.geometry().width(), "height": s.geometry().height()}
+               for s in app.screens()]
+    print(json.dumps({"platform": app.platformName(), "screens": screens, "blank": image.isNull()}))
+    return 0
+
+
+class DisplayProbe:
+    """Starts the display probe in a child process now, judges it later (it runs meanwhile)."""
+
+    def __init__(self, platform: str = "", timeout_s: float = 30.0):
+        env = dict(os.environ)
+        if platform:
+            env["QT_QPA_PLATFORM"] = platform
+        self.timeout_s = timeout_s
+        self._t0 = time.monotonic()
+        self._proc = subprocess.Popen(_self_command() + ["selftest", "--probe-display"], env=env,
+                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def result(self, ui: UIConfig) -> CheckResult:
+        name = "display"
+        remaining = max(0.1, self.timeout_s - (time.monotonic() - self._t0))
+        try:
+            out, err = self._proc.communicate(timeout=remaining)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+            self._proc.communicate()
+            return _fail(name, f"Qt did not open a window within {self.timeout_s:.0f} s", DISPLAY_REMEDY)
+        if self._proc.returncode != 0:
+            return _fail(name, f"Qt cannot open a window (exit {self._proc.returncode}): {_qt_reason(err)}",
+                         DISPLAY_REMEDY)
+        try:
+            probe = json.loads(out.strip().splitlines()[-1])
+        except (ValueError, IndexError):
+            return _fail(name, f"the display probe printed no result: {_qt_reason(err)}", DISPLAY_REMEDY)
+        return judge_display(probe, ui)
+
+
+def _qt_reason(stderr: str) -> str:
+    lines = [ln.strip() for ln in stderr.splitlines() if ln.strip()]
+    for ln in lines:  # Qt's own diagnosis, when it gives one
+        if "platform plugin" in ln or "could not connect to display" in ln.lower():
+            return ln
+    return lines[-1] if lines else "no message"
+
+
+def judge_display(probe: dict, ui: UIConfig) -> CheckResult:
+    name = "display"
+    screens, platform = probe.get("screens", []), probe.get("platform", "?")
+    if probe.get("blank") or not screens:
+        return _fail(name, f"Qt platform {platform}: no screen, or the test window did not render",
+                     DISPLAY_REMEDY)
+    missing = []
+    if not 0 <= ui.participant_screen < len(screens):
+        missing.append(f"ui.participant_screen = {ui.participant_screen}")
+    if not -1 <= ui.operator_screen < len(screens):  # -1: on the participant's screen
+        missing.append(f"ui.operator_screen = {ui.operator_screen}")
+    listing = ", ".join(f"{s['name'] or f'screen {i}'} {s['width']}x{s['height']}" for i, s in enumerate(screens))
+    if missing:
+        return _fail(name, f"{len(screens)} screen(s) ({listing}) but {' and '.join(missing)}", SCREEN_REMEDY)
+    note = "; headless: no physical screen checked" if platform in ("offscreen", "minimal") else ""
+    return CheckResult(name, "PASS", f"Qt {platform}: window rendered; screens: {listing}{note}")
+
+
+# --------------------------------------------------------------------------- data folder
+
+
+def check_data_folder(folder: str | Path, min_free_mb: float) -> CheckResult:
+    """The session data folder (or, if it does not exist yet, the folder it will be created in)
+    takes a synced file and has free space. Leaves nothing behind."""
+    name = "data folder"
+    path = Path(folder).expanduser().absolute()
+    remedy = f"Choose a folder this user can write: session.data_dir in the config, or --data-dir (now {path})."
+    existing = next(p for p in (path, *path.parents) if p.exists())
+    if not existing.is_dir():
+        return _fail(name, f"{path}: {existing} is a file, not a folder", remedy)
+    probe = existing / f".robopatient-selftest-{os.getpid()}.tmp"
+    payload = os.urandom(64 * 1024)
+    try:
+        with open(probe, "xb") as f:  # what the session logs do: write, then fsync
+            f.write(payload)
+            f.flush()
+            os.fsync(f.fileno())
+        ok = probe.read_bytes() == payload
+    except OSError as exc:
+        return _fail(name, f"{path}: cannot write in {existing} ({exc.strerror or exc})", remedy)
+    finally:
+        probe.unlink(missing_ok=True)
+    if not ok:
+        return _fail(name, f"{existing}: a written file read back different", "The disk is failing: use another one.")
+    free_mb = shutil.disk_usage(existing).free / 1e6
+    if free_mb < min_free_mb:
+        return _fail(name, f"{path}: {free_mb:.0f} MB free, {min_free_mb:.0f} MB needed",
+                     "Free disk space, or move session.data_dir to a larger disk.")
+    created = "" if existing == path else " (will be created)"
+    return CheckResult(name, "PASS", f"{path}{created}: writable, {free_mb / 1000:.1f} GB free")
+
+
+# --------------------------------------------------------------------------- session
+
+
+SESSION_REMEDY = ("Fix the [session] and [learning] settings named above in the config; if the config is "
+                  "the default one, report this as a bug with the output of `robopatient session run "
+                  "--autopilot parametric --fast --out DIR`.")
+
+
+def short_session_config(config: Config) -> Config:
+    """The config for the self-test's session: the first voice only, no familiarisation, a few
+    trials; everything else (protocol timings, agent, audio bank) as configured."""
+    n = config.selftest.session_trials
+    session = dataclasses.replace(config.session, voices=config.session.voices[:1],
+                                  familiarisation_trials=0, trials_per_voice=n)
+    return dataclasses.replace(config, session=session)
+
+
+def check_session(config: Config) -> CheckResult:
+    """A short autopilot session, headless, through the session engine on a virtual clock, with
+    the emulator and the silent audio backend; then the log is read back and checked."""
+    from robopatient.audio.player import open_player
+    from robopatient.clock import VirtualClock
+    from robopatient.session.autopilot import Autopilot, load_participants
+    from robopatient.session.engine import new_session
+
+    name, timeout = "session", config.selftest.session_timeout_s
+    short = short_session_config(config)
+    voice = short.session.voices[0] if short.session.voices else ""
+    clock = VirtualClock()
+    source = open_source(short, "emulator", clock=clock)
+    source.start()
+    tmp = Path(tempfile.mkdtemp(prefix="robopatient-selftest-"))
+    player = engine = runner = None
+    t0 = time.perf_counter()
+    try:
+        try:
+            player = open_player(dataclasses.replace(short.audio, backend="none"))
+            engine = new_session(short, source, "selftest", data_dir=tmp, player=player, clock=clock,
+                                 voices=[voice])
+            autopilot = Autopilot(engine, source, load_participants([f"parametric:{voice}"]))
+        except (ConfigError, ValueError, OSError) as exc:
+            return _fail(name, f"cannot start a session: {exc}", SESSION_REMEDY)
+        # A daemon thread, so that a session that never ends cannot hang the self-test.
+        errors: list[BaseException] = []
+        runner = threading.Thread(target=_run_virtual, args=(engine, autopilot, errors), daemon=True)
+        runner.start()
+        runner.join(timeout)
+        if runner.is_alive():
+            engine.abort()
+            runner.join(5.0)
+            return _fail(name, f"the {short.session.trials_per_voice}-trial session did not finish within "
+                               f"{timeout:.0f} s", SESSION_REMEDY)
+        if errors:
+            return _fail(name, f"the session engine failed: {type(errors[0]).__name__}: {errors[0]}",
+                         SESSION_REMEDY)
+        return judge_session_log(engine, short, time.perf_counter() - t0)
+    finally:
+        if engine is not None:
+            engine.close()
+        if player is not None:
+            player.close()
+        source.close()
+        if runner is None or not runner.is_alive():  # never pull the folder from under a live run
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def judge_session_log(engine, config: Config, elapsed_s: float) -> CheckResult:
+    """The ended session's snapshot and its folder, read back with the session's own reader."""
+    from robopatient.session import logs
+
+    name, n = "session", config.session.trials_per_voice
+    snap = engine.snapshot()
+    if snap.error or snap.aborted:
+        return _fail(name, f"the session ended with an error: {snap.error or 'aborted'}", SESSION_REMEDY)
+    try:
+        folder = Path(engine.folder)
+        meta = json.loads((folder / logs.META).read_text(encoding="utf-8"))
+        rows = logs.read_trials(folder).rows
+        left = logs.check_rows(folder, rows, meta["plan"])
+    except (logs.SessionLogError, OSError, ValueError, KeyError) as exc:
+        return _fail(name, f"the session log does not read back: {exc}", SESSION_REMEDY)
+    valid = [r for r in rows if r["valid"] == "1"]
+    if left is not None or len(valid) != n:
+        return _fail(name, f"{len(valid)} of {n} trials in the log", SESSION_REMEDY)
+    answers = collections.Counter(r["answer"] or "none" for r in valid)
+    return CheckResult(name, "PASS", (
+        f"{n} autopilot trials ({config.session.voices[0]} voice, agent {config.learning.agent}, emulator, "
+        f"silent) in {elapsed_s:.1f} s; answers: " + ", ".join(f"{k} {v}" for k, v in sorted(answers.items()))
+        + f"; log and {sum(int(r['n_samples']) for r in valid)} samples read back"))
+
+
+def _run_virtual(engine, autopilot, errors: list[BaseException]) -> None:
+    try:
+        engine.run_virtual(autopilot)
+    except Exception as exc:  # reported in the table, not as a traceback
+        errors.append(exc)
+
+
+# --------------------------------------------------------------------------- table and command
+
+
+BUG_REMEDY = "An unexpected error in the program: please report it with the whole output of this command."
+
+
+def guarded(names: list[str], check, *args, **kwargs) -> list[CheckResult]:
+    """Run one check; an unexpected exception becomes a FAIL of its rows, so that one broken
+    part (e.g. a library missing from a bundle) never hides the results of the others."""
+    try:
+        out = check(*args, **kwargs)
+    except Exception as exc:  # any error is a finding of the self-test, reported in its row
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        detail = f"unexpected {type(exc).__name__}: {exc} (at {Path(where.filename).name}:{where.lineno})"
+        return [_fail(n, detail, BUG_REMEDY) for n in names]
+    return out if isinstance(out, list) else [out]
+
+
+def format_table(results: list[CheckResult]) -> str:
+    width = max(len(r.name) for r in results)
+    lines = [f"{'CHECK':<{width}}  RESULT  DETAIL"]
+    for r in results:
+        lines.append(f"{r.name:<{width}}  {r.outcome:<6}  {r.detail}")
+        if r.remedy:
+            lines.append(f"{'':<{width}}  {'':<6}  remedy: {r.remedy}")
+    failed = sum(r.failed for r in results)
+    lines.append(f"\n{len(results) - failed} of {len(results)} checks passed or skipped; "
+                 + (f"{failed} failed." if failed else "all good."))
+    return "\n".join(lines)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--source", choices=SOURCE_NAMES, help="default: acquisition.source from the config")
+    p.add_argument("--port", help="serial port (default: find the board)")
+    p.add_argument("--path", help="replay source: a T<n> S<k>.txt trace or a folder of them")
+    p.add_argument("--audio", choices=("sounddevice", "none"), help="default: audio.backend from the config")
+    p.add_argument("--display", default="", metavar="PLATFORM",
+                   help="Qt platform for the display check (e.g. offscreen); default: Qt's own choice")
+    p.add_argument("--data-dir", help="data folder to check (default: session.data_dir)")
+    p.add_argument("--config", help="TOML configuration file")
+    p.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
+    p.add_argument("--probe-display", action="store_true", help=argparse.SUPPRESS)
+
+
+def check_selftest_config(cfg: SelftestConfig) -> None:
+    """ConfigError naming the first `[selftest]` value that would make a check meaningless."""
+    positive = ("source_s", "audio_timeout_s", "display_timeout_s", "session_timeout_s", "audio_latency_max_ms")
+    for key in positive:
+        if not getattr(cfg, key) > 0:
+            raise ConfigError(f"selftest.{key}: must be > 0, got {getattr(cfg, key)}")
+    for key in ("rate_tolerance", "min_free_mb"):
+        if not getattr(cfg, key) >= 0:
+            raise ConfigError(f"selftest.{key}: must be >= 0, got {getattr(cfg, key)}")
+    if cfg.session_trials < 1:
+        raise ConfigError(f"selftest.session_trials: must be >= 1, got {cfg.session_trials}")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.probe_display:
+        return probe_display()
+    try:
+        config = load_config(args.config)
+        check_selftest_config(config.selftest)
+    except ConfigError as exc:
+        print(f"selftest: {exc}", file=sys.stderr)
+        return 2
+    cfg: SelftestConfig = config.selftest
+    source_name = args.source or config.acquisition.source
+    display = DisplayProbe(args.display, cfg.display_timeout_s)  # runs while the board is read
+    results = guarded(["board link", "board rate", "board diagnostics"], check_board, config, source_name,
+                      port=args.port, path=args.path)
+    results += guarded(["audio output"], check_audio, config, args.audio)
+    results += guarded(["display"], display.result, config.ui)
+    results += guarded(["data folder"], check_data_folder, args.data_dir or config.session.data_dir,
+                       cfg.min_free_mb)
+    results += guarded(["session"], check_session, config)
+    if args.json:
+        print(json.dumps([dataclasses.asdict(r) for r in results], indent=1))
+    else:
+        print(format_table(results))
+    return 1 if any(r.failed for r in results) else 0

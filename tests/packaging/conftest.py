@@ -1,0 +1,91 @@
+"""Helpers for the self-test and bundle tests: a quick config, the CLI as a subprocess, a pty board."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from robopatient.config import Config
+
+# Long enough for one DIAG report (1 s period) and a rate over ~80 samples; the default is 2.5 s.
+QUICK_SOURCE_S = 1.4
+
+
+@pytest.fixture
+def quick_config() -> Config:
+    config = Config()
+    config.selftest.source_s = QUICK_SOURCE_S
+    return config
+
+
+@pytest.fixture
+def quick_toml(tmp_path: Path) -> Path:
+    path = tmp_path / "quick.toml"
+    path.write_text(f"[selftest]\nsource_s = {QUICK_SOURCE_S}\n", encoding="utf-8")
+    return path
+
+
+def run_cli(*args: str, env: dict | None = None, timeout: float = 120) -> subprocess.CompletedProcess:
+    """`robopatient ARGS` in a child process (this Python with -m robopatient)."""
+    return subprocess.run([sys.executable, "-m", "robopatient", *args], capture_output=True, text=True,
+                          timeout=timeout, env={**os.environ, **(env or {})})
+
+
+@pytest.fixture
+def cli():
+    return run_cli
+
+
+@pytest.fixture
+def selftest_json():
+    """Run `robopatient selftest ARGS --json`; returns (exit code, {check name: result}, process)."""
+
+    def run(*args: str, **kwargs) -> tuple[int, dict[str, dict], subprocess.CompletedProcess]:
+        out = run_cli("selftest", *args, "--json", **kwargs)
+        results = {r["name"]: r for r in json.loads(out.stdout)} if out.stdout.strip() else {}
+        return out.returncode, results, out
+
+    return run
+
+
+class PtyBoard:
+    """`robopatient emulate` on a pty, controlled through its stdin (see sources/pty_board.py)."""
+
+    def __init__(self, *args: str):
+        self.proc = subprocess.Popen([sys.executable, "-m", "robopatient", "emulate", *args],
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
+        first = self.proc.stdout.readline()
+        assert first.startswith("PTY /dev/"), first
+        self.pty = first.split()[1]
+
+    def send(self, line: str) -> str:
+        self.proc.stdin.write(line + "\n")
+        self.proc.stdin.flush()
+        return self.proc.stdout.readline().strip()
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            try:
+                self.send("quit")
+                self.proc.wait(timeout=3)
+            except (BrokenPipeError, subprocess.TimeoutExpired):
+                self.proc.kill()
+                self.proc.wait()
+
+
+@pytest.fixture
+def pty_board():
+    boards: list[PtyBoard] = []
+
+    def start(*args: str) -> PtyBoard:
+        boards.append(PtyBoard(*args))
+        return boards[-1]
+
+    yield start
+    for b in boards:
+        b.close()
