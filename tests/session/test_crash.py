@@ -51,6 +51,19 @@ def wait_for_session_line(proc: subprocess.Popen, timeout: float = 60.0) -> Path
     raise AssertionError("no SESSION line within a minute")
 
 
+def n_rows(folder: Path) -> int:
+    try:
+        return len(logs.read_trials(folder).rows)
+    except logs.SessionLogError:  # the resumed process may be rewriting it this instant
+        return 0
+
+
+def wait_for_rows(folder: Path, proc: subprocess.Popen, n: int, timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while proc.poll() is None and time.monotonic() < deadline and n_rows(folder) < n:
+        time.sleep(0.01)
+
+
 def committed(folder: Path) -> bytes:
     data = (folder / logs.TRIALS).read_bytes()
     return data[: data.rfind(b"\n") + 1]
@@ -86,7 +99,10 @@ def test_sigkill_at_random_moments_then_resume(tmp_path):
         else:  # while running: after the (resumed) session printed its folder
             if kills and wait_for_session_line(proc) is None:
                 break
-            time.sleep(rng.uniform(0.0, 0.5))
+            # Random moments measured in progress, not wall time, so that a fast machine cannot
+            # finish the session before the 20th kill: 0-2 more committed trials, then a jitter.
+            wait_for_rows(folder, proc, n_rows(folder) + rng.randint(0, 2))
+            time.sleep(rng.uniform(0.0, 0.08))
             in_run += 1
         if proc.poll() is not None:
             break  # it finished before the kill: the assertions below say so
