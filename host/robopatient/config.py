@@ -144,6 +144,27 @@ class PPOConfig:
 
 
 @dataclass
+class InteractivePPOConfig(PPOConfig):
+    """Preset `interactive`: PPO for ~120 noisy answers. Chosen by measuring with
+    `robopatient bench learn`; why each value: host/robopatient/learning/README.md.
+    (Its own class so that a TOML [learning.interactive] table overrides these defaults.)"""
+
+    policy: Literal["joint", "factored"] = "factored"
+    hidden: list[int] = field(default_factory=list)  # linear: shared biases + force slopes
+    init: Literal["default", "orthogonal"] = "orthogonal"
+    lr: float = 0.03
+    force_lr_scale: float = 0.3
+    adam_betas: list[float] = field(default_factory=lambda: [0.5, 0.999])
+    epochs: int = 4
+    update_every: int = 1
+    window: int = 16
+    ratio_reference: Literal["behaviour", "previous"] = "previous"
+    entropy_start: float = 0.15
+    entropy_end: float = 0.0
+    entropy_decay_trials: int = 60
+
+
+@dataclass
 class LearningConfig:
     agent: Literal["paper", "interactive", "thompson", "random"] = "interactive"
     action_space: Literal["discrete", "continuous"] = "discrete"
@@ -164,11 +185,7 @@ class LearningConfig:
     thompson_prior: list[float] = field(default_factory=lambda: [1.0, 1.0])  # Beta(a, b)
     torch_threads: int = 1  # tiny nets run fastest on one thread; 0 leaves torch's default
     paper: PPOConfig = field(default_factory=PPOConfig)
-    # Chosen by measuring with `robopatient bench learn`; why: learning/README.md.
-    interactive: PPOConfig = field(default_factory=lambda: PPOConfig(
-        policy="factored", hidden=[], init="orthogonal", lr=0.03, force_lr_scale=0.3,
-        adam_betas=[0.5, 0.999], epochs=4, minibatch=64, update_every=1, window=16,
-        ratio_reference="previous", entropy_start=0.15, entropy_end=0.0, entropy_decay_trials=60))
+    interactive: InteractivePPOConfig = field(default_factory=InteractivePPOConfig)
     seed: int = 0
 
 

@@ -1,6 +1,52 @@
-"""Learning: agents that pick the pain sound, simulated participants, and the benchmark.
+"""Learning: the agents that choose the pain sound, simulated participants, the benchmark.
 
-Placeholder docstring; the full API is documented at the end of the work.
+Public API (what the session engine and the autopilot call)::
+
+    from robopatient.learning import (make_agent, Decision, build_observation, reward_for,
+                                      StopRule, load_participant, ParametricParticipant)
+
+Agents (one per participant and voice)
+    make_agent(config: LearningConfig, seed: int, name: str | None = None) -> Agent
+        name in AGENT_NAMES = ("paper", "interactive", "thompson", "random"); default
+        config.agent. PPO presets take their hyper-parameters from config.paper /
+        config.interactive. Thompson needs the discrete action space (ConfigError otherwise).
+    agent.act(obs: np.ndarray) -> Decision
+        fast (median ~0.2 ms), learns nothing. Decision: obs, amplitude (linear factor),
+        pitch (factor), action (index 0..15 = amplitude level * 4 + pitch level; for
+        continuous actions the grid cell), u (continuous raw sample or None), probs (16
+        probabilities or None for continuous), log_prob, value (critic V(obs); nan for the
+        baselines). Decision.to_dict() / Decision.from_dict() for logs and resume.
+    agent.feedback(decision: Decision, reward: float) -> bool
+        stores the transition; True if the agent updated now (paper: every 64 transitions;
+        interactive and thompson: every answer; random: never). Familiarisation trials and
+        trials without a sound simply never call it. Bad input raises and changes nothing.
+    agent.state_dict() -> dict / agent.load_state_dict(state)
+        networks, optimiser, buffer, random generator and counters; safe for torch.save and
+        torch.load(weights_only=True); a resumed agent continues exactly. A state from another
+        agent name or other hyper-parameters is refused (ValueError).
+    agent.policy_table(forces: list[float]) -> np.ndarray [force][amplitude level][pitch level]
+        probability of playing each grid cell now (heatmap data; mapping.heatmap_data packs it).
+    agent.learned_mapping(forces: list[float]) -> list[MappingRow]
+        per force the sound it would choose now: action, amplitude, pitch, probability and
+        p_agree_est (PPO: the critic's expected reward there, rescaled to P(Agree); baselines:
+        the Beta posterior mean of that action). mapping.format_mapping(rows) prints the table.
+
+Observation, reward, stop rule
+    build_observation(target_n: float, trigger_force_n: float | None, config) -> np.ndarray
+        per config.observation ("target" | "trigger_force" | "both"), (F - 12.5) / 7.5.
+    reward_for(answer: "agree" | "disagree" | None, config) -> float   (1, 0, 0.5 by default)
+    StopRule(window=10, min_agree=8) / StopRule.from_config(config)
+        .record(answer) -> bool (met), .met, .met_at, .state_dict() / .load_state_dict()
+
+Simulated participants (SimulatedParticipant protocol: id, voice, force_schedule, p_no_answer,
+p_agree(force, amplitude, pitch) -> float, answer(force, amplitude, pitch, rng) -> answer)
+    load_participant(path) -> FileParticipant   robopatient.participant/1; ParticipantFileError
+        (a ValueError) names the file and the field.
+    ParametricParticipant(pitch_at, amplitude_db_at, slope, lapse, p_no_answer, ...)
+    study_schedule(targets, rng) -> 120 targets in blocks of 10.
+
+Simulation and benchmark: simulate.run_episode(agent, participant, schedule, config, rng) and
+`robopatient bench learn` (bench.py). Why the interactive preset looks as it does: README.md.
 """
 
 from __future__ import annotations
@@ -17,9 +63,14 @@ from robopatient.learning.participants import (FileParticipant, ParametricPartic
 from robopatient.learning.rewards import reward_for
 from robopatient.learning.stop_rule import StopRule
 
+__all__ = ["AGENT_NAMES", "ActionSpace", "Agent", "Decision", "FileParticipant", "MappingRow",
+           "ParametricParticipant", "ParticipantFileError", "SimulatedParticipant", "StopRule",
+           "action_space", "build_observation", "format_mapping", "heatmap_data", "load_participant",
+           "make_agent", "observation_size", "reward_for", "study_schedule"]
+
 
 def __getattr__(name: str) -> Any:
-    # torch loads in ~1 s: import it only when an agent is made, so light users stay light.
+    # torch takes about a second to import: load it only when an agent is made.
     if name in ("make_agent", "AGENT_NAMES"):
         from robopatient.learning import agents
         return getattr(agents, name)

@@ -76,6 +76,8 @@ class Agent(ABC):
         self._check_obs(decision.obs)
         if not isinstance(reward, (int, float)) or isinstance(reward, bool) or not math.isfinite(reward):
             raise ValueError(f"reward must be a finite number, got {reward!r}")
+        if not math.isfinite(decision.log_prob):
+            raise ValueError(f"decision has a non-finite log_prob {decision.log_prob!r}")
         if self.space.kind == "discrete" and not (decision.action is not None and 0 <= decision.action < self.space.n):
             raise ValueError(f"decision has no valid discrete action: {decision.action!r}")
         if self.space.kind == "continuous" and (decision.u is None or np.shape(decision.u) != (2,)):

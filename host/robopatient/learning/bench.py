@@ -26,22 +26,23 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from robopatient.config import ConfigError, LearningConfig, load_config
 from robopatient.learning.actions import action_space
+from robopatient.learning.agents import AGENT_NAMES, make_agent
 from robopatient.learning.participants import (FileParticipant, ParticipantFileError, load_participant,
                                                participant_files)
 from robopatient.learning.simulate import normalisers, run_episode, trial_schedule
 
-AGENTS = ("paper", "interactive", "thompson", "random")
 LATE_TRIALS = 20
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--participants", nargs="+", required=True, metavar="PATH",
                         help="robopatient.participant/1 files, or folders of them")
-    parser.add_argument("--agents", default=",".join(AGENTS),
-                        help=f"comma-separated, from {','.join(AGENTS)} (default: all)")
+    parser.add_argument("--agents", default=",".join(AGENT_NAMES),
+                        help=f"comma-separated, from {','.join(AGENT_NAMES)} (default: all)")
     parser.add_argument("--trials", type=int, default=120)
     parser.add_argument("--reps", type=int, default=200)
     parser.add_argument("--seed", type=int, default=0)
@@ -70,11 +71,7 @@ def participant_key(p: FileParticipant) -> str:
 
 def run_job(job: Job) -> dict[str, Any]:
     """Run the repetitions `job.reps` of one agent on one participant (in a worker)."""
-    import torch  # noqa: PLC0415 - only workers need it
-
-    from robopatient.learning.agents import make_agent
-
-    torch.set_num_threads(1)
+    torch.set_num_threads(1)  # tiny networks: one thread is fastest, and two workers share 2 cores
     participant = load_participant(job.path)
     space = action_space(job.config)
     salt = zlib.crc32(participant_key(participant).encode())
@@ -226,9 +223,9 @@ def write_plots(curves: dict[str, dict[str, np.ndarray]], keys: list[str], folde
 
 def run(args: argparse.Namespace) -> int:
     agents = [a.strip() for a in args.agents.split(",") if a.strip()]
-    unknown = [a for a in agents if a not in AGENTS]
+    unknown = [a for a in agents if a not in AGENT_NAMES]
     if unknown or not agents:
-        print(f"robopatient bench learn: unknown agent(s) {unknown}; expected from {', '.join(AGENTS)}",
+        print(f"robopatient bench learn: unknown agent(s) {unknown}; expected from {', '.join(AGENT_NAMES)}",
               file=sys.stderr)
         return 2
     if args.trials < 1 or args.reps < 1 or args.workers < 1:
@@ -240,7 +237,8 @@ def run(args: argparse.Namespace) -> int:
         if not files:
             raise ParticipantFileError(args.participants[0], "<file>", "no participant files found")
         participants = [load_participant(f) for f in files]  # validate all before running any
-        action_space(config)
+        for agent in agents:
+            make_agent(config, 0, agent)  # a bad preset fails here, not in a worker
     except (ConfigError, ParticipantFileError) as exc:
         print(f"robopatient bench learn: {exc}", file=sys.stderr)
         return 2

@@ -35,7 +35,10 @@ from robopatient.learning.agent import Agent, Decision
 def clipped_surrogate_loss(log_prob: torch.Tensor, old_log_prob: torch.Tensor,
                            advantage: torch.Tensor, clip: float) -> torch.Tensor:
     """PPO's policy loss: -mean(min(r A, clip(r, 1 - eps, 1 + eps) A)), r = exp(logp - logp_old)."""
-    ratio = torch.exp(log_prob - old_log_prob)
+    # Bounding log r keeps exp() finite when a large step moves a rare action's probability by
+    # many orders of magnitude (inf * A would turn the loss, then every weight, into NaN); at
+    # |log r| = 20 the clipped objective is far outside the trust region either way.
+    ratio = torch.exp(torch.clamp(log_prob - old_log_prob, -20.0, 20.0))
     clipped = torch.clamp(ratio, 1.0 - clip, 1.0 + clip)
     return -torch.min(ratio * advantage, clipped * advantage).mean()
 

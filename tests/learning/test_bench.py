@@ -1,0 +1,73 @@
+import json
+
+import pytest
+
+from robopatient.cli import main
+
+
+def test_bench_json_and_plots(participants_dir, tmp_path, capsys):
+    files = [str(participants_dir / "S4_Male.additive.json"), str(participants_dir / "S6_Male.interaction.json")]
+    code = main(["bench", "learn", "--participants", *files, "--agents", "interactive,random,thompson,paper",
+                 "--trials", "40", "--reps", "3", "--seed", "1", "--json", "--plot", str(tmp_path)])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["agents"]) == {"interactive", "random", "thompson", "paper"}
+    for name, a in out["agents"].items():
+        lo, hi = a["ci95"]
+        assert lo <= a["mean_normalized_score"] <= hi
+        assert set(a["per_participant"]) == {"S4_Male.additive", "S6_Male.interaction"}
+        for p in a["per_participant"].values():
+            assert 0.0 <= p["random_p"] < p["oracle_p"] <= 1.0 and p["reps"] == 3
+            assert 0.0 <= p["p_stop"] <= 1.0
+        assert a["act_ms_median"] > 0
+    assert out["agents"]["interactive"]["update_ms_median"] > 0
+    assert out["agents"]["random"]["update_ms_median"] is None  # random never updates
+    for png in out["run"]["plots"]:
+        with open(png, "rb") as f:
+            assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_results_do_not_depend_on_workers(participants_dir, capsys):
+    args = ["bench", "learn", "--participants", str(participants_dir / "S5_Male.additive.json"),
+            "--agents", "thompson", "--trials", "30", "--reps", "4", "--json"]
+    assert main(args + ["--workers", "1"]) == 0
+    one = json.loads(capsys.readouterr().out)["agents"]["thompson"]
+    assert main(args + ["--workers", "2"]) == 0
+    two = json.loads(capsys.readouterr().out)["agents"]["thompson"]
+    assert one["mean_normalized_score"] == two["mean_normalized_score"]
+
+
+def test_bench_table_output(participants_dir, capsys):
+    assert main(["bench", "learn", "--participants", str(participants_dir / "S5_Female.additive.json"),
+                 "--agents", "random", "--trials", "20", "--reps", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "S5_Female.additive" in out and "random" in out and "P(stop)" in out
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--agents", "ppo"], "unknown agent(s) ['ppo']"),
+    (["--reps", "0"], "must be >= 1"),
+])
+def test_bench_bad_arguments(tmp_path, capsys, argv, fragment):
+    p = tmp_path / "p.json"
+    p.write_text("{}")
+    assert main(["bench", "learn", "--participants", str(p), *argv]) == 2
+    assert fragment in capsys.readouterr().err
+
+
+def test_bench_bad_preset_is_reported_before_running(tmp_path, participants_dir, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[learning.interactive]\nwindow = 1\nupdate_every = 4\n")
+    assert main(["bench", "learn", "--participants", str(participants_dir), "--agents", "interactive",
+                 "--workers", "2", "--config", str(cfg)]) == 2
+    assert "learning.interactive: window must be 0 or >= update_every" in capsys.readouterr().err
+
+
+def test_bench_bad_participant_file_names_it(tmp_path, capsys):
+    p = tmp_path / "broken.json"
+    p.write_text('{"schema": "robopatient.participant/1"}')
+    assert main(["bench", "learn", "--participants", str(p), "--reps", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "broken.json" in err and "'id': missing" in err
+    assert main(["bench", "learn", "--participants", str(tmp_path / "none"), "--reps", "1"]) == 2
+    assert "cannot read" in capsys.readouterr().err
