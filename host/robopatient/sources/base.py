@@ -1,7 +1,7 @@
 """What every force source gives: blocks of raw per-cell samples with device and host time.
 
-A source runs its own acquisition thread (or is stepped on a virtual clock) and hands out
-`RawBlock`s through `read(timeout)`. Values are in the source's own units (`units`): HX711
+A source hands out `RawBlock`s through `read(timeout)`: the board sources do their I/O inside
+`read` (on a real or a virtual clock), the NI-DAQ and real-time replay read in a thread. Values are in the source's own units (`units`): HX711
 counts for the board and the emulator, volts for the NI-DAQ, newtons for replay; the signal
 pipeline turns them into force. Link problems never raise into the consumer: they show in
 `status()` (state, gaps, counters) and in the link events, and `read` just returns None.

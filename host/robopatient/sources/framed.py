@@ -2,8 +2,8 @@
 
 One implementation of the host side of firmware/PROTOCOL.md: connect (with back-off after a
 loss), GET_INFO + START on every connect, decode the stream, turn sample frames into RawBlocks,
-route ACK/NACK to waiting commands, keep the latest INFO and DIAG, count everything. Runs in its
-own thread on the real clock, or is pumped synchronously by `read()` on a virtual clock.
+route ACK/NACK to waiting commands, keep the latest INFO and DIAG, count everything. The
+consumer's `read()` does the I/O (no reader thread), on the real clock or on a virtual one.
 """
 
 from __future__ import annotations
