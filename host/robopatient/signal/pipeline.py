@@ -75,11 +75,11 @@ def dead_band(x: np.ndarray, band_n: float) -> np.ndarray:
 
 
 def centre_of_pressure(cells_n: np.ndarray, positions_mm: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    total = cells_n.sum(axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cop = cells_n @ positions_mm / total[:, None]
-    cop[~valid | (total <= 0)] = np.nan
-    return cop
+    total = cells_n.sum(axis=1)[:, None]
+    ok = valid[:, None] & (total > 0)
+    # np.divide with `where` rather than np.errstate: the context manager costs more than the
+    # division for the one-frame blocks of a live stream.
+    return np.divide(cells_n @ positions_mm, total, out=np.full((len(total), 2), np.nan), where=ok)
 
 
 class Pipeline:
@@ -157,6 +157,5 @@ class Pipeline:
             self._hist_total_t, self._hist_total, t, filtered, c.dfdt_window_s)
         back = np.searchsorted(all_t, all_t - c.dfdt_window_s, side="left")[n_hist:]
         dt = all_t[n_hist:] - all_t[back]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            dfdt = np.where(dt > 0, (all_f[n_hist:] - all_f[back]) / dt, 0.0)
+        dfdt = np.divide(all_f[n_hist:] - all_f[back], dt, out=np.zeros_like(dt), where=dt > 0)
         return ForceBlock(raw.seq, t, raw.t_host_s, cells, total, cells_f, filtered, cop, dfdt, raw.status)
