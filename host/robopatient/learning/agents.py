@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import torch
-
 from robopatient.config import ConfigError, LearningConfig
 from robopatient.learning.agent import Agent
 from robopatient.learning.baselines import RandomAgent, ThompsonAgent
-from robopatient.learning.ppo import PPOAgent
 
 AGENT_NAMES = ("paper", "interactive", "thompson", "random")
 
@@ -16,6 +13,9 @@ def make_agent(config: LearningConfig, seed: int, name: str | None = None) -> Ag
     """A fresh agent `name` (default: config.agent) for one voice of one participant."""
     name = config.agent if name is None else name
     if name in ("paper", "interactive"):
+        import torch  # here, not at module level: the baselines need no torch (seconds to load)
+
+        from robopatient.learning.ppo import PPOAgent
         if config.torch_threads > 0:
             # Tiny networks: thread hand-offs cost more than they save (see learning/README.md).
             torch.set_num_threads(config.torch_threads)

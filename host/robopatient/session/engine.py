@@ -49,12 +49,7 @@ AgentFactory = Callable[..., Any]  # (LearningConfig, seed, name) -> learning.Ag
 
 
 def default_agent_factory(learning_config, seed: int, name: str | None = None):
-    """learning.make_agent; the numpy-only baselines are made directly because make_agent's
-    module imports torch (seconds), which a resumed thompson/random session does not need."""
-    name = name or learning_config.agent
-    if name in ("thompson", "random"):
-        from robopatient.learning.baselines import RandomAgent, ThompsonAgent
-        return (ThompsonAgent if name == "thompson" else RandomAgent)(learning_config, seed)
+    """learning.make_agent (it imports torch only for the PPO presets)."""
     from robopatient.learning import make_agent
     return make_agent(learning_config, seed, name)
 
