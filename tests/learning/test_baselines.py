@@ -45,3 +45,14 @@ def test_no_answer_is_half_a_success():
     d = agent.act(OBS)
     agent.feedback(d, 0.5)
     assert agent.alpha[d.action] == pytest.approx(1.5) and agent.beta[d.action] == pytest.approx(1.5)
+
+
+def test_baselines_do_not_load_torch():
+    # A resumed thompson/random session must start without torch's seconds of import time.
+    import subprocess
+    import sys
+    code = ("import sys; from robopatient.config import LearningConfig; import robopatient.learning as L; "
+            "a = L.make_agent(LearningConfig(), 0, 'thompson'); a.feedback(a.act([0.0]), 1.0); "
+            "print('torch' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

@@ -51,10 +51,9 @@ Simulation and benchmark: simulate.run_episode(agent, participant, schedule, con
 
 from __future__ import annotations
 
-from typing import Any
-
 from robopatient.learning.actions import ActionSpace, action_space
 from robopatient.learning.agent import Agent, Decision
+from robopatient.learning.agents import AGENT_NAMES, make_agent  # torch loads only with a PPO agent
 from robopatient.learning.mapping import MappingRow, format_mapping, heatmap_data
 from robopatient.learning.observation import build_observation, observation_size
 from robopatient.learning.participants import (FileParticipant, ParametricParticipant,
@@ -68,10 +67,3 @@ __all__ = ["AGENT_NAMES", "ActionSpace", "Agent", "Decision", "FileParticipant",
            "action_space", "build_observation", "format_mapping", "heatmap_data", "load_participant",
            "make_agent", "observation_size", "reward_for", "study_schedule"]
 
-
-def __getattr__(name: str) -> Any:
-    # torch takes about a second to import: load it only when an agent is made.
-    if name in ("make_agent", "AGENT_NAMES"):
-        from robopatient.learning import agents
-        return getattr(agents, name)
-    raise AttributeError(f"module 'robopatient.learning' has no attribute {name!r}")
