@@ -91,10 +91,6 @@ class FrameError(ValueError):
 ERROR_KINDS = ("cobs", "short", "crc", "version", "type", "length")
 
 
-def channel_status(status_word: int, channel: int) -> Status:
-    return Status((status_word >> (4 * channel)) & 0xF)
-
-
 def pack_status(per_channel: list[int] | tuple[int, ...]) -> int:
     word = 0
     for i, s in enumerate(per_channel):
@@ -245,7 +241,6 @@ _LAYOUTS: dict[FrameType, tuple[type[Frame], struct.Struct, tuple[tuple[str, int
     FrameType.RESET_DIAG: (ResetDiag, struct.Struct("<"), ()),
     FrameType.GET_DIAG: (GetDiag, struct.Struct("<"), ()),
 }
-PAYLOAD_SIZE = {t: layout[1].size for t, layout in _LAYOUTS.items()}
 COMMAND_TYPES = frozenset(t for t in FrameType if t >= 0x10)
 
 

@@ -29,9 +29,6 @@ class StreamStats:
     bytes_discarded: int = 0
     errors_by_kind: dict[str, int] = field(default_factory=lambda: {k: 0 for k in ERROR_KINDS + ("overlong",)})
 
-    def as_dict(self) -> dict:
-        return {k: (dict(v) if isinstance(v, dict) else v) for k, v in self.__dict__.items()}
-
 
 class StreamDecoder:
     """Feed bytes with `feed(chunk)`; it returns the complete good frames in order."""

@@ -78,11 +78,6 @@ class SourceStatus:
     info: dict | None = None  # board INFO fields
     diag: dict | None = None  # latest board DIAG fields
 
-    def as_dict(self) -> dict:
-        d = dict(self.__dict__)
-        d["state"] = self.state.value
-        return d
-
 
 class RateMeter:
     """Samples per second over a sliding window of sample times (cheap to feed per sample)."""
