@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -34,3 +36,45 @@ def participants_dir(shared_dir: Path) -> Path:
 def test_output() -> Path:
     TEST_OUTPUT.mkdir(exist_ok=True)
     return TEST_OUTPUT
+
+
+# `robopatient emulate` on a real pty, controlled through its stdin (see sources/pty_board.py).
+class EmulatorProcess:
+    def __init__(self, tmp_path: Path, *args: str):
+        self.link = tmp_path / "board"
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "robopatient", "emulate", "--link", str(self.link), *args],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
+        first = self.proc.stdout.readline()
+        assert first.startswith("PTY /dev/"), first
+        self.pty = first.split()[1]
+
+    def send(self, line: str) -> str:
+        self.proc.stdin.write(line + "\n")
+        self.proc.stdin.flush()
+        while True:
+            reply = self.proc.stdout.readline().strip()
+            if not reply.startswith("PTY"):
+                return reply
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            try:
+                self.send("quit")
+                self.proc.wait(timeout=3)
+            except (BrokenPipeError, subprocess.TimeoutExpired):
+                self.proc.kill()
+
+
+@pytest.fixture
+def emulator(tmp_path):
+    procs = []
+
+    def start(*args: str) -> EmulatorProcess:
+        p = EmulatorProcess(tmp_path, *args)
+        procs.append(p)
+        return p
+
+    yield start
+    for p in procs:
+        p.close()

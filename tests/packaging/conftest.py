@@ -53,39 +53,3 @@ def selftest_json():
     return run
 
 
-class PtyBoard:
-    """`robopatient emulate` on a pty, controlled through its stdin (see sources/pty_board.py)."""
-
-    def __init__(self, *args: str):
-        self.proc = subprocess.Popen([sys.executable, "-m", "robopatient", "emulate", *args],
-                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
-        first = self.proc.stdout.readline()
-        assert first.startswith("PTY /dev/"), first
-        self.pty = first.split()[1]
-
-    def send(self, line: str) -> str:
-        self.proc.stdin.write(line + "\n")
-        self.proc.stdin.flush()
-        return self.proc.stdout.readline().strip()
-
-    def close(self) -> None:
-        if self.proc.poll() is None:
-            try:
-                self.send("quit")
-                self.proc.wait(timeout=3)
-            except (BrokenPipeError, subprocess.TimeoutExpired):
-                self.proc.kill()
-                self.proc.wait()
-
-
-@pytest.fixture
-def pty_board():
-    boards: list[PtyBoard] = []
-
-    def start(*args: str) -> PtyBoard:
-        boards.append(PtyBoard(*args))
-        return boards[-1]
-
-    yield start
-    for b in boards:
-        b.close()

@@ -142,9 +142,9 @@ def test_corrupted_commands_fail_diagnostics():
     assert r.outcome == "FAIL" and "3 corrupted commands" in r.detail
 
 
-def test_faulty_board_on_a_real_pty_through_the_cli(pty_board, quick_toml, selftest_json):
+def test_faulty_board_on_a_real_pty_through_the_cli(emulator, quick_toml, selftest_json):
     """The whole path a lab uses: the serial source on a port, a cell dead, exit code 1."""
-    board = pty_board()
+    board = emulator()
     assert board.send("dead 3").startswith("OK")
     rc, results, out = selftest_json("--source", "serial", "--port", board.pty, "--audio", "none",
                                      "--display", "offscreen", "--config", str(quick_toml))
