@@ -165,7 +165,8 @@ class Host:
 
     @staticmethod
     def collect(src, until_device_s: float, wall_timeout_s: float = 60.0):
-        """Samples until the board's clock (seconds since its boot) passes `until_device_s`."""
+        """Samples until the host's device timeline (board seconds since the first boot, continued
+        across reboots) passes `until_device_s`."""
         from robopatient.sources.base import RawBlock
 
         blocks = []

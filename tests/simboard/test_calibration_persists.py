@@ -25,21 +25,21 @@ def _calibrate(src) -> None:
 def _reset_and_get_info(board, host, src, timeout_s: float = 10.0) -> dict:
     """Reset the board (its reset pin) and return its INFO once it runs again.
 
-    A reboot shows as the board's clock starting over: the reset comes at 10 s of board time or
-    later, so a DIAG stamped earlier than that is from after the reset (at --speed max the board
-    needs ~0.6 s of wall time to get back to 10 s, far more than a command's round trip)."""
-    host.collect(src, until_device_s=10.0)
-    before_s = host.device_now(src)
+    The host sees a reboot as its sequence numbers starting over (`status().restarts`; the
+    host's device timeline continues across it, so time alone cannot tell)."""
+    host.device_now(src)  # drain what is waiting
+    restarts = src.status().restarts
     board.control("reset")
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        try:
-            src.command(GetDiag)
-            if src.status().diag["t_us"] / 1e6 < before_s - 5.0:
+        src.read(timeout=0.05)
+        if src.status().restarts > restarts:
+            try:
+                src.command(GetDiag)  # the reset cause is in the new board's DIAG
                 src.command(GetInfo)
                 return src.status().info
-        except CommandError:
-            pass  # the board is still starting
+            except CommandError:
+                pass  # the board is still starting
     raise AssertionError("the board did not come back after the reset")
 
 
