@@ -27,6 +27,43 @@ class ConfigError(ValueError):
     """An invalid configuration file or value; the message names the key."""
 
 
+def setting(default: Any = dataclasses.MISSING, *, help: str, min: float | None = None,
+            max: float | None = None, min_exclusive: bool = False, unit: str = "",
+            default_factory: Any = dataclasses.MISSING) -> Any:
+    """A configuration field that describes itself: its meaning and allowed range.
+
+    The loader checks every number (and every number in a list) against `min`/`max` once, and
+    refuses NaN and infinity everywhere; `robopatient config --show` prints `help` and the range.
+    """
+    meta = {"help": help, "min": min, "max": max, "min_exclusive": min_exclusive, "unit": unit}
+    if default_factory is not dataclasses.MISSING:
+        return field(default_factory=default_factory, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def _check_number(value: Any, meta: Any, key: str) -> None:
+    """Refuse non-finite numbers, and numbers outside the field's declared range."""
+    if isinstance(value, list):
+        for i, v in enumerate(value):
+            _check_number(v, meta, f"{key}[{i}]")
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return
+    if value != value or value in (float("inf"), float("-inf")):
+        raise ConfigError(f"{key}: {value!r} is not a finite number")
+    lo, hi = meta.get("min"), meta.get("max")
+    too_low = lo is not None and (value <= lo if meta.get("min_exclusive") else value < lo)
+    if too_low or (hi is not None and value > hi):
+        raise ConfigError(f"{key}: {value!r} is out of range; allowed {_range_text(meta)}")
+
+
+def _range_text(meta: Any) -> str:
+    lo, hi = meta.get("min"), meta.get("max")
+    left = "" if lo is None else (f"> {lo}" if meta.get("min_exclusive") else f">= {lo}")
+    right = "" if hi is None else f"<= {hi}"
+    return " and ".join(t for t in (left, right) if t) or "any finite number"
+
+
 # --------------------------------------------------------------------------- plate and acquisition
 
 
@@ -72,8 +109,10 @@ class NidaqConfig:
 
 @dataclass
 class EmulatorConfig:
-    rate_hz: float = 80.0  # HX711 with RATE high; the protocol allows 10..1000
-    noise_n: float = 0.1  # per-cell jitter (1 sigma), like the real cells
+    rate_hz: float = setting(80.0, help="sample rate of the emulated board (HX711 with RATE high)",
+                             min=10.0, max=1000.0, unit="Hz")  # the protocol's range
+    noise_n: float = setting(0.1, help="per-cell jitter (1 sigma), like the real cells", min=0.0,
+                             unit="N")
     # HX711 model: counts = offset + counts_per_n * force, clipped to 24 bits.
     offsets: list[int] = field(default_factory=lambda: [8_300, -12_100, 5_400, -2_700])
     counts_per_n: list[float] = field(default_factory=lambda: [2_180.0, 2_240.0, 2_205.0, 2_195.0])
@@ -101,8 +140,11 @@ class SignalConfig:
     """Reference processing: 2 s tare, 20 ms moving average, +-0.5 N dead-band, floor 1 N."""
 
     tare_s: float = 2.0
-    moving_average_s: float = 0.020  # a time window, so 80 Hz and 1 kHz behave the same
-    dead_band_n: float = 0.5
+    moving_average_s: float = setting(
+        0.020, help="per-cell moving average, a time window so 80 Hz and 1 kHz behave the same",
+        min=0.0, max=1.0, unit="s")
+    dead_band_n: float = setting(0.5, help="per-cell |F| below this is set to 0", min=0.0, max=50.0,
+                                 unit="N")
     floor_n: float = 1.0
     calibration_weights_kg: list[float] = field(default_factory=lambda: [0.5, 1.0, 1.5])
     gravity_m_s2: float = 9.80665
@@ -414,13 +456,14 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
 
 def _build(cls: type, values: dict[str, Any], prefix: str = "") -> Any:
     hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls)]
+    fields = {f.name: f for f in dataclasses.fields(cls)}
     kwargs = {}
     for key, value in values.items():
         full = f"{prefix}.{key}" if prefix else key
-        if key not in names:
-            raise ConfigError(f"{full}: unknown key; allowed keys: {', '.join(names)}")
+        if key not in fields:
+            raise ConfigError(f"{full}: unknown key; allowed keys: {', '.join(fields)}")
         kwargs[key] = _coerce(value, hints[key], full)
+        _check_number(kwargs[key], fields[key].metadata, full)
     return cls(**kwargs)
 
 
