@@ -4,7 +4,7 @@
 #   pyinstaller --noconfirm packaging/robopatient.spec
 #
 # Output: dist/robopatient/ with the `robopatient` executable, `_internal/` (Python, CPU torch, Qt,
-# the default voices in `_internal/sounds`) and, beside the executable, `robopatient.toml` (the
+# the default voices in `_internal/robopatient/data/voices`) and, beside the executable, `robopatient.toml` (the
 # default configuration to edit), `deploy/` (kiosk autostart recipes) and `docs/deployment.md`.
 # Every platform difference of the bundle lives in this file. Today there is little: PyInstaller's
 # hooks pick each platform's libraries (torch's DLLs or .so files, Qt's platform plugins, PortAudio
@@ -20,9 +20,9 @@ from PyInstaller.utils.hooks import collect_data_files
 REPO = Path(SPECPATH).resolve().parent
 NAME = "robopatient"
 
-if not (REPO / "sounds" / "bank.toml").is_file():
-    raise SystemExit("sounds/bank.toml is missing: the default voices must exist before bundling "
-                     "(they are made by the script in sounds/)")
+if not (REPO / "host" / "robopatient" / "data" / "voices" / "bank.toml").is_file():
+    raise SystemExit("host/robopatient/data/voices/bank.toml is missing: the default voices must "
+                     "exist before bundling (they are made by sounds/make_default_voices.py)")
 
 
 def package_modules(root: Path, package: str) -> list[str]:
@@ -81,7 +81,7 @@ a = Analysis(
     [str(REPO / "packaging" / "robopatient_main.py")],
     pathex=[str(REPO / "host")],
     binaries=[],
-    datas=[(str(REPO / "sounds"), "sounds")] + collect_data_files("robopatient"),
+    datas=collect_data_files("robopatient"),
     hiddenimports=hiddenimports,
     excludes=excludes,
     noarchive=False,

@@ -1,6 +1,6 @@
-"""Regenerate the default pain vocalisations in this folder (deterministic).
+"""Regenerate the default pain vocalisations (deterministic) in the package data folder.
 
-    python sounds/make_default_voices.py            # writes the six WAVs beside this script
+    python sounds/make_default_voices.py            # writes the WAVs to host/robopatient/data/voices
     python sounds/make_default_voices.py --check    # exit 1 if the committed WAVs differ
 
 The acoustic model lives in robopatient.audio.synth (glottal source with an F0 contour, jitter
@@ -19,7 +19,7 @@ import soundfile as sf
 
 from robopatient.audio import synth
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1] / "host" / "robopatient" / "data" / "voices"
 
 
 def main() -> int:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -128,9 +127,12 @@ def test_peak_limit_scales_the_whole_bank(tmp_path):
     assert sounding_rms(b, rate) < TARGET_RMS
 
 
-def test_default_bank_path_inside_a_bundle(monkeypatch, tmp_path):
-    monkeypatch.setattr(sys, "_MEIPASS", str(tmp_path), raising=False)
-    assert default_bank_path() == tmp_path / "sounds"
+def test_default_bank_is_package_data():
+    # inside the package, so a wheel and a bundle (which collects package data) carry it
+    import robopatient
+    path = default_bank_path()
+    assert (path / "bank.toml").is_file()
+    assert path.is_relative_to(Path(robopatient.__file__).parent)
 
 
 # ------------------------------------------------------------------------------------ errors

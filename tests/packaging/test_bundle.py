@@ -82,9 +82,10 @@ def test_bundle_is_under_one_gigabyte(bundle):
 
 def test_bundle_holds_voices_config_and_recipes(bundle):
     internal = bundle / "_internal"
-    assert sorted(p.name for p in (internal / "sounds").glob("*.wav")) == \
-        sorted(p.name for p in (REPO / "sounds").glob("*.wav"))
-    assert (internal / "sounds" / "bank.toml").is_file()
+    voices = internal / "robopatient" / "data" / "voices"
+    assert sorted(p.name for p in voices.glob("*.wav")) == \
+        sorted(p.name for p in (REPO / "host" / "robopatient" / "data" / "voices").glob("*.wav"))
+    assert (voices / "bank.toml").is_file()
     assert load_config(bundle / "robopatient.toml") == Config()
     for recipe in ("linux/robopatient-kiosk.service", "linux/robopatient-kiosk.desktop",
                    "linux/install-kiosk.sh", "windows/install-kiosk-task.ps1", "windows/robopatient-kiosk.ps1"):

@@ -31,7 +31,6 @@ lets the player mix a cut voice's fade-out, a new voice and a cue without clippi
 from __future__ import annotations
 
 import re
-import sys
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -79,12 +78,9 @@ class VoiceBank:
 
 
 def default_bank_path() -> Path:
-    """Folder of the default voices: beside the executable in a PyInstaller bundle
-    (``sounds/`` collected as data), else the repository's ``sounds/``."""
-    frozen_root = getattr(sys, "_MEIPASS", None)
-    if frozen_root is not None:
-        return Path(frozen_root) / "sounds"
-    return Path(__file__).resolve().parents[3] / "sounds"
+    """Folder of the default voices: package data (``robopatient/data/voices``), so an editable
+    install, a wheel and a PyInstaller bundle (which collects the package's data) all have it."""
+    return Path(__file__).resolve().parents[1] / "data" / "voices"
 
 
 def read_wav(path: str | Path) -> tuple[np.ndarray, int]:
