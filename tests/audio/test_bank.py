@@ -182,7 +182,8 @@ def test_folder_without_a_bank(tmp_path):
     ('schema = "other/1"\n[voices]\nv = ["a.wav"]\n', "schema must be"),
     ('schema = "robopatient.bank/1"\n', r"\[voices\] must map"),
     ('schema = "robopatient.bank/1"\n[voices]\nv = "a.wav"\n', "must be a list of file names"),
-    ('schema = "robopatient.bank/1"\nlevels = "x"\n[voices]\nv = ["a.wav"]\n', "unknown keys levels"),
+    ('schema = "robopatient.bank/1"\nlevle = "x"\n[voices]\nv = ["a.wav"]\n', "unknown keys levle"),
+    ('schema = "robopatient.bank/1"\nlevels = "x"\n[voices]\nv = ["a.wav"]\n', "levels.*must be a table"),
     ('schema = "robopatient.bank/1"\nlevel = "loud"\n[voices]\nv = ["a.wav"]\n', "level 'loud' is not allowed"),
     ('schema = "robopatient.bank/1"\n[voices]\nv = []\n', "at least one track"),
     ('schema = = 1', "not valid TOML"),
@@ -210,4 +211,41 @@ def test_non_finite_samples(tmp_path):
     x[100] = np.nan
     sf.write(tmp_path / "painsoundmale1.wav", x, 48_000, subtype="FLOAT")
     with pytest.raises(BankError, match="non-finite samples"):
+        load_bank(tmp_path)
+
+
+# ------------------------------------------------------------------------------------ pain levels
+
+
+def test_graded_levels_follow_the_study_tracks(tmp_path):
+    for name in ("a", "b", "c", "mild", "mod", "sev"):
+        _write(tmp_path, f"{name}.wav", 0.1)
+    (tmp_path / "bank.toml").write_text(
+        'schema = "robopatient.bank/1"\n[voices]\nmale = ["a.wav", "b.wav", "c.wav"]\n'
+        '[levels]\nmale = ["mild.wav", "mod.wav", "sev.wav"]\n')
+    bank = load_bank(tmp_path)
+    assert [bank.level_track("male", lv) for lv in ("mild", "moderate", "severe")] == [3, 4, 5]
+    assert bank.tracks("male")[5].name == "sev"
+
+
+def test_a_bank_without_levels_grades_with_its_study_tracks(tmp_path):
+    for name in ("a", "b", "c"):
+        _write(tmp_path, f"{name}.wav", 0.1)
+    (tmp_path / "bank.toml").write_text('schema = "robopatient.bank/1"\n[voices]\nmale = ["a.wav", "b.wav", "c.wav"]\n')
+    bank = load_bank(tmp_path)
+    assert [bank.level_track("male", lv) for lv in ("mild", "moderate", "severe")] == [0, 1, 2]
+    with pytest.raises(BankError, match="pain level"):
+        bank.level_track("male", "agony")
+
+
+def test_levels_must_name_three_files_of_a_known_voice(tmp_path):
+    for name in ("a", "b"):
+        _write(tmp_path, f"{name}.wav", 0.1)
+    (tmp_path / "bank.toml").write_text('schema = "robopatient.bank/1"\n[voices]\nmale = ["a.wav"]\n'
+                                        '[levels]\nmale = ["b.wav"]\n')
+    with pytest.raises(BankError, match="levels.male must list 3"):
+        load_bank(tmp_path)
+    (tmp_path / "bank.toml").write_text('schema = "robopatient.bank/1"\n[voices]\nmale = ["a.wav"]\n'
+                                        '[levels]\nfemale = ["a.wav", "a.wav", "a.wav"]\n')
+    with pytest.raises(BankError, match="levels.female names a voice"):
         load_bank(tmp_path)

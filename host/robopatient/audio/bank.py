@@ -11,6 +11,16 @@ Two layouts load:
        male = ["m1.wav", "m2.wav", "m3.wav"]      # track order = track index 0, 1, 2
        female = ["f1.wav", "f2.wav", "f3.wav"]
 
+   An optional ``[levels]`` table names a graded set per voice for the teaching mode, in the
+   order of `PAIN_LEVELS` (mild, moderate, severe)::
+
+       [levels]
+       male = ["m_mild.wav", "m_moderate.wav", "m_severe.wav"]
+
+   These tracks are appended after the voice's study tracks (the study plays only the first
+   `session.tracks`); `VoiceBank.level_track` gives their indices. A bank without levels (the
+   study's) grades with its study tracks 0, 1, 2 (low, medium and high pain).
+
 2. The reference study's layout, no manifest: ``painsound<voice><n>.wav`` (``painsoundmale1.wav``
    ... ``painsoundfemale3.wav``), tracks ordered by n.
 
@@ -32,7 +42,7 @@ from __future__ import annotations
 
 import re
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +52,7 @@ SCHEMA = "robopatient.bank/1"
 TARGET_RMS = 0.1  # -20 dBFS
 PEAK_LIMIT = 0.5  # -6 dBFS
 LEVEL_MODES: tuple[str, ...] = ("voice", "track", "as-recorded")
+PAIN_LEVELS: tuple[str, ...] = ("mild", "moderate", "severe")
 STUDY_PATTERN = re.compile(r"^painsound([a-z]+)(\d+)\.wav$", re.IGNORECASE)
 
 
@@ -68,6 +79,16 @@ class VoiceBank:
     name: str
     voices: dict[str, list[Track]]  # voice -> tracks in track-index order
     path: Path
+    levels: dict[str, list[int]] = field(default_factory=dict)  # voice -> track per PAIN_LEVELS
+
+    def level_track(self, voice: str, level: str) -> int:
+        """Track index of a pain level (`PAIN_LEVELS`) for `voice`."""
+        if level not in PAIN_LEVELS:
+            raise BankError(f"pain level {level!r} is not one of {', '.join(PAIN_LEVELS)}")
+        graded = self.levels.get(voice)
+        if graded is not None:
+            return graded[PAIN_LEVELS.index(level)]
+        return min(PAIN_LEVELS.index(level), len(self.tracks(voice)) - 1)
 
     def tracks(self, voice: str) -> list[Track]:
         try:
@@ -129,7 +150,8 @@ def level_gains(rms: dict[str, list[float]], peaks: dict[str, list[float]],
     return {v: [g * common for g in gs] for v, gs in gains.items()}
 
 
-def build_bank(name: str, files: dict[str, list[Path]], level: str, path: Path) -> VoiceBank:
+def build_bank(name: str, files: dict[str, list[Path]], level: str, path: Path,
+               levels: dict[str, list[int]] | None = None) -> VoiceBank:
     """Read every file and normalise levels across the whole bank."""
     if not files or any(not f for f in files.values()):
         raise BankError(f"{path}: a bank needs at least one voice with at least one track")
@@ -142,7 +164,7 @@ def build_bank(name: str, files: dict[str, list[Path]], level: str, path: Path) 
             for f, (x, r), g in zip(files[v], raw[v], gains[v])]
         for v in files
     }
-    return VoiceBank(name, voices, path)
+    return VoiceBank(name, voices, path, levels or {})
 
 
 def load_manifest_bank(manifest: Path) -> VoiceBank:
@@ -154,7 +176,7 @@ def load_manifest_bank(manifest: Path) -> VoiceBank:
         raise BankError(f"{manifest}: not valid TOML: {exc}") from exc
     if doc.get("schema") != SCHEMA:
         raise BankError(f"{manifest}: schema must be {SCHEMA!r}, got {doc.get('schema')!r}")
-    unknown = set(doc) - {"schema", "name", "level", "voices", "licence", "description"}
+    unknown = set(doc) - {"schema", "name", "level", "voices", "levels", "licence", "description"}
     if unknown:
         raise BankError(f"{manifest}: unknown keys {', '.join(sorted(unknown))}")
     voices = doc.get("voices")
@@ -165,8 +187,20 @@ def load_manifest_bank(manifest: Path) -> VoiceBank:
         if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
             raise BankError(f"{manifest}: voices.{voice} must be a list of file names")
         files[voice] = [manifest.parent / n for n in names]
+    levels: dict[str, list[int]] = {}
+    if not isinstance(doc.get("levels", {}), dict):
+        raise BankError(f"{manifest}: [levels] must be a table mapping each voice to its graded WAV files")
+    for voice, names in doc.get("levels", {}).items():
+        if voice not in files:
+            raise BankError(f"{manifest}: levels.{voice} names a voice that [voices] does not have")
+        if not isinstance(names, list) or len(names) != len(PAIN_LEVELS) \
+                or not all(isinstance(n, str) for n in names):
+            raise BankError(f"{manifest}: levels.{voice} must list {len(PAIN_LEVELS)} WAV files "
+                            f"({', '.join(PAIN_LEVELS)})")
+        levels[voice] = list(range(len(files[voice]), len(files[voice]) + len(names)))
+        files[voice] += [manifest.parent / n for n in names]
     return build_bank(str(doc.get("name", manifest.parent.name)), files,
-                      str(doc.get("level", "voice")), manifest.parent)
+                      str(doc.get("level", "voice")), manifest.parent, levels)
 
 
 def study_layout(folder: Path) -> dict[str, list[Path]]:
