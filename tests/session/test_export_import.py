@@ -62,3 +62,54 @@ def test_export_needs_a_participant_number(study_data, tmp_path):
         export_reference(folder, tmp_path / "out")
     export_reference(folder, tmp_path / "out", subject=9)
     assert rf.read_table(tmp_path / "out" / "S9" / "Male_Pilot" / "S9 Exp T6.txt")
+
+
+def _pilot_session(study_data, tmp_path, subject: str, voice: str):
+    src = tmp_path / subject / voice
+    shutil.copytree(study_data / subject / voice, src)
+    return import_reference(src, tmp_path / f"sessions_{subject}")
+
+
+def test_export_refuses_a_non_empty_folder_and_force_replaces_it_whole(study_data, tmp_path):
+    """A second export into the same folder neither overwrites nor mixes; --force replaces whole."""
+    first = _pilot_session(study_data, tmp_path, "S6", "Male_Pilot")
+    second = _pilot_session(study_data, tmp_path, "S7", "Female_Pilot")
+    out = tmp_path / "out"
+    export_reference(first, out, subject=1)
+    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    with pytest.raises(ExportError, match="not empty.*--force"):
+        export_reference(second, out, subject=1)
+    assert {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+    export_reference(second, out, subject=1, force=True)
+    assert sorted(p.name for p in (out / "S1").iterdir()) == ["Female_Pilot"]
+    assert not [p for p in tmp_path.iterdir() if ".partial-" in p.name or ".old-" in p.name]
+
+
+def test_a_failed_export_leaves_no_partial_folder(study_data, tmp_path, monkeypatch):
+    folder = _pilot_session(study_data, tmp_path, "S6", "Male_Pilot")
+    calls = []
+
+    def fail_on_third(path, t, f, _real=rf.write_trace):
+        calls.append(path)
+        if len(calls) == 3:
+            raise OSError(28, "No space left on device")
+        _real(path, t, f)
+
+    monkeypatch.setattr(rf, "write_trace", fail_on_third)
+    with pytest.raises(OSError, match="No space"):
+        export_reference(folder, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]
+
+
+def test_export_cli_refuses_a_used_folder_with_exit_2(study_data, tmp_path):
+    folder = _pilot_session(study_data, tmp_path, "S6", "Male_Pilot")
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "notes.txt").write_text("keep me")
+    cmd = [sys.executable, "-m", "robopatient", "session", "export", str(folder), "--out", str(tmp_path / "out")]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    assert res.returncode == 2 and "not empty" in res.stderr and "--force" in res.stderr
+    assert (tmp_path / "out" / "notes.txt").read_text() == "keep me"
+    res = subprocess.run(cmd + ["--force"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert not (tmp_path / "out" / "notes.txt").exists() and (tmp_path / "out" / "S6").is_dir()

@@ -16,6 +16,9 @@ and export as new sessions. An imported folder is complete and cannot be resumed
 from __future__ import annotations
 
 import dataclasses
+import os
+import shutil
+import tempfile
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -55,9 +58,46 @@ def palpation_trace(samples: dict[str, np.ndarray], rate_hz: float = 0.0) -> tup
 
 
 def export_reference(folder: str | Path, out_dir: str | Path, rate_hz: float = rf.TRACE_RATE_HZ,
-                     subject: int | None = None) -> list[Path]:
-    """Write the reference-format files of a session folder; returns the tables written."""
+                     subject: int | None = None, force: bool = False) -> list[Path]:
+    """Write the reference-format files of a session folder into `out_dir`; returns the tables.
+
+    The export is whole or absent: it is written into a temporary sibling folder that is renamed
+    into place at the end. A non-empty `out_dir` is refused unless `force`, which replaces it
+    whole (so two sessions never mix in one participant folder)."""
     folder, out_dir = Path(folder), Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ExportError(f"{out_dir}: exists and is not a folder")
+    if out_dir.is_dir() and any(out_dir.iterdir()) and not force:
+        raise ExportError(f"{out_dir}: not empty (it may hold another export); "
+                          "choose an empty or new folder, or give --force to replace it")
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.parent))
+    try:
+        tables = _write_reference(folder, staging, rate_hz, subject)
+        _swap_into_place(staging, out_dir)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return [out_dir / p.relative_to(staging) for p in tables]
+
+
+def _swap_into_place(staging: Path, out_dir: Path) -> None:
+    """Rename `staging` to `out_dir`, replacing an old `out_dir` only once the new one is whole."""
+    old = None
+    if out_dir.exists():
+        old = out_dir.with_name(f".{out_dir.name}.old-{os.getpid()}")
+        os.replace(out_dir, old)
+    try:
+        os.replace(staging, out_dir)
+    except OSError:
+        if old is not None:
+            os.replace(old, out_dir)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _write_reference(folder: Path, out_dir: Path, rate_hz: float, subject: int | None) -> list[Path]:
     meta = logs.read_meta(folder)
     subject = subject if subject is not None else meta.get("participant_number")
     if subject is None:
