@@ -11,16 +11,23 @@ when `pilot`). Each on-disk format has its own adapter that returns Sessions:
 `load_paths` walks the paths given on the command line and picks the adapter per folder.
 With `strict=False` a missing or unreadable trace becomes a load warning (the trial is kept
 without its trace) instead of an error; a broken experiment table is always an error.
+
+A non-finite number (nan, inf) in a table row or a trace is not data: that trial is left out of
+the Session and listed in `Session.excluded`, naming the file and line, so the report says how
+many trials were excluded and why. A folder with trial traces but no experiment table is skipped
+and named in `load_paths(..., skipped=[...])`.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 
 from robopatient import reference_format as rf
 
@@ -61,6 +68,7 @@ class Session:
     source: Path
     trials: tuple[Trial, ...]
     load_warnings: tuple[str, ...] = field(default=())
+    excluded: tuple[str, ...] = field(default=())  # one message per trial left out (non-finite data)
 
     @property
     def id(self) -> str:
@@ -84,6 +92,23 @@ def _check_trial_numbers(path: Path, numbers: list[int]) -> None:
         seen.add(n)
 
 
+def _non_finite_fields(values: dict[str, float]) -> str:
+    """'Amp is nan, Pitch is inf' for the fields that are not finite numbers ('' if all are)."""
+    return ", ".join(f"{k} is {v}" for k, v in values.items() if not math.isfinite(v))
+
+
+def _trace_problem(trace: rf.Trace, where) -> str:
+    """'' for a finite trace, else where the first non-finite sample is and how many there are;
+    `where(i)` names sample i (a file line, or a time)."""
+    bad = np.flatnonzero(~(np.isfinite(trace.time_s) & np.isfinite(trace.force_n)))
+    if not bad.size:
+        return ""
+    i = int(bad[0])
+    value = trace.force_n[i] if not math.isfinite(trace.force_n[i]) else trace.time_s[i]
+    more = f" ({bad.size} non-finite samples)" if bad.size > 1 else ""
+    return f"{where(i)}: {value} is not a finite number{more}"
+
+
 def load_reference_folder(folder: str | Path, *, strict: bool = True) -> Session:
     """One voice folder of the reference study, e.g. `S5/Male` or `S5/Male_Pilot`."""
     folder = Path(folder)
@@ -98,13 +123,24 @@ def load_reference_folder(folder: str | Path, *, strict: bool = True) -> Session
     _check_trial_numbers(table, [r.trial for r in rows])
     voice, pilot = _voice_of_folder(folder.name)
     warnings: list[str] = []
+    excluded: list[str] = []
     trials = []
+    line_of = {id(r): i for i, r in enumerate(rows, start=2)}  # rows follow the header line
     for r in sorted(rows, key=lambda r: r.trial):
+        bad = _non_finite_fields({"F_Thresh": r.target_n, "Amp": r.amplitude, "Pitch": r.pitch})
+        if bad:
+            excluded.append(f"{table}: line {line_of[id(r)]}: {bad}; trial {r.trial} excluded")
+            continue
         path = folder / rf.trace_name(r.trial, subject)
         trace = _read_or_warn(path, rf.read_trace, strict, warnings)
+        problem = trace and _trace_problem(trace, lambda i: f"{path}: line {i + 2}")
+        if problem:
+            excluded.append(f"{problem}; trial {r.trial} excluded")
+            continue
         trials.append(Trial(r.trial, r.target_n, r.track, r.amplitude, r.pitch,
                             _REFERENCE_CHOICE[r.choice], trace))
-    return Session(f"S{subject}", voice, pilot, folder, tuple(trials), tuple(warnings))
+    return Session(f"S{subject}", voice, pilot, folder, tuple(trials), tuple(warnings),
+                   tuple(excluded))
 
 
 def _read_or_warn(path: Path, reader, strict: bool, warnings: list[str]) -> rf.Trace | None:
@@ -134,7 +170,8 @@ def _read_session_trace(path: Path) -> rf.Trace:
         raise LoadError(path, str(exc)[len(str(path)) + 2:]) from exc
 
 
-def _parse_session_row(path: Path, row: dict[str, str]) -> tuple[str, bool, Trial]:
+def _parse_session_row(path: Path, row: dict[str, str]) -> tuple[str, bool, Trial, str]:
+    """(voice, pilot, trial, why it is excluded or '')."""
     try:
         answer = (row["answer"] or "").strip().lower()
         if answer not in SESSION_ANSWERS:
@@ -145,7 +182,10 @@ def _parse_session_row(path: Path, row: dict[str, str]) -> tuple[str, bool, Tria
     except (TypeError, ValueError) as exc:
         raise LoadError(path, f"line {row['_line']}: {exc}") from exc
     pilot = row["phase"].strip().lower() in SESSION_PILOT_BLOCKS
-    return row["voice"].strip().lower(), pilot, trial
+    # An empty amplitude is "no action" (nan above); a written nan or inf is bad data.
+    bad = _non_finite_fields({k: float(row[k]) for k in ("target_n", "amplitude", "pitch") if row[k]})
+    why = f"{path}: line {row['_line']}: {bad}; trial {trial.trial} excluded" if bad else ""
+    return row["voice"].strip().lower(), pilot, trial, why
 
 
 def load_session_folder(folder: str | Path, *, strict: bool = True) -> list[Session]:
@@ -172,26 +212,40 @@ def load_session_folder(folder: str | Path, *, strict: bool = True) -> list[Sess
     except SessionLogError as exc:
         raise LoadError(exc.path, str(exc)[len(str(exc.path)) + 2:]) from exc
     parsed = [(_parse_session_row(trials_path, row), row["samples"]) for row in rows]
-    groups: dict[tuple[str, bool], list[tuple[Trial, str]]] = {}
-    for (voice, pilot, trial), samples in parsed:
-        groups.setdefault((voice, pilot), []).append((trial, samples))
+    groups: dict[tuple[str, bool], list[tuple[Trial, str, str]]] = {}
+    for (voice, pilot, trial, why), samples in parsed:
+        groups.setdefault((voice, pilot), []).append((trial, samples, why))
     sessions = []
     for (voice, pilot), trials in groups.items():
-        _check_trial_numbers(trials_path, [t.trial for t, _ in trials])
+        _check_trial_numbers(trials_path, [t.trial for t, _, _ in trials])
         warnings: list[str] = []
-        with_traces = tuple(
-            Trial(t.trial, t.target_n, t.track, t.amplitude, t.pitch, t.choice,
-                  _read_or_warn(folder / samples, _read_session_trace, strict, warnings))
-            for t, samples in sorted(trials, key=lambda ts: ts[0].trial))
-        sessions.append(Session(participant, voice, pilot, folder, with_traces, tuple(warnings)))
+        excluded: list[str] = []
+        kept = []
+        for t, samples, why in sorted(trials, key=lambda ts: ts[0].trial):
+            trace = None if why else _read_or_warn(folder / samples, _read_session_trace, strict,
+                                                   warnings)
+            why = why or (trace and _trace_problem(
+                trace, lambda i: f"{folder / samples}: palpation sample {i} "
+                                 f"(t = {trace.time_s[i]:.3f} s)"))
+            if why:
+                excluded.append(why if why.endswith("excluded") else f"{why}; trial {t.trial} excluded")
+                continue
+            kept.append(Trial(t.trial, t.target_n, t.track, t.amplitude, t.pitch, t.choice, trace))
+        sessions.append(Session(participant, voice, pilot, folder, tuple(kept), tuple(warnings),
+                                tuple(excluded)))
     return sessions
 
 
 # --------------------------------------------------------------------------- discovery
 
 
-def load_paths(paths: list[str | Path], *, strict: bool = True) -> list[Session]:
-    """Every session under the given folders (or experiment-table files), sorted by id."""
+def load_paths(paths: list[str | Path], *, strict: bool = True,
+               skipped: list[str] | None = None) -> list[Session]:
+    """Every session under the given folders (or experiment-table files), sorted by id.
+
+    Folders holding trial traces but no experiment table cannot be analysed; each is named,
+    with the reason, in `skipped` (when given)."""
+    skipped = [] if skipped is None else skipped
     sessions: list[Session] = []
     seen_folders: set[Path] = set()
     for path in map(Path, paths):
@@ -207,6 +261,11 @@ def load_paths(paths: list[str | Path], *, strict: bool = True) -> list[Session]
             if is_session:
                 dirnames[:] = []  # a session folder's subfolders are its own data
             elif not any(rf.parse_table_name(n) for n in filenames):
+                traces = sum(rf.parse_trace_name(n) is not None for n in filenames)
+                if traces:
+                    skipped.append(f"{dirpath}: skipped: {traces} trial traces (T<n> S<k>.txt) but "
+                                   "no 'S<k> Exp T<n>.txt' experiment table to say what the "
+                                   "trials were")
                 continue
             found += 1
             if here in seen_folders:  # given twice, e.g. as S5 and as S5/Male
@@ -215,7 +274,8 @@ def load_paths(paths: list[str | Path], *, strict: bool = True) -> list[Session]
             sessions.extend(load_session_folder(dirpath, strict=strict) if is_session
                             else [load_reference_folder(dirpath, strict=strict)])
         if not found:
-            raise LoadError(path, "no sessions found (no 'S<k> Exp T<n>.txt' and no session.json)")
+            raise LoadError(path, "no sessions found (no 'S<k> Exp T<n>.txt' and no session.json)"
+                            + "".join(f"; {s}" for s in skipped if s.startswith(str(path))))
     by_id: dict[str, Session] = {}
     for s in sessions:
         if s.id in by_id:

@@ -17,6 +17,8 @@ RESTING = "resting-above-floor"
 NEVER_AT_FLOOR = "never-at-floor"
 ANSWER_WITHOUT_SOUND = "answer-without-sound"
 UNREADABLE = "unreadable-trace"
+NON_FINITE = "non-finite-value"
+SKIPPED_FOLDER = "skipped-folder"
 
 
 @dataclass(frozen=True)
@@ -67,4 +69,6 @@ def session_warnings(session: Session, records: list[TrialRecord], cfg: Analysis
         "answered although the force never reached the target, so no sound should have played")
     for text in session.load_warnings:
         out.append(QualityWarning(UNREADABLE, sid, (), f"{sid}: {text}"))
+    for text in session.excluded:
+        out.append(QualityWarning(NON_FINITE, sid, (), f"{sid}: {text}"))
     return out

@@ -44,11 +44,14 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     try:
         config = load_config(args.config)
-        sessions = load_paths(args.paths, strict=not args.lenient)
+        skipped: list[str] = []
+        sessions = load_paths(args.paths, strict=not args.lenient, skipped=skipped)
     except (ConfigError, LoadError, ReferenceFormatError) as exc:
         print(f"robopatient analyze: error: {exc}", file=sys.stderr)
         return 2
-    summary = summarise(sessions, config)
+    for text in skipped:
+        print(f"robopatient analyze: {text}", file=sys.stderr)
+    summary = summarise(sessions, config, skipped)
     out = Path(args.out)
     try:
         report = write_report(summary, out, [str(p) for p in args.paths])
@@ -63,7 +66,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(head, indent=2))
     else:
         print(f"{report}: {head['n_sessions']} sessions, {head['n_main_trials']} main trials, "
-              f"{len(summary.warnings)} data-quality warnings, {head['elapsed_s']:.1f} s")
+              f"{head['n_excluded_trials']} trials excluded, {len(summary.warnings)} data-quality "
+              f"warnings, {head['elapsed_s']:.1f} s")
     return 0
 
 

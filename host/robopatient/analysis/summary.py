@@ -15,7 +15,7 @@ import numpy as np
 from robopatient.analysis import stats
 from robopatient.analysis.loading import AGREE, DISAGREE, Session
 from robopatient.analysis.measures import TrialRecord, trial_records
-from robopatient.analysis.quality import QualityWarning, session_warnings
+from robopatient.analysis.quality import SKIPPED_FOLDER, QualityWarning, session_warnings
 from robopatient.config import Config
 
 COMBINATIONS = "amplitude x pitch combinations"
@@ -318,11 +318,26 @@ def _findings(s: Summary) -> None:
                else "the agent preferred some actions."))
 
 
-def summarise(sessions: list[Session], config: Config) -> Summary:
+def _exclusions(s: Summary, skipped: list[str]) -> None:
+    """Say up front what was left out of every number below, and why."""
+    excluded = sum(len(x.excluded) for x in s.sessions)
+    if excluded:
+        s.findings.append(f"{excluded} trials excluded from every statistic: their table row or "
+                          "trace holds a non-finite number (nan or inf); each is listed under "
+                          "data-quality warnings with its file and line.")
+    if skipped:
+        s.findings.append(f"{len(skipped)} folders skipped: trial traces without an experiment "
+                          "table (listed under data-quality warnings).")
+    s.warnings.extend(QualityWarning(SKIPPED_FOLDER, "", (), text) for text in skipped)
+
+
+def summarise(sessions: list[Session], config: Config, skipped: list[str] = ()) -> Summary:
+    """The analysis of `sessions`; `skipped`: folders that could not be read (from load_paths)."""
     known = config.session.voices
     voices = sorted({s.voice for s in sessions if not s.pilot},
                     key=lambda v: (known.index(v) if v in known else len(known), v))
     s = Summary(config, sessions, trial_records(sessions, config.analysis.rest_window_s), voices)
+    _exclusions(s, list(skipped))
     _sessions(s)
     if s.main:
         _pooled(s)
@@ -348,6 +363,7 @@ def headline(s: Summary) -> dict:
         "n_sessions": sum(not x.pilot for x in s.sessions),
         "n_pilot_sessions": sum(x.pilot for x in s.sessions),
         "n_main_trials": len(s.main),
+        "n_excluded_trials": sum(len(x.excluded) for x in s.sessions),
         "pooled": clean(s.pooled),
         "mean_max_force_n": {v: _num(r["mean_max_force_n"]) for v, r in by_voice.items()},
         "median_max_force_n": {v: _num(r["median_max_force_n"]) for v, r in by_voice.items()},
