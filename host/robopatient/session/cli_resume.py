@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         participants = load_participants(options["autopilot"]) if options.get("autopilot") else []
         clock, source, player = open_parts(config, options)
-    except (ConfigError, ParticipantFileError, ValueError) as exc:
+    except (ConfigError, ParticipantFileError, ValueError, OSError) as exc:
         print(f"robopatient session resume: {exc}", file=sys.stderr)
         return 2
     try:

@@ -5,7 +5,8 @@
 
 The first line printed is `SESSION <folder>`. `--fast` runs on a virtual clock (emulator only,
 silent audio): a full 2 x (6 + 120) session takes seconds. Exit status 0 when the session
-ended, 1 if it ended with an error or was aborted, 2 on bad input.
+ended, 1 if it ended with an error or was aborted, 2 on bad input or a source that does not open
+(the message names the port and the error).
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ def _participant_from(participants: list[Any]) -> str:
 def open_parts(config: Config, options: dict[str, Any]):
     """Clock, started source and player for a run (new or resumed) from its options."""
     from robopatient.audio.player import AudioDeviceError, open_player
-    from robopatient.sources import open_source
+    from robopatient.sources import ensure_open, open_source
 
     fast = bool(options.get("fast"))
     source_name = options.get("source") or config.acquisition.source
@@ -75,6 +76,12 @@ def open_parts(config: Config, options: dict[str, Any]):
         raise ConfigError(str(exc)) from exc
     source = open_source(config, source_name, port=options.get("port"), clock=clock)
     source.start()
+    try:
+        ensure_open(source)  # a one-shot run names the port and fails instead of waiting in tare
+    except OSError:
+        source.close()
+        player.close()
+        raise
     return clock, source, player
 
 
@@ -152,7 +159,7 @@ def run(args: argparse.Namespace) -> int:
                "autopilot": specs}
     try:
         clock, source, player = open_parts(config, options)
-    except (ConfigError, ValueError) as exc:
+    except (ConfigError, ValueError, OSError) as exc:
         return _fail(str(exc))
     try:
         voices = args.voices.split(",") if args.voices else None

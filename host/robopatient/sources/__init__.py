@@ -38,6 +38,23 @@ def open_source(config: Config, name: str | None = None, *, port: str | None = N
     raise ValueError(f"unknown source {name!r}; expected one of {', '.join(SOURCE_NAMES)}")
 
 
+class SourceUnavailable(OSError):
+    """A one-shot command's source did not open; the message names the device and the error."""
+
+
+def ensure_open(source: Source) -> None:
+    """Raise SourceUnavailable unless `source` (started) is connected.
+
+    For one-shot commands (monitor, session run/resume): a port that is absent, busy or refused
+    is an error to report, not a reason to wait. The kiosk does not call this: it keeps
+    retrying and shows the same message on the operator window."""
+    status = source.status()
+    if status.state in (LinkState.CONNECTING, LinkState.DISCONNECTED):
+        # The status line says when the next try is; a one-shot command does not retry.
+        message = (status.message or f"{status.name}: not connected").split("; retrying")[0]
+        raise SourceUnavailable(message)
+
+
 def make_pipeline(config: Config, source: Source):
     """The signal pipeline for `source`, using its own conversion to newtons."""
     from robopatient.signal import Calibration, Pipeline
@@ -45,4 +62,4 @@ def make_pipeline(config: Config, source: Source):
 
 
 __all__ = ["LinkEvent", "LinkState", "RawBlock", "Source", "SourceStatus", "Units", "SOURCE_NAMES",
-           "open_source", "make_pipeline"]
+           "open_source", "make_pipeline", "ensure_open", "SourceUnavailable"]
