@@ -1,4 +1,8 @@
-"""`robopatient monitor`: live per-cell force, total, centre of pressure, rate, drops and errors."""
+"""`robopatient monitor`: live per-cell force, total, centre of pressure, rate, drops and errors.
+
+Runs for hours at 1 kHz, so it keeps running statistics, never the samples. A port that cannot be
+opened, or a link that delivers no frames, is exit 2 with the port and the reason.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +14,9 @@ import time
 import numpy as np
 
 from robopatient.config import ConfigError, load_config
-from robopatient.sources import SOURCE_NAMES, make_pipeline, open_source
+from robopatient.sources import SOURCE_NAMES, SourceUnavailable, ensure_open, make_pipeline, open_source
+
+SILENT_WARNING_S = 2.0  # without frames this long, say so on the status line
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -34,6 +40,38 @@ def _line(force, status) -> str:
             f"crc {status.crc_errors}  framing {status.framing_errors}  faults {faults}  {status.state.value}")
 
 
+class RunningStats:
+    """Count, mean and maximum of the total force and the device-time span, in constant memory."""
+
+    def __init__(self) -> None:
+        self.frames = 0
+        self.total_sum = 0.0
+        self.total_max = -np.inf
+        self.t_first: float | None = None
+        self.t_last: float | None = None
+
+    def add(self, total_n: np.ndarray, t_device_s: np.ndarray) -> None:
+        if not len(total_n):
+            return
+        self.frames += len(total_n)
+        self.total_sum += float(np.sum(total_n))
+        self.total_max = max(self.total_max, float(np.max(total_n)))
+        if self.t_first is None:
+            self.t_first = float(t_device_s[0])
+        self.t_last = float(t_device_s[-1])
+
+    def rate_hz(self) -> float:
+        """Measured on the device clock: frames queued while connecting do not inflate it."""
+        span = (self.t_last - self.t_first) if self.frames > 1 else 0.0
+        return (self.frames - 1) / span if span > 0 else 0.0
+
+    def mean(self) -> float | None:
+        return round(self.total_sum / self.frames, 4) if self.frames else None
+
+    def maximum(self) -> float | None:
+        return round(self.total_max, 4) if self.frames else None
+
+
 def run(args: argparse.Namespace) -> int:
     try:
         config = load_config(args.config)
@@ -46,25 +84,33 @@ def run(args: argparse.Namespace) -> int:
     except (ConfigError, OSError, ValueError, RuntimeError) as exc:
         print(f"monitor: {exc}", file=sys.stderr)
         return 2
+    try:
+        ensure_open(source)
+    except SourceUnavailable as exc:
+        source.close()
+        print(f"monitor: {exc}", file=sys.stderr)
+        return 2
     pipeline = make_pipeline(config, source)
     if args.tare:
         pipeline.start_tare()
-    totals: list[np.ndarray] = []
-    times: list[np.ndarray] = []
+    stats = RunningStats()
     t0 = time.monotonic()
-    last_print = 0.0
+    last_print = last_frame = t0
     interactive = sys.stdout.isatty() and not args.json
     try:
         while args.duration <= 0 or time.monotonic() - t0 < args.duration:
             raw = source.read(timeout=0.1)
+            now = time.monotonic()
             if raw is None:
                 if getattr(source, "finished", None) is not None and source.finished.is_set():
                     break
+                if not args.json and now - last_frame > SILENT_WARNING_S and now - last_print > 1.0:
+                    last_print = now
+                    print(_silent_line(source.status(), now - last_frame), file=sys.stderr, flush=True)
                 continue
+            last_frame = now
             force = pipeline.process(raw)
-            totals.append(force.filtered_n)
-            times.append(force.t_device_s)
-            now = time.monotonic()
+            stats.add(force.filtered_n, force.t_device_s)
             if not args.json and now - last_print > 0.25:
                 last_print = now
                 print(("\r" if interactive else "") + _line(force, source.status()),
@@ -73,21 +119,26 @@ def run(args: argparse.Namespace) -> int:
         status = source.status()
         elapsed = time.monotonic() - t0
         source.close()
-    total = np.concatenate(totals) if totals else np.zeros(0)
-    t_dev = np.concatenate(times) if times else np.zeros(0)
-    # Measured on the device clock: frames queued while connecting do not inflate it.
-    span = float(t_dev[-1] - t_dev[0]) if len(t_dev) > 1 else 0.0
     summary = {
-        "source": status.name, "frames": int(len(total)), "duration_s": round(elapsed, 3),
-        "rate_hz": round((len(total) - 1) / span, 3) if span > 0 else 0.0,
+        "source": status.name, "frames": stats.frames, "duration_s": round(elapsed, 3),
+        "rate_hz": round(stats.rate_hz(), 3),
         "configured_rate_hz": status.configured_rate_hz, "seq_gaps": status.seq_gaps,
         "crc_errors": status.crc_errors, "framing_errors": status.framing_errors,
         "reconnects": status.reconnects, "gaps_s": [round(g, 3) for g in status.gaps_s],
-        "faults": status.faults, "mean_total_n": round(float(total.mean()), 4) if len(total) else None,
-        "max_total_n": round(float(total.max()), 4) if len(total) else None, "link": status.state.value,
+        "faults": status.faults, "mean_total_n": stats.mean(), "max_total_n": stats.maximum(),
+        "link": status.state.value,
     }
     if args.json:
         print(json.dumps(summary))
     else:
         print("\n" + " ".join(f"{k}={v}" for k, v in summary.items()))
+    if stats.frames == 0:
+        print(f"monitor: {_silent_line(status, elapsed)}", file=sys.stderr)
+        return 2
     return 0
+
+
+def _silent_line(status, seconds: float) -> str:
+    why = f" ({status.message})" if status.message else ""
+    return (f"{status.name}: no frames for {seconds:.1f} s, link {status.state.value}{why}; "
+            "is a Robopatient board on this port, and not in use by another program?")
