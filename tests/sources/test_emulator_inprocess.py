@@ -99,3 +99,51 @@ def test_device_clock_continues_after_a_board_reboot():
     a = clock.seconds(np.array([5_000_000, 5_012_500]))
     b = clock.seconds(np.array([12_500, 25_000]))  # rebooted: its clock restarted near 0
     assert b[0] > a[-1] and b[1] - b[0] == pytest.approx(0.0125)
+
+
+class _Injecting:
+    """The emulator's byte stream with extra wire bytes spliced in at the next read."""
+
+    def __init__(self, inner):
+        self.inner, self.extra = inner, b""
+
+    def open(self):
+        self.inner.open()
+
+    def read(self, timeout):
+        data, self.extra = self.inner.read(timeout) + self.extra, b""
+        return data
+
+    def write(self, data):
+        self.inner.write(data)
+
+    def close(self):
+        self.inner.close()
+
+
+@pytest.mark.parametrize("bad", [0.0, float("nan"), float("inf")])
+def test_board_info_with_a_nonsense_scale_is_refused_and_the_last_good_one_kept(bad):
+    import json
+
+    from robopatient.protocol import Info, encode
+    from robopatient.sources.framed import FramedSource
+    clock = VirtualClock()
+    emu = open_source(Config(), "emulator", profile=Press(peak_n=12.0, start_s=0.3), clock=clock)
+    wire = _Injecting(emu.transport)
+    src = FramedSource(wire, name="board", rate_hz=80, clock=clock)
+    src.start()
+    run_virtual(src, clock, 0.2)
+    good = src.status().info
+    assert good is not None and src.status().calibration_refused == 0
+    pipe_before = make_pipeline(Config(), src)
+    wire.extra = encode(Info(seq=99, offsets=(0, 0, 0, 0), scales=(2180.0, bad, 2205.0, 2195.0)))
+    run_virtual(src, clock, 0.1)
+    st = src.status()
+    assert st.info == good and st.calibration_refused == 1
+    assert "calibration refused (cell 2 scale is" in st.message and "last good" in st.message
+    pipe = make_pipeline(Config(), src)
+    np.testing.assert_array_equal(pipe.calibration.n_per_unit, pipe_before.calibration.n_per_unit)
+    force = np.concatenate([pipe.process(b).filtered_n for b in run_virtual(src, clock, 1.5)])
+    assert np.isfinite(force).all() and force.max() == pytest.approx(12.0, abs=0.5)
+    json.loads(json.dumps(st.info, allow_nan=False))  # what goes into session.json stays JSON
+    src.close()

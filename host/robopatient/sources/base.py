@@ -75,7 +75,8 @@ class SourceStatus:
     faults: list[bool] = field(default_factory=lambda: [False] * 4)  # per cell, latest sample
     saturated: list[bool] = field(default_factory=lambda: [False] * 4)
     message: str = ""  # last error, for the operator
-    info: dict | None = None  # board INFO fields
+    info: dict | None = None  # board INFO fields (the last one with a usable calibration)
+    calibration_refused: int = 0  # INFO frames whose calibration was nonsense (scale 0, nan)
     diag: dict | None = None  # latest board DIAG fields
 
 

@@ -8,6 +8,7 @@ consumer's `read()` does the I/O (no reader thread), on the real clock or on a v
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from typing import Protocol
@@ -28,6 +29,17 @@ class Transport(Protocol):
     def read(self, timeout: float) -> bytes: ...  # raises OSError when the device is lost
     def write(self, data: bytes) -> None: ...
     def close(self) -> None: ...
+
+
+def calibration_problem(info: Info) -> str:
+    """Why an INFO frame's calibration cannot convert counts to newtons ('' if it can): a scale
+    of 0, or a non-finite scale or offset, would turn every force into nan or inf."""
+    for i, (offset, scale) in enumerate(zip(info.offsets, info.scales), start=1):
+        if not math.isfinite(scale) or scale == 0:
+            return f"cell {i} scale is {scale} counts/N"
+        if not math.isfinite(offset):
+            return f"cell {i} offset is {offset}"
+    return ""
 
 
 class CommandError(RuntimeError):
@@ -155,10 +167,7 @@ class FramedSource(Source):
                 if box is not None:
                     box.append(f)
             elif isinstance(f, Info):
-                with self._status_lock:
-                    self._status.info = fields_of(f)
-                    if self.requested_rate_hz == 0:
-                        self._status.configured_rate_hz = float(f.rate_hz)
+                self._take_info(f)
             elif isinstance(f, Diag):
                 with self._status_lock:
                     self._status.diag = fields_of(f)
@@ -178,6 +187,20 @@ class FramedSource(Source):
                 s.saturated = (last_status & 0x2).astype(bool).tolist()
         if samples:
             self._emit(block)
+
+    def _take_info(self, info: Info) -> None:
+        """Keep the board's INFO, unless its calibration is nonsense: then keep the last good one
+        (or none: counts until a good INFO) and say why in the status."""
+        problem = calibration_problem(info)
+        with self._status_lock:
+            if problem:
+                self._status.calibration_refused += 1
+                kept = "keeping the last good one" if self._status.info else "no calibration in use"
+                self._status.message = f"{self.name}: board calibration refused ({problem}); {kept}"
+                return
+            self._status.info = fields_of(info)
+            if self.requested_rate_hz == 0:
+                self._status.configured_rate_hz = float(info.rate_hz)
 
     def _samples_to_block(self, samples: list[Sample], t_host: float) -> RawBlock:
         # One array build for all fields: per-call numpy overhead dominates at 1 kHz.
