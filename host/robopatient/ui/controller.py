@@ -31,6 +31,10 @@ from robopatient.ui.screens import place_window
 from robopatient.ui.view import ParticipantView, mapping_lines, participant_view
 
 LINK_BANNER = "Board disconnected - reconnecting..."
+# The kiosk's exit status for a deliberate stop by the operator: the autostart units restart the
+# kiosk after any other exit (crash, signal, exit 0), so an unattended kiosk comes back by itself.
+MAINTENANCE_EXIT = 3
+CONFIRM_S = 3.0  # abort and quit act on a second press of their chord within this many seconds
 
 
 def trial_row(data: dict) -> TrialRow:
@@ -132,8 +136,11 @@ class KioskController(QObject):
         op.abort_requested.connect(self.abort)
         op.calibrate_requested.connect(self.calibrate)
         self.shortcuts = [add_shortcut(self.operator, seq, fn) for seq, fn in (
-            (ui.shortcut_pause, self.pause), (ui.shortcut_resume, self.resume), (ui.shortcut_abort, self.abort),
-            (ui.shortcut_quit, self.quit), (ui.shortcut_operator, self.raise_operator))]
+            (ui.shortcut_pause, self.pause), (ui.shortcut_resume, self.resume),
+            (ui.shortcut_abort, self.confirm_abort), (ui.shortcut_quit, self.confirm_quit),
+            (ui.shortcut_operator, self.raise_operator))]
+        self.exit_code = 0  # MAINTENANCE_EXIT once the operator stopped the kiosk deliberately
+        self._armed: dict[str, float] = {}  # chord -> when its first press asked for confirmation
         app = QGuiApplication.instance()
         app.screenAdded.connect(self._screens_changed)
         app.screenRemoved.connect(self._screens_changed)
@@ -262,12 +269,37 @@ class KioskController(QObject):
         if self.engine is not None:
             self.engine.abort()
 
-    def _close_requested(self) -> None:
+    def _confirmed(self, what: str, chord: str) -> bool:
+        """True on the second press of `chord` within CONFIRM_S; the first one asks for it."""
+        now = time.monotonic()
+        if now - self._armed.pop(what, -math.inf) <= CONFIRM_S:
+            return True
+        self._armed[what] = now
+        self.operator.show_message(f"Press {chord} again within {CONFIRM_S:g} s to {what}.", error=True)
+        return False
+
+    def confirm_abort(self) -> None:
+        if self.engine is not None and self.engine.state.value != "end" and \
+                self._confirmed("abort the session", self.config.ui.shortcut_abort):
+            self.abort()
+
+    def _session_running(self) -> bool:
         if self.engine is not None and self.engine.state.value != "end":
             self.operator.show_message(f"A session is running: abort it ({self.config.ui.shortcut_abort}) "
                                        "before closing.", error=True)
-            return
-        self.quit()
+            return True
+        return False
+
+    def confirm_quit(self) -> None:
+        """The operator's quit chord: a maintenance stop (not restarted), confirmed, between sessions."""
+        if not self._session_running() and self._confirmed("stop the kiosk", self.config.ui.shortcut_quit):
+            self.exit_code = MAINTENANCE_EXIT
+            self.quit()
+
+    def _close_requested(self) -> None:
+        if not self._session_running():
+            self.exit_code = MAINTENANCE_EXIT
+            self.quit()
 
     def raise_operator(self) -> None:
         self.operator.show()

@@ -3,8 +3,9 @@
 One application-wide event filter: the answer keys of the tablet keyboard ('1'/'0' by default)
 and the demo's press key (Space) reach the session from any window; a lone Esc is swallowed in
 the kiosk windows so nobody quits by accident. While the operator types into a text field
-(participant id) the keys go to the field instead. Operator commands are modifier chords
-(QShortcut, application-wide), see UIConfig.shortcut_*.
+(participant id) the keys go to the field instead. Operator commands are modifier chords that act
+only while the operator window is the active one (QShortcut, window context; UIConfig.shortcut_*):
+the participant's keyboard types into the participant window, where they do nothing.
 """
 
 from __future__ import annotations
@@ -80,8 +81,8 @@ class KioskInput(QObject):
 
 
 def add_shortcut(parent: QWidget, sequence: str, handler: Callable[[], None]) -> QShortcut:
-    """An application-wide shortcut: it works whichever window has focus."""
+    """A shortcut of `parent`'s window only: it works while that window is active."""
     sc = QShortcut(QKeySequence(sequence), parent)
-    sc.setContext(Qt.ApplicationShortcut)
+    sc.setContext(Qt.WindowShortcut)
     sc.activated.connect(handler)
     return sc

@@ -8,6 +8,10 @@ The demo runs every phase of the study (tare, practice, trials, break, voice swi
 learned mapping) with the default voices and the drawn face, shortened for a visitor
 (`ui.demo_*`; `--full` for the study's numbers). `--autopilot parametric --speed 20` lets a
 simulated participant do the pressing and answering on an accelerated (virtual) clock.
+
+Operator chords (ui.shortcut_*) act only in the operator window; abort and quit need a second
+press. Exit status 3 is the operator's deliberate stop (quit chord, or the operator window closed
+between sessions): the autostart units restart the kiosk after any other exit.
 """
 
 from __future__ import annotations
@@ -156,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
         QTimer.singleShot(0, lambda: controller.start_session(participant, args.voice))
     if data_dir and demo:
         print(f"robopatient kiosk: session logs in {data_dir}")
-    result = {"code": 0}
+    result = {"code": None}
     if args.exit_after is not None:
         def finish() -> None:
             if args.screenshot:
@@ -169,7 +173,7 @@ def run(args: argparse.Namespace) -> int:
         controller.dispose()
         source.close()
         player.close()
-    return result["code"]
+    return controller.exit_code if result["code"] is None else result["code"]
 
 
 def save_screenshots(controller, path: str | Path) -> bool:
