@@ -4,7 +4,8 @@
 #   deploy/linux/install-kiosk.sh [--bundle DIR] [--config FILE] [--no-systemctl]
 #   deploy/linux/install-kiosk.sh --remove
 #
-# Installs ~/.config/systemd/user/robopatient-kiosk.service (Restart=on-failure, log in the user
+# Installs ~/.config/systemd/user/robopatient-kiosk.service (Restart=always except the operator's
+# maintenance stop, exit 3; log in the user
 # journal: `journalctl --user -u robopatient-kiosk -f`) and ~/.config/autostart/robopatient-kiosk.desktop
 # (starts the unit at login, with the desktop's DISPLAY/WAYLAND_DISPLAY). Run from the unpacked bundle
 # (its deploy/linux/ folder), or give --bundle. --config defaults to the bundle's robopatient.toml.

@@ -3,7 +3,8 @@
 # Started at logon by the scheduled task that install-kiosk-task.ps1 registers (hidden window):
 #   powershell.exe -NoProfile -ExecutionPolicy Bypass -WindowStyle Hidden -File robopatient-kiosk.ps1
 # Log: %LOCALAPPDATA%\Robopatient\logs\kiosk.log (the kiosk's output, with a line per start and exit).
-# The operator's Quit (exit code 0) ends it; any other exit restarts the kiosk after 3 s. Ten crashes
+# The operator's maintenance stop (quit chord twice, exit code 3) ends it; any other exit, 0 included,
+# restarts the kiosk after 3 s. Ten crashes
 # within five minutes stop the loop, so a kiosk that cannot start does not spin for ever.
 param(
     [string]$Bundle = (Resolve-Path (Join-Path $PSScriptRoot "..\..")).Path,
@@ -31,7 +32,7 @@ while ($true) {
     $code = $LASTEXITCODE
     $ErrorActionPreference = "Stop"
     Write-Log "kiosk exited with code $code"
-    if ($code -eq 0) { break }
+    if ($code -eq 3) { break }  # the operator's deliberate maintenance stop
     $now = Get-Date
     $crashes = @($crashes | Where-Object { ($now - $_).TotalMinutes -lt 5 }) + $now
     if ($crashes.Count -ge 10) {

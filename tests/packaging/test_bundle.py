@@ -161,7 +161,7 @@ def test_kiosk_autostart_unit_installs_against_the_bundle(bundle, tmp_path):
     unit = home / ".config" / "systemd" / "user" / "robopatient-kiosk.service"
     text = unit.read_text()
     assert f'ExecStart="{bundle}/robopatient" kiosk --config "{bundle}/robopatient.toml"' in text
-    assert "Restart=on-failure" in text
+    assert "Restart=always" in text
     assert (home / ".config" / "autostart" / "robopatient-kiosk.desktop").is_file()
     if shutil.which("systemd-analyze"):
         verify = subprocess.run(["systemd-analyze", "--user", "verify", str(unit)], capture_output=True,
