@@ -9,6 +9,7 @@ import pytest
 from robopatient.clock import VirtualClock
 from robopatient.session import logs
 from robopatient.session.autopilot import Autopilot, load_participants
+from robopatient.session import lock
 from robopatient.session.engine import resume_session
 from robopatient.sources import open_source
 
@@ -58,6 +59,7 @@ def test_resume_continues_with_the_same_agent_and_random_state(tmp_path, helpers
     part.run_virtual(p2, max_steps=200)  # ~6 trials in; the worker had committed some of them
     n_before = len(logs.read_trials(part.folder).rows)
     s2.close()  # no close(): nothing more is written, as after a crash
+    lock.release(part.folder)  # ... and a crashed process's folder lock goes with it
     assert 2 <= n_before < 11
 
     clock = VirtualClock()

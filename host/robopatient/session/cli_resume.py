@@ -22,14 +22,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from robopatient.session import lock
+    from robopatient.session.logs import SessionLogError, recover
+
+    try:
+        point = recover(args.folder)  # takes the folder's lock: one writer per session
+    except (SessionLogError, lock.SessionInUse) as exc:
+        print(f"robopatient session resume: {exc}", file=sys.stderr)
+        return 2
+    try:
+        return _continue(args, point)
+    finally:
+        lock.release(args.folder)
+
+
+def _continue(args: argparse.Namespace, point) -> int:
     from robopatient.learning import ParticipantFileError
     from robopatient.session.autopilot import Autopilot, load_participants
     from robopatient.session.cli_run import drive, open_parts
     from robopatient.session.engine import load_session_config, resume_session
-    from robopatient.session.logs import SessionLogError, recover
+    from robopatient.session.logs import SessionLogError
 
     try:
-        point = recover(args.folder)
         config = load_session_config(point.meta)
     except SessionLogError as exc:
         print(f"robopatient session resume: {exc}", file=sys.stderr)

@@ -270,6 +270,7 @@ class SessionEngine:
             self._executor.shutdown(wait=True)
         if self._owns_player:
             self.player.close()
+        self.log.close()  # other processes may open the folder now
 
     def __enter__(self) -> "SessionEngine":
         return self

@@ -206,6 +206,7 @@ def import_reference(src: str | Path, data_dir: str | Path, config: Config | Non
         (log.folder / row["samples"]).write_bytes(samples)  # an interrupted import is simply redone
         lines.append(logs.csv_line([row[c] for c in logs.TRIAL_COLUMNS]))
     logs.append_durable(log.folder / logs.TRIALS, b"".join(lines))
+    log.close()
     return log.folder
 
 

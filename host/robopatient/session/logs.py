@@ -41,6 +41,8 @@ from typing import Any
 
 import numpy as np
 
+from robopatient.session import lock
+
 SCHEMA = "robopatient.session/1"
 META = "session.json"
 TRIALS = "trials.csv"
@@ -191,6 +193,7 @@ class SessionLog:
                 n += 1  # two sessions in one second: never share a folder
                 folder = data_dir / f"{base}-{n}"
         _fsync_dir(data_dir)
+        lock.acquire(folder)  # after the rename: Windows cannot rename a folder with an open file
         return cls(folder)
 
     @staticmethod
@@ -208,6 +211,10 @@ class SessionLog:
         write_atomic(self.folder / row["samples"], samples)
         write_atomic(self.folder / row["checkpoint"], pickle.dumps(state, protocol=4))
         append_durable(self.folder / TRIALS, csv_line([row[c] for c in TRIAL_COLUMNS]))
+
+    def close(self) -> None:
+        """Release the folder for other processes (the files are written as they go)."""
+        lock.release(self.folder)
 
     def append_events(self, events: list[dict[str, Any]]) -> None:
         """Appended without fsync: the event log is informational (a process crash keeps it,
@@ -358,9 +365,21 @@ def check_rows(folder: Path, rows: list[dict[str, str]], plan: list[dict[str, An
 def recover(folder: str | Path) -> ResumePoint:
     """Check a session folder and make it resumable: leftovers of an attempt that did not
     commit (and a half-written last row) move to discarded/<run>/. Corruption raises
-    SessionLogError before anything is moved."""
+    SessionLogError before anything is moved.
+
+    Takes the folder's lock first (lock.SessionInUse if another process has the session open) and
+    keeps it for the SessionLog that continues the session (released by SessionLog.close)."""
     folder = Path(folder)
     meta = read_meta(folder)
+    lock.acquire(folder)
+    try:
+        return _recover(folder, meta)
+    except BaseException:
+        lock.release(folder)
+        raise
+
+
+def _recover(folder: Path, meta: dict[str, Any]) -> ResumePoint:
     if "imported_from" in meta:
         raise SessionLogError(folder, "an imported session is complete as it is and cannot be resumed")
     trials = read_trials(folder)
