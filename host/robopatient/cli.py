@@ -15,7 +15,7 @@ from robopatient import __version__
 
 # (command words) -> (module, one-line help). Add a command by adding a row here.
 COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
-    ("monitor",): ("robopatient.sources.monitor", "live force from a source"),
+    ("monitor",): ("robopatient.sources.cli_monitor", "live force from a source"),
     ("emulate",): ("robopatient.sources.pty_board", "board emulator on a pty"),
     ("kiosk",): ("robopatient.ui.kiosk", "participant and operator windows"),
     ("selftest",): ("robopatient.selftest", "check a set-up: board, audio, display, disk"),
@@ -24,7 +24,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("session", "resume"): ("robopatient.session.cli_resume", "resume a session folder"),
     ("session", "export"): ("robopatient.session.cli_export", "export a session to another format"),
     ("session", "import"): ("robopatient.session.cli_import", "import reference-format logs as a session"),
-    ("bench", "ingest"): ("robopatient.sources.bench_ingest", "decode + pipeline throughput, latency"),
+    ("bench", "ingest"): ("robopatient.sources.cli_bench", "decode + pipeline throughput, latency"),
     ("bench", "learn"): ("robopatient.learning.bench", "agents on simulated participants"),
     ("bench", "audio"): ("robopatient.audio.bench", "trigger-to-output latency, render time"),
     ("bench", "ui"): ("robopatient.ui.bench", "frame time and UI-thread blocking"),

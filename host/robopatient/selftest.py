@@ -37,7 +37,8 @@ import numpy as np
 
 from robopatient.config import Config, ConfigError, SelftestConfig, UIConfig, load_config
 from robopatient.protocol import CalStatus
-from robopatient.sources import SOURCE_NAMES, LinkState, SourceStatus, make_pipeline, open_source
+from robopatient.sources import SOURCE_NAMES, LinkState, SourceStatus, open_source
+from robopatient.signal import make_pipeline
 
 Outcome = Literal["PASS", "FAIL", "SKIP"]
 

@@ -167,7 +167,7 @@ class Host:
     def collect(src, until_device_s: float, wall_timeout_s: float = 60.0):
         """Samples until the host's device timeline (board seconds since the first boot, continued
         across reboots) passes `until_device_s`."""
-        from robopatient.sources.base import RawBlock
+        from robopatient.blocks import RawBlock
 
         blocks = []
         deadline = time.monotonic() + wall_timeout_s

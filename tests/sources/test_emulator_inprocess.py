@@ -5,7 +5,8 @@ import pytest
 
 from robopatient.clock import VirtualClock
 from robopatient.config import Config
-from robopatient.sources import LinkState, RawBlock, make_pipeline, open_source
+from robopatient.sources import LinkState, RawBlock, open_source
+from robopatient.signal import make_pipeline
 from robopatient.sources.base import DeviceClock
 from robopatient.sources.profiles import LiveProfile, Press
 

@@ -4,7 +4,7 @@ import json
 import subprocess
 import sys
 
-from robopatient.sources import bench_ingest
+from robopatient.sources import cli_bench
 
 KEYS = {"frames", "duration_s", "rate_hz", "seq_gaps", "crc_errors", "framing_errors", "mean_total_n", "max_total_n"}
 
@@ -45,10 +45,10 @@ def test_monitor_serial_without_a_board_says_so():
 
 def test_ingest_throughput_is_far_above_the_stream_rate():
     # Generous bound (the benchmark shows the real number): 10x the fastest stream.
-    assert bench_ingest.throughput(n_frames=20_000, runs=1) > 10_000
+    assert cli_bench.throughput(n_frames=20_000, runs=1) > 10_000
 
 
 def test_ingest_latency_on_a_pty_is_small():
-    lat = bench_ingest.latency(n=100, period_s=0.0125)
+    lat = cli_bench.latency(n=100, period_s=0.0125)
     assert len(lat) == 100
     assert sorted(lat)[50] < 20.0  # ms; the benchmark reports the real median

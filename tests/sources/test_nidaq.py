@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from robopatient.config import Config
-from robopatient.sources import LinkState, RawBlock, make_pipeline
+from robopatient.sources import LinkState, RawBlock
+from robopatient.signal import make_pipeline
 from robopatient.sources.nidaq import NidaqError, NidaqSource
 
 

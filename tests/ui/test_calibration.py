@@ -9,7 +9,8 @@ import pytest
 from PySide6.QtCore import Qt
 
 from robopatient.config import Config, EmulatorConfig, SignalConfig
-from robopatient.sources import make_pipeline, open_source
+from robopatient.sources import open_source
+from robopatient.signal import make_pipeline
 from robopatient.sources.profiles import LiveProfile
 from robopatient.ui.calibration import CalibrationWizard
 from robopatient.ui.calibration_steps import CalibrationProcedure, CellFitError, StepKind

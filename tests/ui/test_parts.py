@@ -13,7 +13,7 @@ from PySide6.QtWidgets import QLineEdit, QWidget
 from robopatient.config import Config
 from robopatient.face.drawn import DrawnFace
 from robopatient.signal.pipeline import ForceBlock
-from robopatient.sources.base import LinkState, RawBlock, SourceStatus
+from robopatient.blocks import LinkState, RawBlock, SourceStatus
 from robopatient.ui.controller import trial_row
 from robopatient.ui.face_frames import FaceFrames, level_step
 from robopatient.ui.feed import ForceFeed, TappedPipeline

@@ -43,7 +43,8 @@ from robopatient.session.logs import ResumePoint, SessionLog, recover
 from robopatient.session.machine import Input, Machine, Planned, State, TrialRecord, PROMPTS
 from robopatient.session.schedule import (MAIN, STREAM_AGENT, PlannedTrial, build_plan, check_config,
                                           derive_seed, participant_number, session_entropy)
-from robopatient.sources.base import LinkState, Source
+from robopatient.blocks import LinkState
+from robopatient.sources.base import Source
 
 AgentFactory = Callable[..., Any]  # (LearningConfig, seed, name) -> learning.Agent
 
@@ -122,7 +123,7 @@ class SessionEngine:
         self.clock = clock or RealClock()
         self.virtual = bool(self.clock.virtual)
         if pipeline is None:
-            from robopatient.sources import make_pipeline
+            from robopatient.signal import make_pipeline
             pipeline = make_pipeline(config, source)
         self.pipeline = pipeline
         self._owns_player = player is None
@@ -632,7 +633,7 @@ def new_session(config: Config, source: Source, participant_id: str, *, data_dir
              "agents": {v: a.state_dict() for v, a in agents.items()},
              "stop_rules": {v: StopRule.from_config(config.learning).state_dict() for v in order}}
     if pipeline is None:
-        from robopatient.sources import make_pipeline
+        from robopatient.signal import make_pipeline
         pipeline = make_pipeline(config, source)
     status = source.status()
     meta = {

@@ -3,8 +3,18 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
+
+
+class ConvertingSource(Protocol):
+    """What the pipeline needs of a source (`sources.Source` has it): its units-to-newtons
+    conversion and whether its values are already processed."""
+
+    processed: bool
+
+    def conversion(self) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 @dataclass(frozen=True)
@@ -19,7 +29,7 @@ class Calibration:
         return Calibration(np.zeros(4), np.ones(4))
 
     @staticmethod
-    def of_source(source) -> "Calibration":
+    def of_source(source: ConvertingSource) -> Calibration:
         """The source's own conversion (board INFO, NI-DAQ N/V scales, identity for newtons)."""
         offset, n_per_unit = source.conversion()
         return Calibration(np.asarray(offset, dtype=float), np.asarray(n_per_unit, dtype=float))

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robopatient.config import PlateConfig, SignalConfig
-from robopatient.signal.calibration import Calibration
-from robopatient.sources.base import RawBlock
+from robopatient.blocks import RawBlock
+from robopatient.config import Config, PlateConfig, SignalConfig
+from robopatient.signal.calibration import Calibration, ConvertingSource
 
 
 @dataclass
@@ -159,3 +159,8 @@ class Pipeline:
         dt = all_t[n_hist:] - all_t[back]
         dfdt = np.divide(all_f[n_hist:] - all_f[back], dt, out=np.zeros_like(dt), where=dt > 0)
         return ForceBlock(raw.seq, t, raw.t_host_s, cells, total, cells_f, filtered, cop, dfdt, raw.status)
+
+
+def make_pipeline(config: Config, source: ConvertingSource) -> Pipeline:
+    """The pipeline for `source`: its own conversion to newtons, pass-through if already processed."""
+    return Pipeline(config.signal, config.plate, Calibration.of_source(source), processed=source.processed)

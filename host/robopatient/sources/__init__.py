@@ -1,7 +1,7 @@
 """Force sources behind one interface (`Source`): serial board, NI-DAQ, emulator, replay.
 
     source = open_source(config, "emulator")      # or "serial" (port=...), "nidaq", "replay" (path=...)
-    pipeline = make_pipeline(config, source)      # signal.Pipeline with the source's conversion
+    pipeline = signal.make_pipeline(config, source)   # the pipeline with the source's conversion
     source.start()
     raw = source.read(timeout=0.1)                # RawBlock or None; link state in source.status()
     force = pipeline.process(raw)                 # signal.ForceBlock
@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from robopatient.clock import Clock
 from robopatient.config import Config
-from robopatient.sources.base import LinkEvent, LinkState, RawBlock, Source, SourceStatus, Units
+from robopatient.blocks import LinkEvent, LinkState, RawBlock, SourceStatus, Units
+from robopatient.sources.base import Source
 
 SOURCE_NAMES = ("serial", "nidaq", "emulator", "replay")
 
@@ -38,11 +39,5 @@ def open_source(config: Config, name: str | None = None, *, port: str | None = N
     raise ValueError(f"unknown source {name!r}; expected one of {', '.join(SOURCE_NAMES)}")
 
 
-def make_pipeline(config: Config, source: Source):
-    """The signal pipeline for `source`, using its own conversion to newtons."""
-    from robopatient.signal import Calibration, Pipeline
-    return Pipeline(config.signal, config.plate, Calibration.of_source(source), processed=source.processed)
-
-
 __all__ = ["LinkEvent", "LinkState", "RawBlock", "Source", "SourceStatus", "Units", "SOURCE_NAMES",
-           "open_source", "make_pipeline"]
+           "open_source"]

@@ -1,82 +1,23 @@
 """What every force source gives: blocks of raw per-cell samples with device and host time.
 
 A source hands out `RawBlock`s through `read(timeout)`: the board sources do their I/O inside
-`read` (on a real or a virtual clock), the NI-DAQ and real-time replay read in a thread. Values are in the source's own units (`units`): HX711
-counts for the board and the emulator, volts for the NI-DAQ, newtons for replay; the signal
-pipeline turns them into force. Link problems never raise into the consumer: they show in
+`read` (on a real or a virtual clock), the NI-DAQ and real-time replay read in a thread. Values
+are in the source's own units (`units`): HX711 counts for the board and the emulator, volts for
+the NI-DAQ, newtons for replay; the signal pipeline turns them into force. The data types live
+in `robopatient.blocks` so that the pipeline needs nothing from this package. Link problems never raise into the consumer: they show in
 `status()` (state, gaps, counters) and in the link events, and `read` just returns None.
 """
 
 from __future__ import annotations
 
 import collections
-import enum
 import queue
 import threading
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
 
 import numpy as np
 
-
-class Units(enum.Enum):
-    COUNTS = "counts"
-    VOLTS = "volts"
-    NEWTONS = "newtons"
-
-
-class LinkState(enum.Enum):
-    CONNECTING = "connecting"
-    CONNECTED = "connected"
-    DISCONNECTED = "disconnected"  # lost; reconnecting with back-off
-    CLOSED = "closed"
-
-
-@dataclass
-class RawBlock:
-    seq: np.ndarray  # (n,) device sequence numbers (int64, -1 where the source has none)
-    t_device_s: np.ndarray  # (n,) device clock, unwrapped, seconds
-    t_host_s: np.ndarray  # (n,) host monotonic clock at arrival, seconds
-    values: np.ndarray  # (n, 4) per cell, in the source's units
-    status: np.ndarray  # (n, 4) uint8 per-cell status bits (protocol.Status)
-    board_total_n: np.ndarray  # (n,) the board's own calibrated total, NaN where absent
-
-    def __len__(self) -> int:
-        return len(self.t_device_s)
-
-    @staticmethod
-    def concat(blocks: list["RawBlock"]) -> "RawBlock":
-        return RawBlock(*(np.concatenate([getattr(b, f) for b in blocks]) for f in
-                          ("seq", "t_device_s", "t_host_s", "values", "status", "board_total_n")))
-
-
-@dataclass(frozen=True)
-class LinkEvent:
-    t_host_s: float
-    state: LinkState
-    message: str = ""
-    gap_s: float = 0.0  # on reconnect: time without data
-
-
-@dataclass
-class SourceStatus:
-    name: str
-    state: LinkState = LinkState.CONNECTING
-    configured_rate_hz: float = 0.0
-    rate_hz: float = 0.0  # measured over the last second of data
-    frames: int = 0
-    seq_gaps: int = 0
-    restarts: int = 0  # board reboots seen in the stream (sequence and clock restarted)
-    crc_errors: int = 0
-    framing_errors: int = 0
-    bytes_discarded: int = 0
-    reconnects: int = 0
-    gaps_s: list[float] = field(default_factory=list)  # data gaps caused by link loss
-    faults: list[bool] = field(default_factory=lambda: [False] * 4)  # per cell, latest sample
-    saturated: list[bool] = field(default_factory=lambda: [False] * 4)
-    message: str = ""  # last error, for the operator
-    info: dict | None = None  # board INFO fields
-    diag: dict | None = None  # latest board DIAG fields
+from robopatient.blocks import LinkEvent, LinkState, RawBlock, SourceStatus, Units
 
 
 class RateMeter:

@@ -18,7 +18,8 @@ from robopatient.clock import Clock, RealClock
 from robopatient.protocol import (
     Ack, Diag, Frame, GetInfo, Info, Nack, Reason, Sample, Start, StreamDecoder, encode, fields_of,
 )
-from robopatient.sources.base import DeviceClock, LinkEvent, LinkState, RateMeter, RawBlock, Source, Units
+from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
+from robopatient.sources.base import DeviceClock, RateMeter, Source
 
 _NIBBLES = np.arange(4) * 4
 

@@ -13,7 +13,8 @@ import time
 import numpy as np
 
 from robopatient.config import NidaqConfig
-from robopatient.sources.base import LinkEvent, LinkState, RateMeter, RawBlock, Source, Units
+from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
+from robopatient.sources.base import RateMeter, Source
 
 
 class NidaqError(RuntimeError):

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from robopatient.reference_format import parse_trace_name, read_trace
-from robopatient.sources.base import LinkEvent, LinkState, RawBlock, Source, Units
+from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
+from robopatient.sources.base import Source
 
 
 def trace_files(path: str | Path) -> list[Path]:

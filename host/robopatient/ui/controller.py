@@ -21,8 +21,8 @@ from PySide6.QtWidgets import QApplication
 
 from robopatient.config import Config, ConfigError, load_config
 from robopatient.face import load_face
-from robopatient.sources import make_pipeline
-from robopatient.sources.base import LinkState
+from robopatient.signal import make_pipeline
+from robopatient.blocks import LinkState
 from robopatient.ui.feed import ForceFeed, IdleReader, TappedPipeline
 from robopatient.ui.input import KioskInput, add_shortcut
 from robopatient.ui.operator import OperatorWindow, TrialRow

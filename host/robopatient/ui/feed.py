@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robopatient.signal.pipeline import ForceBlock
-from robopatient.sources.base import RawBlock
+from robopatient.blocks import RawBlock
 
 
 @dataclass

@@ -10,7 +10,8 @@ import time
 import numpy as np
 
 from robopatient.config import ConfigError, load_config
-from robopatient.sources import SOURCE_NAMES, make_pipeline, open_source
+from robopatient.sources import SOURCE_NAMES, open_source
+from robopatient.signal import make_pipeline
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
