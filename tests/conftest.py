@@ -38,7 +38,7 @@ def test_output() -> Path:
     return TEST_OUTPUT
 
 
-# `robopatient emulate` on a real pty, controlled through its stdin (see sources/pty_board.py).
+# `robopatient emulate` on a real pty, controlled through its stdin (see sources/emulator/cli_emulate.py).
 class EmulatorProcess:
     def __init__(self, tmp_path: Path, *args: str):
         self.link = tmp_path / "board"

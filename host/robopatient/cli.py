@@ -16,18 +16,18 @@ from robopatient import __version__
 # (command words) -> (module, one-line help). Add a command by adding a row here.
 COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("monitor",): ("robopatient.sources.cli_monitor", "live force from a source"),
-    ("emulate",): ("robopatient.sources.pty_board", "board emulator on a pty"),
-    ("kiosk",): ("robopatient.ui.kiosk", "participant and operator windows"),
-    ("selftest",): ("robopatient.selftest", "check a set-up: board, audio, display, disk"),
-    ("analyze",): ("robopatient.analysis.report", "figures and statistics from logs"),
+    ("emulate",): ("robopatient.sources.emulator.cli_emulate", "board emulator on a pty"),
+    ("kiosk",): ("robopatient.ui.cli_kiosk", "participant and operator windows"),
+    ("selftest",): ("robopatient.selftest.cli_selftest", "check a set-up: board, audio, display, disk"),
+    ("analyze",): ("robopatient.analysis.cli_analyze", "figures and statistics from logs"),
     ("session", "run"): ("robopatient.session.cli_run", "run a session (autopilot or live)"),
     ("session", "resume"): ("robopatient.session.cli_resume", "resume a session folder"),
     ("session", "export"): ("robopatient.session.cli_export", "export a session to another format"),
     ("session", "import"): ("robopatient.session.cli_import", "import reference-format logs as a session"),
     ("bench", "ingest"): ("robopatient.sources.cli_bench", "decode + pipeline throughput, latency"),
-    ("bench", "learn"): ("robopatient.learning.bench", "agents on simulated participants"),
-    ("bench", "audio"): ("robopatient.audio.bench", "trigger-to-output latency, render time"),
-    ("bench", "ui"): ("robopatient.ui.bench", "frame time and UI-thread blocking"),
+    ("bench", "learn"): ("robopatient.learning.cli_bench", "agents on simulated participants"),
+    ("bench", "audio"): ("robopatient.audio.cli_bench", "trigger-to-output latency, render time"),
+    ("bench", "ui"): ("robopatient.ui.cli_bench", "frame time and UI-thread blocking"),
 }
 
 

@@ -9,14 +9,14 @@ from pathlib import Path
 
 import pytest
 
-from robopatient import selftest
+from robopatient.selftest import checks
 from robopatient.config import Config, UIConfig
 
 # --------------------------------------------------------------------------- audio
 
 
 def test_silent_backend_passes_and_says_nothing_was_played():
-    r = selftest.check_audio(Config(), "none")
+    r = checks.check_audio(Config(), "none")
     assert r.outcome == "PASS", r
     assert "no output device checked" in r.detail
     assert "robopatient-default" in r.detail  # the default voices loaded and rendered
@@ -25,16 +25,16 @@ def test_silent_backend_passes_and_says_nothing_was_played():
 def test_named_device_that_does_not_exist_fails_with_remedy():
     config = Config()
     config.audio.device = "robopatient-no-such-device"
-    r = selftest.check_audio(config, "sounddevice")
+    r = checks.check_audio(config, "sounddevice")
     assert r.outcome == "FAIL"
     assert "not found" in r.detail or "no audio output device" in r.detail
-    assert r.remedy == selftest.AUDIO_DEVICE_REMEDY
+    assert r.remedy == checks.AUDIO_DEVICE_REMEDY
 
 
 def test_unusable_voice_bank_fails_with_remedy(tmp_path):
     config = Config()
     config.audio.bank = str(tmp_path)  # an empty folder: no manifest, no study-layout files
-    r = selftest.check_audio(config, "none")
+    r = checks.check_audio(config, "none")
     assert r.outcome == "FAIL"
     assert str(tmp_path) in r.detail
     assert "audio.bank" in r.remedy
@@ -70,7 +70,7 @@ def test_latency_above_the_limit_fails_with_remedy(jack_env, tmp_path, selftest_
     audio = results["audio output"]
     assert audio["outcome"] == "FAIL", out.stdout
     assert "more than 0 ms" in audio["detail"]
-    assert audio["remedy"] == selftest.AUDIO_LATENCY_REMEDY
+    assert audio["remedy"] == checks.AUDIO_LATENCY_REMEDY
     assert rc == 1
 
 
@@ -78,16 +78,16 @@ def test_latency_above_the_limit_fails_with_remedy(jack_env, tmp_path, selftest_
 
 
 def test_offscreen_display_passes_and_says_it_is_headless():
-    r = selftest.DisplayProbe("offscreen").result(UIConfig())
+    r = checks.DisplayProbe("offscreen").result(UIConfig())
     assert r.outcome == "PASS", r
     assert "Qt offscreen" in r.detail and "no physical screen checked" in r.detail
 
 
 def test_unavailable_qt_platform_fails_with_qt_reason():
-    r = selftest.DisplayProbe("robopatient-no-such-platform").result(UIConfig())
+    r = checks.DisplayProbe("robopatient-no-such-platform").result(UIConfig())
     assert r.outcome == "FAIL"
     assert "platform plugin" in r.detail  # Qt's own diagnosis is passed on
-    assert r.remedy == selftest.DISPLAY_REMEDY
+    assert r.remedy == checks.DISPLAY_REMEDY
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="X11 display variables are Linux's")
@@ -95,20 +95,20 @@ def test_no_desktop_session_fails(monkeypatch):
     # What a kiosk started before the desktop (or over SSH) sees: xcb and no DISPLAY.
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    r = selftest.DisplayProbe("xcb").result(UIConfig())
+    r = checks.DisplayProbe("xcb").result(UIConfig())
     assert r.outcome == "FAIL"
-    assert r.remedy == selftest.DISPLAY_REMEDY
+    assert r.remedy == checks.DISPLAY_REMEDY
 
 
 def test_configured_screen_that_is_not_there_fails():
-    r = selftest.DisplayProbe("offscreen").result(UIConfig(participant_screen=1, operator_screen=2))
+    r = checks.DisplayProbe("offscreen").result(UIConfig(participant_screen=1, operator_screen=2))
     assert r.outcome == "FAIL"
     assert "ui.participant_screen = 1" in r.detail and "ui.operator_screen = 2" in r.detail
-    assert r.remedy == selftest.SCREEN_REMEDY
+    assert r.remedy == checks.SCREEN_REMEDY
 
 
 def test_display_probe_that_hangs_fails_after_the_timeout():
-    r = selftest.DisplayProbe("offscreen", timeout_s=0.01).result(UIConfig())
+    r = checks.DisplayProbe("offscreen", timeout_s=0.01).result(UIConfig())
     assert r.outcome == "FAIL" and "within" in r.detail
 
 
@@ -116,20 +116,20 @@ def test_display_probe_that_hangs_fails_after_the_timeout():
 
 
 def test_writable_folder_passes_and_leaves_nothing(tmp_path):
-    r = selftest.check_data_folder(tmp_path, min_free_mb=1)
+    r = checks.check_data_folder(tmp_path, min_free_mb=1)
     assert r.outcome == "PASS", r
     assert list(tmp_path.iterdir()) == []
 
 
 def test_missing_folder_is_checked_where_it_will_be_created(tmp_path):
-    r = selftest.check_data_folder(tmp_path / "a" / "b", min_free_mb=1)
+    r = checks.check_data_folder(tmp_path / "a" / "b", min_free_mb=1)
     assert r.outcome == "PASS" and "will be created" in r.detail
     assert not (tmp_path / "a").exists()  # a check changes nothing
 
 
 def test_file_in_the_way_fails(tmp_path):
     (tmp_path / "data").write_text("not a folder")
-    r = selftest.check_data_folder(tmp_path / "data" / "sessions", min_free_mb=1)
+    r = checks.check_data_folder(tmp_path / "data" / "sessions", min_free_mb=1)
     assert r.outcome == "FAIL" and "is a file" in r.detail
     assert "session.data_dir" in r.remedy and "--data-dir" in r.remedy
 
@@ -137,7 +137,7 @@ def test_file_in_the_way_fails(tmp_path):
 @pytest.mark.skipif(not Path("/sys/kernel").is_dir(), reason="needs Linux sysfs")
 def test_unwritable_folder_fails():
     # sysfs refuses new files even to root (tests here may run as root, where chmod does not bite).
-    r = selftest.check_data_folder("/sys/kernel", min_free_mb=1)
+    r = checks.check_data_folder("/sys/kernel", min_free_mb=1)
     assert r.outcome == "FAIL" and "cannot write" in r.detail
     assert "session.data_dir" in r.remedy
 
@@ -148,7 +148,7 @@ def test_read_only_folder_fails(tmp_path):
     folder.mkdir()
     folder.chmod(0o500)
     try:
-        r = selftest.check_data_folder(folder, min_free_mb=1)
+        r = checks.check_data_folder(folder, min_free_mb=1)
     finally:
         folder.chmod(0o700)
     assert r.outcome == "FAIL" and "cannot write" in r.detail
@@ -156,6 +156,6 @@ def test_read_only_folder_fails(tmp_path):
 
 def test_not_enough_free_space_fails(tmp_path):
     free_mb = shutil.disk_usage(tmp_path).free / 1e6
-    r = selftest.check_data_folder(tmp_path, min_free_mb=free_mb * 10)
+    r = checks.check_data_folder(tmp_path, min_free_mb=free_mb * 10)
     assert r.outcome == "FAIL" and "MB free" in r.detail
     assert "Free disk space" in r.remedy

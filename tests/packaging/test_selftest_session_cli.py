@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import pytest
 
-from robopatient import selftest
+from robopatient.selftest import checks
 from robopatient.config import Config
 
 
 def test_short_autopilot_session_passes_and_its_log_reads_back():
     config = Config()
-    r = selftest.check_session(config)
+    r = checks.check_session(config)
     assert r.outcome == "PASS", r
     assert f"{config.selftest.session_trials} autopilot trials" in r.detail
     assert "samples read back" in r.detail
@@ -19,7 +19,7 @@ def test_short_autopilot_session_passes_and_its_log_reads_back():
 def test_short_session_config_changes_only_the_length():
     config = Config()
     config.session.voices = ["female", "male"]
-    short = selftest.short_session_config(config)
+    short = checks.short_session_config(config)
     assert short.session.voices == ["female"]
     assert short.session.trials_per_voice == config.selftest.session_trials
     assert short.session.familiarisation_trials == 0
@@ -30,23 +30,23 @@ def test_short_session_config_changes_only_the_length():
 def test_invalid_session_settings_fail_with_remedy():
     config = Config()
     config.session.tracks = 0
-    r = selftest.check_session(config)
+    r = checks.check_session(config)
     assert r.outcome == "FAIL"
     assert "session.tracks" in r.detail
-    assert r.remedy == selftest.SESSION_REMEDY
+    assert r.remedy == checks.SESSION_REMEDY
 
 
 def test_unusable_bank_fails_the_session_too(tmp_path):
     config = Config()
     config.audio.bank = str(tmp_path)
-    r = selftest.check_session(config)
+    r = checks.check_session(config)
     assert r.outcome == "FAIL" and "cannot start a session" in r.detail
 
 
 def test_session_that_does_not_finish_in_time_fails():
     config = Config()
     config.selftest.session_timeout_s = 0.01
-    r = selftest.check_session(config)
+    r = checks.check_session(config)
     assert r.outcome == "FAIL" and "did not finish within" in r.detail
 
 
@@ -54,11 +54,11 @@ def test_an_unexpected_error_in_a_check_fails_its_rows_and_spares_the_others():
     def broken():
         raise RuntimeError("library missing")
 
-    rows = selftest.guarded(["board link", "board rate"], broken)
+    rows = checks.guarded(["board link", "board rate"], broken)
     assert [r.outcome for r in rows] == ["FAIL", "FAIL"]
     assert "RuntimeError: library missing" in rows[0].detail
-    assert rows[0].remedy == selftest.BUG_REMEDY
-    ok = selftest.guarded(["data folder"], selftest.check_data_folder, "/tmp", 1)
+    assert rows[0].remedy == checks.BUG_REMEDY
+    ok = checks.guarded(["data folder"], checks.check_data_folder, "/tmp", 1)
     assert ok[0].outcome == "PASS"
 
 

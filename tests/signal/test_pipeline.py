@@ -5,7 +5,7 @@ from hypothesis import given, settings, strategies as st
 from robopatient.config import PlateConfig, SignalConfig
 from robopatient.signal import Calibration, Pipeline, fit_cell, moving_average_time
 from robopatient.sources import RawBlock
-from robopatient.sources.profiles import Press, cell_weights
+from robopatient.sources.emulator.profiles import Press, cell_weights
 
 
 def block(t, cells) -> RawBlock:

@@ -1,4 +1,4 @@
-"""The Must-show of issue 3: `robopatient monitor --source serial --port <pty> --duration 20 --json`
+"""`robopatient monitor --source serial --port <pty> --duration 20 --json`
 against the simulated board in real time reports no sequence gaps and no CRC errors."""
 
 from __future__ import annotations

@@ -7,8 +7,8 @@ from robopatient.clock import VirtualClock
 from robopatient.config import Config
 from robopatient.sources import LinkState, RawBlock, open_source
 from robopatient.signal import make_pipeline
-from robopatient.sources.base import DeviceClock
-from robopatient.sources.profiles import LiveProfile, Press
+from robopatient.sources.framed import DeviceClock
+from robopatient.sources.emulator.profiles import LiveProfile, Press
 
 
 def run_virtual(src, clock, seconds, dt=0.01):
@@ -79,7 +79,7 @@ def test_device_clock_unwraps_the_32_bit_microsecond_counter():
 
 def test_emulator_plays_a_recorded_study_trace(study_data):
     from robopatient.reference_format import read_trace
-    from robopatient.sources.profiles import TraceProfile
+    from robopatient.sources.emulator.profiles import TraceProfile
     path = study_data / "S6" / "Female" / "T10 S6.txt"
     recorded = read_trace(path).force_n
     clock = VirtualClock()

@@ -11,7 +11,7 @@ import sys
 import pytest
 from PySide6.QtGui import QImage
 
-from robopatient.ui import bench, kiosk
+from robopatient.ui import cli_bench, cli_kiosk
 
 
 def test_demo_screenshot_and_exit(tmp_path, px):
@@ -32,7 +32,7 @@ def test_demo_screenshot_and_exit(tmp_path, px):
 
 def _args(**kw) -> argparse.Namespace:
     parser = argparse.ArgumentParser()
-    kiosk.add_arguments(parser)
+    cli_kiosk.add_arguments(parser)
     ns = parser.parse_args([])
     for k, v in kw.items():
         setattr(ns, k, v)
@@ -47,27 +47,27 @@ def _args(**kw) -> argparse.Namespace:
     ({"exit_after": -1.0}, "--exit-after must be >= 0"),
 ])
 def test_kiosk_refuses_bad_options(kw, fragment, capsys):
-    assert kiosk.run(_args(**kw)) == 2
+    assert cli_kiosk.run(_args(**kw)) == 2
     assert fragment in capsys.readouterr().err
 
 
 def test_kiosk_bad_config_file(tmp_path, capsys):
     bad = tmp_path / "k.toml"
     bad.write_text("[ui]\nrotation_deg = 45\n")
-    assert kiosk.run(_args(config=str(bad))) == 2
+    assert cli_kiosk.run(_args(config=str(bad))) == 2
     assert "ui.rotation_deg: 45 is not allowed" in capsys.readouterr().err
 
 
 def test_operator_screenshot_path():
-    assert kiosk.operator_path("out/shot.png").as_posix() == "out/shot-operator.png"
-    assert kiosk.operator_path("shot").as_posix() == "shot-operator.png"
+    assert cli_kiosk.operator_path("out/shot.png").as_posix() == "out/shot-operator.png"
+    assert cli_kiosk.operator_path("shot").as_posix() == "shot-operator.png"
 
 
 def test_bench_ui_runs_and_reports(qapp, capsys):
     parser = argparse.ArgumentParser()
-    bench.add_arguments(parser)
+    cli_bench.add_arguments(parser)
     args = parser.parse_args(["--json", "--seconds", "0.7", "--paper-updates", "1", "--interactive-updates", "2"])
-    assert bench.run(args) == 0
+    assert cli_bench.run(args) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["frames"] > 10 and 0 < out["frame_ms_median"] < 1000
     assert out["force_to_screen_ms_median"] > 0

@@ -11,7 +11,7 @@ from PySide6.QtCore import Qt
 from robopatient.clock import VirtualClock
 from robopatient.config import Config
 from robopatient.sources import open_source
-from robopatient.sources.profiles import LiveProfile
+from robopatient.sources.emulator.profiles import LiveProfile
 from robopatient.ui.controller import KioskController
 
 

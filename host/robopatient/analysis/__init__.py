@@ -7,5 +7,6 @@ stats     pure statistical functions (rates, Fisher, chi-square, rank tests), ea
 quality   data-quality warnings
 summary   the whole analysis of a set of sessions, as plain tables
 figures   matplotlib figures (Agg, no display)
-report    the command: HTML + PNG + CSV, and the --json summary
+report    the report: HTML + PNG + CSV
+cli_analyze  the command (and its --json summary)
 """

@@ -1,6 +1,6 @@
 """Per-trial numbers from a force trace, and the flat per-trial table the analysis works on.
 
-Definitions (issue 8): a trial's maximum force is over its whole trace; it reached the target
+Definitions: a trial's maximum force is over its whole trace; it reached the target
 when any sample is >= the target; the trigger time is the time of the first such sample,
 counted from the trace's first sample (when the reference code played the sound, give or take
 its 200-sample check). The resting level is the median over the first `rest_window_s`: before

@@ -24,7 +24,7 @@ import numpy as np
 from robopatient.config import AutopilotConfig, PlateConfig
 from robopatient.learning import ParametricParticipant, SimulatedParticipant, load_participant
 from robopatient.session.schedule import STREAM_AUTOPILOT, derive_rng
-from robopatient.sources.profiles import Press, cell_weights
+from robopatient.sources.emulator.profiles import Press, cell_weights
 
 PARAMETRIC = "parametric"
 

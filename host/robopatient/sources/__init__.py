@@ -29,7 +29,7 @@ def open_source(config: Config, name: str | None = None, *, port: str | None = N
         from robopatient.sources.nidaq import NidaqSource
         return NidaqSource(acq.nidaq)
     if name == "emulator":
-        from robopatient.sources.emulator_source import EmulatorSource
+        from robopatient.sources.emulator.source import EmulatorSource
         return EmulatorSource(acq.emulator, profile=profile, clock=clock)
     if name == "replay":
         from robopatient.sources.replay import ReplaySource

@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
         config = load_config(args.config)
         profile = None
         if (args.source or config.acquisition.source) == "emulator":
-            from robopatient.sources.profiles import parse_profile
+            from robopatient.sources.emulator.profiles import parse_profile
             profile = parse_profile(args.profile)
         source = open_source(config, args.source, port=args.port, path=args.path, profile=profile)
         source.start()

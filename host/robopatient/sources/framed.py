@@ -19,9 +19,42 @@ from robopatient.protocol import (
     Ack, Diag, Frame, GetInfo, Info, Nack, Reason, Sample, Start, StreamDecoder, encode, fields_of,
 )
 from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
-from robopatient.sources.base import DeviceClock, RateMeter, Source
+from robopatient.sources.base import RateMeter, Source
 
 _NIBBLES = np.arange(4) * 4
+
+
+class DeviceClock:
+    """The board's u32 microsecond counter (wraps after 71.6 min) as continuous seconds.
+
+    A backwards step of more than half the range is a wrap; a smaller one is a reboot of the
+    board: its new count (time since boot) is added to the last time (plus the link gap, if any).
+    """
+
+    def __init__(self) -> None:
+        self._base = 0
+        self._last: int | None = None
+        self._resume_gap_us = 0
+
+    def after_reconnect(self, gap_s: float) -> None:
+        self._resume_gap_us = int(gap_s * 1e6)
+
+    def seconds(self, t_us: np.ndarray) -> np.ndarray:
+        t_us = np.asarray(t_us, dtype=np.int64)
+        if len(t_us) == 0:
+            return t_us.astype(float)
+        prev = np.concatenate([[self._last if self._last is not None else t_us[0]], t_us[:-1]])
+        step = t_us - prev
+        if step.min() >= 0:  # the usual case
+            out = (t_us + self._base) / 1e6
+        else:
+            jump = np.where(step < -(1 << 31), 1 << 32, np.where(step < 0, prev + self._resume_gap_us, 0))
+            offsets = self._base + np.cumsum(jump)
+            out = (t_us + offsets) / 1e6
+            self._base = int(offsets[-1])
+        self._resume_gap_us = 0
+        self._last = int(t_us[-1])
+        return out
 
 
 class Transport(Protocol):

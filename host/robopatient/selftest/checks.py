@@ -1,23 +1,14 @@
-"""`robopatient selftest`: check a set-up in one command and say what to fix.
+"""The self-test's checks: board, audio output, display, data folder and a short session.
 
-    robopatient selftest [--source serial|nidaq|emulator|replay] [--audio sounddevice|none]
-                         [--display PLATFORM] [--data-dir DIR] [--config FILE] [--json]
-
-Checks, in order: the board (link, sample rate and drops, the board's own diagnostics), the audio
-output (a short cue; trigger-to-output latency where the backend reports it), the display (Qt
-opens a window, the configured screens exist), the data folder (writable, enough free space) and a
-short autopilot session run headless through the session engine. Each check gives PASS, FAIL
-(with a remedy) or SKIP (does not apply, or cannot run because an earlier check failed); the
-exit code is 0 only when nothing failed, 1 otherwise, 2 for a bad command line or config.
-
-The display check runs Qt in a child process (this program again with `--probe-display`): Qt
-aborts the whole process when no platform plugin can start, and the table must still be printed.
-Thresholds and durations are in config.py (`[selftest]`).
+Each check gives PASS, FAIL (with a remedy) or SKIP (does not apply, or cannot run because an
+earlier check failed); `robopatient selftest` (cli_selftest.py) runs them in order and prints the
+table. The display check runs Qt in a child process (this program again with `--probe-display`):
+Qt aborts the whole process when no platform plugin can start, and the table must still be
+printed. Thresholds and durations are in config.py (`[selftest]`).
 """
 
 from __future__ import annotations
 
-import argparse
 import collections
 import dataclasses
 import json
@@ -35,9 +26,9 @@ from typing import Literal
 
 import numpy as np
 
-from robopatient.config import Config, ConfigError, SelftestConfig, UIConfig, load_config
+from robopatient.config import Config, ConfigError, UIConfig
 from robopatient.protocol import CalStatus
-from robopatient.sources import SOURCE_NAMES, LinkState, SourceStatus, open_source
+from robopatient.sources import LinkState, SourceStatus, open_source
 from robopatient.signal import make_pipeline
 
 Outcome = Literal["PASS", "FAIL", "SKIP"]
@@ -512,68 +503,3 @@ def guarded(names: list[str], check, *args, **kwargs) -> list[CheckResult]:
         detail = f"unexpected {type(exc).__name__}: {exc} (at {Path(where.filename).name}:{where.lineno})"
         return [_fail(n, detail, BUG_REMEDY) for n in names]
     return out if isinstance(out, list) else [out]
-
-
-def format_table(results: list[CheckResult]) -> str:
-    width = max(len(r.name) for r in results)
-    lines = [f"{'CHECK':<{width}}  RESULT  DETAIL"]
-    for r in results:
-        lines.append(f"{r.name:<{width}}  {r.outcome:<6}  {r.detail}")
-        if r.remedy:
-            lines.append(f"{'':<{width}}  {'':<6}  remedy: {r.remedy}")
-    failed = sum(r.failed for r in results)
-    lines.append(f"\n{len(results) - failed} of {len(results)} checks passed or skipped; "
-                 + (f"{failed} failed." if failed else "all good."))
-    return "\n".join(lines)
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--source", choices=SOURCE_NAMES, help="default: acquisition.source from the config")
-    p.add_argument("--port", help="serial port (default: find the board)")
-    p.add_argument("--path", help="replay source: a T<n> S<k>.txt trace or a folder of them")
-    p.add_argument("--audio", choices=("sounddevice", "none"), help="default: audio.backend from the config")
-    p.add_argument("--display", default="", metavar="PLATFORM",
-                   help="Qt platform for the display check (e.g. offscreen); default: Qt's own choice")
-    p.add_argument("--data-dir", help="data folder to check (default: session.data_dir)")
-    p.add_argument("--config", help="TOML configuration file")
-    p.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
-    p.add_argument("--probe-display", action="store_true", help=argparse.SUPPRESS)
-
-
-def check_selftest_config(cfg: SelftestConfig) -> None:
-    """ConfigError naming the first `[selftest]` value that would make a check meaningless."""
-    positive = ("source_s", "audio_timeout_s", "display_timeout_s", "session_timeout_s", "audio_latency_max_ms")
-    for key in positive:
-        if not getattr(cfg, key) > 0:
-            raise ConfigError(f"selftest.{key}: must be > 0, got {getattr(cfg, key)}")
-    for key in ("rate_tolerance", "min_free_mb"):
-        if not getattr(cfg, key) >= 0:
-            raise ConfigError(f"selftest.{key}: must be >= 0, got {getattr(cfg, key)}")
-    if cfg.session_trials < 1:
-        raise ConfigError(f"selftest.session_trials: must be >= 1, got {cfg.session_trials}")
-
-
-def run(args: argparse.Namespace) -> int:
-    if args.probe_display:
-        return probe_display()
-    try:
-        config = load_config(args.config)
-        check_selftest_config(config.selftest)
-    except ConfigError as exc:
-        print(f"selftest: {exc}", file=sys.stderr)
-        return 2
-    cfg: SelftestConfig = config.selftest
-    source_name = args.source or config.acquisition.source
-    display = DisplayProbe(args.display, cfg.display_timeout_s)  # runs while the board is read
-    results = guarded(["board link", "board rate", "board diagnostics"], check_board, config, source_name,
-                      port=args.port, path=args.path)
-    results += guarded(["audio output"], check_audio, config, args.audio)
-    results += guarded(["display"], display.result, config.ui)
-    results += guarded(["data folder"], check_data_folder, args.data_dir or config.session.data_dir,
-                       cfg.min_free_mb)
-    results += guarded(["session"], check_session, config)
-    if args.json:
-        print(json.dumps([dataclasses.asdict(r) for r in results], indent=1))
-    else:
-        print(format_table(results))
-    return 1 if any(r.failed for r in results) else 0

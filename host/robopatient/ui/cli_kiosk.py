@@ -103,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
 
     from robopatient.clock import RealClock, VirtualClock
     from robopatient.sources import open_source
-    from robopatient.sources.profiles import LiveProfile
+    from robopatient.sources.emulator.profiles import LiveProfile
     from robopatient.ui.controller import KioskController
 
     app = QApplication.instance() or QApplication([sys.argv[0]])

@@ -16,7 +16,7 @@ runs a demo session on the real clock; the emulated plate is pressed and release
   The updates run beside the session rather than inside it because reaching the paper preset's
   64th trial takes ten minutes of real-time palpation; the thread arrangement is the engine's.
 
-Targets (issue 7): frame_ms_median < 8 ms, no UI-thread block > 50 ms.
+Targets: frame_ms_median < 8 ms, no UI-thread block > 50 ms.
 """
 
 from __future__ import annotations
@@ -85,9 +85,9 @@ def measure(config, seconds: float, presets: dict[str, int]) -> dict[str, Any]:
     from robopatient.audio import open_player
     from robopatient.clock import RealClock
     from robopatient.sources import open_source
-    from robopatient.sources.profiles import LiveProfile
+    from robopatient.sources.emulator.profiles import LiveProfile
     from robopatient.ui.controller import KioskController
-    from robopatient.ui.kiosk import demo_session
+    from robopatient.ui.cli_kiosk import demo_session
 
     app = QApplication.instance()
     live = LiveProfile()

@@ -22,7 +22,7 @@ from robopatient.protocol import (
     Sample, Status, encode, pack_status,
 )
 from robopatient.protocol.frames import COMMAND_TYPES, MAX_FRAME, decode
-from robopatient.sources.profiles import Profile, Rest
+from robopatient.sources.emulator.profiles import Profile, Rest
 
 FW_VERSION = (1, 0, 0)
 BOARD_ID = 0x454D5531  # "EMU1"

@@ -23,8 +23,8 @@ import tty
 from pathlib import Path
 
 from robopatient.config import load_config
-from robopatient.sources.board_model import BoardModel
-from robopatient.sources.profiles import LiveProfile, parse_profile
+from robopatient.sources.emulator.board_model import BoardModel
+from robopatient.sources.emulator.profiles import LiveProfile, parse_profile
 
 
 class PtyBoard:

@@ -1,16 +1,17 @@
 """The board emulator in process: the same BoardModel as `robopatient emulate`, no pty.
 
-On the real clock the reader thread waits for the model's next frame; on a virtual clock the
-session engine advances time and `read()` collects what the board sent meanwhile.
+There is no reader thread: the consumer's `read()` does the I/O (see framed.py). On the real
+clock it waits (up to its timeout) for the model's next frame; on a virtual clock the session
+engine advances time and `read()` collects what the board sent meanwhile.
 """
 
 from __future__ import annotations
 
 from robopatient.clock import Clock, RealClock
 from robopatient.config import EmulatorConfig
-from robopatient.sources.board_model import BoardModel
+from robopatient.sources.emulator.board_model import BoardModel
 from robopatient.sources.framed import FramedSource
-from robopatient.sources.profiles import Profile
+from robopatient.sources.emulator.profiles import Profile
 
 
 class EmulatorTransport:

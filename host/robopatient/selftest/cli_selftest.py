@@ -1,0 +1,89 @@
+"""`robopatient selftest`: check a set-up in one command and say what to fix.
+
+    robopatient selftest [--source serial|nidaq|emulator|replay] [--audio sounddevice|none]
+                         [--display PLATFORM] [--data-dir DIR] [--config FILE] [--json]
+
+Checks, in order: the board (link, sample rate and drops, the board's own diagnostics), the audio
+output (a short cue; trigger-to-output latency where the backend reports it), the display (Qt
+opens a window, the configured screens exist), the data folder (writable, enough free space) and a
+short autopilot session run headless through the session engine (see checks.py). The exit code is
+0 only when nothing failed, 1 otherwise, 2 for a bad command line or config.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+
+from robopatient.config import ConfigError, SelftestConfig, load_config
+from robopatient.selftest.checks import (
+    CheckResult, DisplayProbe, check_audio, check_board, check_data_folder, check_session, guarded, probe_display,
+)
+from robopatient.sources import SOURCE_NAMES
+
+
+def format_table(results: list[CheckResult]) -> str:
+    width = max(len(r.name) for r in results)
+    lines = [f"{'CHECK':<{width}}  RESULT  DETAIL"]
+    for r in results:
+        lines.append(f"{r.name:<{width}}  {r.outcome:<6}  {r.detail}")
+        if r.remedy:
+            lines.append(f"{'':<{width}}  {'':<6}  remedy: {r.remedy}")
+    failed = sum(r.failed for r in results)
+    lines.append(f"\n{len(results) - failed} of {len(results)} checks passed or skipped; "
+                 + (f"{failed} failed." if failed else "all good."))
+    return "\n".join(lines)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--source", choices=SOURCE_NAMES, help="default: acquisition.source from the config")
+    p.add_argument("--port", help="serial port (default: find the board)")
+    p.add_argument("--path", help="replay source: a T<n> S<k>.txt trace or a folder of them")
+    p.add_argument("--audio", choices=("sounddevice", "none"), help="default: audio.backend from the config")
+    p.add_argument("--display", default="", metavar="PLATFORM",
+                   help="Qt platform for the display check (e.g. offscreen); default: Qt's own choice")
+    p.add_argument("--data-dir", help="data folder to check (default: session.data_dir)")
+    p.add_argument("--config", help="TOML configuration file")
+    p.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
+    p.add_argument("--probe-display", action="store_true", help=argparse.SUPPRESS)
+
+
+def check_selftest_config(cfg: SelftestConfig) -> None:
+    """ConfigError naming the first `[selftest]` value that would make a check meaningless."""
+    positive = ("source_s", "audio_timeout_s", "display_timeout_s", "session_timeout_s", "audio_latency_max_ms")
+    for key in positive:
+        if not getattr(cfg, key) > 0:
+            raise ConfigError(f"selftest.{key}: must be > 0, got {getattr(cfg, key)}")
+    for key in ("rate_tolerance", "min_free_mb"):
+        if not getattr(cfg, key) >= 0:
+            raise ConfigError(f"selftest.{key}: must be >= 0, got {getattr(cfg, key)}")
+    if cfg.session_trials < 1:
+        raise ConfigError(f"selftest.session_trials: must be >= 1, got {cfg.session_trials}")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.probe_display:
+        return probe_display()
+    try:
+        config = load_config(args.config)
+        check_selftest_config(config.selftest)
+    except ConfigError as exc:
+        print(f"selftest: {exc}", file=sys.stderr)
+        return 2
+    cfg: SelftestConfig = config.selftest
+    source_name = args.source or config.acquisition.source
+    display = DisplayProbe(args.display, cfg.display_timeout_s)  # runs while the board is read
+    results = guarded(["board link", "board rate", "board diagnostics"], check_board, config, source_name,
+                      port=args.port, path=args.path)
+    results += guarded(["audio output"], check_audio, config, args.audio)
+    results += guarded(["display"], display.result, config.ui)
+    results += guarded(["data folder"], check_data_folder, args.data_dir or config.session.data_dir,
+                       cfg.min_free_mb)
+    results += guarded(["session"], check_session, config)
+    if args.json:
+        print(json.dumps([dataclasses.asdict(r) for r in results], indent=1))
+    else:
+        print(format_table(results))
+    return 1 if any(r.failed for r in results) else 0
