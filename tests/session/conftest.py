@@ -27,7 +27,7 @@ def virtual_session(config: Config, out: Path, participant: str = "P1", particip
                     voices=None, listener=None):
     """(engine, source, autopilot) of a new autopilot session on a virtual clock (not run yet)."""
     from robopatient.session.autopilot import Autopilot, load_participants
-    from robopatient.session.engine import new_session
+    from robopatient.session.create import new_session
     clock = VirtualClock()
     source = open_source(config, "emulator", clock=clock)
     source.start()

@@ -12,7 +12,7 @@ from robopatient.audio.player import open_player
 from robopatient.clock import RealClock
 from robopatient.session import logs
 from robopatient.session.autopilot import Autopilot, load_participants
-from robopatient.session.engine import new_session
+from robopatient.session.create import new_session
 from robopatient.sources import open_source
 
 

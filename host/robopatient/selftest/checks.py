@@ -412,7 +412,7 @@ def check_session(config: Config) -> CheckResult:
     from robopatient.audio.player import open_player
     from robopatient.clock import VirtualClock
     from robopatient.session.autopilot import Autopilot, load_participants
-    from robopatient.session.engine import new_session
+    from robopatient.session.create import new_session
 
     name, timeout = "session", config.selftest.session_timeout_s
     short = short_session_config(config)

@@ -35,7 +35,7 @@ Running::
 
 Watching (thread-safe; the UI polls at display rate, nothing blocks)::
 
-    snap = engine.snapshot()    # SessionSnapshot (engine.py), immutable: t, state (State value:
+    snap = engine.snapshot()    # SessionSnapshot (snapshot.py), immutable: t, state (State value:
                                 # idle, tare, familiarisation, ready, palpate, trigger, select,
                                 # learn, break, voice_switch, paused, end), prompt, voice,
                                 # voice_index/n_voices, seq/total, trial/trials_in_phase,
@@ -57,8 +57,9 @@ Autopilot (a simulated participant on the emulator; session.autopilot)::
     engine.run_virtual(pilot)            # or, on the real clock: engine.start(); pilot.start()
 
 Modules: schedule (voice order, blocks, familiarisation, seeds), machine (states and
-transitions), engine, logs (the session folder and resume), export (reference format),
-autopilot, cli_run / cli_resume / cli_export / cli_import (`robopatient session ...`).
+transitions), engine (the loop and its threads), snapshot (what a display sees), create (new
+and resumed sessions, session.json), logs (the session folder and resume), export (reference
+format), autopilot, cli_run / cli_resume / cli_export / cli_import (`robopatient session ...`).
 """
 
 from __future__ import annotations
@@ -66,8 +67,8 @@ from __future__ import annotations
 from typing import Any
 
 _LAZY = {
-    "new_session": "engine", "resume_session": "engine", "SessionEngine": "engine",
-    "SessionSnapshot": "engine", "SessionEvent": "engine", "State": "machine",
+    "new_session": "create", "resume_session": "create", "SessionEngine": "engine",
+    "SessionSnapshot": "snapshot", "SessionEvent": "engine", "State": "machine",
     "Autopilot": "autopilot", "load_participants": "autopilot",
 }
 

@@ -25,7 +25,7 @@ def run(args: argparse.Namespace) -> int:
     from robopatient.learning import ParticipantFileError
     from robopatient.session.autopilot import Autopilot, load_participants
     from robopatient.session.cli_run import drive, open_parts
-    from robopatient.session.engine import load_session_config, resume_session
+    from robopatient.session.create import load_session_config, resume_session
     from robopatient.session.logs import SessionLogError, recover
 
     try:

@@ -135,7 +135,7 @@ def _keys_from_stdin(engine) -> None:
 def run(args: argparse.Namespace) -> int:
     from robopatient.learning import ParticipantFileError
     from robopatient.session.autopilot import Autopilot, load_participants
-    from robopatient.session.engine import new_session
+    from robopatient.session.create import new_session
 
     try:
         config = load_config(args.config)

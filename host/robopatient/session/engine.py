@@ -20,30 +20,26 @@ from __future__ import annotations
 
 import dataclasses
 import pickle
-import platform
 import queue
-import sys
 import threading
-import zlib
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from datetime import datetime
-from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
-from robopatient import __version__
+from robopatient.blocks import LinkState
 from robopatient.clock import Clock, RealClock
-from robopatient.config import Config, ConfigError, config_from_dict, config_to_dict
+from robopatient.config import Config, ConfigError
 from robopatient.learning import StopRule, build_observation, reward_for
 from robopatient.session import logs
-from robopatient.session.logs import ResumePoint, SessionLog, recover
-from robopatient.session.machine import Input, Machine, Planned, State, TrialRecord, PROMPTS
-from robopatient.session.schedule import (MAIN, STREAM_AGENT, PlannedTrial, build_plan, check_config,
-                                          derive_seed, participant_number, session_entropy)
-from robopatient.blocks import LinkState
+from robopatient.session.logs import SessionLog
+from robopatient.session.machine import Input, Machine, Planned, State, TrialRecord
+from robopatient.session.schedule import MAIN, PlannedTrial
+from robopatient.session.snapshot import LearningView, SessionSnapshot, build_snapshot
+from robopatient.signal import make_pipeline
 from robopatient.sources.base import Source
 
 AgentFactory = Callable[..., Any]  # (LearningConfig, seed, name) -> learning.Agent
@@ -62,52 +58,6 @@ class SessionEvent:
     data: dict[str, Any] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class SessionSnapshot:
-    """What a display needs, at one instant. Immutable; `policy` is a read-only array."""
-
-    t: float
-    state: str
-    prompt: str
-    voice: str
-    voice_index: int
-    n_voices: int
-    seq: int  # 1-based position of the current (or next) trial in the session; 0 at the end
-    total: int  # planned trials
-    trial: int  # within the voice's familiarisation or main trials
-    trials_in_phase: int
-    familiarisation: bool
-    block: int
-    target_n: float
-    track: int
-    force_n: float  # latest filtered total
-    reached: bool  # the target was reached this trial: the bar is red
-    countdown_s: float | None  # time left in a timed state
-    answer: str | None  # this trial's counted answer so far
-    last_answer: str | None  # the previous judged trial's
-    completed: int  # committed valid trials
-    stop_rule_met: bool  # for the current voice
-    agrees_in_window: int
-    forces_n: tuple[float, ...]
-    policy: np.ndarray | None  # [force][amplitude][pitch] probabilities of the current voice's agent
-    mapping: tuple[Any, ...]  # learning.MappingRow per force
-    link: str  # LinkState value
-    link_message: str
-    paused_reason: str
-    aborted: bool
-    error: str
-    folder: str
-
-
-@dataclass
-class _View:
-    """Learning state shown in snapshots, replaced whole by the worker."""
-
-    voice: str = ""
-    policy: np.ndarray | None = None
-    mapping: tuple[Any, ...] = ()
-
-
 class SessionEngine:
     def __init__(self, config: Config, source: Source, log: SessionLog, plan: list[PlannedTrial],
                  start: tuple[int, int] | None, state: dict[str, Any], *, participant_id: str,
@@ -123,7 +73,6 @@ class SessionEngine:
         self.clock = clock or RealClock()
         self.virtual = bool(self.clock.virtual)
         if pipeline is None:
-            from robopatient.signal import make_pipeline
             pipeline = make_pipeline(config, source)
         self.pipeline = pipeline
         self._owns_player = player is None
@@ -160,7 +109,7 @@ class SessionEngine:
         self._last_flush = self.clock.now()
         self._taring = False
         self._link_lost = False
-        self._view = _View()
+        self._view = LearningView()
         self._lock = threading.Lock()  # the event batch: events come from the caller's thread too
         self._executor = None if self.virtual else ThreadPoolExecutor(1, thread_name_prefix="session-worker")
         self._thread: threading.Thread | None = None
@@ -462,7 +411,7 @@ class SessionEngine:
         forces = list(self.config.session.targets_n)
         policy = np.asarray(agent.policy_table(forces), dtype=float)
         policy.setflags(write=False)
-        self._view = _View(voice, policy, tuple(agent.learned_mapping(forces)))
+        self._view = LearningView(voice, policy, tuple(agent.learned_mapping(forces)))
 
     def _job_commit(self, rec: TrialRecord, next_pos: tuple[int, int] | None,
                     events: list[dict[str, Any]]) -> tuple[Planned | None, dict[str, Any]]:
@@ -540,34 +489,8 @@ class SessionEngine:
     # ================================================================ snapshots
 
     def _publish(self, now: float) -> None:
-        m = self.machine
-        trial = m.current if m.state != State.END else None
-        rec = m.record
-        view = self._view
-        rule_voice = trial.voice if trial else view.voice
-        rule = self.stop_rules.get(rule_voice)
-        status = self.source.status()
-        n_in_phase = 0
-        if trial is not None:
-            c = self.config.session
-            n_in_phase = c.familiarisation_trials if trial.familiarisation else c.trials_per_voice
-        self._snapshot = SessionSnapshot(
-            t=now, state=m.state.value, prompt=PROMPTS[m.state], voice=trial.voice if trial else "",
-            voice_index=trial.voice_index if trial else len(self.voices) - 1, n_voices=len(self.voices),
-            seq=trial.seq if trial else 0, total=len(self.plan), trial=trial.trial if trial else 0,
-            trials_in_phase=n_in_phase, familiarisation=bool(trial and trial.familiarisation),
-            block=trial.block if trial else 0, target_n=trial.target_n if trial else float("nan"),
-            track=trial.track if trial else 0, force_n=m.force_n,
-            reached=bool(rec is not None and rec.crossing is not None),
-            countdown_s=None if m.deadline is None else max(0.0, m.deadline - now),
-            answer=rec.answer.value if rec is not None and rec.answer is not None else None,
-            last_answer=m.last_answer, completed=self.completed,
-            stop_rule_met=bool(rule and rule.met), agrees_in_window=rule.agrees_in_window if rule else 0,
-            forces_n=tuple(self.config.session.targets_n),
-            policy=view.policy if view.voice == rule_voice else None,
-            mapping=view.mapping if view.voice == rule_voice else (),
-            link=status.state.value, link_message=status.message, paused_reason=m.paused_reason,
-            aborted=m.aborted, error=m.error, folder=str(self.folder))
+        self._snapshot = build_snapshot(now, self.machine, self._view, self.stop_rules, self.source.status(),
+                                        self.config.session, len(self.voices), self.completed, str(self.folder))
 
 
 _TRIAL_EVENT_KEYS = ("seq", "attempt", "valid", "voice", "phase", "trial", "target_n", "track", "amplitude",
@@ -600,94 +523,3 @@ def _samples_bytes(rec: TrialRecord) -> tuple[bytes, int]:
 
 def _calibration(pipeline) -> dict[str, Any]:
     return pipeline.calibration.as_dict()
-
-
-# ==================================================================== creating and resuming
-
-
-def _software() -> dict[str, str]:
-    out = {"robopatient": __version__, "python": sys.version.split()[0], "numpy": np.__version__,
-           "platform": platform.platform()}
-    for name in ("torch", "scipy", "sounddevice"):
-        mod = sys.modules.get(name)
-        if mod is not None:
-            out[name] = getattr(mod, "__version__", "?")
-    return out
-
-
-def new_session(config: Config, source: Source, participant_id: str, *, data_dir: str | Path | None = None,
-                player=None, clock: Clock | None = None, pipeline=None,
-                agent_factory: AgentFactory | None = None, voices: list[str] | None = None,
-                extra_meta: dict[str, Any] | None = None) -> SessionEngine:
-    """Create the session folder and an engine ready to `start()` (the source already started)."""
-    check_config(config.session)
-    if not participant_id or not participant_id.strip():
-        raise ConfigError("a participant id is needed (e.g. P7)")
-    plan = build_plan(config.session, participant_id, voices)
-    entropy = session_entropy(config.session, participant_id)
-    factory = agent_factory or default_agent_factory
-    order = list(dict.fromkeys(t.voice for t in plan))
-    seeds = {v: derive_seed(entropy, STREAM_AGENT, zlib.crc32(v.encode("utf-8"))) for v in order}
-    agents = {v: factory(config.learning, seeds[v]) for v in order}
-    state = {"format": 1, "position": [0, 1], "completed": 0, "seeds": seeds,
-             "agents": {v: a.state_dict() for v, a in agents.items()},
-             "stop_rules": {v: StopRule.from_config(config.learning).state_dict() for v in order}}
-    if pipeline is None:
-        from robopatient.signal import make_pipeline
-        pipeline = make_pipeline(config, source)
-    status = source.status()
-    meta = {
-        "schema": logs.SCHEMA, "participant": participant_id,
-        "participant_number": participant_number(participant_id), "voices": order,
-        "created": datetime.now().isoformat(timespec="seconds"), "software": _software(),
-        "seeds": {"session": config.session.seed, "entropy": entropy, "agents": seeds},
-        "agent": {"name": config.learning.agent, "class": type(next(iter(agents.values()))).__name__},
-        "source": {"name": source.name, "info": status.info, "configured_rate_hz": status.configured_rate_hz,
-                   "state": status.state.value},
-        "calibration": _calibration(pipeline), "audio": _audio_meta(player, config),
-        "clock": "virtual" if (clock is not None and clock.virtual) else "real",
-        "host": {"node": platform.node()},
-        "plan": [t.to_dict() for t in plan], "config": config_to_dict(config),
-        **(extra_meta or {}),
-    }
-    log = SessionLog.create(data_dir or config.session.data_dir, participant_id, meta, state)
-    return SessionEngine(config, source, log, plan, (0, 1), state, participant_id=participant_id,
-                         entropy=entropy, player=player, clock=clock, pipeline=pipeline,
-                         agent_factory=factory)
-
-
-def _audio_meta(player, config: Config) -> dict[str, Any]:
-    if player is None:
-        return {"backend": "none", "note": "silent player made by the engine"}
-    return {"backend": getattr(player, "backend", "?"), "latency_s": getattr(player, "latency_s", None),
-            "device": getattr(player, "device_name", config.audio.device), "voices": getattr(player, "voices", [])}
-
-
-def load_session_config(meta: dict[str, Any]) -> Config:
-    try:
-        return config_from_dict(meta["config"])
-    except ConfigError as exc:
-        raise logs.SessionLogError("session.json", f"config: {exc}") from exc
-
-
-def resume_session(folder: str | Path, source: Source, *, player=None, clock: Clock | None = None,
-                   pipeline=None, agent_factory: AgentFactory | None = None,
-                   point: ResumePoint | None = None) -> SessionEngine:
-    """An engine that continues the session in `folder` at its next trial (see logs.recover)."""
-    point = point or recover(folder)
-    meta = point.meta
-    config = load_session_config(meta)
-    plan = [PlannedTrial.from_dict(d) for d in meta["plan"]]
-    participant = meta["participant"]
-    log = SessionLog(folder, run=point.run)
-    engine = SessionEngine(config, source, log, plan, point.next_position, point.state,
-                           participant_id=participant, entropy=meta["seeds"]["entropy"], player=player,
-                           clock=clock, pipeline=pipeline, agent_factory=agent_factory,
-                           completed=int(point.state.get("completed", 0)))
-    if point.discarded:
-        engine.event("discarded", engine.clock.now(), files=point.discarded)
-    rebuilt = build_plan(config.session, participant, meta["voices"])
-    if [t.to_dict() for t in rebuilt] != meta["plan"]:
-        engine.event("warning", engine.clock.now(),
-                     message="this software builds a different plan; the session keeps its own")
-    return engine

@@ -1,7 +1,8 @@
 """The trial protocol as an explicit state machine, driven by force frames, inputs and a clock.
 
-States (State) and transitions (TRANSITIONS: (state, event) -> handler) are data; a handler
-does the side work of one transition and enters the next state. Events:
+States (State) and transitions (TRANSITIONS: (state, event) -> handler function, at the end of
+this module) are data; a handler does the side work of one transition and enters the next
+state. Events:
 
 - "timeout": the state's deadline passed (timed states: tare has none, learn and paused wait);
 - "cross": a frame of the palpation window reached the target (found per frame, in `feed`);
@@ -27,7 +28,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Callable, Protocol
 
 import numpy as np
 
@@ -65,35 +66,6 @@ PROMPTS = {
 
 # Cues played on entering (first) and leaving (second) a resting state.
 CUES = {State.BREAK: ("break_start", "break_end"), State.VOICE_SWITCH: ("voice_break_start", "break_end")}
-
-# (state, event) -> handler method. Events with no entry go to DEFAULTS[event].
-TRANSITIONS: dict[tuple[State, str], str] = {
-    (State.IDLE, "start"): "_on_start",
-    (State.TARE, "tared"): "_on_tared",
-    (State.TARE, "planned"): "_on_tare_planned",
-    (State.FAMILIARISATION, "timeout"): "_on_rest_over",
-    (State.BREAK, "timeout"): "_on_rest_over",
-    (State.VOICE_SWITCH, "timeout"): "_on_rest_over",
-    (State.READY, "timeout"): "_on_palpation_start",
-    (State.PALPATE, "cross"): "_on_cross",
-    (State.PALPATE, "timeout"): "_on_unreached",
-    (State.TRIGGER, "timeout"): "_on_select_start",
-    (State.SELECT, "answer"): "_on_answer",
-    (State.SELECT, "timeout"): "_on_decided",
-    (State.LEARN, "committed"): "_on_committed",
-    (State.LEARN, "planned"): "_on_committed",
-    (State.PAUSED, "resume"): "_on_unpause",
-    (State.PAUSED, "link_back"): "_on_unpause",
-}
-for _s in TRIAL_STATES:
-    for _e in ("link_lost", "pause", "abort"):
-        TRANSITIONS[(_s, _e)] = "_on_interrupt"
-for _s in RESTING_STATES:
-    for _e in ("link_lost", "pause"):
-        TRANSITIONS[(_s, _e)] = "_on_suspend"
-DEFAULTS = {"answer": "_on_stray_answer", "abort": "_on_abort", "pause": "_on_hold",
-            "resume": "_on_release", "fail": "_on_fail", "planned": "_on_planned"}
-
 
 @dataclass(frozen=True)
 class Input:
@@ -210,9 +182,9 @@ class Machine:
             self.link_up = False
         elif event == "link_back":
             self.link_up = True
-        name = TRANSITIONS.get((self.state, event)) or DEFAULTS.get(event)
-        if name is not None:
-            getattr(self, name)(t, **data)
+        handler = TRANSITIONS.get((self.state, event)) or DEFAULTS.get(event)
+        if handler is not None:
+            handler(self, t, **data)
 
     def advance_time(self, t: float) -> None:
         """Fire every timeout due by t, in order."""
@@ -481,3 +453,35 @@ class Machine:
 
     # link_lost / link_back / tared with no transition only update the flags (in _dispatch);
     # the engine logs link changes as events.
+
+
+# (state, event) -> handler: a Machine method, called as handler(machine, t, **data). Events with
+# no entry go to DEFAULTS[event]; an event in neither only updates the link flag (in _dispatch).
+Handler = Callable[..., None]
+TRANSITIONS: dict[tuple[State, str], Handler] = {
+    (State.IDLE, "start"): Machine._on_start,
+    (State.TARE, "tared"): Machine._on_tared,
+    (State.TARE, "planned"): Machine._on_tare_planned,
+    (State.FAMILIARISATION, "timeout"): Machine._on_rest_over,
+    (State.BREAK, "timeout"): Machine._on_rest_over,
+    (State.VOICE_SWITCH, "timeout"): Machine._on_rest_over,
+    (State.READY, "timeout"): Machine._on_palpation_start,
+    (State.PALPATE, "cross"): Machine._on_cross,
+    (State.PALPATE, "timeout"): Machine._on_unreached,
+    (State.TRIGGER, "timeout"): Machine._on_select_start,
+    (State.SELECT, "answer"): Machine._on_answer,
+    (State.SELECT, "timeout"): Machine._on_decided,
+    (State.LEARN, "committed"): Machine._on_committed,
+    (State.LEARN, "planned"): Machine._on_committed,
+    (State.PAUSED, "resume"): Machine._on_unpause,
+    (State.PAUSED, "link_back"): Machine._on_unpause,
+}
+for _s in TRIAL_STATES:
+    for _e in ("link_lost", "pause", "abort"):
+        TRANSITIONS[(_s, _e)] = Machine._on_interrupt
+for _s in RESTING_STATES:
+    for _e in ("link_lost", "pause"):
+        TRANSITIONS[(_s, _e)] = Machine._on_suspend
+DEFAULTS: dict[str, Handler] = {"answer": Machine._on_stray_answer, "abort": Machine._on_abort,
+                                "pause": Machine._on_hold, "resume": Machine._on_release,
+                                "fail": Machine._on_fail, "planned": Machine._on_planned}

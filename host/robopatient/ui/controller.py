@@ -213,7 +213,7 @@ class KioskController(QObject):
         except (ConfigError, ValueError) as exc:
             self.operator.show_message(str(exc), error=True)
             return False
-        from robopatient.session.engine import new_session
+        from robopatient.session.create import new_session
         self._stop_idle()
         pipeline = TappedPipeline(make_pipeline(config, self.source), self.feed)
         try:

@@ -80,7 +80,7 @@ def mapping_lines(rows: Any, voice: str = "") -> tuple[MappingLine, ...]:
 
 
 def participant_view(snap: Any, banner: str = "") -> ParticipantView:
-    """The participant's view of an engine `SessionSnapshot` (robopatient.session.engine)."""
+    """The participant's view of an engine `SessionSnapshot` (robopatient.session.snapshot)."""
     state = snap.state
     trial_text = ""
     if snap.trial and snap.trials_in_phase:

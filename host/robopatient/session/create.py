@@ -1,0 +1,116 @@
+"""Creating a session (its folder, plan, seeded agents and metadata) and resuming one from its folder.
+
+`new_session` writes session.json (who, what software, which seeds, source and calibration,
+audio, the plan and the whole config) and the first checkpoint; `resume_session` rebuilds the
+engine from session.json and the last committed checkpoint (see logs.recover).
+"""
+
+from __future__ import annotations
+
+import platform
+import sys
+import zlib
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robopatient import __version__
+from robopatient.clock import Clock
+from robopatient.config import Config, ConfigError, config_from_dict, config_to_dict
+from robopatient.learning import StopRule
+from robopatient.session import logs
+from robopatient.session.engine import AgentFactory, SessionEngine, default_agent_factory
+from robopatient.session.logs import ResumePoint, SessionLog, recover
+from robopatient.session.schedule import (STREAM_AGENT, PlannedTrial, build_plan, check_config, derive_seed,
+                                          participant_number, session_entropy)
+from robopatient.signal import make_pipeline
+from robopatient.sources.base import Source
+
+
+def _software() -> dict[str, str]:
+    out = {"robopatient": __version__, "python": sys.version.split()[0], "numpy": np.__version__,
+           "platform": platform.platform()}
+    for name in ("torch", "scipy", "sounddevice"):
+        mod = sys.modules.get(name)
+        if mod is not None:
+            out[name] = getattr(mod, "__version__", "?")
+    return out
+
+
+def new_session(config: Config, source: Source, participant_id: str, *, data_dir: str | Path | None = None,
+                player=None, clock: Clock | None = None, pipeline=None,
+                agent_factory: AgentFactory | None = None, voices: list[str] | None = None,
+                extra_meta: dict[str, Any] | None = None) -> SessionEngine:
+    """Create the session folder and an engine ready to `start()` (the source already started)."""
+    check_config(config.session)
+    if not participant_id or not participant_id.strip():
+        raise ConfigError("a participant id is needed (e.g. P7)")
+    plan = build_plan(config.session, participant_id, voices)
+    entropy = session_entropy(config.session, participant_id)
+    factory = agent_factory or default_agent_factory
+    order = list(dict.fromkeys(t.voice for t in plan))
+    seeds = {v: derive_seed(entropy, STREAM_AGENT, zlib.crc32(v.encode("utf-8"))) for v in order}
+    agents = {v: factory(config.learning, seeds[v]) for v in order}
+    state = {"format": 1, "position": [0, 1], "completed": 0, "seeds": seeds,
+             "agents": {v: a.state_dict() for v, a in agents.items()},
+             "stop_rules": {v: StopRule.from_config(config.learning).state_dict() for v in order}}
+    if pipeline is None:
+        pipeline = make_pipeline(config, source)
+    status = source.status()
+    meta = {
+        "schema": logs.SCHEMA, "participant": participant_id,
+        "participant_number": participant_number(participant_id), "voices": order,
+        "created": datetime.now().isoformat(timespec="seconds"), "software": _software(),
+        "seeds": {"session": config.session.seed, "entropy": entropy, "agents": seeds},
+        "agent": {"name": config.learning.agent, "class": type(next(iter(agents.values()))).__name__},
+        "source": {"name": source.name, "info": status.info, "configured_rate_hz": status.configured_rate_hz,
+                   "state": status.state.value},
+        "calibration": pipeline.calibration.as_dict(), "audio": _audio_meta(player, config),
+        "clock": "virtual" if (clock is not None and clock.virtual) else "real",
+        "host": {"node": platform.node()},
+        "plan": [t.to_dict() for t in plan], "config": config_to_dict(config),
+        **(extra_meta or {}),
+    }
+    log = SessionLog.create(data_dir or config.session.data_dir, participant_id, meta, state)
+    return SessionEngine(config, source, log, plan, (0, 1), state, participant_id=participant_id,
+                         entropy=entropy, player=player, clock=clock, pipeline=pipeline,
+                         agent_factory=factory)
+
+
+def _audio_meta(player, config: Config) -> dict[str, Any]:
+    if player is None:
+        return {"backend": "none", "note": "silent player made by the engine"}
+    return {"backend": getattr(player, "backend", "?"), "latency_s": getattr(player, "latency_s", None),
+            "device": getattr(player, "device_name", config.audio.device), "voices": getattr(player, "voices", [])}
+
+
+def load_session_config(meta: dict[str, Any]) -> Config:
+    try:
+        return config_from_dict(meta["config"])
+    except ConfigError as exc:
+        raise logs.SessionLogError("session.json", f"config: {exc}") from exc
+
+
+def resume_session(folder: str | Path, source: Source, *, player=None, clock: Clock | None = None,
+                   pipeline=None, agent_factory: AgentFactory | None = None,
+                   point: ResumePoint | None = None) -> SessionEngine:
+    """An engine that continues the session in `folder` at its next trial (see logs.recover)."""
+    point = point or recover(folder)
+    meta = point.meta
+    config = load_session_config(meta)
+    plan = [PlannedTrial.from_dict(d) for d in meta["plan"]]
+    participant = meta["participant"]
+    log = SessionLog(folder, run=point.run)
+    engine = SessionEngine(config, source, log, plan, point.next_position, point.state,
+                           participant_id=participant, entropy=meta["seeds"]["entropy"], player=player,
+                           clock=clock, pipeline=pipeline, agent_factory=agent_factory,
+                           completed=int(point.state.get("completed", 0)))
+    if point.discarded:
+        engine.event("discarded", engine.clock.now(), files=point.discarded)
+    rebuilt = build_plan(config.session, participant, meta["voices"])
+    if [t.to_dict() for t in rebuilt] != meta["plan"]:
+        engine.event("warning", engine.clock.now(),
+                     message="this software builds a different plan; the session keeps its own")
+    return engine
