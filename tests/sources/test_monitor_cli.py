@@ -4,7 +4,7 @@ import json
 import subprocess
 import sys
 
-from robopatient.sources import bench_ingest
+from robopatient.sources import cli_bench
 
 KEYS = {"frames", "duration_s", "rate_hz", "seq_gaps", "crc_errors", "framing_errors", "mean_total_n", "max_total_n"}
 
@@ -71,7 +71,7 @@ def test_monitor_memory_does_not_grow_with_the_run_length(monkeypatch):
     import argparse
     import tracemalloc
 
-    from robopatient.sources import monitor
+    from robopatient.sources import cli_monitor as monitor
 
     def peak(seconds: float) -> int:
         parser = argparse.ArgumentParser()
@@ -101,10 +101,10 @@ def _at_1khz(config):
 
 def test_ingest_throughput_is_far_above_the_stream_rate():
     # Generous bound (the benchmark shows the real number): 10x the fastest stream.
-    assert bench_ingest.throughput(n_frames=20_000, runs=1) > 10_000
+    assert cli_bench.throughput(n_frames=20_000, runs=1) > 10_000
 
 
 def test_ingest_latency_on_a_pty_is_small():
-    lat = bench_ingest.latency(n=100, period_s=0.0125)
+    lat = cli_bench.latency(n=100, period_s=0.0125)
     assert len(lat) == 100
     assert sorted(lat)[50] < 20.0  # ms; the benchmark reports the real median

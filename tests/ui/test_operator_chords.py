@@ -12,7 +12,7 @@ from PySide6.QtWidgets import QApplication
 from robopatient.clock import VirtualClock
 from robopatient.config import Config
 from robopatient.sources import open_source
-from robopatient.sources.profiles import LiveProfile
+from robopatient.sources.emulator.profiles import LiveProfile
 from robopatient.ui.controller import MAINTENANCE_EXIT, KioskController
 
 
