@@ -55,7 +55,7 @@ def test_half_written_last_row_is_discarded_and_its_trial_redone(folder):
     assert point.next_position == (3, 1) and len(point.rows) == 3
     assert lines(folder) == rows[:-1]  # the committed rows are untouched
     kept = {Path(p).name for p in point.discarded}
-    assert {"trials-partial-line.txt", "samples-004-1.csv", "checkpoints-004-1.pkl"} <= kept
+    assert {"trials-partial-line.txt", "samples-004-1.csv", "checkpoints-004-1.ckpt"} <= kept
     partial = next((folder / p) for p in point.discarded if p.endswith("trials-partial-line.txt"))
     assert partial.read_bytes() == last[: len(last) // 2]  # moved aside, never deleted
     assert not (folder / "samples" / "004-1.csv").exists()
@@ -70,7 +70,7 @@ def test_leftovers_of_an_attempt_that_never_committed_are_moved_aside(folder):
     point = recover(folder)
     assert point.next_position == (3, 1)
     names = sorted(Path(p).name for p in point.discarded)
-    assert names == ["checkpoints-004-1.pkl", "samples-004-1.csv", "samples-009-1.csv.tmp"]
+    assert names == ["checkpoints-004-1.ckpt", "samples-004-1.csv", "samples-009-1.csv.tmp"]
 
 
 def _edit_row(folder: Path, index: int, column: str, value: str) -> None:
@@ -90,8 +90,8 @@ def _edit_row(folder: Path, index: int, column: str, value: str) -> None:
     (lambda f: (f / "samples" / "002-1.csv").unlink(), r"002-1\.csv: missing: trials\.csv line 3"),
     (lambda f: (f / "samples" / "002-1.csv").write_bytes((f / "samples" / "002-1.csv").read_bytes()[:-300]),
      r"002-1\.csv: truncated or corrupt"),
-    (lambda f: (f / "checkpoints" / "004-1.pkl").write_bytes(b"\x80\x04garbage"),
-     r"004-1\.pkl: cannot load checkpoint"),
+    (lambda f: (f / "checkpoints" / "004-1.ckpt").write_bytes(b"\x80\x04garbage"),
+     r"004-1\.ckpt: refused: a pickle stream"),
     (lambda f: (f / logs.TRIALS).write_bytes(b"seq,attempt\n"), r"trials\.csv: line 1: expected the header"),
     (lambda f: (f / logs.TRIALS).write_bytes(lines(f)[0][:10]), r"line 1: the header is incomplete"),
     (lambda f: (f / logs.META).write_text("{broken"), r"session\.json: cannot read"),

@@ -53,7 +53,7 @@ def new_session(config: Config, source: Source, participant_id: str, *, data_dir
     order = list(dict.fromkeys(t.voice for t in plan))
     seeds = {v: derive_seed(entropy, STREAM_AGENT, zlib.crc32(v.encode("utf-8"))) for v in order}
     agents = {v: factory(config.learning, seeds[v]) for v in order}
-    state = {"format": 1, "position": [0, 1], "completed": 0, "seeds": seeds,
+    state = {"format": 2, "position": [0, 1], "completed": 0, "seeds": seeds,
              "agents": {v: a.state_dict() for v, a in agents.items()},
              "stop_rules": {v: StopRule.from_config(config.learning).state_dict() for v in order}}
     if pipeline is None:

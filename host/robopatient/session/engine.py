@@ -19,7 +19,6 @@ frame, the crossing and the trigger as a real-time run would with an instant lin
 from __future__ import annotations
 
 import dataclasses
-import pickle
 import queue
 import threading
 from collections import deque
@@ -34,7 +33,7 @@ from robopatient.blocks import LinkState
 from robopatient.clock import Clock, RealClock
 from robopatient.config import Config, ConfigError
 from robopatient.learning import StopRule, build_observation, reward_for
-from robopatient.session import logs
+from robopatient.session import checkpoint, logs
 from robopatient.session.logs import SessionLog
 from robopatient.session.machine import Input, Machine, Planned, State, TrialRecord
 from robopatient.session.schedule import MAIN, PlannedTrial
@@ -89,12 +88,12 @@ class SessionEngine:
         self.voices = list(dict.fromkeys(t.voice for t in plan))
         self.agents = {}
         self.stop_rules = {}
-        self._agent_bytes: dict[str, bytes] = {}  # pickled state of agents unchanged since
-        for v in self.voices:                      # the last checkpoint (pickling costs ~5 ms)
+        self._agent_bytes: dict[str, bytes] = {}  # saved state of agents unchanged since
+        for v in self.voices:                      # the last checkpoint (saving costs ~1-5 ms)
             agent = factory(learn, state["seeds"][v])
             blob = state["agents"][v]
-            agent.load_state_dict(pickle.loads(blob) if isinstance(blob, bytes) else blob)
-            self._agent_bytes[v] = blob if isinstance(blob, bytes) else pickle.dumps(blob, protocol=4)
+            agent.load_state_dict(checkpoint.loads(blob) if isinstance(blob, bytes) else blob)
+            self._agent_bytes[v] = blob if isinstance(blob, bytes) else checkpoint.dumps(blob)
             self.agents[v] = agent
             rule = StopRule.from_config(learn)
             rule.load_state_dict(state["stop_rules"][v])
@@ -482,8 +481,8 @@ class SessionEngine:
     def _state(self, next_pos: tuple[int, int] | None) -> dict[str, Any]:
         for v, agent in self.agents.items():
             if v not in self._agent_bytes:
-                self._agent_bytes[v] = pickle.dumps(agent.state_dict(), protocol=4)
-        return {"format": 1, "position": list(next_pos) if next_pos else None, "completed": self.completed,
+                self._agent_bytes[v] = checkpoint.dumps(agent.state_dict())
+        return {"format": 2, "position": list(next_pos) if next_pos else None, "completed": self.completed,
                 "seeds": {v: self.agents[v].seed for v in self.voices}, "agents": dict(self._agent_bytes),
                 "stop_rules": {v: r.state_dict() for v, r in self.stop_rules.items()}}
 

@@ -8,8 +8,9 @@ Layout of `<data_dir>/<participant>_<YYYYmmdd-HHMMSS>/`::
     trials.csv                   one row per attempt (TRIAL_COLUMNS), appended and fsync'd; the
                                  row is the commit point of its attempt
     samples/<seq>-<attempt>.csv  the attempt's force samples (SAMPLE_COLUMNS), ready..select
-    checkpoints/start.pkl        agents and stop rules before the first trial
-    checkpoints/<seq>-<attempt>.pkl   the same after the attempt (after the agent's update)
+    checkpoints/start.ckpt       agents and stop rules before the first trial (session.checkpoint:
+                                 data only, never code)
+    checkpoints/<seq>-<attempt>.ckpt  the same after the attempt (after the agent's update)
     events.jsonl                 everything that happened (states, triggers, answers, cues, link,
                                  runs), one JSON object per line
     discarded/<run>/             what a resume found half-written (never deleted)
@@ -18,8 +19,11 @@ Commit order of one attempt: samples file and checkpoint (each written to a temp
 fsync'd, renamed, directory fsync'd), then the trials.csv row in one write + fsync. A crash at
 any moment leaves either a committed attempt (row present: everything it names exists) or
 leftovers without a row, which `recover` moves to discarded/ together with a half-written last
-row (a last line without its newline). Anything else that does not parse is corruption:
-`SessionLogError` names the file and line and nothing is changed.
+row (a last line without its newline). A damaged last checkpoint (zeros or cut off, as a power
+loss can leave it) is handled the same way: the session goes back to the last intact checkpoint
+and the trials after it move to discarded/ and are run again. Anything else that does not parse
+is corruption, and a checkpoint holding more than data is refused: `SessionLogError` names the
+file and line and nothing is changed.
 
 Rows with valid = 0 are attempts that must not count (link lost, paused, aborted, or unreached
 with repeat): the same trial follows as attempt + 1.
@@ -31,7 +35,6 @@ import csv
 import io
 import json
 import os
-import pickle
 import re
 import shutil
 from dataclasses import dataclass, field
@@ -41,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from robopatient.session import lock
+from robopatient.session import checkpoint, lock
 
 SCHEMA = "robopatient.session/1"
 META = "session.json"
@@ -50,7 +53,7 @@ EVENTS = "events.jsonl"
 SAMPLES_DIR = "samples"
 CHECKPOINTS_DIR = "checkpoints"
 DISCARDED_DIR = "discarded"
-START_CHECKPOINT = "start.pkl"
+START_CHECKPOINT = "start" + checkpoint.SUFFIX
 
 TRIAL_COLUMNS = (
     "seq", "attempt", "valid", "run", "voice", "phase", "trial", "block", "target_n", "track",
@@ -179,7 +182,7 @@ class SessionLog:
         staging.mkdir()
         (staging / SAMPLES_DIR).mkdir()
         (staging / CHECKPOINTS_DIR).mkdir()
-        write_atomic(staging / CHECKPOINTS_DIR / START_CHECKPOINT, pickle.dumps(start_state, protocol=4))
+        write_atomic(staging / CHECKPOINTS_DIR / START_CHECKPOINT, checkpoint.dumps(start_state))
         write_atomic(staging / TRIALS, csv_line(list(TRIAL_COLUMNS)))
         write_atomic(staging / META, (json.dumps(meta, indent=1, default=_json_default) + "\n").encode("utf-8"))
         folder, n = data_dir / base, 1
@@ -202,14 +205,14 @@ class SessionLog:
 
     @staticmethod
     def checkpoint_name(seq: int, attempt: int) -> str:
-        return f"{CHECKPOINTS_DIR}/{seq:03d}-{attempt}.pkl"
+        return f"{CHECKPOINTS_DIR}/{seq:03d}-{attempt}{checkpoint.SUFFIX}"
 
     def commit(self, row: dict[str, Any], samples: bytes, state: dict[str, Any]) -> None:
         """Write one attempt durably; the trials.csv row goes last (see the module docstring)."""
         if set(row) != set(TRIAL_COLUMNS):
             raise ValueError(f"trial row columns differ from TRIAL_COLUMNS: {sorted(set(row) ^ set(TRIAL_COLUMNS))}")
         write_atomic(self.folder / row["samples"], samples)
-        write_atomic(self.folder / row["checkpoint"], pickle.dumps(state, protocol=4))
+        write_atomic(self.folder / row["checkpoint"], checkpoint.dumps(state))
         append_durable(self.folder / TRIALS, csv_line([row[c] for c in TRIAL_COLUMNS]))
 
     def close(self) -> None:
@@ -300,13 +303,18 @@ def read_trials(folder: str | Path) -> TrialsFile:
     return TrialsFile(rows, partial, len(complete))
 
 
+class DamagedCheckpoint(SessionLogError):
+    """A checkpoint cut off or zero-filled: a resume may fall back to the one before."""
+
+
 def load_checkpoint(path: Path) -> dict[str, Any]:
+    """A checkpoint's state; DamagedCheckpoint if cut off or zeroed, SessionLogError if refused."""
     try:
-        with open(path, "rb") as f:
-            state = pickle.load(f)  # our own file, written by SessionLog.commit
-    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ValueError) as exc:
-        raise SessionLogError(path, f"cannot load checkpoint: {exc}") from exc
-    if not isinstance(state, dict) or "agents" not in state:
+        state = checkpoint.load(path)
+    except checkpoint.CheckpointError as exc:
+        error = DamagedCheckpoint if exc.kind == checkpoint.DAMAGED else SessionLogError
+        raise error(path, str(exc)[len(str(path)) + 2:]) from exc
+    if not isinstance(state, dict) or not isinstance(state.get("agents"), dict):
         raise SessionLogError(path, "not a session checkpoint")
     return state
 
@@ -384,18 +392,18 @@ def _recover(folder: Path, meta: dict[str, Any]) -> ResumePoint:
         raise SessionLogError(folder, "an imported session is complete as it is and cannot be resumed")
     trials = read_trials(folder)
     next_pos = check_rows(folder, trials.rows, meta["plan"])
-    last = folder / (trials.rows[-1]["checkpoint"] if trials.rows else f"{CHECKPOINTS_DIR}/{START_CHECKPOINT}")
-    if not last.is_file():
-        raise SessionLogError(last, "missing: the session cannot continue without it")
-    state = load_checkpoint(last)
+    state, kept = _last_intact_checkpoint(folder, trials.rows)
     run = max([int(r["run"]) for r in trials.rows] + [_last_run(folder)]) + 1
+    discarded: list[str] = []
+    if kept < len(trials.rows):  # trials after the intact checkpoint are run again
+        next_pos = check_rows(folder, trials.rows[:kept], meta["plan"])
+        trials = _drop_rows_after(folder, trials, kept, run, discarded)
 
     referenced = {r["samples"] for r in trials.rows} | {r["checkpoint"] for r in trials.rows}
     referenced.add(f"{CHECKPOINTS_DIR}/{START_CHECKPOINT}")
     leftovers = [p for sub in (SAMPLES_DIR, CHECKPOINTS_DIR) for p in sorted((folder / sub).glob("*"))
                  if f"{sub}/{p.name}" not in referenced]
     leftovers += [p for p in folder.glob("*.tmp")]
-    discarded: list[str] = []
     if leftovers or trials.partial:
         target = _fresh_dir(folder / DISCARDED_DIR / f"run{run}")
         for p in leftovers:
@@ -412,6 +420,39 @@ def _recover(folder: Path, meta: dict[str, Any]) -> ResumePoint:
         _fsync_dir(folder)
     _repair_events(folder, run, discarded)
     return ResumePoint(meta, trials.rows, next_pos, state, run, discarded)
+
+
+def _last_intact_checkpoint(folder: Path, rows: list[dict[str, str]]) -> tuple[dict[str, Any], int]:
+    """(state, number of rows it follows) of the newest checkpoint that loads. Damaged ones
+    (a power loss after the rename, before the data reached the disk) are skipped backwards;
+    a refused one (code, objects) stops the resume."""
+    for kept in range(len(rows), -1, -1):
+        path = folder / (rows[kept - 1]["checkpoint"] if kept else f"{CHECKPOINTS_DIR}/{START_CHECKPOINT}")
+        if not path.is_file():
+            raise SessionLogError(path, "missing: the session cannot continue without it")
+        try:
+            return load_checkpoint(path), kept
+        except DamagedCheckpoint:
+            if kept == 0:
+                raise
+    raise AssertionError("unreachable")
+
+
+def _drop_rows_after(folder: Path, trials: TrialsFile, kept: int, run: int,
+                     discarded: list[str]) -> TrialsFile:
+    """Move the trials.csv rows after `kept` to discarded/run<k>/ (their files follow as
+    leftovers), so that their trials are run again from the intact checkpoint."""
+    data = (folder / TRIALS).read_bytes()[: trials.complete_bytes]
+    lines = data.splitlines(keepends=True)
+    cut = sum(len(line) for line in lines[: kept + 1])  # the header, then one line per row
+    target = _fresh_dir(folder / DISCARDED_DIR / f"run{run}-after-damaged-checkpoint")
+    write_atomic(target / "trials-rows.csv", lines[0] + data[cut:])
+    discarded.append(str((target / "trials-rows.csv").relative_to(folder)))
+    with open(folder / TRIALS, "r+b") as f:
+        f.truncate(cut)
+        f.flush()
+        os.fsync(f.fileno())
+    return TrialsFile(trials.rows[:kept], trials.partial, cut)
 
 
 def _last_run(folder: Path) -> int:
