@@ -28,6 +28,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("bench", "learn"): ("robopatient.learning.cli_bench", "agents on simulated participants"),
     ("bench", "audio"): ("robopatient.audio.cli_bench", "trigger-to-output latency, render time"),
     ("bench", "ui"): ("robopatient.ui.cli_bench", "frame time and UI-thread blocking"),
+    ("bench", "soak"): ("robopatient.session.cli_soak", "the kiosk engine for N minutes under injected faults"),
 }
 
 
