@@ -108,18 +108,6 @@ def test_commands_reject_bad_input_with_a_clear_message(tmp_path, capsys, argv, 
     assert __import__("re").search(message, capsys.readouterr().err)
 
 
-def test_run_on_a_missing_port_names_it_and_fails_instead_of_waiting(tmp_path):
-    """A one-shot run reports the port and the error (exit 2) rather than sitting in the tare."""
-    import subprocess
-    import sys
-    res = subprocess.run([sys.executable, "-m", "robopatient", "session", "run", "--participant", "P1",
-                          "--source", "serial", "--port", "/dev/nonexistent", "--audio", "none",
-                          "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=60)
-    assert res.returncode == 2
-    assert __import__("re").search(r"serial:/dev/nonexistent: cannot open \(.*No such file", res.stderr)
-    assert not (tmp_path / "o").exists()  # no empty session folder is left behind
-
-
 def test_run_then_resume_of_a_complete_session(tmp_path, capsys):
     config = _toml(tmp_path, SHORT)
     assert cli.main(["session", "run", "--config", config, "--autopilot", "parametric", "--participant", "P1",

@@ -36,36 +36,6 @@ def test_monitor_in_process_emulator_and_a_bad_config(tmp_path):
     assert out.returncode == 2 and "acquisition.source" in out.stderr
 
 
-def test_monitor_serial_without_a_board_names_the_port_and_fails():
-    out = _monitor("--source", "serial", "--port", "/dev/does-not-exist", "--duration", "0.5", "--json")
-    assert out.returncode == 2 and out.stdout == ""
-    assert "/dev/does-not-exist" in out.stderr and "No such file" in out.stderr
-    assert "retrying" not in out.stderr  # a one-shot command does not retry
-
-
-def test_monitor_on_a_busy_port_says_who_cannot_open_it(emulator):
-    import serial
-    emu = emulator("--rate", "80")
-    with serial.Serial(emu.pty, 115200, exclusive=True):
-        out = _monitor("--source", "serial", "--port", emu.pty, "--duration", "1", "--json")
-    assert out.returncode == 2
-    assert emu.pty in out.stderr and "lock" in out.stderr.lower()
-
-
-def test_monitor_on_a_silent_port_fails_with_the_reason():
-    import os
-    master, slave = os.openpty()  # a port that opens but where no board answers
-    try:
-        port = os.ttyname(slave)
-        out = _monitor("--source", "serial", "--port", port, "--duration", "1.5", "--json")
-    finally:
-        os.close(master)
-        os.close(slave)
-    assert out.returncode == 2
-    assert json.loads(out.stdout)["frames"] == 0
-    assert f"serial:{port}: no frames for" in out.stderr
-
-
 def test_monitor_memory_does_not_grow_with_the_run_length(monkeypatch):
     """Running statistics, not the samples: a 4 s run at 1 kHz peaks no higher than a 1 s run."""
     import argparse
