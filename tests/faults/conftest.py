@@ -70,3 +70,16 @@ def session_copy(finished, tmp_path) -> Path:
 def faults():
     """Helpers of this suite (a test module cannot import a sibling with --import-mode=importlib)."""
     return types.SimpleNamespace(robopatient=robopatient, run_fast=run_fast, tree=tree, SHORT=SHORT)
+
+
+def _simboard_fixtures():
+    """The simulated board's fixtures (tests/simboard/conftest.py), shared with this suite."""
+    import importlib.util
+    path = Path(__file__).resolve().parents[1] / "simboard" / "conftest.py"
+    spec = importlib.util.spec_from_file_location("robopatient_tests_simboard_fixtures", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.sim_binaries, module.sim_board
+
+
+sim_binaries, sim_board = _simboard_fixtures()

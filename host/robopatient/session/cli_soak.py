@@ -101,8 +101,9 @@ def run(args: argparse.Namespace) -> int:
         while time.monotonic() < end and not engine.wait(0.2):
             now = time.monotonic()
             if now >= next_unplug:
-                source.emulator.unplug(args.unplug_s)
-                unplugs += 1
+                if now + args.unplug_s + 5.0 < end:  # time left to reconnect before the end
+                    source.emulator.unplug(args.unplug_s)
+                    unplugs += 1
                 next_unplug += args.unplug_every
             if now >= next_line and not args.json:
                 next_line += 60.0

@@ -1,4 +1,5 @@
-"""Operator chords act only in the operator window, and abort and quit need a second press."""
+"""Hostile keys at the participant window: operator chords do nothing there; in the operator window
+abort and quit need a second press, and the deliberate stop exits with the maintenance status."""
 
 from __future__ import annotations
 
@@ -72,3 +73,27 @@ def test_participant_window_chords_do_nothing_and_operator_chords_need_confirmat
     assert not c._shut and "again within" in c.operator.message.text()
     chord(qtbot, c.operator, ui.shortcut_quit)
     assert c._shut and c.exit_code == MAINTENANCE_EXIT
+
+
+def test_key_mashing_at_the_participant_window_never_ends_or_pauses_the_session(qtbot, controller):
+    import random
+    c = controller
+    assert c.start_session("P1")
+    engine = c.engine
+    rng = random.Random(3)
+    keys = [Qt.Key_Q, Qt.Key_A, Qt.Key_P, Qt.Key_O, Qt.Key_R, Qt.Key_Escape, Qt.Key_F4, Qt.Key_W, Qt.Key_Tab,
+            Qt.Key_Return, Qt.Key_Space, Qt.Key_1, Qt.Key_0, Qt.Key_Delete, Qt.Key_Backspace]
+    mods = [Qt.NoModifier, Qt.ControlModifier, Qt.AltModifier, Qt.ControlModifier | Qt.ShiftModifier,
+            Qt.ControlModifier | Qt.AltModifier, Qt.MetaModifier]
+    c.participant.activateWindow()
+    QApplication.processEvents()
+    assert QApplication.activeWindow() is c.participant  # the participant's keyboard types here
+    for i in range(300):
+        qtbot.keyClick(c.participant, rng.choice(keys), rng.choice(mods))
+        if i % 10 == 0:
+            engine.run_virtual(max_steps=1)
+    engine.run_virtual(max_steps=1)
+    QApplication.processEvents()
+    snap = engine.snapshot()
+    assert not snap.aborted and snap.state not in ("paused", "end")
+    assert not c._shut and c.exit_code == 0 and c.participant.isVisible()
