@@ -326,6 +326,22 @@ class SessionConfig:
 
 
 @dataclass
+class KioskConfig:
+    """`robopatient kiosk`: the mode it opens in, and the teaching screens (robopatient.ui)."""
+
+    mode: Literal["study", "teach"] = setting("study", help="the mode the kiosk opens in: the study protocol "
+                                              "or the teaching kiosk (--mode overrides it)")
+    idle_return_s: float = setting(60.0, help="teaching: back to the start screen after this long without "
+                                   "force or touch", min=5.0, max=3600.0, unit="s")
+    activity_force_n: float = setting(2.0, help="teaching: force above this counts as the trainee being there",
+                                      min=0.0, max=50.0, unit="N")
+    demo_press_max_n: float = setting(55.0, help="teaching demo: the force a press held on the map approaches",
+                                      min=1.0, max=200.0, unit="N")
+    demo_press_rise_s: float = setting(2.0, help="teaching demo: time constant of that approach (harder the "
+                                       "longer it is held)", min=0.05, max=20.0, unit="s")
+
+
+@dataclass
 class UIConfig:
     """The kiosk windows (robopatient.ui)."""
 
@@ -401,6 +417,7 @@ class Config:
     face: FaceConfig = field(default_factory=FaceConfig)
     session: SessionConfig = field(default_factory=SessionConfig)
     ui: UIConfig = field(default_factory=UIConfig)
+    kiosk: KioskConfig = field(default_factory=KioskConfig)
     analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
     selftest: SelftestConfig = field(default_factory=SelftestConfig)
 

@@ -20,6 +20,7 @@ from PySide6.QtWidgets import (QComboBox, QFileDialog, QFormLayout, QGridLayout,
 
 from robopatient.analysis.measures import cumulative_agree  # no scipy: fast kiosk start
 from robopatient.config import Config
+from robopatient.ui.device_status import DeviceStatusBox
 from robopatient.ui.feed import FeedWindow
 from robopatient.ui.view import MappingLine
 
@@ -165,18 +166,8 @@ class OperatorWindow(QMainWindow):
         sv.addWidget(self.message)
 
         # ---- device status
-        device = QGroupBox("Device")
-        dv = QVBoxLayout(device)
-        dform = QFormLayout()
-        dv.addLayout(dform)
-        self.status_labels: dict[str, QLabel] = {}
-        for key, label in (("link", "Link"), ("rate", "Rate"), ("frames", "Frames"), ("drops", "Drops"),
-                           ("errors", "CRC / framing"), ("reconnects", "Reconnects"), ("faults", "Faults")):
-            self.status_labels[key] = QLabel("-")
-            dform.addRow(label, self.status_labels[key])
-        self.status_labels["message"] = QLabel("")
-        self.status_labels["message"].setWordWrap(True)
-        dv.addWidget(self.status_labels["message"])
+        self.device = device = DeviceStatusBox()
+        self.status_labels = device.labels
 
         left = QWidget()
         lv = QVBoxLayout(left)
@@ -289,19 +280,7 @@ class OperatorWindow(QMainWindow):
 
     def show_status(self, st) -> None:
         """A sources.SourceStatus."""
-        lab = self.status_labels
-        state = getattr(st.state, "value", str(st.state))
-        colour = "#27ae60" if state == "connected" else "#c0392b"
-        lab["link"].setText(f"<span style='color:{colour}'>{state}</span> ({st.name})")
-        lab["rate"].setText(f"{st.rate_hz:.1f} Hz (configured {st.configured_rate_hz:g})")
-        lab["frames"].setText(str(st.frames))
-        lab["drops"].setText(str(st.seq_gaps))
-        lab["errors"].setText(f"{st.crc_errors} / {st.framing_errors}")
-        lab["reconnects"].setText(str(st.reconnects))
-        bad = [f"cell {i + 1} {'fault' if f else 'saturated'}" for i, (f, s) in
-               enumerate(zip(st.faults, st.saturated)) if f or s]
-        lab["faults"].setText(", ".join(bad) or "none")
-        lab["message"].setText(st.message or "")
+        self.device.show_status(st)
 
     def show_plot(self, window: FeedWindow, target_n: float | None) -> None:
         if len(window.t_device_s):

@@ -12,40 +12,15 @@ import time
 from collections.abc import Callable
 
 from PySide6.QtCore import QPointF, QRectF, Qt, Signal
-from PySide6.QtGui import QColor, QFont, QImage, QPainter, QPen, QTransform
-from PySide6.QtWidgets import QWidget
+from PySide6.QtGui import QColor, QImage, QPainter, QPen
 
 from robopatient.config import FaceConfig, UIConfig
 from robopatient.face import Face, follow, intensity_from_force
 from robopatient.ui.face_frames import FaceFrames
+from robopatient.ui.painted import BACKGROUND, DIM, GREEN, RED, TEXT, PaintedScreen
 from robopatient.ui.view import ParticipantView
 
-BACKGROUND = QColor(24, 28, 38)
-GREEN = QColor(46, 204, 113)
-RED = QColor(231, 76, 60)
-TEXT = QColor(240, 240, 240)
-DIM = QColor(170, 176, 190)
-
-
-def content_transform(width: float, height: float, rotation_deg: int, mirror: bool,
-                      scale: float) -> tuple[QTransform, float, float]:
-    """Window -> logical content transform, and the logical (width, height) it shows.
-
-    Rotation by +-90 swaps the logical width and height, so the content fills the screen.
-    """
-    rot = rotation_deg % 360
-    lw, lh = (height, width) if rot in (90, 270) else (width, height)
-    t = QTransform()
-    t.translate(width / 2, height / 2)
-    t.rotate(rot)
-    if mirror:
-        t.scale(-1, 1)
-    t.scale(scale, scale)
-    t.translate(-lw / 2, -lh / 2)
-    return t, lw, lh
-
-
-class ParticipantWindow(QWidget):
+class ParticipantWindow(PaintedScreen):
     """Shows a ParticipantView; `answered(key)` when a touch button is pressed."""
 
     answered = Signal(str)  # the answer key, e.g. "1"
@@ -55,9 +30,8 @@ class ParticipantWindow(QWidget):
     def __init__(self, ui: UIConfig, face_config: FaceConfig, face: Face | None = None,
                  answer_keys: dict[str, str] | None = None, full_scale_n: float = 20.0,
                  clock: Callable[[], float] = time.monotonic):
-        super().__init__()
-        self.setWindowTitle("Robopatient")
-        self.ui, self.face_config = ui, face_config
+        super().__init__(ui)
+        self.face_config = face_config
         self.full_scale_n = ui.bar_full_scale_n or full_scale_n
         keys = answer_keys or {"1": "agree", "0": "disagree"}
         self.agree_key = next((k for k, v in keys.items() if v == "agree"), "1")
@@ -68,13 +42,6 @@ class ParticipantWindow(QWidget):
         self._clock = clock
         self._t_last: float | None = None
         self._buttons: dict[str, QRectF] = {}
-        self._fonts: dict[str, QFont] = {}
-        self._font_height = 0.0
-        self.allow_close = True  # the kiosk sets False until it quits
-        self.setAttribute(Qt.WA_OpaquePaintEvent)
-        self.setMinimumSize(320, 240)
-        if ui.hide_cursor:
-            self.setCursor(Qt.BlankCursor)
 
     # ------------------------------------------------------------------ state
 
@@ -100,9 +67,6 @@ class ParticipantWindow(QWidget):
 
     # ------------------------------------------------------------------ geometry
 
-    def _transform(self) -> tuple[QTransform, float, float]:
-        return content_transform(self.width(), self.height(), self.ui.rotation_deg, self.ui.mirror, self.ui.scale)
-
     def _layout(self, lw: float, lh: float) -> dict[str, QRectF]:
         side = min(lh * 0.64, lw * 0.62)
         face = QRectF(lw * 0.44 - side / 2, lh * 0.09, side, side)
@@ -116,24 +80,13 @@ class ParticipantWindow(QWidget):
                 "counter": QRectF(lw * 0.02, lh * 0.01, lw * 0.5, lh * 0.06),
                 "banner": QRectF(0, 0, lw, lh * 0.07)}
 
-    def _font(self, name: str, px: float, bold: bool = False) -> QFont:
-        f = self._fonts.get(name)
-        if f is None:
-            f = QFont("DejaVu Sans")
-            f.setPixelSize(max(int(px), 8))
-            f.setBold(bold)
-            self._fonts[name] = f
-        return f
-
     # ------------------------------------------------------------------ painting
 
     def paintEvent(self, event) -> None:  # noqa: N802 (Qt name)
         p = QPainter(self)
         p.fillRect(self.rect(), BACKGROUND)
         t, lw, lh = self._transform()
-        if lh != self._font_height:  # fonts follow the window height
-            self._fonts.clear()
-            self._font_height = lh
+        self._fonts_for(lh)
         p.setTransform(t)
         p.setRenderHint(QPainter.Antialiasing, True)
         box = self._layout(lw, lh)
@@ -250,19 +203,10 @@ class ParticipantWindow(QWidget):
             for x, c in zip(xs, cells):
                 p.drawText(QRectF(lw * x - 120, y, 240, line_h), Qt.AlignCenter, c)
 
-    def closeEvent(self, event) -> None:  # noqa: N802
-        if not self.allow_close:  # the kiosk: Alt+F4 on the participant screen does nothing
-            event.ignore()
-            return
+    def _closing(self) -> None:
         self.frames.close()
-        super().closeEvent(event)
 
     # ------------------------------------------------------------------ input
-
-    def _logical(self, pos) -> QPointF:
-        t, _, _ = self._transform()
-        inv, ok = t.inverted()
-        return inv.map(QPointF(pos)) if ok else QPointF(pos)
 
     def button_at(self, pos) -> str | None:
         """The answer key of the touch button under window position `pos`, if any."""

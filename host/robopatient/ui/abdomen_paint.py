@@ -1,0 +1,172 @@
+"""The abdomen map drawn in body coordinates: nine regions, coverage, the hand, path and pain events.
+
+Body coordinates come from the teaching package's AbdomenMap (u from the patient's right edge
+to the left, v from the head to the feet, both 0..1), so the map looks the same whatever the
+phantom's orientation on the plate. On screen the patient faces the viewer: head up, the
+patient's right on the viewer's left (as in every anatomy atlas). The painter is shared by the
+trainee screen, the instructor console and the debrief viewer; it does no I/O.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from PySide6.QtCore import QPointF, QRectF, Qt
+from PySide6.QtGui import QColor, QFont, QPainter, QPainterPath, QPen
+
+from robopatient.teaching.abdomen import REGION_TITLES, REGIONS
+
+SKIN = QColor(72, 78, 96)
+UNCOVERED = QColor(58, 64, 80)
+LIGHT = QColor(93, 173, 226)  # touched lightly
+DEEP = QColor(26, 82, 170)  # palpated deeply (implies at least that depth)
+EDGE = QColor(150, 158, 176)
+HAND = QColor(255, 214, 10)
+TAPPED = QColor(46, 204, 113)
+TENDER = QColor(231, 76, 60)
+EVENT = {"level": QColor(231, 76, 60), "rebound": QColor(255, 140, 0)}
+
+
+@dataclass(frozen=True)
+class MapView:
+    """What one drawing of the map shows (plain data)."""
+
+    regions: bool = True  # False: the phantom outline only (assessment: the map is hidden)
+    labels: bool = False  # region names inside the regions ("where does it hurt?")
+    light: frozenset[str] = frozenset()
+    deep: frozenset[str] = frozenset()
+    hand_uv: tuple[float, float] | None = None
+    pressing: bool = False
+    path_uv: tuple[tuple[float, float], ...] = ()
+    events: tuple[tuple[float, float, str], ...] = ()  # (u, v, kind)
+    tender: frozenset[str] = frozenset()  # outlined (debrief)
+    selected: str | None = None  # the region named
+
+
+@dataclass
+class MapGeometry:
+    """Where the map sits on screen, from an AbdomenMap (teaching.abdomen) and a bounding rect."""
+
+    abdomen: object  # teaching.abdomen.AbdomenMap
+    rect: QRectF = field(default_factory=QRectF)
+
+    def fit(self, bounds: QRectF) -> QRectF:
+        """The largest rect of the phantom's proportions centred in `bounds`; remembered for hits."""
+        w, h = self.aspect()
+        side = min(bounds.width() / w, bounds.height() / h)
+        self.rect = QRectF(bounds.center().x() - side * w / 2, bounds.center().y() - side * h / 2, side * w, side * h)
+        return self.rect
+
+    def aspect(self) -> tuple[float, float]:
+        """(across the patient, head to feet) of the phantom, relative."""
+        a = self.abdomen
+        x0, y0 = a.to_plate(0.0, 0.0)
+        x1, y1 = a.to_plate(1.0, 0.0)
+        x2, y2 = a.to_plate(0.0, 1.0)
+        across, along = math.hypot(x1 - x0, y1 - y0), math.hypot(x2 - x0, y2 - y0)
+        top = max(across, along, 1e-9)
+        return across / top, along / top
+
+    def point(self, u: float, v: float) -> QPointF:
+        r = self.rect
+        return QPointF(r.left() + u * r.width(), r.top() + v * r.height())
+
+    def box(self, name: str) -> QRectF:
+        u0, v0, u1, v1 = self.abdomen.region_box(name)
+        return QRectF(self.point(u0, v0), self.point(u1, v1)).normalized()
+
+    def uv_at(self, q: QPointF) -> tuple[float, float] | None:
+        r = self.rect
+        if r.isEmpty() or not r.contains(q):
+            return None
+        return (q.x() - r.left()) / r.width(), (q.y() - r.top()) / r.height()
+
+    def plate_at(self, q: QPointF) -> tuple[float, float] | None:
+        """The plate position (mm) under a logical point, or None off the phantom."""
+        uv = self.uv_at(q)
+        if uv is None:
+            return None
+        x, y = self.abdomen.to_plate(*uv)
+        return float(x), float(y)
+
+    def region_at(self, q: QPointF) -> str | None:
+        xy = self.plate_at(q)
+        return None if xy is None else self.abdomen.region_at(*xy)
+
+
+def region_colour(name: str, view: MapView) -> QColor:
+    if name in view.deep:
+        return DEEP
+    if name in view.light:
+        return LIGHT
+    return UNCOVERED
+
+
+def _label(name: str) -> str:
+    # Two lines for the long titles ("Right iliac fossa" -> "Right\niliac fossa").
+    title = REGION_TITLES.get(name, name)
+    head, _, rest = title.partition(" ")
+    return f"{head}\n{rest}" if rest and len(title) > 11 else title
+
+
+def paint_map(p: QPainter, geo: MapGeometry, view: MapView, font: QFont | None = None) -> None:
+    """Draw the map into geo.rect (call geo.fit first)."""
+    r = geo.rect
+    radius = min(r.width(), r.height()) * 0.08
+    outline = QPainterPath()
+    outline.addRoundedRect(r, radius, radius)
+    p.save()
+    p.setClipPath(outline)
+    p.fillRect(r, SKIN)
+    line = max(r.width() * 0.006, 1.5)
+    if view.regions:
+        for name in REGIONS:
+            box = geo.box(name).adjusted(line, line, -line, -line)
+            p.fillRect(box, region_colour(name, view))
+        p.setPen(QPen(EDGE, line))
+        for name in REGIONS:
+            p.drawRect(geo.box(name))
+        if view.labels and font is not None:
+            p.setFont(font)
+            p.setPen(QColor(235, 235, 240))
+            for name in REGIONS:
+                p.drawText(geo.box(name).adjusted(4, 4, -4, -4), Qt.AlignCenter | Qt.TextWordWrap, _label(name))
+        for name in view.tender:
+            p.setPen(QPen(TENDER, line * 2.5, Qt.DashLine))
+            p.setBrush(Qt.NoBrush)
+            p.drawRect(geo.box(name).adjusted(line * 2, line * 2, -line * 2, -line * 2))
+        if view.selected:
+            p.setPen(QPen(TAPPED, line * 3))
+            p.setBrush(Qt.NoBrush)
+            p.drawRect(geo.box(view.selected).adjusted(line * 4, line * 4, -line * 4, -line * 4))
+    # The umbilicus, a landmark on every drawing.
+    p.setPen(QPen(EDGE, line))
+    p.setBrush(Qt.NoBrush)
+    p.drawEllipse(geo.point(0.5, 0.5), r.width() * 0.018, r.width() * 0.018)
+    if view.path_uv:
+        path = QPainterPath(geo.point(*view.path_uv[0]))
+        for u, v in view.path_uv[1:]:
+            path.lineTo(geo.point(u, v))
+        p.setPen(QPen(QColor(250, 250, 250, 170), line * 1.2))
+        p.drawPath(path)
+    dot = r.width() * 0.025
+    for u, v, kind in view.events:
+        p.setPen(QPen(QColor(20, 20, 20), line))
+        p.setBrush(EVENT.get(kind, TENDER))
+        c = geo.point(u, v)
+        if kind == "rebound":  # a diamond: pain on release
+            p.drawPolygon([c + QPointF(0, -dot * 1.2), c + QPointF(dot * 1.2, 0), c + QPointF(0, dot * 1.2),
+                           c + QPointF(-dot * 1.2, 0)])
+        else:
+            p.drawEllipse(c, dot, dot)
+    if view.hand_uv is not None:
+        c = geo.point(*view.hand_uv)
+        size = dot * (1.8 if view.pressing else 1.2)
+        p.setPen(QPen(QColor(20, 20, 20), line * 1.5))
+        p.setBrush(HAND)
+        p.drawEllipse(c, size, size)
+    p.restore()
+    p.setPen(QPen(EDGE, line * 1.5))
+    p.setBrush(Qt.NoBrush)
+    p.drawPath(outline)

@@ -1,0 +1,176 @@
+"""The debrief as a picture: coverage map with the hand's path and pain events, force over time
+with the bands, the checklist with ticks, crosses and tips, the score.
+
+Drawn from the debrief's JSON dict (teaching.debrief.Debrief.to_dict(), or a debrief.json read
+back), so the trainee's debrief screen and the instructor's viewer of past exams show the same
+thing from the same data. `debrief_lines` gives the texts, so tests can compare them with the JSON.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from PySide6.QtCore import QPointF, QRectF, Qt
+from PySide6.QtGui import QColor, QFont, QPainter, QPainterPath, QPen
+
+from robopatient.teaching.abdomen import REGION_TITLES, REGIONS
+from robopatient.ui.abdomen_paint import MapGeometry, MapView, paint_map
+from robopatient.ui.gauge_paint import DEEP_BAND, LIGHT_BAND, OVER, Bands
+
+TEXT = QColor(240, 240, 240)
+DIM = QColor(170, 176, 190)
+PASS = QColor(46, 204, 113)
+FAIL = QColor(231, 76, 60)
+PANEL = QColor(34, 40, 54)
+
+FontFn = Callable[[str, float, bool], QFont]
+
+
+def case_title(debrief: dict) -> str:
+    case = debrief.get("case")
+    if isinstance(case, dict):
+        return str(case.get("title") or case.get("name") or "")
+    return str(debrief.get("case_title") or case or "")
+
+
+def score_text(score) -> str:
+    if score is None or (isinstance(score, float) and math.isnan(score)):
+        return "-"
+    s = float(score)
+    return f"{s * 100:.0f} / 100" if s <= 1.0 else f"{s:.0f} / 100"
+
+
+def region_title(name) -> str:
+    return "no tenderness" if not name else REGION_TITLES.get(str(name), str(name))
+
+
+def debrief_lines(d: dict) -> dict[str, str]:
+    """The debrief's numbers as the screen words them (one place, for the screen and the tests)."""
+    cov = d.get("coverage") or {}
+    light, deep = cov.get("light") or (), cov.get("deep") or ()
+    answer = d.get("answer") or {}
+    named = answer.get("named")
+    correct = answer.get("correct")
+    duration = float(d.get("duration_s") or 0.0)
+    return {
+        "title": f"Debrief: {case_title(d)}",
+        "score": f"Score {score_text(d.get('score'))}",
+        "coverage": f"Regions touched lightly {len(light)} of {len(REGIONS)}, deeply {len(deep)} of {len(REGIONS)}",
+        "force": f"Maximum force {float(d.get('max_force_n') or 0.0):.1f} N, "
+                 f"{float(d.get('time_above_limit_s') or 0.0):.1f} s above the limit",
+        "answer": f"You named: {region_title(named)}"
+                  + ("" if correct is None else (" - correct" if correct else " - not the tender area")),
+        "tender": "Tender: " + (", ".join(region_title(r) for r in d.get("tender_regions") or ()) or "none"),
+        "time": f"Time {int(duration // 60)}:{int(round(duration % 60)):02d}",
+    }
+
+
+class Ink:
+    """Draws texts and remembers them (what the last paint said: for tests and screenshots' review)."""
+
+    def __init__(self, p: QPainter, font: FontFn):
+        self.p, self.font = p, font
+        self.texts: list[str] = []
+
+    def text(self, rect: QRectF, flags, s: str, colour: QColor, font: QFont) -> None:
+        self.p.setPen(colour)
+        self.p.setFont(font)
+        self.p.drawText(rect, flags, s)
+        self.texts.append(s)
+
+
+def map_view_of(d: dict, to_body: Callable[[float, float], tuple[float, float]]) -> MapView:
+    cov = d.get("coverage") or {}
+    path = tuple((float(u), float(v)) for u, v in (to_body(x, y) for _, x, y in (d.get("path") or ())))
+    events = []
+    for e in d.get("pain_events") or ():
+        x, y = e.get("x_mm"), e.get("y_mm")
+        if x is None or y is None or not (math.isfinite(x) and math.isfinite(y)):
+            continue
+        u, v = to_body(x, y)
+        events.append((float(u), float(v), str(e.get("kind", "level"))))
+    named = (d.get("answer") or {}).get("named")
+    return MapView(regions=True, light=frozenset(cov.get("light") or ()), deep=frozenset(cov.get("deep") or ()),
+                   path_uv=path, events=tuple(events), tender=frozenset(d.get("tender_regions") or ()),
+                   selected=named or None)
+
+
+def paint_force(p: QPainter, ink: Ink, rect: QRectF, d: dict, bands: Bands | None, px: float) -> None:
+    """Force over the exam's time, the bands as coloured zones, pain events as ticks."""
+    p.fillRect(rect, PANEL)
+    series = d.get("force") or []
+    t = [float(a) for a, _ in series]
+    f = [float(b) for _, b in series]
+    t_end = max(t[-1] if t else 0.0, float(d.get("duration_s") or 0.0), 1e-3)
+    top = max(max(f, default=0.0) * 1.1, (bands.safe_limit_n * 1.2) if bands else 1.0, 1.0)
+    plot = rect.adjusted(px * 3.2, px * 1.6, -px * 0.8, -px * 1.8)
+
+    def at(ti: float, fi: float) -> QPointF:
+        return QPointF(plot.left() + plot.width() * ti / t_end, plot.bottom() - plot.height() * min(fi, top) / top)
+
+    small = ink.font("dbf-axis", px * 0.8, False)
+    if bands is not None:
+        for lo, hi, colour in ((0.0, bands.light_max_n, LIGHT_BAND), (bands.deep_min_n, bands.safe_limit_n, DEEP_BAND),
+                               (bands.safe_limit_n, top, OVER)):
+            c = QColor(colour)
+            c.setAlpha(60)
+            p.fillRect(QRectF(at(0, hi), at(t_end, lo)), c)
+        for v, name in ((bands.light_max_n, "light"), (bands.deep_min_n, "deep"), (bands.safe_limit_n, "limit")):
+            y = at(0, v).y()
+            ink.text(QRectF(rect.left(), y - px, px * 3.0, px * 2), Qt.AlignRight | Qt.AlignVCenter, f"{v:g}", DIM, small)
+    if len(t) > 1:
+        path = QPainterPath(at(t[0], f[0]))
+        for ti, fi in zip(t[1:], f[1:]):
+            path.lineTo(at(ti, fi))
+        p.setPen(QPen(TEXT, max(px * 0.15, 1.5)))
+        p.setBrush(Qt.NoBrush)
+        p.drawPath(path)
+    for e in d.get("pain_events") or ():
+        x = at(float(e.get("t_s", 0.0)), 0).x()
+        p.setPen(QPen(FAIL if e.get("kind") != "rebound" else QColor(255, 140, 0), max(px * 0.12, 1.5)))
+        p.drawLine(QPointF(x, plot.top()), QPointF(x, plot.top() + px * 0.8))
+    p.setPen(QPen(DIM, 1))
+    p.drawRect(plot)
+    ink.text(QRectF(plot.left(), plot.bottom(), plot.width(), px * 1.6), Qt.AlignCenter,
+             f"force (N) over {t_end:.0f} s", DIM, small)
+
+
+def paint_debrief(p: QPainter, ink: Ink, rect: QRectF, d: dict, geo: MapGeometry) -> None:
+    lh = rect.height()
+    px = lh * 0.032  # base text size
+    lines = debrief_lines(d)
+    bands = Bands.from_dict(d["bands"]) if d.get("bands") else None
+    ink.text(QRectF(rect.left() + lh * 0.03, rect.top(), rect.width() * 0.62, lh * 0.08),
+             Qt.AlignLeft | Qt.AlignVCenter, lines["title"], TEXT, ink.font("db-title", px * 1.5, True))
+    ink.text(QRectF(rect.left() + rect.width() * 0.62, rect.top(), rect.width() * 0.36, lh * 0.08),
+             Qt.AlignRight | Qt.AlignVCenter, lines["score"], TEXT, ink.font("db-score", px * 1.6, True))
+    body = QRectF(rect.left(), rect.top() + lh * 0.09, rect.width(), lh * 0.91)
+    geo.fit(QRectF(body.left() + lh * 0.03, body.top(), body.width() * 0.36, body.height() * 0.78))
+    paint_map(p, geo, map_view_of(d, geo.abdomen.to_body))
+    legend = QRectF(geo.rect.left(), geo.rect.bottom() + px * 0.4, geo.rect.width(), px * 1.4)
+    ink.text(legend, Qt.AlignCenter, "light blue: light   dark blue: deep   red dashes: tender", DIM,
+             ink.font("db-legend", px * 0.75, False))
+    ink.text(QRectF(geo.rect.left(), legend.bottom(), geo.rect.width(), px * 1.4), Qt.AlignCenter,
+             "dots: pain on pressing   diamonds: pain on release", DIM, ink.font("db-legend", px * 0.75, False))
+    right = QRectF(body.left() + body.width() * 0.42, body.top(), body.width() * 0.56, body.height())
+    paint_force(p, ink, QRectF(right.left(), right.top(), right.width(), right.height() * 0.30), d, bands, px)
+    y = right.top() + right.height() * 0.33
+    small = ink.font("db-small", px * 0.85, False)
+    for key in ("coverage", "force", "answer", "time"):
+        ink.text(QRectF(right.left(), y, right.width(), px * 1.3), Qt.AlignLeft | Qt.AlignVCenter, lines[key], DIM, small)
+        y += px * 1.3
+    y += px * 0.4
+    row_font, tip_font = ink.font("db-row", px * 1.0, True), ink.font("db-tip", px * 0.8, False)
+    for item in d.get("checklist") or ():
+        ok = bool(item.get("passed"))
+        ink.text(QRectF(right.left(), y, px * 1.6, px * 1.5), Qt.AlignCenter, "\u2714" if ok else "\u2718",
+                 PASS if ok else FAIL, ink.font("db-mark", px * 1.2, True))
+        ink.text(QRectF(right.left() + px * 1.9, y, right.width() - px * 1.9, px * 1.5), Qt.AlignLeft | Qt.AlignVCenter,
+                 str(item.get("item", "")), TEXT, row_font)
+        y += px * 1.5
+        tip = str(item.get("tip") or "")
+        if not ok and tip:
+            ink.text(QRectF(right.left() + px * 1.9, y, right.width() - px * 1.9, px * 2.2),
+                     Qt.AlignLeft | Qt.AlignTop | Qt.TextWordWrap, tip, DIM, tip_font)
+            y += px * 2.2

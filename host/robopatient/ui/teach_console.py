@@ -1,0 +1,382 @@
+"""The instructor console: the operator window of the teaching kiosk.
+
+Set up the next exam (case or the trainee's choice or a hidden surprise; practice or assessment;
+optional trainee id), watch the live hand over the map and the pain, read today's exams, open
+any past debrief (a debrief.json, drawn exactly as the trainee saw it) and export the table to
+CSV. Like the study console it only shows what it is given and emits requests; operator
+commands stay on the configured chords.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import pyqtgraph as pg
+from PySide6.QtCore import QRectF, Qt, Signal
+from PySide6.QtGui import QFont, QPainter
+from PySide6.QtWidgets import (QComboBox, QDialog, QFileDialog, QFormLayout, QGroupBox, QHBoxLayout, QHeaderView,
+                               QLabel, QLineEdit, QMainWindow, QPushButton, QSplitter, QTableWidget,
+                               QTableWidgetItem, QVBoxLayout, QWidget)
+
+from robopatient.config import Config
+from robopatient.ui.abdomen_paint import MapGeometry, MapView, paint_map
+from robopatient.ui.debrief_paint import Ink, case_title, paint_debrief, score_text
+from robopatient.ui.device_status import DeviceStatusBox
+from robopatient.ui.feed import FeedWindow
+from robopatient.ui.gauge_paint import Bands
+from robopatient.ui.painted import BACKGROUND
+
+CHOOSE = ""  # the trainee chooses the case on the start screen
+SURPRISE = "*"  # a random case, its name hidden until the debrief
+EXAM_COLUMNS = ("time", "trainee", "case", "mode", "score", "light", "deep", "duration")
+
+
+@dataclass(frozen=True)
+class ExamRow:
+    """One finished exam in the instructor's table (and the CSV)."""
+
+    folder: str
+    started: str  # local time text, e.g. "2026-12-15 10:41"
+    trainee: str
+    case: str
+    mode: str
+    score: str
+    light: int
+    deep: int
+    duration_s: float
+
+    def cells(self) -> tuple[str, ...]:
+        t = self.started[11:16] if len(self.started) >= 16 else self.started
+        return (t, self.trainee, self.case, self.mode, self.score, f"{self.light}/9", f"{self.deep}/9",
+                f"{int(self.duration_s // 60)}:{int(round(self.duration_s % 60)):02d}")
+
+
+def exam_row(folder: str | Path, debrief: dict, started: str = "", trainee: str = "", mode: str = "") -> ExamRow:
+    cov = debrief.get("coverage") or {}
+    return ExamRow(str(folder), started or str(debrief.get("started", "")),
+                   trainee or str(debrief.get("trainee_id", "")), case_title(debrief),
+                   mode or str(debrief.get("mode", "")), score_text(debrief.get("score")),
+                   len(cov.get("light") or ()), len(cov.get("deep") or ()), float(debrief.get("duration_s") or 0.0))
+
+
+def write_exams_csv(path: str | Path, rows: list[ExamRow]) -> None:
+    """The table as CSV: one row per exam, full start time, seconds, the folder for reference."""
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(("started", "trainee", "case", "mode", "score", "light_regions", "deep_regions",
+                    "duration_s", "folder"))
+        for r in rows:
+            w.writerow((r.started, r.trainee, r.case, r.mode, r.score, r.light, r.deep, f"{r.duration_s:.1f}",
+                        r.folder))
+
+
+class MapWidget(QWidget):
+    """The abdomen map in a widget (the console's live view)."""
+
+    def __init__(self, abdomen) -> None:
+        super().__init__()
+        self.geo = MapGeometry(abdomen)
+        self.view = MapView()
+        self.setMinimumSize(220, 220)
+
+    def show_map(self, view: MapView) -> None:
+        if view != self.view:
+            self.view = view
+            self.update()
+
+    def paintEvent(self, event) -> None:  # noqa: N802 (Qt name)
+        p = QPainter(self)
+        p.setRenderHint(QPainter.Antialiasing, True)
+        p.fillRect(self.rect(), BACKGROUND)
+        self.geo.fit(QRectF(self.rect()).adjusted(8, 8, -8, -8))
+        paint_map(p, self.geo, self.view)
+        p.end()
+
+
+class DebriefWidget(QWidget):
+    """A debrief dict drawn as on the trainee's screen."""
+
+    def __init__(self, abdomen, debrief: dict) -> None:
+        super().__init__()
+        self.geo = MapGeometry(abdomen)
+        self.debrief = debrief
+        self.texts: list[str] = []
+        self._fonts: dict[tuple[str, int], QFont] = {}
+        self.setMinimumSize(900, 560)
+
+    def _font(self, name: str, px: float, bold: bool = False) -> QFont:
+        key = (name, int(px))
+        f = self._fonts.get(key)
+        if f is None:
+            f = QFont("DejaVu Sans")
+            f.setPixelSize(max(int(px), 8))
+            f.setBold(bold)
+            self._fonts[key] = f
+        return f
+
+    def paintEvent(self, event) -> None:  # noqa: N802
+        p = QPainter(self)
+        p.setRenderHint(QPainter.Antialiasing, True)
+        p.fillRect(self.rect(), BACKGROUND)
+        ink = Ink(p, self._font)
+        paint_debrief(p, ink, QRectF(self.rect()).adjusted(6, 6, -6, -6), self.debrief, self.geo)
+        p.end()
+        self.texts = ink.texts
+
+
+class DebriefDialog(QDialog):
+    def __init__(self, abdomen, debrief: dict, title: str, parent=None) -> None:
+        super().__init__(parent)
+        self.setWindowTitle(f"Debrief - {title}")
+        self.view = DebriefWidget(abdomen, debrief)
+        lay = QVBoxLayout(self)
+        lay.setContentsMargins(0, 0, 0, 0)
+        lay.addWidget(self.view)
+        self.resize(1200, 720)
+
+
+def read_debrief(path: str | Path) -> dict:
+    """A debrief.json (or its exam folder) as a dict; ValueError naming the file when unreadable."""
+    p = Path(path)
+    if p.is_dir():
+        p = p / "debrief.json"
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"cannot read the debrief {p}: {exc}") from exc
+    if not isinstance(data, dict) or "coverage" not in data:
+        raise ValueError(f"{p} is not a debrief (no 'coverage')")
+    return data
+
+
+class InstructorConsole(QMainWindow):
+    abort_requested = Signal()
+    close_requested = Signal()  # the window's close button: the controller decides
+    calibrate_requested = Signal()
+
+    def __init__(self, config: Config, abdomen, cases: list[tuple[str, str]], bands: Bands) -> None:
+        super().__init__()
+        self.setWindowTitle("Robopatient - instructor")
+        self.config = config
+        self.abdomen = abdomen
+        self.bands = bands
+        self.guard_close = False
+        self.rows: list[ExamRow] = []
+        self.dialogs: list[DebriefDialog] = []
+
+        # ---- next exam
+        self.trainee = QLineEdit()
+        self.trainee.setPlaceholderText("optional, e.g. student number")
+        self.case = QComboBox()
+        self.case.addItem("trainee chooses", CHOOSE)
+        self.case.addItem("surprise (hidden random case)", SURPRISE)
+        for name, title in cases:
+            self.case.addItem(title, name)
+        self.mode = QComboBox()
+        self.mode.addItem("practice (map shown)", "practice")
+        self.mode.addItem("assessment (map hidden)", "assessment")
+        setup = QGroupBox("Next exam")
+        sv = QVBoxLayout(setup)
+        form = QFormLayout()
+        form.addRow("Trainee", self.trainee)
+        form.addRow("Case", self.case)
+        form.addRow("Mode", self.mode)
+        sv.addLayout(form)
+        self.abort_button = QPushButton("Abort exam")
+        self.abort_button.clicked.connect(self.abort_requested)
+        self.calibrate_button = QPushButton("Calibrate plate...")
+        self.calibrate_button.clicked.connect(self.calibrate_requested)
+        sv.addWidget(self.abort_button)
+        sv.addWidget(self.calibrate_button)
+        self.state_label = QLabel("waiting for a trainee")
+        self.state_label.setWordWrap(True)
+        bold = QFont()
+        bold.setBold(True)
+        self.state_label.setFont(bold)
+        self.message = QLabel("")
+        self.message.setWordWrap(True)
+        sv.addWidget(self.state_label)
+        sv.addWidget(self.message)
+        self.device = DeviceStatusBox()
+        left = QWidget()
+        lv = QVBoxLayout(left)
+        lv.addWidget(setup)
+        lv.addWidget(self.device)
+        lv.addStretch(1)
+        left.setMaximumWidth(360)
+
+        # ---- live: map, pain, force
+        self.map = MapWidget(abdomen)
+        self.pain_label = QLabel("Pain -")
+        big = QFont()
+        big.setPointSize(16)
+        big.setBold(True)
+        self.pain_label.setFont(big)
+        pg.setConfigOptions(antialias=False, background="w", foreground="k")
+        self.force_plot = pg.PlotWidget(title="Force")
+        self.force_plot.setLabel("left", "N")
+        self.force_plot.setLabel("bottom", "s")
+        self.force_plot.setYRange(0, bands.full_scale_n, padding=0)
+        self.force_curve = self.force_plot.plot(pen=pg.mkPen("k", width=2))
+        for value, colour in ((bands.light_max_n, "#27ae60"), (bands.deep_min_n, "#2980b9"),
+                              (bands.safe_limit_n, "#c0392b")):
+            self.force_plot.addItem(pg.InfiniteLine(value, angle=0, pen=pg.mkPen(colour, width=2, style=Qt.DashLine)))
+        centre = QWidget()
+        cv = QVBoxLayout(centre)
+        cv.addWidget(QLabel("Live: hand position and regions covered"))
+        cv.addWidget(self.map, 3)
+        cv.addWidget(self.pain_label)
+        cv.addWidget(self.force_plot, 2)
+
+        # ---- today's exams
+        self.table = QTableWidget(0, len(EXAM_COLUMNS))
+        self.table.setHorizontalHeaderLabels(EXAM_COLUMNS)
+        self.table.verticalHeader().setVisible(False)
+        self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeToContents)
+        self.table.horizontalHeader().setStretchLastSection(True)
+        self.table.setEditTriggers(QTableWidget.NoEditTriggers)
+        self.table.setSelectionBehavior(QTableWidget.SelectRows)
+        self.table.cellDoubleClicked.connect(lambda r, _c: self.open_row(r))
+        open_button = QPushButton("Open debrief")
+        open_button.clicked.connect(lambda: self.open_row(self.table.currentRow()))
+        file_button = QPushButton("Open file...")
+        file_button.clicked.connect(self._browse_debrief)
+        export_button = QPushButton("Export CSV...")
+        export_button.clicked.connect(self._browse_export)
+        buttons = QHBoxLayout()
+        for b in (open_button, file_button, export_button):
+            buttons.addWidget(b)
+        right = QWidget()
+        rv = QVBoxLayout(right)
+        rv.addWidget(QLabel("Today's exams"))
+        rv.addWidget(self.table, 1)
+        rv.addLayout(buttons)
+
+        split = QSplitter(Qt.Horizontal)
+        split.addWidget(left)
+        split.addWidget(centre)
+        split.addWidget(right)
+        split.setStretchFactor(1, 3)
+        split.setStretchFactor(2, 3)
+        self.setCentralWidget(split)
+        ui = config.ui
+        self.statusBar().addWidget(QLabel(
+            f"Shortcuts: abort exam {ui.shortcut_abort}, quit {ui.shortcut_quit}, "
+            f"this window {ui.shortcut_operator}"))
+
+    # ------------------------------------------------------------------ requests
+
+    def closeEvent(self, event) -> None:  # noqa: N802 (Qt name)
+        if self.guard_close:
+            event.ignore()
+            self.close_requested.emit()
+            return
+        for d in self.dialogs:
+            d.close()
+        super().closeEvent(event)
+
+    def next_exam(self) -> tuple[str, str, str]:
+        """(trainee id, case choice: CHOOSE | SURPRISE | a case name, mode)."""
+        return self.trainee.text().strip(), self.case.currentData(), self.mode.currentData()
+
+    def set_next_exam(self, case: str | None = None, mode: str | None = None, trainee: str | None = None) -> bool:
+        """Preset the next exam (command line); False if the case or mode is not offered."""
+        ok = True
+        if case is not None:
+            i = self.case.findData(case)
+            ok = i >= 0 and ok
+            if i >= 0:
+                self.case.setCurrentIndex(i)
+        if mode is not None:
+            i = self.mode.findData(mode)
+            ok = i >= 0 and ok
+            if i >= 0:
+                self.mode.setCurrentIndex(i)
+        if trainee is not None:
+            self.trainee.setText(trainee)
+        return ok
+
+    def _browse_debrief(self) -> None:
+        path, _ = QFileDialog.getOpenFileName(self, "Debrief", "", "Debrief (debrief.json);;JSON (*.json)")
+        if path:
+            self.open_debrief(path)
+
+    def _browse_export(self) -> None:
+        path, _ = QFileDialog.getSaveFileName(self, "Export today's exams", "exams.csv", "CSV (*.csv)")
+        if path:
+            self.export_csv(path)
+
+    # ------------------------------------------------------------------ actions
+
+    def open_row(self, row: int) -> DebriefDialog | None:
+        if not 0 <= row < len(self.rows):
+            self.show_message("Select an exam in the table first.", error=True)
+            return None
+        return self.open_debrief(self.rows[row].folder)
+
+    def open_debrief(self, path: str | Path) -> DebriefDialog | None:
+        try:
+            debrief = read_debrief(path)
+        except ValueError as exc:
+            self.show_message(str(exc), error=True)
+            return None
+        dialog = DebriefDialog(self.abdomen, debrief, case_title(debrief) or str(path), self)
+        self.dialogs.append(dialog)
+        dialog.show()
+        return dialog
+
+    def export_csv(self, path: str | Path) -> bool:
+        try:
+            write_exams_csv(path, self.rows)
+        except OSError as exc:
+            self.show_message(f"cannot write {path}: {exc.strerror or exc}", error=True)
+            return False
+        self.show_message(f"Exported {len(self.rows)} exams to {path}")
+        return True
+
+    # ------------------------------------------------------------------ display
+
+    def show_message(self, text: str, error: bool = False) -> None:
+        self.message.setText(f"<span style='color:#c0392b'>{text}</span>" if error else text)
+
+    def show_state(self, text: str) -> None:
+        self.state_label.setText(text)
+
+    def set_running(self, running: bool) -> None:
+        self.abort_button.setEnabled(running)
+        self.calibrate_button.setEnabled(not running)
+
+    def show_status(self, st) -> None:
+        self.device.show_status(st)
+
+    def show_live(self, view: MapView, pain: float | None, level: str | None) -> None:
+        self.map.show_map(view)
+        if pain is None or not math.isfinite(pain):
+            self.pain_label.setText("Pain -")
+        else:
+            self.pain_label.setText(f"Pain {pain:.0f} / 100" + (f" ({level})" if level else ""))
+
+    def show_plot(self, window: FeedWindow) -> None:
+        if len(window.t_device_s):
+            self.force_curve.setData(window.t_device_s - window.t_device_s[-1], window.filtered_n)
+            self.force_plot.setXRange(-self.config.ui.plot_window_s, 0, padding=0)
+
+    def set_exams(self, rows: list[ExamRow]) -> None:
+        self.rows = []
+        self.table.setRowCount(0)
+        for r in rows:
+            self.add_exam(r)
+
+    def add_exam(self, row: ExamRow) -> None:
+        if any(r.folder == row.folder for r in self.rows):
+            return
+        self.rows.append(row)
+        i = self.table.rowCount()
+        self.table.insertRow(i)
+        for col, text in enumerate(row.cells()):
+            self.table.setItem(i, col, QTableWidgetItem(text))
+        self.table.scrollToBottom()
