@@ -27,7 +27,7 @@ from robopatient.ui.feed import ForceFeed, IdleReader, TappedPipeline
 from robopatient.ui.input import KioskInput, add_shortcut
 from robopatient.ui.operator import OperatorWindow, TrialRow
 from robopatient.ui.participant import ParticipantWindow
-from robopatient.ui.screens import place_window
+from robopatient.ui.screens import place_kiosk_windows
 from robopatient.ui.view import ParticipantView, mapping_lines, participant_view
 
 LINK_BANNER = "Board disconnected - reconnecting..."
@@ -48,11 +48,21 @@ def trial_row(data: dict) -> TrialRow:
                     num("pitch"), reached, answer, num("latency_s"), bool(data.get("valid", True)))
 
 
-class VirtualPacer:
-    """Steps an engine on a VirtualClock at `speed` x real time, in a thread (not the UI's)."""
+def face_or_drawn(face_config, voice: str):
+    """(face, error): the configured face pack, or the drawn face and why the pack did not load."""
+    try:
+        return load_face(face_config, voice, 512), ""
+    except ValueError as exc:  # FacePackError: fall back to the drawn face, say why
+        return load_face(dataclasses.replace(face_config, pack=""), voice, 512), str(exc)
 
-    def __init__(self, engine, clock, speed: float = 10.0, autopilot=None):
+
+class VirtualPacer:
+    """Steps an engine on a VirtualClock at `speed` x real time, in a thread (not the UI's), with a
+    simulated participant (study) or a scripted trainee (teaching), until `finished()`."""
+
+    def __init__(self, engine, clock, speed: float = 10.0, autopilot=None, finished=None):
         self.engine, self.clock, self.speed, self.autopilot = engine, clock, speed, autopilot
+        self.finished = finished or (lambda: engine.state.value == "end")
         self.error: BaseException | None = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="virtual-pacer", daemon=True)
@@ -64,7 +74,7 @@ class VirtualPacer:
     def _run(self) -> None:
         real0, virt0 = time.monotonic(), self.clock.now()
         try:
-            while not self._stop.is_set() and self.engine.state.value != "end":
+            while not self._stop.is_set() and not self.finished():
                 self.engine.run_virtual(self.autopilot, max_steps=1)
                 ahead = (self.clock.now() - virt0) / self.speed - (time.monotonic() - real0)
                 if ahead > 0:
@@ -163,13 +173,8 @@ class KioskController(QObject):
         """(Re)place both windows on their configured screens; called again on screen changes."""
         if windowed is not None:
             self._windowed = windowed
-        windowed = self._windowed
-        ui = self.config.ui
-        place_window(self.participant, ui.participant_screen, fullscreen=ui.fullscreen and not windowed,
-                     frameless=self.kiosk and not windowed, size=(1280, 800))
-        op_screen = ui.participant_screen if ui.operator_screen < 0 else ui.operator_screen
-        place_window(self.operator, op_screen, fullscreen=False, frameless=False, size=(1500, 900),
-                     offset=(40, 40) if op_screen == ui.participant_screen else (0, 0))
+        place_kiosk_windows(self.participant, self.operator, self.config.ui, kiosk=self.kiosk,
+                            windowed=self._windowed)
 
     def _screens_changed(self, _screen=None) -> None:
         self.place_windows()
@@ -188,11 +193,8 @@ class KioskController(QObject):
     def _face_for(self, voice: str):
         face = self._faces.get(voice)
         if face is None:
-            try:
-                face = load_face(self.config.face, voice, 512)
-            except ValueError as exc:  # FacePackError: fall back to the drawn face, say why
-                self.face_error = str(exc)
-                face = load_face(dataclasses.replace(self.config.face, pack=""), voice, 512)
+            face, error = face_or_drawn(self.config.face, voice)
+            self.face_error = error or self.face_error
             self._faces[voice] = face
         return face
 

@@ -35,3 +35,14 @@ def place_window(window: QWidget, screen_index: int, *, fullscreen: bool, framel
         window.showFullScreen()
     else:
         window.showNormal()
+
+
+def place_kiosk_windows(screen_window: QWidget, operator_window: QWidget, ui, *, kiosk: bool,
+                        windowed: bool) -> None:
+    """The participant (or trainee) window and the operator (or instructor) window on their
+    configured screens (UIConfig); the operator window offset when both share a screen."""
+    place_window(screen_window, ui.participant_screen, fullscreen=ui.fullscreen and not windowed,
+                 frameless=kiosk and not windowed, size=(1280, 800))
+    op_screen = ui.participant_screen if ui.operator_screen < 0 else ui.operator_screen
+    place_window(operator_window, op_screen, fullscreen=False, frameless=False, size=(1500, 900),
+                 offset=(40, 40) if op_screen == ui.participant_screen else (0, 0))

@@ -1,0 +1,370 @@
+"""The teaching kiosk's controller: the trainee screen and the instructor console around one exam
+engine at a time, exam after exam, unattended.
+
+The exam engine (robopatient.teaching.exam) runs on its own thread and triggers the sounds; the
+controller polls `engine.snapshot()` at display rate for the trainee screen and a few times a
+second for the console, drives the trainee flow (trainee_flow) from the trainee's touches, the
+engine's state and the idle timer, and starts a fresh engine for each exam. Outside an exam an
+IdleReader keeps the live force (console plot, activity) flowing, as in the study kiosk. On a
+VirtualClock (tests, `kiosk --trainee`) a pacer thread steps the engine with a scripted trainee.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import random
+import threading
+import time
+from pathlib import Path
+
+from PySide6.QtCore import QCoreApplication, QEvent, QObject, QTimer, Signal
+from PySide6.QtGui import QGuiApplication
+from PySide6.QtWidgets import QApplication
+
+from robopatient.config import Config
+from robopatient.sources import make_pipeline
+from robopatient.sources.base import LinkState
+from robopatient.teaching.abdomen import AbdomenMap
+from robopatient.teaching.cases import shipped_cases
+from robopatient.teaching.exam import ExamState, list_exams, new_exam
+from robopatient.ui.abdomen_paint import MapView
+from robopatient.ui.controller import LINK_BANNER, VirtualPacer, face_or_drawn
+from robopatient.ui.feed import ForceFeed, IdleReader, TappedPipeline
+from robopatient.ui.gauge_paint import Bands
+from robopatient.ui.input import KioskInput, add_shortcut
+from robopatient.ui.screens import place_kiosk_windows
+from robopatient.ui.teach_console import CHOOSE, SURPRISE, InstructorConsole, exam_row
+from robopatient.ui.trainee import TraineeView, TraineeWindow
+from robopatient.ui.trainee_flow import IdleTimer, Screen, TraineeFlow
+
+ENGINE_EVENTS = {ExamState.ANSWERING: "engine_answering", ExamState.DEBRIEF: "engine_debrief",
+                 ExamState.ABORTED: "engine_aborted"}
+
+
+def today_rows(data_dir: str | Path, day: str) -> list:
+    """The instructor's table at start-up: the finished exams of `day` (YYYY-MM-DD) in data_dir."""
+    rows = []
+    for info in list_exams(data_dir):
+        debrief = info.get("debrief") if isinstance(info, dict) else None
+        started = str(info.get("started", "")) if isinstance(info, dict) else ""
+        if debrief and started.startswith(day):
+            rows.append(exam_row(info["folder"], debrief, started, str(info.get("trainee_id", "")),
+                                 str(info.get("mode", ""))))
+    return rows
+
+
+class TeachController(QObject):
+    exam_started = Signal(object)  # the engine, before its start(): attach listeners here
+
+    def __init__(self, config: Config, source, player=None, *, clock=None, live_profile=None,
+                 data_dir: str | Path | None = None, kiosk: bool = True, speed: float = 10.0,
+                 trainee_factory=None, seed: int | None = None):
+        super().__init__()
+        self.config = config
+        self.source, self.player, self.clock = source, player, clock
+        self.virtual = bool(clock is not None and clock.virtual)
+        self.live_profile = live_profile  # demo: the map on the trainee screen presses the plate
+        self.data_dir = Path(data_dir or config.teaching.data_dir)
+        self.speed = speed
+        self.trainee_factory = trainee_factory  # (case) -> scripted trainee, virtual clock only
+        self.kiosk = kiosk
+        self._rng = random.Random(seed)
+        t = config.teaching
+        self.abdomen = AbdomenMap.from_config(t.abdomen)
+        self.cases = shipped_cases()
+        self.bands = Bands(t.light_max_n, t.deep_min_n, t.safe_limit_n)
+        self.feed = ForceFeed()
+        self.engine = None
+        self.pacer: VirtualPacer | None = None
+        self.idle: IdleReader | None = None
+        self.hidden = False  # this exam's case is not named until the debrief
+        self.exam_mode = t.mode
+        self.debrief: dict | None = None
+        self.shown_sample_t: float | None = None  # host arrival time of the force last shown (bench)
+        self._closing: list[threading.Thread] = []
+        self._reported = False
+        self._shut = False
+        self._windowed = False
+        face, self.face_error = face_or_drawn(config.face, t.voice)
+        self.trainee = TraineeWindow(config.ui, self.abdomen, face)
+        self.console = InstructorConsole(config, self.abdomen, [(n, c.title) for n, c in self.cases.items()],
+                                         self.bands)
+        self.console.set_next_exam(mode=t.mode)
+        self.console.set_running(False)
+        if kiosk:
+            self.trainee.allow_close = False
+            self.console.guard_close = True
+            self.console.close_requested.connect(self._close_requested)
+        self.flow = TraineeFlow(self)
+        self.idle_timer = IdleTimer(config.kiosk.idle_return_s, time.monotonic())
+        ui = config.ui
+        self.input = KioskInput({}, ui.demo_press_key if live_profile is not None else "",
+                                (self.trainee, self.console))
+        QApplication.instance().installEventFilter(self.input)
+        self.input.press.connect(self._press_key)
+        tw = self.trainee
+        tw.chosen.connect(lambda choice: self.flow.handle("choose", choice=choice))
+        tw.done.connect(lambda: self.flow.handle("done"))
+        tw.answered.connect(lambda region: self.flow.handle("answer", region=region))
+        tw.finished.connect(lambda: self.flow.handle("finish"))
+        tw.touched.connect(self._touched)
+        tw.surface.connect(self._surface)
+        self.console.abort_requested.connect(self.abort)
+        self.shortcuts = [add_shortcut(self.console, seq, fn) for seq, fn in (
+            (ui.shortcut_abort, self.abort), (ui.shortcut_quit, self.quit), (ui.shortcut_operator, self.raise_console))]
+        app = QGuiApplication.instance()
+        app.screenAdded.connect(self._screens_changed)
+        app.screenRemoved.connect(self._screens_changed)
+        self._display = QTimer(self)
+        self._display.setInterval(max(1, int(round(1000.0 / ui.display_hz))))
+        self._display.timeout.connect(self.tick)
+        self._slow = QTimer(self)
+        self._slow.setInterval(200)
+        self._slow.timeout.connect(self.tick_slow)
+        self.console.set_exams(today_rows(self.data_dir, time.strftime("%Y-%m-%d")) if self.data_dir.is_dir() else [])
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def show(self, windowed: bool = False, drive_display: bool = True) -> None:
+        self.place_windows(windowed)
+        if drive_display:
+            self._display.start()
+        self._slow.start()
+        self._start_idle()
+
+    def place_windows(self, windowed: bool | None = None) -> None:
+        if windowed is not None:
+            self._windowed = windowed
+        place_kiosk_windows(self.trainee, self.console, self.config.ui, kiosk=self.kiosk, windowed=self._windowed)
+
+    def _screens_changed(self, _screen=None) -> None:
+        self.place_windows()
+
+    def _start_idle(self) -> None:
+        if self.virtual or self.idle is not None:
+            return
+        self.idle = IdleReader(self.source, make_pipeline(self.config, self.source), self.feed).start()
+
+    def _stop_idle(self) -> None:
+        if self.idle is not None:
+            self.idle.stop()
+            self.idle = None
+
+    # ------------------------------------------------------------------ the flow's effects
+
+    def begin_exam(self, choice: str) -> bool:
+        """A new exam: the instructor's preset case wins over the trainee's choice."""
+        trainee_id, preset, mode = self.console.next_exam()
+        pick = choice if preset == CHOOSE else preset
+        if pick in ("", SURPRISE):
+            name = self._rng.choice(sorted(self.cases))
+            hidden = True
+        else:
+            name, hidden = pick, False
+        case = self.cases.get(name)
+        if case is None:
+            self.console.show_message(f"unknown case {name!r}", error=True)
+            return False
+        self._stop_idle()
+        pipeline = TappedPipeline(make_pipeline(self.config, self.source), self.feed)
+        try:
+            engine = new_exam(self.config, self.source, case, player=self.player, mode=mode, trainee_id=trainee_id,
+                              data_dir=self.data_dir, clock=self.clock, pipeline=pipeline)
+        except (ValueError, OSError) as exc:
+            self.console.show_message(f"Cannot start the exam: {exc}", error=True)
+            self._start_idle()
+            return False
+        self.engine, self.debrief, self._reported = engine, None, False
+        self.hidden = hidden or mode == "assessment"
+        self.exam_mode = mode
+        self.console.set_running(True)
+        self.console.show_message(f"Exam folder: {engine.folder}")
+        self.exam_started.emit(engine)
+        engine.start()
+        if self.virtual and self.speed > 0:
+            trainee = self.trainee_factory(case) if self.trainee_factory else None
+            self.pacer = VirtualPacer(engine, self.clock, self.speed, trainee,
+                                      finished=lambda: engine.state in (ExamState.DEBRIEF, ExamState.ABORTED)).start()
+        self.idle_timer.touch(time.monotonic())
+        return True
+
+    def finish_examining(self) -> None:
+        if self.engine is not None:
+            self.engine.done()
+
+    def give_answer(self, region: str | None) -> None:
+        if self.engine is not None:
+            self.engine.answer(region)
+
+    def end_exam(self) -> None:
+        """Back to the start: an unfinished exam is aborted; the engine closes off the UI thread."""
+        engine = self.engine
+        if engine is None:
+            return
+        if self.pacer is not None:
+            self.pacer.stop()
+            self.pacer = None
+        if engine.state not in (ExamState.DEBRIEF, ExamState.ABORTED):
+            engine.abort()
+            if self.virtual:
+                engine.step()
+        self._report(engine)
+        self.engine = None
+        closing = threading.Thread(target=engine.close, name="exam-close", daemon=True)
+        closing.start()
+        self._closing.append(closing)
+        if self.live_profile is not None:
+            self.live_profile.set_pressed(False)
+        self.console.set_running(False)
+        self._start_idle()
+
+    # ------------------------------------------------------------------ inputs
+
+    def _touched(self) -> None:
+        self.idle_timer.touch(time.monotonic())
+
+    def _surface(self, pressed: bool, x_mm: float, y_mm: float) -> None:
+        if self.live_profile is not None:
+            if pressed:
+                self.live_profile.set_pressed(True, x_mm, y_mm)
+            else:
+                self.live_profile.set_pressed(False)
+
+    def _press_key(self, held: bool) -> None:
+        if self.live_profile is not None:
+            self.live_profile.set_pressed(held)
+
+    def abort(self) -> None:
+        if self.engine is not None:
+            self.engine.abort()
+
+    def raise_console(self) -> None:
+        self.console.show()
+        self.console.raise_()
+        self.console.activateWindow()
+
+    def _close_requested(self) -> None:
+        if self.engine is not None and self.engine.state not in (ExamState.DEBRIEF, ExamState.ABORTED):
+            self.console.show_message(f"An exam is running: abort it ({self.config.ui.shortcut_abort}) "
+                                      "before closing.", error=True)
+            return
+        self.quit()
+
+    # ------------------------------------------------------------------ display
+
+    def _map_view(self, snap) -> MapView:
+        if snap is None:
+            return MapView()
+        pressing = snap.force_n >= self.config.teaching.touch_min_n
+        return MapView(light=frozenset(snap.covered_light), deep=frozenset(snap.covered_deep),
+                       hand_uv=snap.body_uv if pressing else None, pressing=pressing)
+
+    def tick(self) -> None:
+        """Display rate: the trainee screen."""
+        now = time.monotonic()
+        latest = self.feed.latest()
+        self.shown_sample_t = latest[0] if latest else None
+        force = latest[1] if latest else 0.0
+        snap = self.engine.snapshot() if self.engine is not None else None
+        if snap is not None:
+            event = ENGINE_EVENTS.get(snap.state)
+            if event:
+                self.flow.handle(event)
+            if snap.debrief is not None and self.debrief is None:
+                self.debrief = snap.debrief.to_dict()
+                self._report(self.engine)
+        if force > self.config.kiosk.activity_force_n:
+            self.idle_timer.touch(now)
+        if self.flow.screen != Screen.START and self.idle_timer.expired(now):
+            self.flow.handle("idle")
+            snap = None
+        self.trainee.show_view(self._view(snap, force, now))
+
+    def _view(self, snap, force: float, now: float) -> TraineeView:
+        screen = self.flow.screen
+        banner = ""
+        link = snap.link if snap is not None else self.source.status().state.value
+        if link not in (LinkState.CONNECTED.value, ""):
+            banner = LINK_BANNER
+        _, preset, mode = self.console.next_exam()
+        if screen == Screen.START:
+            choices = tuple((n, c.title) for n, c in self.cases.items()) if preset == CHOOSE else ()
+            title = "" if preset == SURPRISE else getattr(self.cases.get(preset), "title", "")
+            return TraineeView(Screen.START, choices=choices, preset=title, mode=mode, bands=self.bands,
+                               force_n=force, banner=banner)
+        view = TraineeView(
+            screen, mode=self.exam_mode, bands=self.bands, force_n=force, banner=banner,
+            case_title="" if (self.hidden or snap is None) else snap.case_title,
+            pain=snap.pain if snap is not None else 0.0, level=snap.level if snap is not None else None,
+            examining=snap is not None and snap.state == ExamState.EXAMINING,
+            map=self._map_view(snap), show_map=self.exam_mode == "practice",
+            surface=self.live_profile is not None, debrief=self.debrief)
+        if screen == Screen.DEBRIEF:
+            view = dataclasses.replace(view, idle_left_s=self.idle_timer.remaining(now))
+        return view
+
+    def tick_slow(self) -> None:
+        """A few Hz: the instructor console."""
+        con = self.console
+        con.show_status(self.source.status())
+        engine = self.engine
+        snap = engine.snapshot() if engine is not None else None
+        if engine is not None:
+            for ev in engine.events():
+                if ev.kind == "error":
+                    con.show_message(str(ev.data.get("message", "")), error=True)
+            hidden = " (hidden from the trainee)" if self.hidden else ""
+            con.show_state(f"{snap.state.value}: {snap.case_title}{hidden}, {snap.mode}, {snap.t_s:.0f} s")
+            if self.pacer is not None and self.pacer.error is not None:
+                con.show_message(f"exam stopped: {self.pacer.error}", error=True)
+        else:
+            con.show_state(f"waiting for a trainee ({self.flow.screen.value} screen)")
+        con.show_live(self._map_view(snap), snap.pain if snap is not None else None,
+                      snap.level if snap is not None else None)
+        con.show_plot(self.feed.window(self.config.ui.plot_window_s))
+
+    def _report(self, engine) -> None:
+        """A finished exam goes into the instructor's table once."""
+        if self._reported or engine is None:
+            return
+        snap = engine.snapshot()
+        if snap.debrief is None:
+            return
+        self._reported = True
+        d = self.debrief or snap.debrief.to_dict()
+        con = self.console
+        con.add_exam(exam_row(engine.folder, d, time.strftime("%Y-%m-%d %H:%M:%S"), con.next_exam()[0], snap.mode))
+
+    # ------------------------------------------------------------------ shutdown
+
+    def quit(self) -> None:
+        self.shutdown()
+        QApplication.instance().quit()
+
+    def shutdown(self) -> None:
+        if self._shut:
+            return
+        self._shut = True
+        self._display.stop()
+        self._slow.stop()
+        if self.engine is not None:
+            self.end_exam()
+        for t in self._closing:
+            t.join(timeout=5.0)
+        self._stop_idle()
+        app = QApplication.instance()
+        app.removeEventFilter(self.input)
+        app.screenAdded.disconnect(self._screens_changed)
+        app.screenRemoved.disconnect(self._screens_changed)
+        self.trainee.allow_close = True
+        self.console.guard_close = False
+        self.trainee.close()
+        self.console.close()
+
+    def dispose(self) -> None:
+        """Delete the windows now: Qt objects left for interpreter exit can crash it (pyqtgraph)."""
+        self.shutdown()
+        for w in (self.trainee, self.console):
+            w.deleteLater()
+        QCoreApplication.sendPostedEvents(None, QEvent.DeferredDelete)
