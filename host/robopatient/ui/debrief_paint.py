@@ -37,8 +37,7 @@ def case_title(debrief: dict) -> str:
 def score_text(score) -> str:
     if score is None or (isinstance(score, float) and math.isnan(score)):
         return "-"
-    s = float(score)
-    return f"{s * 100:.0f} / 100" if s <= 1.0 else f"{s:.0f} / 100"
+    return f"{float(score):.0f} / 100"
 
 
 def region_title(name) -> str:
@@ -52,6 +51,7 @@ def debrief_lines(d: dict) -> dict[str, str]:
     answer = d.get("answer") or {}
     named = answer.get("named")
     correct = answer.get("correct")
+    said = region_title(named) if answer.get("answered", True) else "nothing (not answered)"
     duration = float(d.get("duration_s") or 0.0)
     return {
         "title": f"Debrief: {case_title(d)}",
@@ -59,8 +59,7 @@ def debrief_lines(d: dict) -> dict[str, str]:
         "coverage": f"Regions touched lightly {len(light)} of {len(REGIONS)}, deeply {len(deep)} of {len(REGIONS)}",
         "force": f"Maximum force {float(d.get('max_force_n') or 0.0):.1f} N, "
                  f"{float(d.get('time_above_limit_s') or 0.0):.1f} s above the limit",
-        "answer": f"You named: {region_title(named)}"
-                  + ("" if correct is None else (" - correct" if correct else " - not the tender area")),
+        "answer": f"You named: {said}" + ("" if correct is None else (" - correct" if correct else " - not correct")),
         "tender": "Tender: " + (", ".join(region_title(r) for r in d.get("tender_regions") or ()) or "none"),
         "time": f"Time {int(duration // 60)}:{int(round(duration % 60)):02d}",
     }

@@ -8,6 +8,9 @@ The demo runs every phase of the study (tare, practice, trials, break, voice swi
 learned mapping) with the default voices and the drawn face, shortened for a visitor
 (`ui.demo_*`; `--full` for the study's numbers). `--autopilot parametric --speed 20` lets a
 simulated participant do the pressing and answering on an accelerated (virtual) clock.
+
+`--mode teach` (or `kiosk.mode = "teach"` in the configuration) opens the teaching kiosk instead:
+the trainee screen and the instructor console (robopatient.ui.teach_kiosk).
 """
 
 from __future__ import annotations
@@ -21,8 +24,14 @@ from pathlib import Path
 from robopatient.config import Config, ConfigError, load_config
 
 
+STUDY_ONLY = ("full", "participant", "voice", "start", "autopilot")
+TEACH_ONLY = ("trainee", "case", "assessment", "trainee_id")
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", help="TOML config file (default: the study's numbers)")
+    parser.add_argument("--mode", choices=("study", "teach"),
+                        help="the study protocol or the teaching kiosk (default: kiosk.mode, 'study')")
     parser.add_argument("--demo", action="store_true",
                         help="emulated plate driven by the mouse button / space bar; starts a session at once")
     parser.add_argument("--full", action="store_true", help="demo: the full study protocol instead of the short one")
@@ -44,6 +53,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="with --exit-after: save the participant window to PATH and the operator window "
                              "to PATH with -operator before the extension")
     parser.add_argument("--exit-after", type=float, metavar="S", help="quit after S seconds")
+    teach = parser.add_argument_group("teaching mode (--mode teach)")
+    teach.add_argument("--case", help="the next exams' case: a shipped case name, or 'surprise' for a hidden "
+                                      "random one (default: the trainee chooses on the screen)")
+    teach.add_argument("--assessment", action="store_true", help="assessment exams: the map is hidden")
+    teach.add_argument("--trainee-id", help="trainee id recorded with the next exam")
+    teach.add_argument("--trainee", metavar="SPEC",
+                       help="a scripted trainee plays the exam on the emulator: systematic, careless, random or "
+                            "a file of timed presses (on a virtual clock at --speed, default 10)")
 
 
 def operator_path(path: str | Path) -> Path:
@@ -58,6 +75,14 @@ def demo_session(ui) -> dict:
             "break_s": ui.demo_break_s, "voice_break_s": ui.demo_voice_break_s}
 
 
+def _check_mode(args: argparse.Namespace, mode: str) -> str | None:
+    other = TEACH_ONLY if mode == "study" else STUDY_ONLY
+    given = [f"--{k.replace('_', '-')}" for k in other if getattr(args, k, None)]
+    if given:
+        return f"{', '.join(given)} only apply to --mode {'teach' if mode == 'study' else 'study'}"
+    return None
+
+
 def _check(args: argparse.Namespace) -> str | None:
     if args.screenshot and args.exit_after is None:
         return "--screenshot needs --exit-after S (when to take it)"
@@ -65,12 +90,14 @@ def _check(args: argparse.Namespace) -> str | None:
         return "--exit-after must be >= 0 seconds"
     if args.start and not (args.participant or args.demo):
         return "--start needs --participant ID"
-    if args.speed and not args.autopilot:
-        return "--speed runs a virtual clock, which only a simulated participant can use: add --autopilot"
+    if args.speed and not (args.autopilot or args.trainee):
+        return ("--speed runs a virtual clock, which only a simulated participant can use: add --autopilot "
+                "(teaching: --trainee)")
     if args.speed < 0:
         return "--speed must be > 0"
-    if args.autopilot and (args.source or "emulator") != "emulator" and not args.demo:
-        return "--autopilot presses the emulated plate: use --source emulator or --demo"
+    for opt, given in (("--autopilot", args.autopilot), ("--trainee", args.trainee)):
+        if given and (args.source or "emulator") != "emulator" and not args.demo:
+            return f"{opt} presses the emulated plate: use --source emulator or --demo"
     return None
 
 
@@ -93,6 +120,14 @@ def run(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         print(f"robopatient kiosk: {exc}", file=sys.stderr)
         return 2
+    mode = args.mode or config.kiosk.mode
+    problem = _check_mode(args, mode)
+    if problem:
+        print(f"robopatient kiosk: {problem}", file=sys.stderr)
+        return 2
+    if mode == "teach":
+        from robopatient.ui.teach_kiosk import run_teach
+        return run_teach(args, config)
     autopilot_specs = args.autopilot or []
     demo = args.demo or bool(autopilot_specs)
     if args.demo and not args.fullscreen:
@@ -174,19 +209,23 @@ def run(args: argparse.Namespace) -> int:
 
 def save_screenshots(controller, path: str | Path) -> bool:
     """Render both windows to PNG (the participant window with every face frame ready)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     from PySide6.QtWidgets import QApplication
     controller.tick()
     controller.tick_slow()
     QApplication.processEvents()  # layouts follow the new texts
-    controller.participant.prepare_frames()
-    controller.participant.repaint()
-    ok = controller.participant.grab().save(str(path))
-    ok = controller.operator.grab().save(str(operator_path(path))) and ok
+    return write_pair(controller.participant, controller.operator, path)
+
+
+def write_pair(screen_window, operator_window, path: str | Path) -> bool:
+    """The participant (trainee) window to PATH, the operator window to PATH-operator."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    screen_window.prepare_frames()
+    screen_window.repaint()
+    ok = screen_window.grab().save(str(path))
+    ok = operator_window.grab().save(str(operator_path(path))) and ok
     if ok:
         print(f"robopatient kiosk: wrote {path} and {operator_path(path)}")
     else:
         print(f"robopatient kiosk: could not write {path}", file=sys.stderr)
     return ok
-

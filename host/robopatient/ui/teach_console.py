@@ -10,7 +10,6 @@ commands stay on the configured chords.
 from __future__ import annotations
 
 import csv
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +22,7 @@ from PySide6.QtWidgets import (QComboBox, QDialog, QFileDialog, QFormLayout, QGr
                                QTableWidgetItem, QVBoxLayout, QWidget)
 
 from robopatient.config import Config
+from robopatient.teaching.exam_log import load_debrief
 from robopatient.ui.abdomen_paint import MapGeometry, MapView, paint_map
 from robopatient.ui.debrief_paint import Ink, case_title, paint_debrief, score_text
 from robopatient.ui.device_status import DeviceStatusBox
@@ -57,8 +57,8 @@ class ExamRow:
 
 def exam_row(folder: str | Path, debrief: dict, started: str = "", trainee: str = "", mode: str = "") -> ExamRow:
     cov = debrief.get("coverage") or {}
-    return ExamRow(str(folder), started or str(debrief.get("started", "")),
-                   trainee or str(debrief.get("trainee_id", "")), case_title(debrief),
+    return ExamRow(str(folder), started or str(debrief.get("finished", "")).replace("T", " "),
+                   trainee or str(debrief.get("trainee", "")), case_title(debrief),
                    mode or str(debrief.get("mode", "")), score_text(debrief.get("score")),
                    len(cov.get("light") or ()), len(cov.get("deep") or ()), float(debrief.get("duration_s") or 0.0))
 
@@ -140,16 +140,14 @@ class DebriefDialog(QDialog):
 
 
 def read_debrief(path: str | Path) -> dict:
-    """A debrief.json (or its exam folder) as a dict; ValueError naming the file when unreadable."""
+    """The debrief of an exam folder (or its debrief.json); ValueError naming the file when unusable."""
     p = Path(path)
-    if p.is_dir():
-        p = p / "debrief.json"
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"cannot read the debrief {p}: {exc}") from exc
+    if p.is_file() and p.name != "debrief.json":
+        raise ValueError(f"{p} is not an exam's debrief.json")
+    folder = p if p.is_dir() else p.parent
+    data = load_debrief(folder)
     if not isinstance(data, dict) or "coverage" not in data:
-        raise ValueError(f"{p} is not a debrief (no 'coverage')")
+        raise ValueError(f"{folder / 'debrief.json'} is not a debrief (no 'coverage')")
     return data
 
 
@@ -278,6 +276,10 @@ class InstructorConsole(QMainWindow):
         for d in self.dialogs:
             d.close()
         super().closeEvent(event)
+
+    def add_case(self, name: str, title: str) -> None:
+        if self.case.findData(name) < 0:
+            self.case.addItem(title, name)
 
     def next_exam(self) -> tuple[str, str, str]:
         """(trainee id, case choice: CHOOSE | SURPRISE | a case name, mode)."""

@@ -27,7 +27,8 @@ from robopatient.sources import make_pipeline
 from robopatient.sources.base import LinkState
 from robopatient.teaching.abdomen import AbdomenMap
 from robopatient.teaching.cases import shipped_cases
-from robopatient.teaching.exam import ExamState, list_exams, new_exam
+from robopatient.teaching.exam import ExamState, new_exam
+from robopatient.teaching.exam_log import list_exams, load_debrief
 from robopatient.ui.abdomen_paint import MapView
 from robopatient.ui.controller import LINK_BANNER, VirtualPacer, face_or_drawn
 from robopatient.ui.feed import ForceFeed, IdleReader, TappedPipeline
@@ -43,14 +44,19 @@ ENGINE_EVENTS = {ExamState.ANSWERING: "engine_answering", ExamState.DEBRIEF: "en
 
 
 def today_rows(data_dir: str | Path, day: str) -> list:
-    """The instructor's table at start-up: the finished exams of `day` (YYYY-MM-DD) in data_dir."""
+    """The instructor's table at start-up: the finished exams of `day` (YYYY-MM-DD) in data_dir
+    (after a restart the day's table is back; a folder that cannot be read is left out)."""
     rows = []
     for info in list_exams(data_dir):
-        debrief = info.get("debrief") if isinstance(info, dict) else None
-        started = str(info.get("started", "")) if isinstance(info, dict) else ""
-        if debrief and started.startswith(day):
-            rows.append(exam_row(info["folder"], debrief, started, str(info.get("trainee_id", "")),
-                                 str(info.get("mode", ""))))
+        created = str(info.get("created", "")).replace("T", " ")
+        if info.get("status") != "finished" or not created.startswith(day):
+            continue
+        try:
+            debrief = load_debrief(info["folder"])
+        except ValueError:
+            continue
+        rows.append(exam_row(info["folder"], debrief, created[:19], str(info.get("trainee", "")),
+                             str(info.get("mode", ""))))
     return rows
 
 
@@ -59,7 +65,7 @@ class TeachController(QObject):
 
     def __init__(self, config: Config, source, player=None, *, clock=None, live_profile=None,
                  data_dir: str | Path | None = None, kiosk: bool = True, speed: float = 10.0,
-                 trainee_factory=None, seed: int | None = None):
+                 trainee_factory=None, seed: int | None = None, wall=time.monotonic):
         super().__init__()
         self.config = config
         self.source, self.player, self.clock = source, player, clock
@@ -69,6 +75,7 @@ class TeachController(QObject):
         self.speed = speed
         self.trainee_factory = trainee_factory  # (case) -> scripted trainee, virtual clock only
         self.kiosk = kiosk
+        self._wall = wall  # the idle timer's clock (wall time even on a virtual exam clock)
         self._rng = random.Random(seed)
         t = config.teaching
         self.abdomen = AbdomenMap.from_config(t.abdomen)
@@ -97,7 +104,7 @@ class TeachController(QObject):
             self.console.guard_close = True
             self.console.close_requested.connect(self._close_requested)
         self.flow = TraineeFlow(self)
-        self.idle_timer = IdleTimer(config.kiosk.idle_return_s, time.monotonic())
+        self.idle_timer = IdleTimer(config.kiosk.idle_return_s, self._wall())
         ui = config.ui
         self.input = KioskInput({}, ui.demo_press_key if live_profile is not None else "",
                                 (self.trainee, self.console))
@@ -123,6 +130,11 @@ class TeachController(QObject):
         self._slow.setInterval(200)
         self._slow.timeout.connect(self.tick_slow)
         self.console.set_exams(today_rows(self.data_dir, time.strftime("%Y-%m-%d")) if self.data_dir.is_dir() else [])
+
+    def add_case(self, case) -> None:
+        """A case from a file (kiosk --case FILE): offered like the shipped ones."""
+        self.cases[case.name] = case
+        self.console.add_case(case.name, case.title)
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -186,7 +198,7 @@ class TeachController(QObject):
             trainee = self.trainee_factory(case) if self.trainee_factory else None
             self.pacer = VirtualPacer(engine, self.clock, self.speed, trainee,
                                       finished=lambda: engine.state in (ExamState.DEBRIEF, ExamState.ABORTED)).start()
-        self.idle_timer.touch(time.monotonic())
+        self.idle_timer.touch(self._wall())
         return True
 
     def finish_examining(self) -> None:
@@ -222,7 +234,7 @@ class TeachController(QObject):
     # ------------------------------------------------------------------ inputs
 
     def _touched(self) -> None:
-        self.idle_timer.touch(time.monotonic())
+        self.idle_timer.touch(self._wall())
 
     def _surface(self, pressed: bool, x_mm: float, y_mm: float) -> None:
         if self.live_profile is not None:
@@ -262,7 +274,7 @@ class TeachController(QObject):
 
     def tick(self) -> None:
         """Display rate: the trainee screen."""
-        now = time.monotonic()
+        now = self._wall()
         latest = self.feed.latest()
         self.shown_sample_t = latest[0] if latest else None
         force = latest[1] if latest else 0.0

@@ -1,0 +1,118 @@
+"""`robopatient kiosk --mode teach`: the teaching kiosk (trainee screen and instructor console).
+
+    robopatient kiosk --mode teach --demo            # emulated plate: press and hold on the abdomen map
+    robopatient kiosk --mode teach --source serial   # the real plate; exams back to back, unattended
+    robopatient kiosk --mode teach --demo --trainee systematic --case appendicitis \\
+        --screenshot shot.png --exit-after 12       # a scripted trainee plays; the debrief and console as PNGs
+
+`--case` and `--assessment` preset the instructor's choice for the next exams (the console can
+change them); without `--case` the trainee chooses on the start screen. A scripted trainee plays on
+a virtual clock (`--speed`, default 10 x real time) and starts its exam at once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import tempfile
+
+from robopatient.config import Config
+
+TRAINEE_SPEED = 10.0  # --trainee without --speed
+
+
+def _resolve_case_option(controller, name: str) -> str | None:
+    """The console's value for --case (a shipped name, 'surprise', or a case file), or None (printed why)."""
+    from robopatient.teaching.cases import CaseError, resolve_case
+    from robopatient.ui.teach_console import SURPRISE
+    if name == "surprise":
+        return SURPRISE
+    if name in controller.cases:
+        return name
+    try:
+        case = resolve_case(name)
+    except (CaseError, ValueError, OSError) as exc:
+        print(f"robopatient kiosk: --case {name}: {exc}; shipped cases: {', '.join(controller.cases)} "
+              "(or 'surprise')", file=sys.stderr)
+        return None
+    controller.add_case(case)
+    return case.name
+
+
+def run_teach(args: argparse.Namespace, config: Config) -> int:
+    from robopatient.ui.kiosk import _open_player, write_pair
+    demo = args.demo or bool(args.trainee)
+    if args.demo and not args.fullscreen:
+        config = dataclasses.replace(config, ui=dataclasses.replace(config.ui, fullscreen=False, hide_cursor=False))
+
+    from PySide6.QtCore import QTimer
+    from PySide6.QtWidgets import QApplication
+
+    from robopatient.clock import RealClock, VirtualClock
+    from robopatient.sources import open_source
+    from robopatient.sources.profiles import LiveProfile
+    from robopatient.ui.teach_controller import TeachController
+
+    app = QApplication.instance() or QApplication([sys.argv[0]])
+    app.setApplicationName("Robopatient")
+    clock = VirtualClock() if args.trainee else RealClock()
+    source_name = "emulator" if demo else (args.source or config.acquisition.source)
+    live = None
+    if source_name == "emulator" and not args.trainee:
+        k = config.kiosk
+        live = LiveProfile(press_target_n=k.demo_press_max_n, rise_tau_s=k.demo_press_rise_s,
+                           cell_positions_mm=config.plate.cell_positions_mm)
+    try:
+        source = open_source(config, source_name, port=args.port, path=args.path, profile=live, clock=clock)
+    except (ValueError, OSError) as exc:
+        print(f"robopatient kiosk: {exc}", file=sys.stderr)
+        return 2
+    trainee_factory = None
+    if args.trainee:
+        from robopatient.teaching.trainee import TraineeError, make_trainee
+        try:
+            make_trainee(args.trainee, config=config)  # a bad spec fails here, with its reason, not mid-exam
+        except (TraineeError, ValueError, OSError) as exc:
+            print(f"robopatient kiosk: --trainee {args.trainee}: {exc}", file=sys.stderr)
+            return 2
+
+        def trainee_factory(case):
+            return make_trainee(args.trainee, case=case, config=config, source=source)
+    source.start()
+    messages: list[str] = []
+    player = _open_player(config, messages)
+    data_dir = args.data_dir or (tempfile.mkdtemp(prefix="robopatient-teach-") if demo else None)
+    controller = TeachController(config, source, player, clock=clock, live_profile=live, data_dir=data_dir,
+                                 kiosk=not args.windowed, speed=args.speed or TRAINEE_SPEED,
+                                 trainee_factory=trainee_factory)
+    try:
+        case = _resolve_case_option(controller, args.case) if args.case else ""
+        if case is None:
+            return 2
+        controller.console.set_next_exam(case=case or None, mode="assessment" if args.assessment else None,
+                                         trainee=args.trainee_id)
+        controller.show(windowed=args.windowed)
+        for m in messages + ([controller.face_error] if controller.face_error else []):
+            controller.console.show_message(m, error=True)
+            print(f"robopatient kiosk: {m}", file=sys.stderr)
+        if args.trainee:  # the scripted trainee taps its case (or the instructor's) at once
+            QTimer.singleShot(0, lambda: controller.flow.handle("choose", choice=case if case != "*" else ""))
+        if data_dir and demo:
+            print(f"robopatient kiosk: exam logs in {data_dir}")
+        result = {"code": 0}
+        if args.exit_after is not None:
+            def finish() -> None:
+                if args.screenshot:
+                    controller.tick()
+                    controller.tick_slow()
+                    app.processEvents()
+                    result["code"] = 0 if write_pair(controller.trainee, controller.console, args.screenshot) else 1
+                controller.quit()
+            QTimer.singleShot(int(args.exit_after * 1000), finish)
+        app.exec()
+    finally:
+        controller.dispose()
+        source.close()
+        player.close()
+    return result["code"]
