@@ -358,6 +358,71 @@ class UIConfig:
     demo_voice_break_s: float = 15.0
 
 
+# --------------------------------------------------------------------------- teaching
+
+
+@dataclass
+class AbdomenConfig:
+    """Where the phantom lies on the plate and how it is oriented (robopatient.teaching.abdomen).
+
+    Plate coordinates are those of `plate.cell_positions_mm` (mm from the plate centre)."""
+
+    centre_mm: list[float] = setting(default_factory=lambda: [0.0, 0.0], help="phantom centre on the plate (x, y)",
+                                     min=-500.0, max=500.0, unit="mm")
+    width_mm: float = setting(200.0, help="phantom size across the body (patient's right to left)", min=10.0,
+                              max=1000.0, unit="mm")
+    length_mm: float = setting(200.0, help="phantom size along the body (head to feet)", min=10.0, max=1000.0,
+                               unit="mm")
+    head_edge: Literal["+y", "-y", "+x", "-x"] = setting("+y", help="plate edge toward the patient's head")
+    # Supine, head at +y, seen from above: the patient's right is at -x.
+    patient_right: Literal["+y", "-y", "+x", "-x"] = setting("-x", help="plate edge on the patient's right")
+    column_edges: list[float] = setting(default_factory=lambda: [1 / 3, 2 / 3], min=0.0, max=1.0,
+                                        help="the two mid-clavicular lines, as fractions from the patient's right")
+    row_edges: list[float] = setting(default_factory=lambda: [1 / 3, 2 / 3], min=0.0, max=1.0,
+                                     help="subcostal and intertubercular lines, as fractions from the head")
+    umbilicus: list[float] = setting(default_factory=lambda: [0.5, 0.5], min=0.0, max=1.0,
+                                     help="umbilicus (quadrant centre) as fractions (across, along)")
+
+
+@dataclass
+class TeachingConfig:
+    """The teaching mode (robopatient.teaching): force bands, pain levels, debrief score."""
+
+    abdomen: AbdomenConfig = field(default_factory=AbdomenConfig)
+    case: str = setting("appendicitis", help="default case: a shipped case name or a case file")
+    mode: Literal["practice", "assessment"] = setting("practice", help="assessment: the case is hidden")
+    voice: str = setting("female", help="voice of the patient (a voice of the sound bank)")
+    profiles: dict[str, str] = setting(default_factory=dict,
+                                       help="voice -> voice profile file; a voice not listed uses the preset")
+    data_dir: str = setting("robopatient-exams", help="folder of exam folders")
+    tare_at_start: bool = setting(True, help="no-load tare (signal.tare_s) before each exam (board sources)")
+    touch_min_n: float = setting(3.0, help="below this the hand is not examining (centre of pressure unreliable)",
+                                 min=0.0, max=50.0, unit="N")
+    light_max_n: float = setting(15.0, help="light (superficial) palpation: touch_min_n up to this", min=1.0,
+                                 max=100.0, unit="N")
+    deep_min_n: float = setting(20.0, help="deep palpation: at least this", min=1.0, max=150.0, unit="N")
+    safe_limit_n: float = setting(45.0, help="more force than a trainee should use", min=1.0, max=200.0, unit="N")
+    dwell_s: float = setting(0.3, help="time in a force band over a region for it to count as examined",
+                             min=0.0, max=10.0, unit="s")
+    levels: list[float] = setting(default_factory=lambda: [20.0, 45.0, 70.0], min=0.0, max=100.0,
+                                  help="pain at which the mild, moderate and severe sounds play")
+    rearm_drop: float = setting(10.0, help="a level sounds again only after pain fell this far below it",
+                                min=0.0, max=100.0)
+    refractory_s: float = setting(1.0, help="least time between two level sounds", min=0.0, max=30.0, unit="s")
+    score_light: float = setting(0.2, help="score weight: fraction of regions palpated lightly", min=0.0)
+    score_deep: float = setting(0.2, help="score weight: fraction of regions palpated deeply", min=0.0)
+    score_order: float = setting(0.2, help="score weight: the tender area examined last", min=0.0)
+    score_force: float = setting(0.2, help="score weight: force within the safe limit", min=0.0)
+    score_answer: float = setting(0.2, help="score weight: the tender region named", min=0.0)
+    excess_zero_s: float = setting(2.0, help="time above the safe limit at which the force score reaches 0",
+                                   min=0.0, min_exclusive=True, max=600.0, unit="s")
+    max_duration_s: float = setting(600.0, help="an exam still examining after this ends (kiosk left alone)",
+                                    min=1.0, max=7200.0, unit="s")
+    debrief_points: int = setting(400, help="points of the debrief's path and force curves", min=10, max=100_000)
+    virtual_step_s: float = setting(0.05, help="--fast: virtual-clock step", min=0.001, max=1.0, unit="s")
+    seed: int = setting(0, help="seed of the random trainee")
+
+
 # --------------------------------------------------------------------------- analysis
 
 
@@ -402,6 +467,7 @@ class Config:
     session: SessionConfig = field(default_factory=SessionConfig)
     ui: UIConfig = field(default_factory=UIConfig)
     analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
+    teaching: TeachingConfig = field(default_factory=TeachingConfig)
     selftest: SelftestConfig = field(default_factory=SelftestConfig)
 
 

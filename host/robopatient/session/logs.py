@@ -117,14 +117,21 @@ def csv_line(values: list[Any]) -> bytes:
 
 
 def samples_csv(seq: np.ndarray, t_device: np.ndarray, t_host: np.ndarray, cells: np.ndarray,
-                total: np.ndarray, filtered: np.ndarray, status: np.ndarray, phase: list[str]) -> bytes:
+                total: np.ndarray, filtered: np.ndarray, status: np.ndarray, phase: list[str],
+                extra: dict[str, np.ndarray] | None = None, header: bool = True) -> bytes:
     """The samples file of one attempt. Formatted by hand over Python lists (np.savetxt cannot
-    mix in the text phase column and is slower than this)."""
+    mix in the text phase column and is slower than this). `extra` numeric columns (4 decimals,
+    `nan` where absent) go before `phase`, which stays last."""
     packed = (status.astype(np.int64) << (np.arange(status.shape[1]) * 4)).sum(axis=1)
+    extra = extra or {}
     cols = [np.asarray(seq).tolist(), t_device.tolist(), t_host.tolist(), *cells.T.tolist(), total.tolist(),
-            filtered.tolist(), packed.tolist(), phase]
-    fmt = "{},{:.6f},{:.6f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{},{}".format
-    return ("\n".join([",".join(SAMPLE_COLUMNS)] + [fmt(*r) for r in zip(*cols)]) + "\n").encode("ascii")
+            filtered.tolist(), packed.tolist()]
+    cols += [np.asarray(x, dtype=float).tolist() for x in extra.values()]
+    cols.append(phase)
+    fmt = ("{},{:.6f},{:.6f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{}" + ",{:.4f}" * len(extra) + ",{}").format
+    names = [*SAMPLE_COLUMNS[:-1], *extra, SAMPLE_COLUMNS[-1]]
+    lines = ([",".join(names)] if header else []) + [fmt(*r) for r in zip(*cols)]
+    return ("\n".join(lines) + "\n").encode("ascii") if lines else b""
 
 
 def read_samples(path: Path) -> dict[str, np.ndarray]:
@@ -133,19 +140,22 @@ def read_samples(path: Path) -> dict[str, np.ndarray]:
         lines = Path(path).read_text(encoding="ascii").splitlines()
     except (OSError, UnicodeDecodeError) as exc:
         raise SessionLogError(path, f"cannot read samples: {exc}") from exc
-    if not lines or tuple(lines[0].split(",")) != SAMPLE_COLUMNS:
+    names = tuple(lines[0].split(",")) if lines else ()
+    # The study's columns, optionally more numeric ones before `phase` (teaching exams).
+    if names[:len(SAMPLE_COLUMNS) - 1] != SAMPLE_COLUMNS[:-1] or names[-1:] != SAMPLE_COLUMNS[-1:]:
         raise SessionLogError(path, f"line 1: expected columns {','.join(SAMPLE_COLUMNS)}")
     body = lines[1:]
+    numeric = names[:-1]
     if not body:
-        return {**{name: np.empty(0) for name in SAMPLE_COLUMNS[:-1]}, "phase": np.empty(0, dtype=str)}
+        return {**{name: np.empty(0) for name in numeric}, "phase": np.empty(0, dtype=str)}
     try:
         # numpy's C parser: ~10x faster than the csv module on 3000-line files.
-        numbers = np.loadtxt(body, delimiter=",", usecols=range(len(SAMPLE_COLUMNS) - 1), dtype=np.float64,
-                             ndmin=2).reshape(len(body), len(SAMPLE_COLUMNS) - 1)
+        numbers = np.loadtxt(body, delimiter=",", usecols=range(len(numeric)), dtype=np.float64,
+                             ndmin=2).reshape(len(body), len(numeric))
         phase = np.array([line.rsplit(",", 1)[1] for line in body], dtype=str)
     except (ValueError, IndexError) as exc:
         raise SessionLogError(path, f"samples do not parse: {exc}") from exc
-    out = {name: numbers[:, i] for i, name in enumerate(SAMPLE_COLUMNS[:-1])}
+    out = {name: numbers[:, i] for i, name in enumerate(numeric)}
     out["phase"] = phase
     return out
 
@@ -155,6 +165,33 @@ def read_samples(path: Path) -> dict[str, np.ndarray]:
 
 def safe_name(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_") or "participant"
+
+
+def create_folder(data_dir: str | Path, base: str, files: dict[str, bytes], dirs: tuple[str, ...] = ()) -> Path:
+    """A new folder `<data_dir>/<base>` (or `<base>-2`, ...) holding `files`, all fsync'd.
+
+    Built under a hidden name and renamed when complete: a crash while creating leaves no half
+    folder to resume or list."""
+    data_dir = Path(data_dir)
+    data_dir.mkdir(parents=True, exist_ok=True)
+    staging = data_dir / f".creating-{base}-{os.getpid()}"
+    staging.mkdir()
+    for d in dirs:
+        (staging / d).mkdir()
+    for name, data in files.items():
+        write_atomic(staging / name, data)
+    folder, n = data_dir / base, 1
+    while True:
+        try:
+            os.rename(staging, folder)  # fails if folder exists and is not empty
+            break
+        except OSError:
+            if not folder.exists():
+                raise
+            n += 1  # two folders in one second: never share one
+            folder = data_dir / f"{base}-{n}"
+    _fsync_dir(data_dir)
+    return folder
 
 
 class SessionLog:
@@ -168,29 +205,11 @@ class SessionLog:
     def create(cls, data_dir: str | Path, participant_id: str, meta: dict[str, Any],
                start_state: dict[str, Any], when: datetime | None = None) -> "SessionLog":
         when = when or datetime.now()
-        data_dir = Path(data_dir)
-        data_dir.mkdir(parents=True, exist_ok=True)
-        base = f"{safe_name(participant_id)}_{when:%Y%m%d-%H%M%S}"
-        # Built under a hidden name and renamed when complete: a crash while creating leaves
-        # no half session folder to resume.
-        staging = data_dir / f".creating-{base}-{os.getpid()}"
-        staging.mkdir()
-        (staging / SAMPLES_DIR).mkdir()
-        (staging / CHECKPOINTS_DIR).mkdir()
-        write_atomic(staging / CHECKPOINTS_DIR / START_CHECKPOINT, pickle.dumps(start_state, protocol=4))
-        write_atomic(staging / TRIALS, csv_line(list(TRIAL_COLUMNS)))
-        write_atomic(staging / META, (json.dumps(meta, indent=1, default=_json_default) + "\n").encode("utf-8"))
-        folder, n = data_dir / base, 1
-        while True:
-            try:
-                os.rename(staging, folder)  # fails if folder exists and is not empty
-                break
-            except OSError:
-                if not folder.exists():
-                    raise
-                n += 1  # two sessions in one second: never share a folder
-                folder = data_dir / f"{base}-{n}"
-        _fsync_dir(data_dir)
+        folder = create_folder(data_dir, f"{safe_name(participant_id)}_{when:%Y%m%d-%H%M%S}", {
+            f"{CHECKPOINTS_DIR}/{START_CHECKPOINT}": pickle.dumps(start_state, protocol=4),
+            TRIALS: csv_line(list(TRIAL_COLUMNS)),
+            META: (json.dumps(meta, indent=1, default=_json_default) + "\n").encode("utf-8"),
+        }, dirs=(SAMPLES_DIR, CHECKPOINTS_DIR))
         return cls(folder)
 
     @staticmethod

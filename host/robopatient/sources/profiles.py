@@ -73,6 +73,40 @@ class Press:
         return self.total_at(t_s) * np.asarray(self.weights)
 
 
+def _default_cells() -> list[list[float]]:
+    from robopatient.config import PlateConfig
+    return PlateConfig().cell_positions_mm
+
+
+def press_at(x_mm: float, y_mm: float, cell_positions_mm: list[list[float]] | None = None, **kwargs) -> Press:
+    """A Press whose centre of pressure is (x_mm, y_mm) on the plate."""
+    return Press(weights=tuple(cell_weights((x_mm, y_mm), cell_positions_mm or _default_cells())), **kwargs)
+
+
+class Presses:
+    """A sequence of presses (each with its own start, force and position): a hand examining.
+
+    Presses should not overlap; where they do, their forces add."""
+
+    def __init__(self, presses: list[Press], offset_s: float = 0.0):
+        self.presses = sorted(presses, key=lambda p: p.start_s)
+        self.offset_s = offset_s  # emulator time of t = 0 of the script
+        self._starts = np.array([p.start_s for p in self.presses])
+        self._ends = np.array([p.start_s + p.rise_s + p.hold_s + p.release_s for p in self.presses])
+
+    @property
+    def end_s(self) -> float:
+        return float(self._ends.max()) if len(self._ends) else 0.0
+
+    def force_at(self, t_s: float) -> np.ndarray:
+        t = t_s - self.offset_s
+        active = np.flatnonzero((self._starts <= t) & (self._ends >= t))
+        out = np.zeros(4)
+        for i in active:
+            out += self.presses[i].force_at(t)
+        return out
+
+
 class TraceProfile:
     """A recorded total-force trace (reference format), spread over the cells; loops if asked.
 
@@ -104,8 +138,9 @@ class LiveProfile:
     """
 
     def __init__(self, press_target_n: float = 22.0, rise_tau_s: float = 0.6, fall_tau_s: float = 0.25,
-                 weights=(0.25, 0.25, 0.25, 0.25)):
+                 weights=(0.25, 0.25, 0.25, 0.25), cell_positions_mm: list[list[float]] | None = None):
         self.press_target_n = press_target_n
+        self.cell_positions_mm = cell_positions_mm or _default_cells()
         self.rise_tau_s, self.fall_tau_s = rise_tau_s, fall_tau_s
         self.weights = np.asarray(weights, dtype=float)
         self._target = 0.0
@@ -113,8 +148,15 @@ class LiveProfile:
         self._t_last: float | None = None
         self._lock = threading.Lock()
 
-    def set_pressed(self, pressed: bool) -> None:
+    def set_pressed(self, pressed: bool, x_mm: float | None = None, y_mm: float | None = None) -> None:
+        """Press or release; with a position, the press moves there (plate mm; the teaching
+        screen's mouse on the abdomen map). No position: the current one (initially the centre)."""
+        if x_mm is not None and y_mm is not None:
+            self.set_position(x_mm, y_mm)
         self.set_force(self.press_target_n if pressed else 0.0)
+
+    def set_position(self, x_mm: float, y_mm: float) -> None:
+        self.set_weights(cell_weights((float(x_mm), float(y_mm)), self.cell_positions_mm))
 
     def set_force(self, total_n: float) -> None:
         with self._lock:

@@ -1,0 +1,155 @@
+"""`robopatient teach run`: one exam, headless, and its debrief.
+
+    robopatient teach run --case appendicitis --trainee systematic --fast --out DIR [--json]
+    robopatient teach run --case FILE.toml --source replay --path TRACE --out DIR
+    robopatient teach run --case normal --source serial --out DIR   # live: type done, then a region
+
+The first line printed is `EXAM <folder>`; then the debrief as text (or as JSON with --json).
+`--fast` runs on a virtual clock (emulator, silent audio; replay as fast as it reads). With
+`--source replay` the exam runs over the recorded trace and ends at its end, with no answer.
+Exit status 0 when the exam reached its debrief, 1 if it was aborted, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import threading
+import time
+
+from robopatient.clock import RealClock, VirtualClock
+from robopatient.config import ConfigError, load_config
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--case", help="a shipped case name (see `teach cases`), 'random', or a case file")
+    parser.add_argument("--trainee", help="scripted trainee: systematic, careless, random or a presses file "
+                                          "(default: systematic on the emulator; none on other sources)")
+    parser.add_argument("--source", choices=("emulator", "replay", "serial", "nidaq"), help="force source")
+    parser.add_argument("--path", help="replay: a trace file (per-cell or total) or a session/exam samples file")
+    parser.add_argument("--port", help="serial port")
+    parser.add_argument("--config", help="TOML config file")
+    parser.add_argument("--fast", action="store_true", help="virtual clock (emulator) / full speed (replay)")
+    parser.add_argument("--out", help="data folder for the exam folder (default: teaching.data_dir)")
+    parser.add_argument("--trainee-id", default="", help="who is examined (for the instructor's table)")
+    parser.add_argument("--mode", choices=("practice", "assessment"), help="default: teaching.mode")
+    parser.add_argument("--audio", choices=("sounddevice", "none"), help="audio backend")
+    parser.add_argument("--json", action="store_true", help="print the debrief as JSON")
+
+
+def _fail(message: str) -> int:
+    print(f"robopatient teach: {message}", file=sys.stderr)
+    return 2
+
+
+def run(args: argparse.Namespace) -> int:
+    from robopatient.audio.player import AudioDeviceError, open_player
+    from robopatient.sources import open_source
+    from robopatient.teaching.abdomen import AbdomenMap
+    from robopatient.teaching.cases import CaseError, resolve_case
+    from robopatient.teaching.exam import new_exam
+    from robopatient.teaching.trainee import TraineeError, make_trainee
+    from robopatient.teaching.voice_profile import ProfileError
+
+    try:
+        config = load_config(args.config)
+        case = resolve_case(args.case or config.teaching.case)
+        source_name = args.source or config.acquisition.source
+        if args.fast and source_name not in ("emulator", "replay"):
+            raise ConfigError("--fast needs the emulator (virtual clock) or replay (full speed)")
+        if source_name == "replay" and not args.path:
+            raise ConfigError("--source replay needs --path TRACE")
+        trainee_spec = args.trainee or ("systematic" if source_name == "emulator" else None)
+        if trainee_spec and source_name != "emulator":
+            raise ConfigError("a scripted trainee presses on the emulated plate: use --source emulator")
+        if args.fast and source_name == "emulator" and not trainee_spec:
+            raise ConfigError("--fast needs a --trainee: nobody can press on a virtual clock")
+        amap = AbdomenMap.from_config(config.teaching.abdomen)
+        trainee = make_trainee(trainee_spec, case, amap, config.teaching.seed) if trainee_spec else None
+    except (ConfigError, CaseError, TraineeError, ValueError) as exc:
+        return _fail(str(exc))
+    fast = args.fast and source_name == "emulator"
+    clock = VirtualClock() if fast else RealClock()
+    audio = config.audio
+    if fast or args.audio:
+        audio = dataclasses.replace(audio, backend="none" if fast else args.audio)
+    if source_name == "replay" and args.fast:
+        config = dataclasses.replace(config, acquisition=dataclasses.replace(
+            config.acquisition, replay=dataclasses.replace(config.acquisition.replay, speed=0.0)))
+    try:
+        player = open_player(audio)
+    except (AudioDeviceError, ConfigError) as exc:
+        return _fail(str(exc))
+    try:
+        source = open_source(config, source_name, port=args.port, path=args.path, clock=clock)
+    except (OSError, ValueError) as exc:
+        player.close()
+        return _fail(str(exc))
+    source.start()
+    try:
+        try:
+            engine = new_exam(config, source, case, player=player, mode=args.mode, trainee_id=args.trainee_id,
+                              data_dir=args.out, clock=clock,
+                              extra_meta={"run_options": {"trainee": trainee_spec, "source": source_name,
+                                                          "path": args.path, "fast": args.fast}})
+        except (ConfigError, ProfileError, ValueError, OSError) as exc:
+            return _fail(str(exc))
+        print(f"EXAM {engine.folder}", flush=True)
+        return _drive(engine, trainee, source_name, args.json)
+    finally:
+        source.close()
+        player.close()
+
+
+def _drive(engine, trainee, source_name: str, as_json: bool) -> int:
+    from robopatient.teaching.exam import ExamState
+    try:
+        if engine.virtual:
+            engine.run_virtual(trainee)
+        else:
+            engine.start()
+            if source_name == "replay":
+                engine.begin()
+            if trainee is not None:
+                while not engine.wait(0.01):
+                    trainee.poll(engine)
+            else:
+                if source_name != "replay":
+                    _inputs_from_stdin(engine)
+                engine.wait()
+    except KeyboardInterrupt:
+        engine.abort()
+        engine.wait(5.0)
+    finally:
+        engine.close()
+    snap = engine.snapshot()
+    if snap.debrief is None:
+        print(f"END {snap.state.value} (no debrief){' error=' + snap.error if snap.error else ''} "
+              f"folder={engine.folder}", flush=True)
+        return 1
+    if as_json:
+        print(json.dumps(snap.debrief.to_dict(), indent=1))
+    else:
+        print(snap.debrief.summary_text())
+    return 0
+
+
+def _inputs_from_stdin(engine) -> None:
+    """Live: `begin`, `done`, then a region name or `none`; `q` aborts."""
+    def read() -> None:
+        for line in sys.stdin:
+            word = line.strip()
+            try:
+                if word == "q":
+                    engine.abort()
+                    return
+                if word in ("begin", "done"):
+                    getattr(engine, word)()
+                elif word:
+                    engine.answer(None if word == "none" else word)
+            except ValueError as exc:
+                print(f"robopatient teach: {exc}", file=sys.stderr, flush=True)
+        time.sleep(0)
+    threading.Thread(target=read, name="stdin-inputs", daemon=True).start()

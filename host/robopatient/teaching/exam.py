@@ -1,0 +1,536 @@
+"""The exam engine: source -> pipeline -> pain model -> face, sounds, coverage -> log, debrief.
+
+States (an explicit transition table below): READY (tare, then waiting for `begin()` or the
+first press) -> EXAMINING (the trainee palpates) -> ANSWERING (`done()`: where does it hurt?)
+-> DEBRIEF (`answer(region)`, None = "no tenderness"); `abort()` -> ABORTED from any of the
+first three. A source that ends (replay) or an exam longer than `teaching.max_duration_s` goes
+to DEBRIEF with no answer given.
+
+Threads as in the study's engine: on the real clock `start()` runs one acquisition thread that
+reads the source, runs the pipeline and the pain model and calls `player.trigger` in the call
+that processes the frame (never via a UI); disk writes go to one worker thread. On a
+VirtualClock nothing is threaded: `step()` runs one iteration, writes run inline.
+
+Exam time (`t_s`) is the device time since the exam began: the same timeline for the board,
+the emulator on any clock and a replayed trace.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import platform
+import queue
+import sys
+import threading
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from robopatient import __version__
+from robopatient.clock import Clock, RealClock
+from robopatient.config import Config, config_to_dict
+from robopatient.session import logs
+from robopatient.sources.base import LinkState, Source, Units
+from robopatient.teaching.abdomen import REGIONS, AbdomenMap
+from robopatient.teaching.cases import Case
+from robopatient.teaching.debrief import Debrief, ExamFrames, compute_debrief
+from robopatient.teaching.exam_log import ExamLog, recover_exams
+from robopatient.teaching.pain import PainModel
+from robopatient.teaching.reactions import Follower, LevelTracker
+from robopatient.teaching.voice_profile import VoiceProfile, profile_for
+
+FLUSH_S = 0.5  # samples reach the disk (fsync'd) at least this often
+
+
+class ExamState(enum.Enum):
+    READY = "ready"
+    EXAMINING = "examining"
+    ANSWERING = "answering"
+    DEBRIEF = "debrief"
+    ABORTED = "aborted"
+
+
+TERMINAL = (ExamState.DEBRIEF, ExamState.ABORTED)
+
+
+@dataclass(frozen=True)
+class ExamEvent:
+    t_s: float  # exam time
+    kind: str  # state, pain, input, link, tared, error
+    data: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ExamSnapshot:
+    state: ExamState
+    t_s: float
+    force_n: float
+    pain: float  # smoothed as the face shows it
+    cop_mm: tuple[float, float] | None
+    body_uv: tuple[float, float] | None
+    region: str | None
+    covered_light: frozenset[str]
+    covered_deep: frozenset[str]
+    level: str | None  # the highest level latched (sounded and not yet re-armed)
+    case_name: str
+    case_title: str
+    mode: str
+    link: str
+    link_message: str
+    taring: bool
+    folder: str
+    error: str
+    debrief: Debrief | None
+
+
+@dataclass
+class _Input:
+    kind: str  # begin, done, answer, abort
+    value: Any = None
+
+
+class ExamEngine:
+    def __init__(self, config: Config, source: Source, case: Case, log: ExamLog, *, player=None,
+                 mode: str = "practice", trainee_id: str = "", clock: Clock | None = None, pipeline=None,
+                 profile: VoiceProfile | None = None):
+        self.config = config
+        self.teaching = config.teaching
+        self.source = source
+        self.case = case
+        self.log = log
+        self.folder = log.folder
+        self.mode = mode
+        self.trainee_id = trainee_id
+        self.clock = clock or RealClock()
+        self.virtual = bool(self.clock.virtual)
+        if pipeline is None:
+            from robopatient.sources import make_pipeline
+            pipeline = make_pipeline(config, source)
+        self.pipeline = pipeline
+        self.map = AbdomenMap.from_config(self.teaching.abdomen)
+        self.model = PainModel(case, self.map)
+        self.levels = LevelTracker(self.teaching.levels, self.teaching.rearm_drop, self.teaching.refractory_s)
+        self.face = Follower(config.face.smoothing_s)
+        self._owns_player = player is None
+        if player is None:
+            from robopatient.audio.player import open_player
+            player = open_player(dataclasses.replace(config.audio, backend="none"))
+        self.player = player
+        voice = self.teaching.voice if self.teaching.voice in player.voices else player.voices[0]
+        self.voice = voice
+        self.profile = profile or profile_for(voice, self.teaching.profiles)
+        if player.voice != voice:
+            player.set_voice(voice)
+        # Pre-rendered here, at exam start: the trigger at a crossing only indexes a table.
+        self.sounds = self.profile.level_sounds(player.bank, self.teaching.levels)
+        self.variants = [player.prepare(*self.sounds[name]) for name in self.levels.names]
+        self.state = ExamState.READY
+        self.error = ""
+        self.debrief: Debrief | None = None
+        self._inputs: queue.SimpleQueue[_Input] = queue.SimpleQueue()
+        self._held: list[_Input] = []  # inputs that wait for the tare
+        self._events_out: deque[ExamEvent] = deque(maxlen=10_000)
+        self._listeners: list[Callable[[ExamEvent], None]] = []
+        self._event_batch: list[dict[str, Any]] = []
+        self._sample_batch: list[bytes] = []
+        self._last_flush = 0.0
+        self._lock = threading.Lock()
+        self._t0_device: float | None = None
+        self._t_last = 0.0
+        self._frames: list[tuple[np.ndarray, ...]] = []
+        self.pain_events: list[dict[str, Any]] = []
+        self.triggers: list[Any] = []  # audio Triggers of the pain events, in order
+        self._dwell = np.zeros((2, len(REGIONS)))  # light, deep seconds per region
+        self._covered = (set(), set())
+        self._latest = (1.0, None, None, 0.0)  # force, cop, region index, raw pain
+        self._link_lost = False
+        self._executor = None if self.virtual else ThreadPoolExecutor(1, thread_name_prefix="exam-writer")
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._ended = threading.Event()
+        self._started = False
+        self._taring = False
+        self._snapshot: ExamSnapshot | None = None
+
+    # ================================================================ inputs (any thread)
+
+    def begin(self) -> None:
+        self._inputs.put(_Input("begin"))
+
+    def done(self) -> None:
+        self._inputs.put(_Input("done"))
+
+    def answer(self, region: str | None) -> None:
+        if region is not None and region not in REGIONS:
+            raise ValueError(f"unknown region {region!r}; regions: {', '.join(REGIONS)} or None (no tenderness)")
+        self._inputs.put(_Input("answer", region))
+
+    def abort(self) -> None:
+        self._inputs.put(_Input("abort"))
+
+    # ================================================================ running
+
+    def start(self) -> None:
+        if self._started:
+            return
+        self._started = True
+        self.event("state", state=self.state.value, case=self.case.name, mode=self.mode, voice=self.voice,
+                   sounds={k: list(v) for k, v in self.sounds.items()}, profile=self.profile.source)
+        needs_tare = self.teaching.tare_at_start and self.source.units is not Units.NEWTONS
+        if needs_tare:
+            self.pipeline.start_tare()
+            self._taring = True
+        self._publish()
+        if not self.virtual:
+            self._thread = threading.Thread(target=self._run, name="exam-acquisition", daemon=True)
+            self._thread.start()
+
+    def step(self) -> bool:
+        """One iteration (virtual clock, or a caller driving a real clock). False at the end."""
+        if not self._started:
+            self.start()
+        self._iteration(0.0)
+        return self.state not in TERMINAL
+
+    def run_virtual(self, trainee=None, max_steps: int | None = None) -> None:
+        """Advance the virtual clock and step until the exam ends; `trainee` drives it."""
+        if not self.virtual:
+            raise RuntimeError("run_virtual needs a VirtualClock; call start() on the real clock")
+        steps = 0
+        while self.step():
+            if trainee is not None:
+                trainee.poll(self)
+            self.clock.advance(self.teaching.virtual_step_s)
+            steps += 1
+            if max_steps is not None and steps >= max_steps:
+                break
+
+    def wait(self, timeout: float | None = None) -> bool:
+        return self._ended.wait(timeout)
+
+    def close(self) -> None:
+        """Stop the thread, write what is pending; an exam that did not end is marked interrupted."""
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=5.0)
+        if self.state not in TERMINAL:
+            self._write(self._flush_job(), wait=True)
+            self.log.mark_interrupted("the exam was closed before it ended", state=self.state.value)
+        else:
+            self._write(self._flush_job(), wait=True)
+        if self._executor is not None:
+            self._executor.shutdown(wait=True)
+        if self._owns_player:
+            self.player.close()
+
+    def __enter__(self) -> "ExamEngine":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def snapshot(self) -> ExamSnapshot:
+        return self._snapshot or self._publish()
+
+    def events(self) -> list[ExamEvent]:
+        out = []
+        while self._events_out:
+            try:
+                out.append(self._events_out.popleft())
+            except IndexError:
+                break
+        return out
+
+    def add_listener(self, fn: Callable[[ExamEvent], None]) -> None:
+        self._listeners.append(fn)
+
+    @property
+    def t_s(self) -> float:
+        return self._t_last
+
+    @property
+    def taring(self) -> bool:
+        return self._taring
+
+    # ================================================================ the loop
+
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set() and self.state not in TERMINAL:
+                self._iteration(0.005)
+        except Exception as exc:  # reported, logged; the exam is marked, never silently lost
+            self.error = f"{type(exc).__name__}: {exc}"
+            self.event("error", message=self.error)
+            self.state = ExamState.ABORTED
+            self._finish_aborted(self.error)
+        finally:
+            self._publish()
+            self._ended.set()
+
+    def _iteration(self, timeout: float) -> None:
+        raw = self.source.read(timeout)
+        self._link_events()
+        if raw is not None and len(raw):
+            block = self.pipeline.process(raw)
+            if self._taring and not self.pipeline.taring:
+                self._taring = False
+                self.event("tared", calibration=self.pipeline.calibration.as_dict())
+            if not self._taring:
+                self._frames_in(block)
+        elif self.state in (ExamState.EXAMINING, ExamState.ANSWERING) and getattr(self.source, "finished", None) \
+                is not None and self.source.finished.is_set():
+            self._handle(_Input("source_ended"))
+        self._inputs_in()
+        if self.state == ExamState.EXAMINING and self._t_last > self.teaching.max_duration_s:
+            self._handle(_Input("timeout"))
+        now = self.clock.now()
+        if now - self._last_flush >= FLUSH_S or self.state in TERMINAL:
+            self._last_flush = now
+            self._write(self._flush_job(), wait=self.state in TERMINAL)
+        self._publish()
+        if self.state in TERMINAL:
+            self._ended.set()
+
+    def _frames_in(self, block) -> None:
+        if self.state == ExamState.READY:
+            pressed = np.flatnonzero(block.filtered_n >= self.teaching.touch_min_n)
+            if len(pressed):  # the first press begins the exam at that frame
+                self._t0_device = float(block.t_device_s[pressed[0]])
+                self._handle(_Input("begin"))
+        if self.state not in (ExamState.EXAMINING, ExamState.ANSWERING):
+            return
+        if self._t0_device is None:
+            self._t0_device = float(block.t_device_s[0])
+        t = block.t_device_s - self._t0_device
+        keep = t >= 0
+        if not keep.all():
+            block = _slice(block, keep)
+            t = t[keep]
+        if not len(t):
+            return
+        force, cop = block.filtered_n, block.cop_mm
+        frames = self.model.process(t, force, cop, block.dfdt_n_per_s)
+        if self.state == ExamState.EXAMINING:
+            self._react(t, frames, cop)  # sounds first: nothing below delays them
+            self._cover(t, force, frames.region)
+        self.face.feed(t, frames.pain)
+        self._t_last = float(t[-1])
+        i = len(t) - 1
+        pos = (float(cop[i, 0]), float(cop[i, 1])) if np.isfinite(cop[i]).all() else None
+        self._latest = (float(force[i]), pos, int(frames.region[i]), float(frames.pain[i]))
+        phase = [self.state.value] * len(t)
+        self._frames.append((t, force, cop, frames.region, frames.pain))
+        self._sample_batch.append(logs.samples_csv(
+            block.seq, block.t_device_s, block.t_host_s, block.cells_n, block.total_n, force, block.status, phase,
+            extra={"cop_x_mm": cop[:, 0], "cop_y_mm": cop[:, 1], "pain": frames.pain}, header=False))
+
+    def _react(self, t, frames, cop) -> None:
+        due = [(i, lvl, "level") for i, lvl in self.levels.feed(t, frames.pain)]
+        for i in frames.rebounds.tolist():
+            due.append((i, self.levels.rebound(float(t[i])), "rebound"))
+        due.sort()
+        for i, lvl, kind in due:
+            self.triggers.append(self.player.trigger(self.variants[lvl]))
+            region = int(frames.region[i])
+            felt = int(frames.felt[i])
+            x, y = (float(cop[i, 0]), float(cop[i, 1])) if np.isfinite(cop[i]).all() else (None, None)
+            ev = {"t_s": round(float(t[i]), 4), "kind": kind, "level": self.levels.names[lvl],
+                  "pain": round(float(frames.pain[i]), 2), "region": REGIONS[region] if region >= 0 else None,
+                  "felt_in": REGIONS[felt] if felt >= 0 else None, "x_mm": x, "y_mm": y}
+            self.pain_events.append(ev)
+            self.event("pain", event=ev)
+
+    def _cover(self, t, force, region) -> None:
+        c = self.teaching
+        dt = np.minimum(np.diff(t, prepend=self._t_last if self._t_last <= t[0] else t[0]), 0.1)
+        for band, mask in enumerate(((force >= c.touch_min_n) & (force <= c.light_max_n), force >= c.deep_min_n)):
+            mask = mask & (region >= 0)
+            if mask.any():
+                np.add.at(self._dwell[band], region[mask], dt[mask])
+                for r in np.flatnonzero(self._dwell[band] >= c.dwell_s - 1e-9):
+                    self._covered[band].add(REGIONS[r])
+
+    def _inputs_in(self) -> None:
+        pending = self._held + _drain(self._inputs)
+        self._held = []
+        for inp in pending:
+            if self._taring and inp.kind == "begin":
+                self._held.append(inp)  # begins when the tare is done
+                continue
+            self._handle(inp)
+
+    def _handle(self, inp: _Input) -> None:
+        action = TRANSITIONS.get((self.state, inp.kind))
+        if action is None:
+            self.event("input", input=inp.kind, value=inp.value, ignored=True, state=self.state.value)
+            return
+        new = action(self, inp)
+        self.event("input", input=inp.kind, value=inp.value)
+        if new is not self.state:
+            self.state = new
+            self.event("state", state=new.value)
+
+    def _link_events(self) -> None:
+        for ev in self.source.events():
+            self.event("link", state=ev.state.value, message=ev.message, gap_s=ev.gap_s)
+            if ev.state in (LinkState.DISCONNECTED, LinkState.CLOSED):
+                self._link_lost = True
+            elif ev.state == LinkState.CONNECTED and self._link_lost:
+                self._link_lost = False
+                self.pipeline.reset_filters()
+
+    # ================================================================ transitions
+
+    def _on_begin(self, inp: _Input) -> ExamState:
+        return ExamState.EXAMINING  # exam time starts at the next frame (or the pressing frame)
+
+    def _on_done(self, inp: _Input) -> ExamState:
+        self._t_done = self._t_last
+        return ExamState.ANSWERING
+
+    def _on_answer(self, inp: _Input) -> ExamState:
+        self._finish(answered=True, named=inp.value)
+        return ExamState.DEBRIEF
+
+    def _on_unanswered(self, inp: _Input) -> ExamState:
+        self._finish(answered=False, named=None, ended_by=inp.kind)
+        return ExamState.DEBRIEF
+
+    def _on_abort(self, inp: _Input) -> ExamState:
+        self._finish_aborted("aborted")
+        return ExamState.ABORTED
+
+    def frames(self) -> ExamFrames:
+        """Every frame of the examining phase so far."""
+        if not self._frames:
+            return ExamFrames.empty()
+        t, f, cop, region, pain = (np.concatenate([p[k] for p in self._frames]) for k in range(5))
+        return ExamFrames(t, f, cop, region, pain)
+
+    def _examining_frames(self) -> ExamFrames:
+        fr = self.frames()
+        end = self._t_done if self._t_done is not None else np.inf
+        keep = fr.t_s <= end
+        return ExamFrames(fr.t_s[keep], fr.force_n[keep], fr.cop_mm[keep], fr.region[keep], fr.pain[keep])
+
+    _t_done: float | None = None
+
+    def _finish(self, *, answered: bool, named: str | None, ended_by: str = "answer") -> None:
+        frames = self._examining_frames()
+        d = compute_debrief(self.case, frames, self.pain_events, answered=answered, named=named,
+                            config=self.teaching, duration_s=self._t_done if self._t_done is not None else self._t_last)
+        extra = {"trainee": self.trainee_id, "mode": self.mode, "voice": self.voice, "profile": self.profile.source,
+                 "ended_by": ended_by, "folder": str(self.folder),
+                 "finished": datetime.now().isoformat(timespec="seconds")}
+        self.debrief = dataclasses.replace(d, extra=extra)
+        self._write(self._flush_job(), wait=True)
+        self._write(lambda: self.log.write_debrief(self.debrief.to_dict()), wait=True)
+
+    def _finish_aborted(self, reason: str) -> None:
+        self._write(self._flush_job(), wait=True)
+        self._write(lambda: self.log.mark_interrupted(reason, state=self.state.value), wait=True)
+
+    # ================================================================ events, writes, snapshots
+
+    def event(self, kind: str, **data: Any) -> None:
+        ev = ExamEvent(self._t_last, kind, data)
+        self._events_out.append(ev)
+        with self._lock:
+            self._event_batch.append({"t_s": round(self._t_last, 4), "kind": kind, **data})
+        for fn in self._listeners:
+            try:
+                fn(ev)
+            except Exception as exc:  # a listener's bug must not stop the exam
+                self._event_batch.append({"t_s": self._t_last, "kind": "error", "message": f"listener: {exc!r}"})
+
+    def _flush_job(self) -> Callable[[], None]:
+        with self._lock:
+            events, self._event_batch = self._event_batch, []
+        samples, self._sample_batch = b"".join(self._sample_batch), []
+
+        def job() -> None:
+            self.log.append_samples(samples)
+            self.log.append_events(events)
+        return job
+
+    def _write(self, job: Callable[[], None], wait: bool = False) -> None:
+        if self._executor is None:
+            job()
+        elif wait:
+            self._executor.submit(job).result()
+        else:
+            self._executor.submit(job)
+
+    def _publish(self) -> ExamSnapshot:
+        force, pos, region, _ = self._latest
+        status = self.source.status()
+        latched = np.flatnonzero(self.levels.latched)
+        self._snapshot = ExamSnapshot(
+            state=self.state, t_s=self._t_last, force_n=force, pain=float(self.face.value), cop_mm=pos,
+            body_uv=self.map.to_body(*pos) if pos is not None else None,
+            region=REGIONS[region] if region is not None and region >= 0 else None,
+            covered_light=frozenset(self._covered[0]), covered_deep=frozenset(self._covered[1]),
+            level=self.levels.names[latched[-1]] if len(latched) else None,
+            case_name=self.case.name, case_title=self.case.title, mode=self.mode, link=status.state.value,
+            link_message=status.message, taring=self._taring, folder=str(self.folder), error=self.error,
+            debrief=self.debrief)
+        return self._snapshot
+
+
+def _slice(block, keep: np.ndarray):
+    return dataclasses.replace(block, **{f.name: getattr(block, f.name)[keep] for f in dataclasses.fields(block)})
+
+
+def _drain(q: queue.SimpleQueue) -> list:
+    out = []
+    while True:
+        try:
+            out.append(q.get_nowait())
+        except queue.Empty:
+            return out
+
+
+# (state, input) -> transition function returning the next state. Anything else is ignored (logged).
+TRANSITIONS: dict[tuple[ExamState, str], Callable[[ExamEngine, _Input], ExamState]] = {
+    (ExamState.READY, "begin"): ExamEngine._on_begin,
+    (ExamState.READY, "abort"): ExamEngine._on_abort,
+    (ExamState.EXAMINING, "done"): ExamEngine._on_done,
+    (ExamState.EXAMINING, "abort"): ExamEngine._on_abort,
+    (ExamState.EXAMINING, "source_ended"): ExamEngine._on_unanswered,
+    (ExamState.EXAMINING, "timeout"): ExamEngine._on_unanswered,
+    (ExamState.ANSWERING, "answer"): ExamEngine._on_answer,
+    (ExamState.ANSWERING, "abort"): ExamEngine._on_abort,
+    (ExamState.ANSWERING, "source_ended"): ExamEngine._on_unanswered,
+}
+
+
+def _software() -> dict[str, str]:
+    return {"robopatient": __version__, "python": sys.version.split()[0], "numpy": np.__version__,
+            "platform": platform.platform()}
+
+
+def new_exam(config: Config, source: Source, case: Case, *, player=None, mode: str | None = None,
+             trainee_id: str = "", data_dir: str | Path | None = None, clock: Clock | None = None,
+             pipeline=None, profile: VoiceProfile | None = None, extra_meta: dict[str, Any] | None = None
+             ) -> ExamEngine:
+    """Create the exam folder (marking exams interrupted earlier in the same data folder) and an
+    engine ready to `start()` (the source already started)."""
+    mode = mode or config.teaching.mode
+    if mode not in ("practice", "assessment"):
+        raise ValueError(f"mode {mode!r}: use 'practice' or 'assessment'")
+    data_dir = Path(data_dir or config.teaching.data_dir)
+    recover_exams(data_dir)
+    status = source.status()
+    meta = {"trainee": trainee_id, "mode": mode, "case": case.to_dict(), "software": _software(),
+            "source": {"name": source.name, "info": status.info, "state": status.state.value},
+            "clock": "virtual" if (clock is not None and clock.virtual) else "real",
+            "host": {"node": platform.node()}, "config": config_to_dict(config), **(extra_meta or {})}
+    log = ExamLog.create(data_dir, trainee_id, case.name, meta)
+    return ExamEngine(config, source, case, log, player=player, mode=mode, trainee_id=trainee_id, clock=clock,
+                      pipeline=pipeline, profile=profile)

@@ -1,0 +1,136 @@
+"""The pain model: pain 0..100 per frame from filtered force, centre of pressure and dF/dt.
+
+Pure and vectorised over blocks like the signal pipeline; the only state carried across blocks
+is the rebound's (when the last deep press near its site was, when it last fired).
+
+With F the filtered force (N), (x, y) the centre of pressure in body mm (see abdomen.py) and t
+the frame time (s):
+
+- a tender site k (centre c, spreads s, onset F0, gain g) and likewise a referred term:
+      w_k = exp(-((x - cx)/sx)^2 / 2 - ((y - cy)/sy)^2 / 2)        (0 where there is no position)
+      p_k = g * w_k * max(0, F - F0)
+  a site's pain is felt in its region; a referred term's at the site it names (Rovsing's sign);
+- the whole-abdomen term: p_a = g_a * max(0, F - F_a), felt where the hand is;
+- rebound: armed by a frame with F >= min_force near the site (w >= exp(-near^2 / 2); anywhere
+  on the phantom for `everywhere`) that is not itself a fast release; it fires at the first
+  frame with dF/dt < -rate within memory_s of the last armed frame (and memory_s after the
+  previous rebound), then adds  p_r = pain * exp(-(t - t_fire) / decay_s)  from that frame on;
+- pain = min(100, sum of the terms). The term that gives most says where the pain is felt.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from robopatient.teaching.abdomen import REGIONS, AbdomenMap, region_index
+from robopatient.teaching.cases import Case
+
+
+@dataclass
+class PainFrames:
+    pain: np.ndarray  # (n,) 0..100
+    felt: np.ndarray  # (n,) index into REGIONS of where the pain is felt; -1 when there is none
+    region: np.ndarray  # (n,) index into REGIONS under the hand; -1 off the phantom / no position
+    body_mm: np.ndarray  # (n, 2) centre of pressure in body mm (NaN without a position)
+    rebounds: np.ndarray  # indices of the frames where a rebound fired
+
+
+def proximity(body_xy: np.ndarray, centres: np.ndarray, spreads: np.ndarray) -> np.ndarray:
+    """(n, K) Gaussian weights of n positions to K centres; 0 for NaN positions."""
+    d = (body_xy[:, None, :] - centres[None, :, :]) / spreads[None, :, :]
+    return np.nan_to_num(np.exp(-0.5 * (d * d).sum(axis=2)), nan=0.0)
+
+
+def term_pain(force: np.ndarray, weights: np.ndarray, onsets: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """(n, K) pain of K site-like terms: gain * weight * max(0, F - onset)."""
+    return gains[None, :] * weights * np.maximum(force[:, None] - onsets[None, :], 0.0)
+
+
+class PainModel:
+    def __init__(self, case: Case, amap: AbdomenMap | None = None):
+        self.case = case
+        self.map = amap or AbdomenMap()
+        terms = [*case.sites, *case.referred]
+        centres = [t.centre_mm if t.centre_mm is not None else self.map.region_centre_body_mm(t.region)
+                   for t in terms]
+        self._centres = np.asarray(centres, dtype=float).reshape(-1, 2)
+        self._spreads = np.asarray([t.spread_mm for t in terms], dtype=float).reshape(-1, 2)
+        self._onsets = np.asarray([t.onset_n for t in terms], dtype=float)
+        self._gains = np.asarray([t.gain for t in terms], dtype=float)
+        felt = [region_index(s.region) for s in case.sites]
+        felt += [region_index(case.site(r.felt_at).region) for r in case.referred]
+        self._felt = np.asarray(felt, dtype=np.int64)
+        rb = case.rebound
+        self._rebound_site = None
+        if rb is not None and rb.site is not None:
+            i = [s.name for s in case.sites].index(rb.site)
+            self._rebound_site = (self._centres[i:i + 1], self._spreads[i:i + 1], int(self._felt[i]))
+        self.reset()
+
+    def reset(self) -> None:
+        self._last_arm = -np.inf
+        self._last_fire = -np.inf
+
+    def state_dict(self) -> dict[str, float]:
+        return {"last_arm": self._last_arm, "last_fire": self._last_fire}
+
+    def process(self, t: np.ndarray, force: np.ndarray, cop_mm: np.ndarray, dfdt: np.ndarray) -> PainFrames:
+        t = np.asarray(t, dtype=float)
+        force = np.asarray(force, dtype=float)
+        cop = np.asarray(cop_mm, dtype=float).reshape(-1, 2)
+        n = len(t)
+        body = self.map.body_mm(cop)
+        region = self.map.regions_at(cop)
+        cols = [term_pain(force, proximity(body, self._centres, self._spreads), self._onsets, self._gains)]
+        felt_cols = [np.broadcast_to(self._felt, (n, len(self._felt)))]
+        ab = self.case.abdomen
+        if ab is not None:
+            cols.append((ab.gain * np.maximum(force - ab.threshold_n, 0.0))[:, None])
+            felt_cols.append(region[:, None])
+        fired = np.empty(0, dtype=np.int64)
+        if self.case.rebound is not None:
+            rebound_pain, fired, felt_r = self._rebound(t, force, body, region, np.asarray(dfdt, dtype=float))
+            cols.append(rebound_pain[:, None])
+            felt_cols.append(felt_r[:, None])
+        terms = np.hstack(cols) if cols else np.zeros((n, 0))
+        pain = np.minimum(terms.sum(axis=1), 100.0) if terms.shape[1] else np.zeros(n)
+        if terms.shape[1]:
+            top = terms.argmax(axis=1)
+            felt = np.where(pain > 0, np.hstack(felt_cols)[np.arange(n), top], -1)
+        else:
+            felt = np.full(n, -1, dtype=np.int64)
+        return PainFrames(pain, felt.astype(np.int64), region, body, fired)
+
+    def _rebound(self, t, force, body, region, dfdt):
+        rb = self.case.rebound
+        if self._rebound_site is None:
+            near = region >= 0
+            felt = region
+        else:
+            centre, spread, felt_region = self._rebound_site
+            near = proximity(body, centre, spread)[:, 0] >= np.exp(-0.5 * rb.near_spreads ** 2)
+            felt = np.full(len(t), felt_region, dtype=np.int64)
+        arm = (force >= rb.min_force_n) & near & (dfdt >= -rb.rate_n_per_s)
+        arm_t = np.maximum.accumulate(np.concatenate([[self._last_arm], np.where(arm, t, -np.inf)]))[1:]
+        previous_fire = self._last_fire
+        fired = []
+        # Fast releases are rare (a few frames per exam): a loop over them only.
+        for i in np.flatnonzero(dfdt < -rb.rate_n_per_s):
+            if (arm_t[i] > self._last_fire and t[i] - arm_t[i] <= rb.memory_s
+                    and t[i] - self._last_fire > rb.memory_s):
+                self._last_fire = float(t[i])
+                fired.append(i)
+        if len(t):
+            self._last_arm = float(arm_t[-1])
+        fire_t = np.full(len(t), -np.inf)
+        fire_t[fired] = t[fired]
+        fire_t = np.maximum.accumulate(np.concatenate([[previous_fire], fire_t]))[1:]
+        since = np.where(np.isfinite(fire_t), t - fire_t, np.inf)
+        pain = rb.pain * np.exp(-since / rb.decay_s)
+        return pain, np.asarray(fired, dtype=np.int64), felt
+
+
+def region_name(index: int) -> str | None:
+    return REGIONS[index] if index >= 0 else None

@@ -1,0 +1,140 @@
+"""Voice profiles: which sound (track, amplitude, pitch) the patient makes at which pain.
+
+One JSON file per voice, plain data (nothing in it is code)::
+
+    {"schema": "robopatient.voice_profile/1", "voice": "female", "source": "preset",
+     "points": [{"pain": 20, "amplitude": 0.111, "pitch": 1.0}, ...],
+     "tracks": {"mild": 3, "moderate": 4, "severe": 5}}
+
+A level sound uses the level's track (`tracks`, or the bank's graded set through
+`VoiceBank.level_track` when absent) and the (amplitude, pitch) of the point nearest in pain to
+the level's threshold. A study session's learned mapping (force -> amplitude, pitch per voice)
+becomes a profile with pain = intensity_per_n x force (the study's PI = 5 x F).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from robopatient.audio.bank import PAIN_LEVELS
+
+SCHEMA = "robopatient.voice_profile/1"
+
+
+class ProfileError(ValueError):
+    """A voice profile file that cannot be used; the message names the file and the key."""
+
+    def __init__(self, path: str | Path, message: str):
+        self.path = Path(path)
+        super().__init__(f"{path}: {message}")
+
+
+@dataclass(frozen=True)
+class ProfilePoint:
+    pain: float
+    amplitude: float
+    pitch: float
+
+
+@dataclass(frozen=True)
+class VoiceProfile:
+    voice: str
+    points: tuple[ProfilePoint, ...]
+    tracks: dict[str, int] = field(default_factory=dict)  # level -> track; absent: the bank's level_track
+    source: str = "preset"
+
+    def point_for(self, pain: float) -> ProfilePoint:
+        return min(self.points, key=lambda p: abs(p.pain - pain))
+
+    def level_sounds(self, bank, thresholds) -> dict[str, tuple[int, float, float]]:
+        """level -> (track, amplitude, pitch) for a bank (`audio.bank.VoiceBank`)."""
+        out = {}
+        for level, pain in zip(PAIN_LEVELS, thresholds):
+            track = self.tracks.get(level)
+            if track is None:
+                track = bank.level_track(self.voice, level)
+            p = self.point_for(float(pain))
+            out[level] = (int(track), p.amplitude, p.pitch)
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"schema": SCHEMA, "voice": self.voice, "source": self.source,
+                "points": [{"pain": p.pain, "amplitude": p.amplitude, "pitch": p.pitch} for p in self.points],
+                "tracks": dict(self.tracks)}
+
+
+def preset(voice: str) -> VoiceProfile:
+    """The default: the graded tracks, louder with the level, at their recorded pitch."""
+    return VoiceProfile(voice, (ProfilePoint(20.0, 1 / 9, 1.0), ProfilePoint(45.0, 1 / 3, 1.0),
+                                ProfilePoint(70.0, 1.0, 1.0)))
+
+
+def profile_from_mapping(voice: str, rows, intensity_per_n: float = 5.0, source: str = "") -> VoiceProfile:
+    """rows of (force N, amplitude, pitch) -> a profile with pain = intensity_per_n x force."""
+    points = tuple(ProfilePoint(min(100.0, intensity_per_n * float(f)), float(a), float(p)) for f, a, p in rows)
+    if not points:
+        raise ValueError(f"no learned mapping rows for voice {voice!r}")
+    return VoiceProfile(voice, points, {}, source or "study mapping")
+
+
+def _number(value: Any, path: Path, key: str, lo: float, hi: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (lo <= value <= hi):
+        raise ProfileError(path, f"{key}: expected a number from {lo:g} to {hi:g}, got {value!r}")
+    if not math.isfinite(value):
+        raise ProfileError(path, f"{key}: {value!r} is not finite")
+    return float(value)
+
+
+def profile_from_dict(data: Any, path: str | Path = "<profile>") -> VoiceProfile:
+    path = Path(path)
+    if not isinstance(data, dict) or data.get("schema") != SCHEMA:
+        raise ProfileError(path, f"expected a JSON object with schema {SCHEMA!r}")
+    voice = data.get("voice")
+    if not isinstance(voice, str) or not voice:
+        raise ProfileError(path, f"voice: expected a voice name, got {voice!r}")
+    raw = data.get("points")
+    if not isinstance(raw, list) or not raw:
+        raise ProfileError(path, "points: expected a non-empty list")
+    points = []
+    for i, p in enumerate(raw):
+        if not isinstance(p, dict):
+            raise ProfileError(path, f"points[{i}]: expected an object with pain, amplitude, pitch")
+        points.append(ProfilePoint(_number(p.get("pain"), path, f"points[{i}].pain", 0.0, 100.0),
+                                   _number(p.get("amplitude"), path, f"points[{i}].amplitude", 0.0, 1.0),
+                                   _number(p.get("pitch"), path, f"points[{i}].pitch", 0.25, 4.0)))
+    tracks = data.get("tracks", {})
+    if not isinstance(tracks, dict) or any(k not in PAIN_LEVELS for k in tracks):
+        raise ProfileError(path, f"tracks: expected an object with keys among {', '.join(PAIN_LEVELS)}")
+    for k, v in tracks.items():
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise ProfileError(path, f"tracks.{k}: expected a track index >= 0, got {v!r}")
+    return VoiceProfile(voice, tuple(points), dict(tracks), str(data.get("source", path)))
+
+
+def load_profile(path: str | Path) -> VoiceProfile:
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ProfileError(path, f"cannot read the voice profile: {exc}") from exc
+    return profile_from_dict(data, path)
+
+
+def write_profile(path: str | Path, profile: VoiceProfile) -> None:
+    from robopatient.session.logs import write_atomic
+    write_atomic(Path(path), (json.dumps(profile.to_dict(), indent=1) + "\n").encode("utf-8"))
+
+
+def profile_for(voice: str, profiles: dict[str, str]) -> VoiceProfile:
+    """The configured profile of `voice` (teaching.profiles), else the preset."""
+    path = profiles.get(voice)
+    if not path:
+        return preset(voice)
+    profile = load_profile(path)
+    if profile.voice != voice:
+        raise ProfileError(path, f"voice: the profile is for {profile.voice!r}, not {voice!r}")
+    return profile
