@@ -38,7 +38,7 @@ class MapView:
     deep: frozenset[str] = frozenset()
     hand_uv: tuple[float, float] | None = None
     pressing: bool = False
-    path_uv: tuple[tuple[float, float], ...] = ()
+    path_uv: tuple[tuple[tuple[float, float], ...], ...] = ()  # strokes (one per press) of (u, v)
     events: tuple[tuple[float, float, str], ...] = ()  # (u, v, kind)
     tender: frozenset[str] = frozenset()  # outlined (debrief)
     selected: str | None = None  # the region named
@@ -140,16 +140,18 @@ def paint_map(p: QPainter, geo: MapGeometry, view: MapView, font: QFont | None =
             p.setPen(QPen(TAPPED, line * 3))
             p.setBrush(Qt.NoBrush)
             p.drawRect(geo.box(view.selected).adjusted(line * 4, line * 4, -line * 4, -line * 4))
-    # The umbilicus, a landmark on every drawing.
-    p.setPen(QPen(EDGE, line))
+    if not view.labels:  # the umbilicus, a landmark (the labels' map names the region instead)
+        p.setPen(QPen(EDGE, line))
+        p.setBrush(Qt.NoBrush)
+        p.drawEllipse(geo.point(*geo.abdomen.umbilicus), r.width() * 0.018, r.width() * 0.018)
+    p.setPen(QPen(QColor(250, 250, 250, 170), line * 1.2))
     p.setBrush(Qt.NoBrush)
-    p.drawEllipse(geo.point(0.5, 0.5), r.width() * 0.018, r.width() * 0.018)
-    if view.path_uv:
-        path = QPainterPath(geo.point(*view.path_uv[0]))
-        for u, v in view.path_uv[1:]:
-            path.lineTo(geo.point(u, v))
-        p.setPen(QPen(QColor(250, 250, 250, 170), line * 1.2))
-        p.drawPath(path)
+    for stroke in view.path_uv:
+        if len(stroke) > 1:
+            path = QPainterPath(geo.point(*stroke[0]))
+            for u, v in stroke[1:]:
+                path.lineTo(geo.point(u, v))
+            p.drawPath(path)
     dot = r.width() * 0.025
     for u, v, kind in view.events:
         p.setPen(QPen(QColor(20, 20, 20), line))

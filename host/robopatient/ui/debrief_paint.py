@@ -12,7 +12,7 @@ import math
 from collections.abc import Callable
 
 from PySide6.QtCore import QPointF, QRectF, Qt
-from PySide6.QtGui import QColor, QFont, QPainter, QPainterPath, QPen
+from PySide6.QtGui import QColor, QFont, QFontMetricsF, QPainter, QPainterPath, QPen
 
 from robopatient.teaching.abdomen import REGION_TITLES, REGIONS
 from robopatient.ui.abdomen_paint import MapGeometry, MapView, paint_map
@@ -68,20 +68,36 @@ def debrief_lines(d: dict) -> dict[str, str]:
 class Ink:
     """Draws texts and remembers them (what the last paint said: for tests and screenshots' review)."""
 
-    def __init__(self, p: QPainter, font: FontFn):
-        self.p, self.font = p, font
+    def __init__(self, p: QPainter | None, font: FontFn):
+        self.p, self.font = p, font  # p None: a dry run that only measures
         self.texts: list[str] = []
 
     def text(self, rect: QRectF, flags, s: str, colour: QColor, font: QFont) -> None:
-        self.p.setPen(colour)
-        self.p.setFont(font)
-        self.p.drawText(rect, flags, s)
+        if self.p is not None:
+            self.p.setPen(colour)
+            self.p.setFont(font)
+            self.p.drawText(rect, flags, s)
         self.texts.append(s)
+
+
+def strokes(path: list, gap_factor: float = 4.0) -> list[list]:
+    """The hand's path (t, x, y rows while pressing) cut into one stroke per press: a time step
+    much longer than the typical one is the hand lifted."""
+    if not path:
+        return []
+    steps = sorted(b[0] - a[0] for a, b in zip(path, path[1:]))
+    typical = steps[len(steps) // 2] if steps else 0.0
+    out = [[path[0]]]
+    for a, b in zip(path, path[1:]):
+        if typical > 0 and b[0] - a[0] > gap_factor * typical:
+            out.append([])
+        out[-1].append(b)
+    return out
 
 
 def map_view_of(d: dict, to_body: Callable[[float, float], tuple[float, float]]) -> MapView:
     cov = d.get("coverage") or {}
-    path = tuple((float(u), float(v)) for u, v in (to_body(x, y) for _, x, y in (d.get("path") or ())))
+    path = tuple(tuple(to_body(x, y) for _, x, y in stroke) for stroke in strokes(d.get("path") or []))
     events = []
     for e in d.get("pain_events") or ():
         x, y = e.get("x_mm"), e.get("y_mm")
@@ -115,9 +131,13 @@ def paint_force(p: QPainter, ink: Ink, rect: QRectF, d: dict, bands: Bands | Non
             c = QColor(colour)
             c.setAlpha(60)
             p.fillRect(QRectF(at(0, hi), at(t_end, lo)), c)
-        for v, name in ((bands.light_max_n, "light"), (bands.deep_min_n, "deep"), (bands.safe_limit_n, "limit")):
+        last_y = None
+        for v in (bands.safe_limit_n, bands.deep_min_n, bands.light_max_n):
             y = at(0, v).y()
-            ink.text(QRectF(rect.left(), y - px, px * 3.0, px * 2), Qt.AlignRight | Qt.AlignVCenter, f"{v:g}", DIM, small)
+            if last_y is None or abs(y - last_y) > px:  # labels that would overlap: the higher one only
+                ink.text(QRectF(rect.left(), y - px, px * 3.0, px * 2), Qt.AlignRight | Qt.AlignVCenter, f"{v:g}",
+                         DIM, small)
+                last_y = y
     if len(t) > 1:
         path = QPainterPath(at(t[0], f[0]))
         for ti, fi in zip(t[1:], f[1:]):
@@ -153,23 +173,40 @@ def paint_debrief(p: QPainter, ink: Ink, rect: QRectF, d: dict, geo: MapGeometry
     ink.text(QRectF(geo.rect.left(), legend.bottom(), geo.rect.width(), px * 1.4), Qt.AlignCenter,
              "dots: pain on pressing   diamonds: pain on release", DIM, ink.font("db-legend", px * 0.75, False))
     right = QRectF(body.left() + body.width() * 0.42, body.top(), body.width() * 0.56, body.height())
-    paint_force(p, ink, QRectF(right.left(), right.top(), right.width(), right.height() * 0.30), d, bands, px)
-    y = right.top() + right.height() * 0.33
-    small = ink.font("db-small", px * 0.85, False)
-    for key in ("coverage", "force", "answer", "time"):
-        ink.text(QRectF(right.left(), y, right.width(), px * 1.3), Qt.AlignLeft | Qt.AlignVCenter, lines[key], DIM, small)
+    paint_force(p, ink, QRectF(right.left(), right.top(), right.width(), right.height() * 0.28), d, bands, px)
+    column = QRectF(right.left(), right.top() + right.height() * 0.31, right.width(), right.height() * 0.69)
+    # Long tips (every region missed) must not run off the screen: measure, then shrink to fit.
+    size = px
+    for _ in range(4):
+        needed = _checklist(Ink(None, ink.font), column, d, lines, size)
+        if needed <= column.height():
+            break
+        size *= max(column.height() / needed, 0.6)
+    _checklist(ink, column, d, lines, size)
+
+
+def _checklist(ink: Ink, box: QRectF, d: dict, lines: dict[str, str], px: float) -> float:
+    """The numbers and the checklist with ticks, crosses and tips; returns the height used."""
+    y = box.top()
+    small = ink.font(f"db-small{px:.0f}", px * 0.85, False)
+    for key in ("coverage", "force", "answer", "tender", "time"):
+        ink.text(QRectF(box.left(), y, box.width(), px * 1.3), Qt.AlignLeft | Qt.AlignVCenter, lines[key], DIM, small)
         y += px * 1.3
     y += px * 0.4
-    row_font, tip_font = ink.font("db-row", px * 1.0, True), ink.font("db-tip", px * 0.8, False)
+    row_font, tip_font = ink.font(f"db-row{px:.0f}", px, True), ink.font(f"db-tip{px:.0f}", px * 0.8, False)
+    mark_font = ink.font(f"db-mark{px:.0f}", px * 1.2, True)
     for item in d.get("checklist") or ():
         ok = bool(item.get("passed"))
-        ink.text(QRectF(right.left(), y, px * 1.6, px * 1.5), Qt.AlignCenter, "\u2714" if ok else "\u2718",
-                 PASS if ok else FAIL, ink.font("db-mark", px * 1.2, True))
-        ink.text(QRectF(right.left() + px * 1.9, y, right.width() - px * 1.9, px * 1.5), Qt.AlignLeft | Qt.AlignVCenter,
+        ink.text(QRectF(box.left(), y, px * 1.6, px * 1.5), Qt.AlignCenter, "\u2714" if ok else "\u2718",
+                 PASS if ok else FAIL, mark_font)
+        ink.text(QRectF(box.left() + px * 1.9, y, box.width() - px * 1.9, px * 1.5), Qt.AlignLeft | Qt.AlignVCenter,
                  str(item.get("item", "")), TEXT, row_font)
         y += px * 1.5
         tip = str(item.get("tip") or "")
         if not ok and tip:
-            ink.text(QRectF(right.left() + px * 1.9, y, right.width() - px * 1.9, px * 2.2),
-                     Qt.AlignLeft | Qt.AlignTop | Qt.TextWordWrap, tip, DIM, tip_font)
-            y += px * 2.2
+            tip_box = QRectF(box.left() + px * 1.9, y, box.width() - px * 1.9, 10_000)
+            flags = Qt.AlignLeft | Qt.AlignTop | Qt.TextWordWrap
+            height = QFontMetricsF(tip_font).boundingRect(tip_box, flags, tip).height()
+            ink.text(QRectF(tip_box.left(), y, tip_box.width(), height), flags, tip, DIM, tip_font)
+            y += height + px * 0.2
+    return y - box.top()

@@ -70,15 +70,18 @@ def run_teach(args: argparse.Namespace, config: Config) -> int:
         return 2
     trainee_factory = None
     if args.trainee:
+        from robopatient.teaching.abdomen import AbdomenMap
+        from robopatient.teaching.cases import shipped_cases
         from robopatient.teaching.trainee import TraineeError, make_trainee
-        try:
-            make_trainee(args.trainee, config=config)  # a bad spec fails here, with its reason, not mid-exam
+        amap = AbdomenMap.from_config(config.teaching.abdomen)
+        try:  # a bad spec fails here, with its reason, not in the middle of an exam
+            make_trainee(args.trainee, next(iter(shipped_cases().values())), amap, config.teaching.seed)
         except (TraineeError, ValueError, OSError) as exc:
-            print(f"robopatient kiosk: --trainee {args.trainee}: {exc}", file=sys.stderr)
+            print(f"robopatient kiosk: --trainee: {exc}", file=sys.stderr)
             return 2
 
         def trainee_factory(case):
-            return make_trainee(args.trainee, case=case, config=config, source=source)
+            return make_trainee(args.trainee, case, amap, config.teaching.seed)
     source.start()
     messages: list[str] = []
     player = _open_player(config, messages)

@@ -30,6 +30,13 @@ LEVEL_TEXT = {"mild": "Ouch", "moderate": "That hurts!", "severe": "Aaah! Stop!"
 
 
 @dataclass(frozen=True)
+class Layout:
+    buttons: dict  # key -> (rect, label, colour, text px)
+    map_shown: bool
+    map_live: bool  # the map takes taps (answer) or presses (demo exam)
+
+
+@dataclass(frozen=True)
 class TraineeView:
     screen: Screen = Screen.START
     choices: tuple[tuple[str, str], ...] = ()  # start: (case name, title) buttons; empty: the instructor chose
@@ -64,8 +71,6 @@ class TraineeWindow(PaintedScreen):
         self.view = TraineeView()
         self.geo = MapGeometry(abdomen)  # where the map was last drawn (for hits)
         self.texts: list[str] = []  # what the last paint said
-        self._buttons: dict[str, QRectF] = {}
-        self._map_live = False  # the map of the last paint takes taps or presses
         self._pressing = False
 
     # ------------------------------------------------------------------ state
@@ -93,14 +98,50 @@ class TraineeWindow(PaintedScreen):
     def _face_px(self, rect: QRectF) -> int:
         return max(int(round(rect.width() * self.ui.scale * self.devicePixelRatioF())), 1)
 
-    def _button(self, ink: Ink, key: str, rect: QRectF, label: str, colour: QColor, px: float) -> None:
+    def _layout(self, v: TraineeView, lw: float, lh: float) -> Layout:
+        """Where the buttons and the map of a view go (logical coordinates): painting and
+        hit-testing both use it, so a touch is judged against what the view shows."""
+        buttons: dict[str, tuple[QRectF, str, QColor, float]] = {}
+        map_bounds, live = None, False
+        if v.screen == Screen.START:
+            px = lh * 0.042
+            if v.choices:
+                items = list(v.choices) + [("", "Surprise me")]
+                cols = 3 if len(items) > 4 else 2
+                rows = (len(items) + cols - 1) // cols
+                gap = lw * 0.02
+                w = (lw * 0.9 - gap * (cols - 1)) / cols
+                h = min(lh * 0.14, (lh * 0.62 - gap * (rows - 1)) / rows)
+                for i, (name, title) in enumerate(items):
+                    r, c = divmod(i, cols)
+                    rect = QRectF(lw * 0.05 + c * (w + gap), lh * 0.32 + r * (h + gap), w, h)
+                    buttons[f"case:{name}" if name else "surprise"] = (rect, title, BUTTON if name else ACCENT, px)
+            else:
+                buttons["start"] = (QRectF(lw * 0.3, lh * 0.5, lw * 0.4, lh * 0.18), "Start the exam", ACCENT,
+                                    lh * 0.055)
+        elif v.screen == Screen.EXAM:
+            if v.show_map or v.surface:
+                map_bounds, live = QRectF(lw * 0.03, lh * 0.12, lw * 0.34, lh * 0.70), v.surface
+            buttons["done"] = (QRectF(lw * 0.62, lh * 0.86, lw * 0.34, lh * 0.11), "Done", GREEN.darker(140),
+                               lh * 0.05)
+        elif v.screen == Screen.ANSWER:
+            map_bounds, live = QRectF(lw * 0.04, lh * 0.14, lw * 0.58, lh * 0.83), True
+            buttons["none"] = (QRectF(lw * 0.66, lh * 0.42, lw * 0.31, lh * 0.16), "No tenderness", BUTTON,
+                               lh * 0.045)
+        elif v.screen == Screen.DEBRIEF:
+            buttons["finish"] = (QRectF(lw * 0.66, lh * 0.87, lw * 0.30, lh * 0.11), "Finish", ACCENT, lh * 0.05)
+        if map_bounds is not None:
+            self.geo.fit(map_bounds)
+        return Layout(buttons, map_bounds is not None, live)
+
+    def _paint_buttons(self, ink: Ink, layout: Layout) -> None:
         p = ink.p
-        p.setPen(Qt.NoPen)
-        p.setBrush(colour)
-        p.drawRoundedRect(rect, rect.height() * 0.18, rect.height() * 0.18)
-        ink.text(rect.adjusted(8, 4, -8, -4), Qt.AlignCenter | Qt.TextWordWrap, label, TEXT,
-                 self._font(f"btn{int(px)}", px, True))
-        self._buttons[key] = rect
+        for key, (rect, label, colour, px) in layout.buttons.items():
+            p.setPen(Qt.NoPen)
+            p.setBrush(colour)
+            p.drawRoundedRect(rect, rect.height() * 0.18, rect.height() * 0.18)
+            ink.text(rect.adjusted(8, 4, -8, -4), Qt.AlignCenter | Qt.TextWordWrap, label, TEXT,
+                     self._font(f"btn{int(px)}", px, True))
 
     # ------------------------------------------------------------------ painting
 
@@ -112,11 +153,11 @@ class TraineeWindow(PaintedScreen):
         p.setTransform(t)
         p.setRenderHint(QPainter.Antialiasing, True)
         ink = Ink(p, self._font)
-        self._buttons = {}
-        self._map_live = False
         v = self.view
+        layout = self._layout(v, lw, lh)
         {Screen.START: self._paint_start, Screen.EXAM: self._paint_exam, Screen.ANSWER: self._paint_answer,
          Screen.DEBRIEF: self._paint_debrief}[v.screen](ink, lw, lh)
+        self._paint_buttons(ink, layout)
         if v.banner:
             box = QRectF(0, 0, lw, lh * 0.07)
             p.fillRect(box, RED)
@@ -132,27 +173,13 @@ class TraineeWindow(PaintedScreen):
         sub = ("Practice: the map shows where you have examined" if v.mode == "practice"
                else "Assessment: examine as you would a real patient")
         ink.text(QRectF(0, lh * 0.16, lw, lh * 0.06), Qt.AlignCenter, sub, DIM, self._font("sub", lh * 0.035))
-        px = lh * 0.042
         if v.choices:
             ink.text(QRectF(0, lh * 0.24, lw, lh * 0.06), Qt.AlignCenter, "Choose a patient", TEXT,
                      self._font("choose", lh * 0.04, True))
-            items = list(v.choices) + [("", "Surprise me")]
-            cols = 3 if len(items) > 4 else 2
-            rows = (len(items) + cols - 1) // cols
-            gap = lw * 0.02
-            w = (lw * 0.9 - gap * (cols - 1)) / cols
-            h = min(lh * 0.14, (lh * 0.62 - gap * (rows - 1)) / rows)
-            for i, (name, title) in enumerate(items):
-                r, c = divmod(i, cols)
-                rect = QRectF(lw * 0.05 + c * (w + gap), lh * 0.32 + r * (h + gap), w, h)
-                self._button(ink, f"case:{name}" if name else "surprise", rect, title,
-                             ACCENT if not name else BUTTON, px)
         else:
             what = v.preset or "a surprise patient"
             ink.text(QRectF(0, lh * 0.34, lw, lh * 0.08), Qt.AlignCenter, f"Your patient: {what}", TEXT,
                      self._font("preset", lh * 0.045))
-            self._button(ink, "start", QRectF(lw * 0.3, lh * 0.5, lw * 0.4, lh * 0.18), "Start the exam", ACCENT,
-                         lh * 0.055)
 
     def _paint_exam(self, ink: Ink, lw: float, lh: float) -> None:
         v, p = self.view, ink.p
@@ -160,14 +187,12 @@ class TraineeWindow(PaintedScreen):
         ink.text(QRectF(lw * 0.03, lh * 0.015, lw * 0.94, lh * 0.08), Qt.AlignLeft | Qt.AlignVCenter,
                  head, DIM, self._font("head", lh * 0.04, True))
         if v.show_map or v.surface:
-            self.geo.fit(QRectF(lw * 0.03, lh * 0.12, lw * 0.34, lh * 0.70))
-            paint_map(p, self.geo, v.map if v.show_map else MapView(regions=False, hand_uv=v.map.hand_uv
-                                                                      if v.surface else None))
-            self._map_live = v.surface
+            # Assessment in the demo: the phantom outline only, as the surface to press on.
+            paint_map(p, self.geo, v.map if v.show_map else MapView(regions=False))
             if v.surface:
-                ink.text(QRectF(self.geo.rect.left(), self.geo.rect.bottom() + lh * 0.01, self.geo.rect.width(),
-                                lh * 0.05), Qt.AlignCenter, "Press and hold here to palpate", DIM,
-                         self._font("hint", lh * 0.03))
+                r = self.geo.rect
+                ink.text(QRectF(r.left(), r.bottom() + lh * 0.01, r.width(), lh * 0.05), Qt.AlignCenter,
+                         "Press and hold here to palpate", DIM, self._font("hint", lh * 0.03))
         face = self._face_rect(lw, lh, v)
         self.frames.set_side(self._face_px(face))
         img = self.frames.image(v.pain)
@@ -185,21 +210,15 @@ class TraineeWindow(PaintedScreen):
             prompt = "Examine the abdomen" if v.examining else "Begin when you are ready"
         ink.text(QRectF(face.left() - lw * 0.1, face.bottom() + lh * 0.01, face.width() + lw * 0.2, lh * 0.09),
                  Qt.AlignCenter, prompt, RED if v.pain > 5 else TEXT, self._font("prompt", lh * 0.055, True))
-        self._button(ink, "done", QRectF(lw * 0.62, lh * 0.86, lw * 0.34, lh * 0.11), "Done", GREEN.darker(140),
-                     lh * 0.05)
 
     def _paint_answer(self, ink: Ink, lw: float, lh: float) -> None:
         v = self.view
         ink.text(QRectF(0, lh * 0.02, lw, lh * 0.1), Qt.AlignCenter, "Where does it hurt?", TEXT,
                  self._font("title", lh * 0.075, True))
-        self.geo.fit(QRectF(lw * 0.04, lh * 0.14, lw * 0.58, lh * 0.83))
         paint_map(ink.p, self.geo, MapView(regions=True, labels=True, selected=v.map.selected),
                   self._font("region", lh * 0.028, True))
-        self._map_live = True
         ink.text(QRectF(lw * 0.66, lh * 0.2, lw * 0.31, lh * 0.16), Qt.AlignCenter | Qt.TextWordWrap,
                  "Tap the region the patient showed you", DIM, self._font("hint2", lh * 0.034))
-        self._button(ink, "none", QRectF(lw * 0.66, lh * 0.42, lw * 0.31, lh * 0.16), "No tenderness", BUTTON,
-                     lh * 0.045)
 
     def _paint_debrief(self, ink: Ink, lw: float, lh: float) -> None:
         v = self.view
@@ -211,34 +230,45 @@ class TraineeWindow(PaintedScreen):
         if v.idle_left_s is not None:
             ink.text(QRectF(lw * 0.03, lh * 0.88, lw * 0.5, lh * 0.08), Qt.AlignLeft | Qt.AlignVCenter,
                      f"Back to the start in {max(int(v.idle_left_s), 0)} s", DIM, self._font("idle", lh * 0.03))
-        self._button(ink, "finish", QRectF(lw * 0.66, lh * 0.87, lw * 0.30, lh * 0.11), "Finish", ACCENT, lh * 0.05)
 
     def _closing(self) -> None:
         self.frames.close()
 
     # ------------------------------------------------------------------ input
 
+    def _current(self) -> Layout:
+        _, lw, lh = self._transform()
+        return self._layout(self.view, lw, lh)
+
     def button_at(self, pos) -> str | None:
         q = self._logical(pos)
-        return next((key for key, r in self._buttons.items() if r.contains(q)), None)
+        return next((key for key, b in self._current().buttons.items() if b[0].contains(q)), None)
 
     def region_at(self, pos) -> str | None:
-        """The region under a window position on the map of the last paint (None: off the map)."""
-        return self.geo.region_at(self._logical(pos))
+        """The region under a window position on the map of the current view (None: off the map)."""
+        return self.geo.region_at(self._logical(pos)) if self._current().map_shown else None
 
     def centre_of(self, key: str) -> QPointF:
         """Window position of a button's centre, or of a region's ("region:NAME") (tests, scripts)."""
         t, _, _ = self._transform()
+        layout = self._current()
         if key.startswith("region:"):
             return t.map(self.geo.box(key.split(":", 1)[1]).center())
-        return t.map(self._buttons[key].center())
+        return t.map(layout.buttons[key][0].center())
+
+    def map_point(self, u: float, v: float) -> QPointF:
+        """Window position of body coordinates (u, v) on the map of the current view (tests)."""
+        self._current()
+        t, _, _ = self._transform()
+        return t.map(self.geo.point(u, v))
 
     def mousePressEvent(self, event) -> None:  # noqa: N802
         self.touched.emit()
         pos = event.position()
         key = self.button_at(pos)
+        layout = self._current()
         screen = self.view.screen
-        if key == "surprise" or key == "start":
+        if key in ("surprise", "start"):
             self.chosen.emit("")
         elif key and key.startswith("case:"):
             self.chosen.emit(key.split(":", 1)[1])
@@ -248,11 +278,11 @@ class TraineeWindow(PaintedScreen):
             self.answered.emit(None)
         elif key == "finish":
             self.finished.emit()
-        elif self._map_live and screen == Screen.ANSWER:
+        elif layout.map_live and screen == Screen.ANSWER:
             region = self.region_at(pos)
             if region is not None:
                 self.answered.emit(region)
-        elif self._map_live and screen == Screen.EXAM:
+        elif layout.map_live and screen == Screen.EXAM:
             self._press_at(pos)
 
     def _press_at(self, pos) -> None:

@@ -1,0 +1,164 @@
+"""The trainee screen's pictures and touches, from views made by hand and a real exam's debrief."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from PySide6.QtCore import Qt
+from PySide6.QtGui import QColor
+
+from robopatient.clock import VirtualClock
+from robopatient.config import Config
+from robopatient.face import load_face
+from robopatient.sources import open_source
+from robopatient.teaching.abdomen import REGIONS, AbdomenMap
+from robopatient.teaching.cases import shipped_cases
+from robopatient.teaching.exam import new_exam
+from robopatient.teaching.trainee import make_trainee
+from robopatient.ui.abdomen_paint import DEEP, LIGHT, UNCOVERED, MapView
+from robopatient.ui.debrief_paint import debrief_lines
+from robopatient.ui.gauge_paint import Bands
+from robopatient.ui.painted import BACKGROUND
+from robopatient.ui.trainee import TraineeView, TraineeWindow
+from robopatient.ui.trainee_flow import Screen
+
+BANDS = Bands(15.0, 20.0, 45.0)
+
+
+def headless_debrief(tmp_path, trainee: str, case: str = "appendicitis") -> dict:
+    """A real exam: the engine on the emulator, a scripted trainee, a virtual clock."""
+    config = Config()
+    clock = VirtualClock()
+    source = open_source(config, "emulator", clock=clock)
+    source.start()
+    c = shipped_cases()[case]
+    amap = AbdomenMap.from_config(config.teaching.abdomen)
+    engine = new_exam(config, source, c, data_dir=tmp_path, clock=clock)
+    try:
+        engine.run_virtual(make_trainee(trainee, c, amap))
+        return engine.snapshot().debrief.to_dict()
+    finally:
+        engine.close()
+        source.close()
+
+
+@pytest.fixture(scope="module")
+def careless(tmp_path_factory):
+    return headless_debrief(tmp_path_factory.mktemp("careless"), "careless")
+
+
+def window(qtbot, **ui) -> TraineeWindow:
+    cfg = Config()
+    w = TraineeWindow(dataclasses.replace(cfg.ui, hide_cursor=False, **ui),
+                      AbdomenMap.from_config(cfg.teaching.abdomen), load_face(cfg.face, "female", 512))
+    qtbot.addWidget(w)
+    w.resize(1280, 800)
+    w.show()
+    return w
+
+
+def grab(w: TraineeWindow):
+    w.prepare_frames()
+    w.repaint()
+    return w.grab().toImage()
+
+
+def colour_at(img, w: TraineeWindow, name: str) -> QColor:
+    """The colour of a region away from its centre (where presses, dots and the path are drawn)."""
+    u0, v0, u1, v1 = w.geo.abdomen.region_box(name)
+    pt = w.map_point(u0 + 0.25 * (u1 - u0), v0 + 0.22 * (v1 - v0))
+    return img.pixelColor(int(pt.x()), int(pt.y()))
+
+
+def same(a: QColor, b: QColor, tol: int = 12) -> bool:
+    return max(abs(a.red() - b.red()), abs(a.green() - b.green()), abs(a.blue() - b.blue())) <= tol
+
+
+def test_the_debrief_colours_exactly_the_covered_regions_and_says_the_json_numbers(qtbot, careless, screenshots):
+    w = window(qtbot)
+    w.show_view(TraineeView(Screen.DEBRIEF, debrief=careless, bands=BANDS))
+    img = grab(w)
+    img.save(str(screenshots / "teach-debrief-careless.png"))
+    light, deep = set(careless["coverage"]["light"]), set(careless["coverage"]["deep"])
+    assert deep and len(deep | light) < len(REGIONS)  # the careless trainee skipped regions
+    for name in REGIONS:
+        expected = DEEP if name in deep else LIGHT if name in light else UNCOVERED
+        assert same(colour_at(img, w, name), expected), (name, colour_at(img, w, name).name())
+    lines = debrief_lines(careless)
+    for text in lines.values():
+        assert text in w.texts, text
+    assert f"{careless['max_force_n']:.1f} N" in lines["force"] and f"{careless['score']:.0f} / 100" in lines["score"]
+    assert f"{careless['time_above_limit_s']:.1f} s above" in lines["force"]
+    for item in careless["checklist"]:
+        assert item["item"] in w.texts
+        if not item["passed"] and item["tip"]:
+            assert item["tip"] in w.texts
+    assert ("\u2718" in w.texts) and careless["time_above_limit_s"] > 0  # 60 N presses: a cross for the force
+
+
+def test_practice_shows_the_live_map_and_assessment_hides_it(qtbot, screenshots, px):
+    w = window(qtbot)
+    cover = MapView(light=frozenset({"epigastric"}), deep=frozenset({"umbilical"}), hand_uv=(0.5, 0.5), pressing=True)
+    w.show_view(TraineeView(Screen.EXAM, map=cover, show_map=True, bands=BANDS, force_n=12.0, pain=40.0,
+                            case_title="Acute appendicitis", examining=True))
+    practice = grab(w)
+    assert same(colour_at(practice, w, "epigastric"), LIGHT) and same(colour_at(practice, w, "umbilical"), DEEP)
+    assert same(colour_at(practice, w, "left_iliac"), UNCOVERED)
+    probe = [w.map_point(u, v) for u in (0.2, 0.5, 0.8) for v in (0.2, 0.5, 0.8)]
+    w.show_view(dataclasses.replace(w.view, show_map=False, mode="assessment", case_title=""))
+    hidden = grab(w)
+    hidden.save(str(screenshots / "teach-exam-assessment.png"))
+    for pt in probe:  # where the map was: the background, no region colour, no hand
+        assert same(hidden.pixelColor(int(pt.x()), int(pt.y())), BACKGROUND, 2)
+    assert "Acute appendicitis" not in w.texts and "Assessment" in w.texts
+    assert px.changed_fraction(px.image_array(practice), px.image_array(hidden)) > 0.05
+
+
+@pytest.mark.parametrize("rotation, mirror", [(0, False), (90, True), (180, False)])
+def test_a_tap_on_a_region_answers_that_region(qtbot, rotation, mirror):
+    w = window(qtbot, rotation_deg=rotation, mirror=mirror)
+    w.show_view(TraineeView(Screen.ANSWER, bands=BANDS))
+    got = []
+    w.answered.connect(got.append)
+    for name in REGIONS:
+        pos = w.centre_of(f"region:{name}").toPoint()
+        qtbot.mouseClick(w, Qt.LeftButton, pos=pos)
+    qtbot.mouseClick(w, Qt.LeftButton, pos=w.centre_of("none").toPoint())
+    assert got == list(REGIONS) + [None]
+
+
+def test_start_screen_offers_every_case_and_the_surprise(qtbot):
+    w = window(qtbot)
+    cases = tuple((n, c.title) for n, c in shipped_cases().items())
+    w.show_view(TraineeView(Screen.START, choices=cases))
+    chosen = []
+    w.chosen.connect(chosen.append)
+    for name, title in cases:
+        qtbot.mouseClick(w, Qt.LeftButton, pos=w.centre_of(f"case:{name}").toPoint())
+    qtbot.mouseClick(w, Qt.LeftButton, pos=w.centre_of("surprise").toPoint())
+    assert chosen == [n for n, _ in cases] + [""]
+    grab(w)
+    assert all(title in w.texts for _, title in cases)
+    # The instructor chose (a hidden case): one Start button, no case names.
+    w.show_view(TraineeView(Screen.START, preset=""))
+    grab(w)
+    assert "Start the exam" in w.texts and not any(title in w.texts for _, title in cases)
+
+
+def test_the_demo_map_presses_where_it_is_touched(qtbot):
+    w = window(qtbot)
+    w.show_view(TraineeView(Screen.EXAM, surface=True, show_map=True, bands=BANDS))
+    presses = []
+    w.surface.connect(lambda pressed, x, y: presses.append((pressed, x, y)))
+    amap = w.geo.abdomen
+    pos = w.centre_of("region:right_iliac").toPoint()
+    qtbot.mousePress(w, Qt.LeftButton, pos=pos)
+    qtbot.mouseRelease(w, Qt.LeftButton, pos=pos)
+    (down, x, y), (up, _, _) = presses
+    assert down and not up and amap.region_at(x, y) == "right_iliac"
+    x0, y0 = amap.region_centre_mm("right_iliac")
+    assert abs(x - x0) < 3 and abs(y - y0) < 3  # within a few mm of where it was touched
+    presses.clear()
+    qtbot.mouseClick(w, Qt.LeftButton, pos=w.centre_of("done").toPoint())  # a button is not a press
+    assert presses == []
