@@ -137,3 +137,143 @@ def test_a_demo_exam_played_with_the_mouse_on_the_map(qtbot, teach, screenshots,
     for i in range(len(arrays)):
         for j in range(i + 1, len(arrays)):
             assert px.changed_fraction(arrays[i], arrays[j]) > 0.05, (i, j)
+
+
+def systematic_factory(c_ref: list):
+    from robopatient.teaching.trainee import make_trainee
+
+    def factory(case):
+        return make_trainee("systematic", case, c_ref[0].abdomen)
+    return factory
+
+
+def test_a_whole_scripted_exam_through_the_windows(qtbot, teach, screenshots, px, tmp_path):
+    ref: list = []
+    c = teach(live=False, trainee_factory=systematic_factory(ref), speed=40.0)
+    ref.append(c)
+    screens = set()
+    c.console.set_next_exam(case="appendicitis", trainee="T-17")
+    c.tick()
+    qtbot.mouseClick(c.trainee, Qt.LeftButton, pos=c.trainee.centre_of("start").toPoint())
+    engine = c.engine
+    qtbot.waitUntil(lambda: screens.add(c.trainee.view.screen) or c.flow.screen is Screen.DEBRIEF, timeout=120_000)
+    c.tick()
+    c.tick_slow()
+    assert not engine.snapshot().error and c.pacer is not None and c.pacer.error is None
+    d = json.loads((engine.folder / "debrief.json").read_text())
+    assert d["trainee"] == "T-17" and d["answer"]["correct"] and set(d["coverage"]["deep"]) == set(REGIONS)
+    assert c.trainee.view.debrief["score"] == d["score"]
+    assert {Screen.START, Screen.EXAM, Screen.DEBRIEF} <= screens  # on the display on the way
+    row = c.console.rows[-1]
+    assert (row.trainee, row.case, row.score, row.deep) == ("T-17", "Acute appendicitis", f"{d['score']:.0f} / 100", 9)
+    c.console.grab().save(str(screenshots / "teach-console-after-exam.png"))
+    # The table as CSV: what the instructor exports.
+    out = tmp_path / "today.csv"
+    assert c.console.export_csv(out)
+    with open(out, newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 1 and rows[0]["trainee"] == "T-17" and rows[0]["folder"] == str(engine.folder)
+    assert rows[0]["deep_regions"] == "9" and float(rows[0]["duration_s"]) == pytest.approx(d["duration_s"], abs=0.1)
+    # A past debrief opens drawn as the trainee saw it.
+    dialog = c.console.open_row(0)
+    dialog.view.grab()
+    assert "Debrief: Acute appendicitis" in dialog.view.texts
+    assert debrief_lines(d)["force"] in dialog.view.texts
+    dialog.close()
+
+
+def test_assessment_hides_the_map_and_the_case_until_the_debrief(qtbot, teach):
+    ref: list = []
+    c = teach(live=False, trainee_factory=systematic_factory(ref), speed=0.0)
+    ref.append(c)
+    c.console.set_next_exam(case="cholecystitis", mode="assessment")
+    c.tick()
+    tap(qtbot, c.trainee, "start")
+    trainee = c.trainee_factory(c.cases["cholecystitis"])
+    for _ in range(200):  # through the tare into the exam
+        c.engine.run_virtual(trainee, max_steps=1)
+    c.tick()
+    render(c.trainee)
+    v = c.trainee.view
+    assert v.screen is Screen.EXAM and not v.show_map and v.case_title == ""
+    assert "Acute cholecystitis" not in c.trainee.texts
+    c.engine.run_virtual(trainee)
+    c.tick()
+    render(c.trainee)
+    assert c.flow.screen is Screen.DEBRIEF and "Debrief: Acute cholecystitis" in c.trainee.texts
+
+
+def test_idle_returns_to_start_and_the_next_exam_starts_clean(qtbot, teach):
+    wall = Wall()
+    c = teach(teach_config(idle_return_s=30.0), wall=wall)
+    c.tick()
+    tap(qtbot, c.trainee, "case:appendicitis")
+    step(c, 2.5)
+    c.live_profile.set_pressed(True, *c.abdomen.region_centre_mm("epigastric"))
+    step(c, 1.0)
+    first = c.engine
+    wall.t += 31.0  # a hand on the plate is a trainee: no return while pressing
+    step(c, 0.1)
+    assert c.flow.screen is Screen.EXAM
+    c.live_profile.set_pressed(False)
+    step(c, 1.0)
+    tap(qtbot, c.trainee, "done")
+    step(c, 0.2)
+    tap(qtbot, c.trainee, "none")
+    step(c, 0.2)
+    assert c.flow.screen is Screen.DEBRIEF and c.trainee.view.idle_left_s == pytest.approx(30.0, abs=0.5)
+    wall.t += 29.0
+    c.tick()
+    assert c.flow.screen is Screen.DEBRIEF
+    wall.t += 2.0
+    c.tick()
+    assert c.flow.screen is Screen.START and c.engine is None  # off someone's debrief
+    assert c.console.rows and c.console.rows[-1].folder == str(first.folder)
+    # The next trainee: a new exam, nothing carried over.
+    tap(qtbot, c.trainee, "surprise")
+    assert c.engine is not None and c.engine is not first and c.engine.folder != first.folder
+    step(c, 0.2)
+    assert c.trainee.view.debrief is None and not c.trainee.view.map.light and not c.trainee.view.map.deep
+    assert c.hidden  # a surprise case is not named
+
+
+def test_an_exam_left_half_done_is_aborted_and_marked(qtbot, teach):
+    from robopatient.teaching.exam_log import list_exams
+    wall = Wall()
+    c = teach(teach_config(idle_return_s=20.0), wall=wall)
+    c.tick()
+    tap(qtbot, c.trainee, "case:normal")
+    step(c, 2.5)
+    folder = c.engine.folder
+    wall.t += 21.0
+    c.tick()
+    assert c.flow.screen is Screen.START and c.engine is None
+    for t in c._closing:
+        t.join(5.0)
+    status = {r["folder"]: r["status"] for r in list_exams(folder.parent)}
+    assert status[str(folder)] == "interrupted"
+    assert not c.console.rows  # not a finished exam
+
+
+def test_the_days_table_comes_back_after_a_restart_and_bad_debriefs_are_refused(qtbot, teach, tmp_path):
+    ref: list = []
+    c = teach(live=False, trainee_factory=systematic_factory(ref), speed=0.0)
+    ref.append(c)
+    c.console.set_next_exam(case="diverticulitis")
+    c.tick()
+    tap(qtbot, c.trainee, "start")
+    c.engine.run_virtual(c.trainee_factory(c.cases["diverticulitis"]))
+    c.tick()
+    folder = c.engine.folder
+    again = teach(live=False)
+    assert [r.folder for r in again.console.rows] == [str(folder)]
+    assert again.console.rows[0].case == "Acute diverticulitis"
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "debrief.json").write_text("{not json")
+    assert again.console.open_debrief(bad) is None
+    assert "cannot read" in again.console.message.text()
+    (bad / "debrief.json").write_text('{"score": 3}')
+    assert again.console.open_debrief(bad / "debrief.json") is None and "not a debrief" in again.console.message.text()
+    assert not again.console.export_csv(tmp_path / "no" / "such" / "dir" / "x.csv")
+    assert "cannot write" in again.console.message.text()
