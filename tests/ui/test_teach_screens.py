@@ -64,10 +64,12 @@ def grab(w: TraineeWindow):
     return w.grab().toImage()
 
 
-def colour_at(img, w: TraineeWindow, name: str) -> QColor:
-    """The colour of a region away from its centre (where presses, dots and the path are drawn)."""
+def colour_at(img, w: TraineeWindow, name: str, part: str = "outer") -> QColor:
+    """The colour of a region's ring (light palpation) or square (deep), away from its centre
+    (where presses, pain dots and the path are drawn)."""
     u0, v0, u1, v1 = w.geo.abdomen.region_box(name)
-    pt = w.map_point(u0 + 0.25 * (u1 - u0), v0 + 0.22 * (v1 - v0))
+    f = 0.12 if part == "outer" else 0.36
+    pt = w.map_point(u0 + f * (u1 - u0), v0 + f * (v1 - v0))
     return img.pixelColor(int(pt.x()), int(pt.y()))
 
 
@@ -83,8 +85,9 @@ def test_the_debrief_colours_exactly_the_covered_regions_and_says_the_json_numbe
     light, deep = set(careless["coverage"]["light"]), set(careless["coverage"]["deep"])
     assert deep and len(deep | light) < len(REGIONS)  # the careless trainee skipped regions
     for name in REGIONS:
-        expected = DEEP if name in deep else LIGHT if name in light else UNCOVERED
-        assert same(colour_at(img, w, name), expected), (name, colour_at(img, w, name).name())
+        ring, square = colour_at(img, w, name, "outer"), colour_at(img, w, name, "inner")
+        assert same(ring, LIGHT if name in light else UNCOVERED), (name, ring.name())
+        assert same(square, DEEP if name in deep else UNCOVERED), (name, square.name())
     lines = debrief_lines(careless)
     for text in lines.values():
         assert text in w.texts, text
@@ -103,8 +106,10 @@ def test_practice_shows_the_live_map_and_assessment_hides_it(qtbot, screenshots,
     w.show_view(TraineeView(Screen.EXAM, map=cover, show_map=True, bands=BANDS, force_n=12.0, pain=40.0,
                             case_title="Acute appendicitis", examining=True))
     practice = grab(w)
-    assert same(colour_at(practice, w, "epigastric"), LIGHT) and same(colour_at(practice, w, "umbilical"), DEEP)
-    assert same(colour_at(practice, w, "left_iliac"), UNCOVERED)
+    assert same(colour_at(practice, w, "epigastric"), LIGHT) and same(colour_at(practice, w, "umbilical", "inner"), DEEP)
+    assert same(colour_at(practice, w, "umbilical"), UNCOVERED)  # deep only: no light ring
+    assert same(colour_at(practice, w, "left_iliac"), UNCOVERED) and same(colour_at(practice, w, "left_iliac", "inner"),
+                                                                          UNCOVERED)
     probe = [w.map_point(u, v) for u in (0.2, 0.5, 0.8) for v in (0.2, 0.5, 0.8)]
     w.show_view(dataclasses.replace(w.view, show_map=False, mode="assessment", case_title=""))
     hidden = grab(w)

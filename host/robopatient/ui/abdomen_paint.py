@@ -95,12 +95,13 @@ class MapGeometry:
         return None if xy is None else self.abdomen.region_at(*xy)
 
 
-def region_colour(name: str, view: MapView) -> QColor:
-    if name in view.deep:
-        return DEEP
-    if name in view.light:
-        return LIGHT
-    return UNCOVERED
+INNER = 0.28  # the deep square's inset, as a fraction of the region's size
+
+
+def region_colours(name: str, view: MapView) -> tuple[QColor, QColor]:
+    """(outer ring, inner square): light palpation colours the ring, deep the square, so one look
+    shows both passes per region."""
+    return (LIGHT if name in view.light else UNCOVERED), (DEEP if name in view.deep else UNCOVERED)
 
 
 def _label(name: str) -> str:
@@ -123,7 +124,11 @@ def paint_map(p: QPainter, geo: MapGeometry, view: MapView, font: QFont | None =
     if view.regions:
         for name in REGIONS:
             box = geo.box(name).adjusted(line, line, -line, -line)
-            p.fillRect(box, region_colour(name, view))
+            outer, inner = region_colours(name, view)
+            p.fillRect(box, outer)
+            if inner != outer:
+                dx, dy = box.width() * INNER, box.height() * INNER
+                p.fillRect(box.adjusted(dx, dy, -dx, -dy), inner)
         p.setPen(QPen(EDGE, line))
         for name in REGIONS:
             p.drawRect(geo.box(name))

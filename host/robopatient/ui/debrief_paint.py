@@ -168,7 +168,7 @@ def paint_debrief(p: QPainter, ink: Ink, rect: QRectF, d: dict, geo: MapGeometry
     geo.fit(QRectF(body.left() + lh * 0.03, body.top(), body.width() * 0.36, body.height() * 0.78))
     paint_map(p, geo, map_view_of(d, geo.abdomen.to_body))
     legend = QRectF(geo.rect.left(), geo.rect.bottom() + px * 0.4, geo.rect.width(), px * 1.4)
-    ink.text(legend, Qt.AlignCenter, "light blue: light   dark blue: deep   red dashes: tender", DIM,
+    ink.text(legend, Qt.AlignCenter, "light blue ring: light   dark blue square: deep   red dashes: tender", DIM,
              ink.font("db-legend", px * 0.75, False))
     ink.text(QRectF(geo.rect.left(), legend.bottom(), geo.rect.width(), px * 1.4), Qt.AlignCenter,
              "dots: pain on pressing   diamonds: pain on release", DIM, ink.font("db-legend", px * 0.75, False))

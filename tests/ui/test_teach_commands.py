@@ -1,0 +1,78 @@
+"""`robopatient kiosk --mode teach` as a user runs it."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from PySide6.QtGui import QImage
+
+from robopatient.ui import kiosk
+
+
+def _kiosk(*argv: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
+    return subprocess.run([sys.executable, "-m", "robopatient", "kiosk", *argv], capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+def test_scripted_trainee_screenshot_of_the_debrief_and_the_console(tmp_path, px, screenshots):
+    shot = tmp_path / "teach.png"
+    proc = _kiosk("--mode", "teach", "--demo", "--trainee", "systematic", "--case", "appendicitis",
+                  "--data-dir", str(tmp_path / "exams"), "--screenshot", str(shot), "--exit-after", "9")
+    assert proc.returncode == 0, proc.stderr
+    console = tmp_path / "teach-operator.png"
+    t, o = QImage(str(shot)), QImage(str(console))
+    assert (t.width(), t.height()) == (1280, 800) and (o.width(), o.height()) == (1500, 900)
+    assert px.distinct_colours(px.image_array(t)) > 50 and px.distinct_colours(px.image_array(o)) > 50
+    t.save(str(screenshots / "teach-command-debrief.png"))
+    exams = [p for p in (tmp_path / "exams").iterdir() if p.is_dir()]
+    assert len(exams) == 1
+    d = json.loads((exams[0] / "debrief.json").read_text())  # the exam ended: the screenshot is its debrief
+    assert d["case"] == "appendicitis" and d["answer"]["correct"]
+
+
+def test_kiosk_mode_in_the_config_opens_the_teaching_kiosk(tmp_path):
+    cfg = tmp_path / "teach.toml"
+    cfg.write_text('[kiosk]\nmode = "teach"\n')
+    shot = tmp_path / "start.png"
+    proc = _kiosk("--config", str(cfg), "--demo", "--data-dir", str(tmp_path / "exams"), "--screenshot", str(shot),
+                  "--exit-after", "1")
+    assert proc.returncode == 0, proc.stderr
+    assert "exam logs in" in proc.stdout and "session logs" not in proc.stdout
+    assert QImage(str(shot)).width() == 1280
+
+
+def _args(**kw) -> argparse.Namespace:
+    parser = argparse.ArgumentParser()
+    kiosk.add_arguments(parser)
+    ns = parser.parse_args([])
+    for k, v in kw.items():
+        setattr(ns, k, v)
+    return ns
+
+
+@pytest.mark.parametrize("kw, fragment", [
+    ({"trainee": "systematic"}, "--trainee only apply to --mode teach"),
+    ({"case": "appendicitis", "assessment": True}, "--case, --assessment only apply to --mode teach"),
+    ({"mode": "teach", "autopilot": ["parametric"]}, "--autopilot only apply to --mode study"),
+    ({"mode": "teach", "participant": "P1"}, "--participant only apply to --mode study"),
+    ({"mode": "teach", "speed": 5.0}, "(teaching: --trainee)"),
+    ({"mode": "teach", "trainee": "systematic", "source": "serial"}, "--trainee presses the emulated plate"),
+    ({"mode": "teach", "demo": True, "trainee": "lazy", "exit_after": 0.0}, "unknown trainee 'lazy'"),
+    ({"mode": "teach", "demo": True, "case": "gout", "exit_after": 0.0}, "--case gout"),
+])
+def test_teaching_kiosk_refuses_bad_options(kw, fragment, capsys, qapp):
+    assert kiosk.run(_args(**kw)) == 2
+    assert fragment in capsys.readouterr().err
+
+
+def test_bad_kiosk_mode_in_the_config(tmp_path, capsys):
+    bad = tmp_path / "k.toml"
+    bad.write_text('[kiosk]\nmode = "exam"\n')
+    assert kiosk.run(_args(config=str(bad))) == 2
+    assert "kiosk.mode: 'exam' is not allowed" in capsys.readouterr().err
