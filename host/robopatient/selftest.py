@@ -498,6 +498,49 @@ def _run_virtual(engine, autopilot, errors: list[BaseException]) -> None:
 # --------------------------------------------------------------------------- table and command
 
 
+# --------------------------------------------------------------------------- teaching
+
+
+TEACHING_REMEDY = ("Fix the file or key named above: teaching cases are TOML files (robopatient teach cases "
+                   "lists the shipped ones), voice profiles are written by `robopatient teach profile`; "
+                   "teaching.profiles maps a voice to its profile file.")
+
+
+def check_teaching(config: Config, mode: str) -> CheckResult:
+    """Teaching mode: every shipped case loads, the configured case resolves, and the voice profile
+    of the configured voice resolves against the sound bank (one sound per pain level)."""
+    name = "teaching"
+    if mode != "teach":
+        return CheckResult(name, "SKIP", "study mode (kiosk.mode); --mode teach checks the cases and the voice "
+                                         "profile")
+    from robopatient.audio.player import open_player
+    from robopatient.teaching.cases import resolve_case, shipped_cases
+    from robopatient.teaching.voice_profile import profile_for
+    t = config.teaching
+    try:
+        cases = shipped_cases()
+        case = resolve_case(t.case)
+    except (ConfigError, ValueError, OSError) as exc:
+        return _fail(name, f"cases: {exc}", TEACHING_REMEDY)
+    try:
+        player = open_player(dataclasses.replace(config.audio, backend="none"))
+    except (ConfigError, ValueError, OSError) as exc:
+        return _fail(name, f"sound bank: {exc}", TEACHING_REMEDY)
+    try:
+        if t.voice not in player.voices:
+            return _fail(name, f"teaching.voice {t.voice!r} is not a voice of the sound bank "
+                               f"({', '.join(player.voices)})", TEACHING_REMEDY)
+        profile = profile_for(t.voice, t.profiles)
+        sounds = profile.level_sounds(player.bank, t.levels)
+    except (ValueError, OSError, KeyError) as exc:
+        return _fail(name, f"voice profile: {exc}", TEACHING_REMEDY)
+    finally:
+        player.close()
+    return CheckResult(name, "PASS", f"{len(cases)} cases ({', '.join(cases)}); case {case.name!r}; voice "
+                                     f"{t.voice!r} profile {profile.source or 'preset'}: "
+                                     f"{len(sounds)} pain-level sounds")
+
+
 BUG_REMEDY = "An unexpected error in the program: please report it with the whole output of this command."
 
 
@@ -533,7 +576,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--audio", choices=("sounddevice", "none"), help="default: audio.backend from the config")
     p.add_argument("--display", default="", metavar="PLATFORM",
                    help="Qt platform for the display check (e.g. offscreen); default: Qt's own choice")
-    p.add_argument("--data-dir", help="data folder to check (default: session.data_dir)")
+    p.add_argument("--data-dir", help="data folder to check (default: session.data_dir; teaching: "
+                                      "teaching.data_dir)")
+    p.add_argument("--mode", choices=("study", "teach"), help="kiosk mode to check (default: kiosk.mode)")
     p.add_argument("--config", help="TOML configuration file")
     p.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
     p.add_argument("--probe-display", action="store_true", help=argparse.SUPPRESS)
@@ -568,9 +613,11 @@ def run(args: argparse.Namespace) -> int:
                       port=args.port, path=args.path)
     results += guarded(["audio output"], check_audio, config, args.audio)
     results += guarded(["display"], display.result, config.ui)
-    results += guarded(["data folder"], check_data_folder, args.data_dir or config.session.data_dir,
-                       cfg.min_free_mb)
+    mode = getattr(args, "mode", None) or config.kiosk.mode
+    data_dir = args.data_dir or (config.teaching.data_dir if mode == "teach" else config.session.data_dir)
+    results += guarded(["data folder"], check_data_folder, data_dir, cfg.min_free_mb)
     results += guarded(["session"], check_session, config)
+    results += guarded(["teaching"], check_teaching, config, mode)
     if args.json:
         print(json.dumps([dataclasses.asdict(r) for r in results], indent=1))
     else:

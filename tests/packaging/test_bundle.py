@@ -86,9 +86,13 @@ def test_bundle_holds_voices_config_and_recipes(bundle):
     assert sorted(p.name for p in voices.glob("*.wav")) == \
         sorted(p.name for p in (REPO / "host" / "robopatient" / "data" / "voices").glob("*.wav"))
     assert (voices / "bank.toml").is_file()
+    cases = internal / "robopatient" / "data" / "cases"  # the teaching kiosk's clinical cases
+    assert sorted(p.name for p in cases.glob("*.toml")) == \
+        sorted(p.name for p in (REPO / "host" / "robopatient" / "data" / "cases").glob("*.toml"))
     assert load_config(bundle / "robopatient.toml") == Config()
     for recipe in ("linux/robopatient-kiosk.service", "linux/robopatient-kiosk.desktop",
-                   "linux/install-kiosk.sh", "windows/install-kiosk-task.ps1", "windows/robopatient-kiosk.ps1"):
+                   "linux/install-kiosk.sh", "windows/install-kiosk-task.ps1", "windows/robopatient-kiosk.ps1",
+                   "teaching-kiosk.toml"):
         assert (bundle / "deploy" / recipe).is_file(), recipe
     assert (bundle / "docs" / "deployment.md").is_file()
     # CPU torch only, and none of the parts the spec drops

@@ -86,3 +86,17 @@ def test_installed_unit_passes_systemd_verify(tmp_path):
                          env=env, timeout=60)
     # verify exits 0 on unknown keys but names them on stderr; it exits 1 on a missing ExecStart
     assert out.returncode == 0 and not out.stderr.strip(), out.stderr
+
+
+def test_teaching_kiosk_config_opens_the_teaching_mode():
+    cfg = load_config(REPO / "deploy" / "teaching-kiosk.toml")
+    assert cfg.kiosk.mode == "teach" and cfg.teaching.case == "appendicitis"
+
+
+def test_installer_autostarts_the_teaching_kiosk_with_its_config(tmp_path):
+    bundle, home = _fake_bundle(tmp_path), tmp_path / "home"
+    shutil.copy2(REPO / "deploy" / "teaching-kiosk.toml", bundle / "deploy" / "teaching-kiosk.toml")
+    out = _install(bundle, home, "--config", str(bundle / "deploy" / "teaching-kiosk.toml"), "--no-systemctl")
+    assert out.returncode == 0, out.stderr
+    text = (home / ".config" / "systemd" / "user" / "robopatient-kiosk.service").read_text()
+    assert f'kiosk --config "{bundle}/deploy/teaching-kiosk.toml"' in text
