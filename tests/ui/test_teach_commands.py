@@ -76,3 +76,17 @@ def test_bad_kiosk_mode_in_the_config(tmp_path, capsys):
     bad.write_text('[kiosk]\nmode = "exam"\n')
     assert kiosk.run(_args(config=str(bad))) == 2
     assert "kiosk.mode: 'exam' is not allowed" in capsys.readouterr().err
+
+
+def test_bench_ui_reports_the_teaching_screen(qapp, capsys):
+    from robopatient.ui import bench
+    parser = argparse.ArgumentParser()
+    bench.add_arguments(parser)
+    args = parser.parse_args(["--json", "--seconds", "0.5", "--paper-updates", "1", "--interactive-updates", "1",
+                              "--teach-seconds", "2"])
+    assert bench.run(args) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["teach_frames"] > 20 and out["teach_paints"] > 20  # the trainee screen really painted
+    assert 0 < out["teach_frame_ms_median"] < 1000 and 0 < out["teach_frame_cpu_ms_median"] < 1000
+    assert 0 < out["teach_force_to_screen_ms_median"] < 1000
+    assert out["teach_regions_covered"] >= 1  # the exam ran: the presses covered regions

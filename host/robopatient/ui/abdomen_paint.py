@@ -50,16 +50,25 @@ class MapGeometry:
 
     abdomen: object  # teaching.abdomen.AbdomenMap
     rect: QRectF = field(default_factory=QRectF)
+    _boxes: dict = field(default_factory=dict, repr=False)  # region -> on-screen box, for self.rect
+    _aspect: tuple[float, float] | None = field(default=None, repr=False)
 
     def fit(self, bounds: QRectF) -> QRectF:
         """The largest rect of the phantom's proportions centred in `bounds`; remembered for hits."""
         w, h = self.aspect()
         side = min(bounds.width() / w, bounds.height() / h)
-        self.rect = QRectF(bounds.center().x() - side * w / 2, bounds.center().y() - side * h / 2, side * w, side * h)
+        rect = QRectF(bounds.center().x() - side * w / 2, bounds.center().y() - side * h / 2, side * w, side * h)
+        if rect != self.rect:  # the boxes are cached per placement: painting runs at display rate
+            self.rect, self._boxes = rect, {}
         return self.rect
 
     def aspect(self) -> tuple[float, float]:
         """(across the patient, head to feet) of the phantom, relative."""
+        if self._aspect is None:
+            self._aspect = self._measure_aspect()
+        return self._aspect
+
+    def _measure_aspect(self) -> tuple[float, float]:
         a = self.abdomen
         x0, y0 = a.to_plate(0.0, 0.0)
         x1, y1 = a.to_plate(1.0, 0.0)
@@ -73,8 +82,11 @@ class MapGeometry:
         return QPointF(r.left() + u * r.width(), r.top() + v * r.height())
 
     def box(self, name: str) -> QRectF:
-        u0, v0, u1, v1 = self.abdomen.region_box(name)
-        return QRectF(self.point(u0, v0), self.point(u1, v1)).normalized()
+        box = self._boxes.get(name)
+        if box is None:
+            u0, v0, u1, v1 = self.abdomen.region_box(name)
+            box = self._boxes[name] = QRectF(self.point(u0, v0), self.point(u1, v1)).normalized()
+        return box
 
     def uv_at(self, q: QPointF) -> tuple[float, float] | None:
         r = self.rect

@@ -16,7 +16,12 @@ runs a demo session on the real clock; the emulated plate is pressed and release
   The updates run beside the session rather than inside it because reaching the paper preset's
   64th trial takes ten minutes of real-time palpation; the thread arrangement is the engine's.
 
-Targets (issue 7): frame_ms_median < 8 ms, no UI-thread block > 50 ms.
+- teach_*: the same frame time and force-to-screen delay for the teaching kiosk's trainee screen
+  during an exam (TeachController, the exam engine on the emulator): the emulated hand presses and
+  releases every 0.8 s, moving from region to region over the abdomen map, so the face, the gauge,
+  the hand and the coverage all change.
+
+Targets (issue 7, the same for both screens): frame_ms_median < 8 ms, no UI-thread block > 50 ms.
 """
 
 from __future__ import annotations
@@ -41,6 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--paper-updates", type=int, default=3, help="PPO updates of the study's preset (default 3)")
     parser.add_argument("--interactive-updates", type=int, default=30,
                         help="updates of the default (interactive) preset (default 30)")
+    parser.add_argument("--teach-seconds", type=float, default=6.0,
+                        help="length of the teaching screen's run (default 6 s; 0: skip it)")
 
 
 def _pct(values: list[float], q: float) -> float:
@@ -181,6 +188,80 @@ def measure(config, seconds: float, presets: dict[str, int]) -> dict[str, Any]:
     return out
 
 
+def measure_teach(config, seconds: float) -> dict[str, Any]:
+    """Frame time and force-to-screen delay of the trainee screen during a teaching exam."""
+    from PySide6.QtCore import QEventLoop, Qt, QTimer
+    from PySide6.QtWidgets import QApplication
+
+    from robopatient.audio import open_player
+    from robopatient.clock import RealClock
+    from robopatient.sources import open_source
+    from robopatient.sources.profiles import LiveProfile
+    from robopatient.teaching.abdomen import REGIONS
+    from robopatient.ui.teach_controller import TeachController
+
+    app = QApplication.instance()
+    live = LiveProfile(press_target_n=30.0, rise_tau_s=0.15, cell_positions_mm=config.plate.cell_positions_mm)
+    source = open_source(config, "emulator", profile=live, clock=RealClock())
+    source.start()
+    player = open_player(config.audio)
+    c = TeachController(config, source, player, clock=RealClock(), live_profile=live,
+                        data_dir=tempfile.mkdtemp(prefix="robopatient-bench-teach-"), kiosk=False)
+    c.show(windowed=True, drive_display=False)
+    frames: list[tuple[float, float, float]] = []  # (frame ms, force-to-screen ms, frame CPU ms)
+    paints = [0]
+    c.trainee.painted.connect(lambda _t: paints.__setitem__(0, paints[0] + 1))
+    try:
+        if not c.flow.handle("choose", choice="appendicitis") or c.engine is None:
+            raise RuntimeError(c.console.message.text())
+        c.trainee.prepare_frames()
+        loop = QEventLoop()
+        presses = {"i": 0}
+
+        def frame() -> None:
+            t0, cpu0 = time.perf_counter(), time.thread_time()
+            c.tick()
+            c.trainee.repaint()
+            t1, cpu1 = time.perf_counter(), time.thread_time()
+            age = (time.monotonic() - c.shown_sample_t) * 1000 if c.shown_sample_t is not None else float("nan")
+            frames.append(((t1 - t0) * 1000, age, (cpu1 - cpu0) * 1000))
+
+        def toggle() -> None:
+            if live._target > 0:
+                live.set_pressed(False)
+            else:
+                region = REGIONS[presses["i"] % len(REGIONS)]
+                presses["i"] += 1
+                live.set_pressed(True, *c.abdomen.region_centre_mm(region))
+
+        timers = []
+        for interval, fn in ((round(1000 / 60), frame), (800, toggle)):
+            t = QTimer()
+            t.setTimerType(Qt.PreciseTimer)
+            t.setInterval(interval)
+            t.timeout.connect(fn)
+            timers.append(t)
+        settle_ms = int(config.signal.tare_s * 1000) + 300  # after the exam's tare
+        QTimer.singleShot(settle_ms, lambda: [t.start() for t in timers])
+        QTimer.singleShot(settle_ms + int(seconds * 1000), loop.quit)
+        loop.exec()
+        for t in timers:
+            t.stop()
+        covered = len(c.engine.snapshot().covered_light | c.engine.snapshot().covered_deep)
+    finally:
+        c.dispose()
+        source.close()
+        player.close()
+        app.processEvents()
+    return {"teach_frames": len(frames), "teach_paints": paints[0], "teach_regions_covered": covered,
+            "teach_frame_ms_median": _pct([f[0] for f in frames], 50),
+            "teach_frame_ms_p99": _pct([f[0] for f in frames], 99),
+            "teach_frame_cpu_ms_median": _pct([f[2] for f in frames], 50),
+            "teach_frame_cpu_ms_p99": _pct([f[2] for f in frames], 99),
+            "teach_force_to_screen_ms_median": _pct([f[1] for f in frames], 50),
+            "teach_force_to_screen_ms_p99": _pct([f[1] for f in frames], 99)}
+
+
 def run(args: argparse.Namespace) -> int:
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
@@ -193,9 +274,13 @@ def run(args: argparse.Namespace) -> int:
     config = dataclasses.replace(config, audio=dataclasses.replace(config.audio, backend="none"))
     result: dict[str, Any] = {"platform": QApplication.platformName()}
     result.update(measure(config, args.seconds, {"paper": args.paper_updates, "interactive": args.interactive_updates}))
+    teach = getattr(args, "teach_seconds", 0.0) > 0
+    if teach:
+        result.update(measure_teach(config, args.teach_seconds))
     result["targets"] = TARGETS
     result["meets_targets"] = bool(result["frame_ms_median"] < TARGETS["frame_ms_median"]
-                                   and result["ui_block_ms_max_during_learning"] <= TARGETS["ui_block_ms_max"])
+                                   and result["ui_block_ms_max_during_learning"] <= TARGETS["ui_block_ms_max"]
+                                   and (not teach or result["teach_frame_ms_median"] < TARGETS["frame_ms_median"]))
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -214,4 +299,11 @@ def run(args: argparse.Namespace) -> int:
               f"heartbeat gap p99 {result['ui_gap_ms_p99_during_learning']:.1f} ms during updates vs "
               f"{result['ui_gap_ms_p99_outside_learning']:.1f} ms elsewhere; "
               f"frame median {result['frame_ms_median_while_learning']:.2f} ms while learning")
+        if teach:
+            print(f"teaching trainee screen ({result['teach_regions_covered']} regions covered): "
+                  f"{result['teach_frames']} updates; frame median {result['teach_frame_ms_median']:.2f} ms, "
+                  f"p99 {result['teach_frame_ms_p99']:.2f} ms (target median < {TARGETS['frame_ms_median']:g} ms); "
+                  f"UI-thread CPU per frame median {result['teach_frame_cpu_ms_median']:.2f} ms; force frame to "
+                  f"screen median {result['teach_force_to_screen_ms_median']:.1f} ms, "
+                  f"p99 {result['teach_force_to_screen_ms_p99']:.1f} ms")
     return 0
