@@ -277,3 +277,41 @@ def test_the_days_table_comes_back_after_a_restart_and_bad_debriefs_are_refused(
     assert again.console.open_debrief(bad / "debrief.json") is None and "not a debrief" in again.console.message.text()
     assert not again.console.export_csv(tmp_path / "no" / "such" / "dir" / "x.csv")
     assert "cannot write" in again.console.message.text()
+
+
+def test_an_unplugged_board_shows_a_banner_and_the_exam_goes_on(qtbot, teach, screenshots):
+    c = teach()
+    c.tick()
+    tap(qtbot, c.trainee, "case:appendicitis")
+    step(c, 2.5)
+    c.source.emulator.unplug(1.0)
+    for _ in range(40):
+        step(c, 0.05)
+        if c.engine.snapshot().link != "connected":
+            break
+    assert c.trainee.view.banner and c.flow.screen is Screen.EXAM
+    render(c.trainee).save(str(screenshots / "teach-exam-unplugged.png"))
+    step(c, 2.0)  # plugged back: connected by itself
+    c.live_profile.set_pressed(True, *c.abdomen.region_centre_mm("hypogastric"))
+    step(c, 1.0)
+    assert not c.trainee.view.banner and c.engine.snapshot().region == "hypogastric"
+
+
+def test_operator_chords_abort_the_exam_and_raise_the_console(qtbot, teach):
+    c = teach()
+    c.tick()
+    tap(qtbot, c.trainee, "case:peritonitis")
+    step(c, 2.5)
+    folder = c.engine.folder
+    abort = next(s for s in c.shortcuts if s.key().toString() == c.config.ui.shortcut_abort)
+    abort.activated.emit()
+    step(c, 0.2)
+    assert c.flow.screen is Screen.START and c.engine is None
+    for t in c._closing:
+        t.join(5.0)
+    from robopatient.teaching.exam_log import exam_status
+    assert exam_status(folder) == "interrupted"
+    # A lone Esc or a close on the trainee screen does nothing in the kiosk.
+    qtbot.keyClick(c.trainee, Qt.Key_Escape)
+    c.trainee.close()
+    assert c.trainee.isVisible()
