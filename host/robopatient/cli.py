@@ -26,6 +26,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("session", "import"): ("robopatient.session.cli_import", "import reference-format logs as a session"),
     ("teach", "run"): ("robopatient.teaching.cli_run", "one teaching exam, headless, and its debrief"),
     ("teach", "cases"): ("robopatient.teaching.cli_cases", "list the clinical cases"),
+    ("teach", "profile"): ("robopatient.teaching.cli_profile", "a study session's learned mapping as voice profiles"),
     ("bench", "ingest"): ("robopatient.sources.bench_ingest", "decode + pipeline throughput, latency"),
     ("bench", "learn"): ("robopatient.learning.bench", "agents on simulated participants"),
     ("bench", "audio"): ("robopatient.audio.bench", "trigger-to-output latency, render time"),

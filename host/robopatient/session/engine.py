@@ -507,6 +507,7 @@ class SessionEngine:
         }
         self.log.commit(row, samples, self._state(next_pos))
         self._update_view(trial.voice)
+        logs.write_mapping(self.folder, trial.voice, self._view.mapping, seq=seq, stop_met=rule.met)
         planned = self._job_plan(*next_pos) if next_pos is not None else None
         return planned, {k: v for k, v in row.items() if k in _TRIAL_EVENT_KEYS}
 

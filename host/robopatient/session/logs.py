@@ -13,6 +13,8 @@ Layout of `<data_dir>/<participant>_<YYYYmmdd-HHMMSS>/`::
     events.jsonl                 everything that happened (states, triggers, answers, cues, link,
                                  runs), one JSON object per line
     discarded/<run>/             what a resume found half-written (never deleted)
+    mapping-<voice>.json         the voice's learned force -> sound mapping, replaced (atomically)
+                                 at each commit of that voice (the teaching mode's voice profile)
 
 Commit order of one attempt: samples file and checkpoint (each written to a temporary file,
 fsync'd, renamed, directory fsync'd), then the trials.csv row in one write + fsync. A crash at
@@ -49,6 +51,7 @@ SAMPLES_DIR = "samples"
 CHECKPOINTS_DIR = "checkpoints"
 DISCARDED_DIR = "discarded"
 START_CHECKPOINT = "start.pkl"
+MAPPING_SCHEMA = "robopatient.mapping/1"
 
 TRIAL_COLUMNS = (
     "seq", "attempt", "valid", "run", "voice", "phase", "trial", "block", "target_n", "track",
@@ -234,6 +237,32 @@ class SessionLog:
         if events:
             text = "".join(json.dumps(e, default=_json_default) + "\n" for e in events)
             append_durable(self.folder / EVENTS, text.encode("utf-8"), fsync=False)
+
+
+def mapping_name(voice: str) -> str:
+    return f"mapping-{safe_name(voice)}.json"
+
+
+def write_mapping(folder: str | Path, voice: str, rows: Any, **info: Any) -> None:
+    """The voice's learned force -> sound mapping (learning.MappingRow list) as plain JSON,
+    replaced at each commit: what the teaching mode loads as a voice profile (no pickle)."""
+    data = {"schema": MAPPING_SCHEMA, "voice": voice, **info, "rows": [r.to_dict() for r in rows]}
+    write_atomic(Path(folder) / mapping_name(voice), (json.dumps(data, indent=1, default=_json_default) + "\n")
+                 .encode("utf-8"))
+
+
+def read_mapping(folder: str | Path, voice: str) -> dict[str, Any]:
+    path = Path(folder) / mapping_name(voice)
+    if not path.is_file():
+        raise SessionLogError(path, f"missing: the session has no learned mapping for voice {voice!r} "
+                                    "(it has no committed trial of that voice, or older software recorded it)")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise SessionLogError(path, f"cannot read: {exc}") from exc
+    if not isinstance(data, dict) or data.get("schema") != MAPPING_SCHEMA or not isinstance(data.get("rows"), list):
+        raise SessionLogError(path, f"expected a JSON object with schema {MAPPING_SCHEMA!r} and rows")
+    return data
 
 
 def _json_default(o: Any) -> Any:

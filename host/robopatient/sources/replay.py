@@ -1,8 +1,14 @@
-"""Replay of recorded force traces (the study's `T<n> S<k>.txt` files), in real time or at full speed.
+"""Replay of recorded force traces, in real time or at full speed.
 
-The study's traces are already processed (moving average, dead-band, floor), so this source
-declares `processed = True`: the pipeline passes the recorded total through unchanged. Having
-only the total, it spreads it evenly over the four cells (centre of pressure at the middle).
+Two kinds of recording:
+- the study's `T<n> S<k>.txt` traces (a file or a folder of them): already processed (moving
+  average, dead-band, floor), so the source declares `processed = True` and the pipeline passes
+  the recorded total through unchanged; having only the total, it spreads it evenly over the
+  four cells (centre of pressure at the middle);
+- per-cell traces (`cell_traces`: an earlier robopatient's `Time LC_1 .. LC_4 ...` tables, this
+  project's session and exam samples files; a session folder replays its samples/ in order, an
+  exam folder its samples.csv): newtons per cell, not processed, so they go through the whole
+  pipeline and give a centre of pressure from the configured plate geometry.
 """
 
 from __future__ import annotations
@@ -15,13 +21,19 @@ import numpy as np
 
 from robopatient.reference_format import parse_trace_name, read_trace
 from robopatient.sources.base import LinkEvent, LinkState, RawBlock, Source, Units
+from robopatient.sources.cell_traces import looks_like_cell_trace, read_cell_trace
 
 
 def trace_files(path: str | Path) -> list[Path]:
-    """A trace file, or every `T<n> S<k>.txt` of a folder in trial order."""
+    """A trace file; an exam folder's samples.csv; a session folder's samples/*.csv in order;
+    or every `T<n> S<k>.txt` of a folder in trial order."""
     path = Path(path)
     if path.is_file():
         return [path]
+    if (path / "samples.csv").is_file():
+        return [path / "samples.csv"]
+    if (path / "samples").is_dir() and any((path / "samples").glob("*.csv")):
+        return sorted((path / "samples").glob("*.csv"))
     found = [(parse_trace_name(p.name), p) for p in path.iterdir()]
     files = [p for key, p in sorted((k, p) for k, p in found if k is not None)]
     if not files:
@@ -37,6 +49,11 @@ class ReplaySource(Source):
         self.name = f"replay:{Path(path).name}"
         super().__init__()
         self.files = trace_files(path)
+        # Per-cell recordings are raw newtons per cell: the pipeline processes them fully.
+        self.per_cell = looks_like_cell_trace(self.files[0])
+        self.processed = not self.per_cell
+        if self.per_cell:  # fail now, with the file's name, rather than in the reader thread
+            self._traces = [read_cell_trace(f) for f in self.files]
         self.speed, self.chunk, self.loop = speed, chunk, loop
         self._thread: threading.Thread | None = None
         self._running = False
@@ -47,17 +64,23 @@ class ReplaySource(Source):
         t_offset = 0.0
         seq = 0
         while True:
-            for f in self.files:
-                trace = read_trace(f)
-                t = trace.time_s - trace.time_s[0] + t_offset
+            for k, f in enumerate(self.files):
+                if self.per_cell:
+                    trace = self._traces[k]
+                    time_s, cells = trace.time_s, trace.cells_n
+                    totals = trace.total_n if trace.total_n is not None else np.full(len(time_s), np.nan)
+                else:
+                    ref = read_trace(f)
+                    time_s, totals = ref.time_s, ref.force_n
+                    cells = np.repeat(totals[:, None] / 4.0, 4, axis=1)
+                t = time_s - time_s[0] + t_offset
                 step = np.median(np.diff(t)) if len(t) > 1 else 0.001
                 for i in range(0, len(t), self.chunk):
                     sl = slice(i, i + self.chunk)
                     n = len(t[sl])
-                    total = trace.force_n[sl]
                     yield RawBlock(seq=np.arange(seq, seq + n), t_device_s=t[sl], t_host_s=np.zeros(n),
-                                   values=np.repeat(total[:, None] / 4.0, 4, axis=1),
-                                   status=np.zeros((n, 4), np.uint8), board_total_n=total.copy())
+                                   values=cells[sl].copy(), status=np.zeros((n, 4), np.uint8),
+                                   board_total_n=totals[sl].copy())
                     seq += n
                 t_offset = t[-1] + step
             if not self.loop:

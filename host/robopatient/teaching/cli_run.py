@@ -73,8 +73,8 @@ def run(args: argparse.Namespace) -> int:
     fast = args.fast and source_name == "emulator"
     clock = VirtualClock() if fast else RealClock()
     audio = config.audio
-    if fast or args.audio:
-        audio = dataclasses.replace(audio, backend="none" if fast else args.audio)
+    if args.fast or args.audio:  # faster than real time: silent, as in the study mode
+        audio = dataclasses.replace(audio, backend="none" if args.fast else args.audio)
     if source_name == "replay" and args.fast:
         config = dataclasses.replace(config, acquisition=dataclasses.replace(
             config.acquisition, replay=dataclasses.replace(config.acquisition.replay, speed=0.0)))

@@ -138,3 +138,22 @@ def profile_for(voice: str, profiles: dict[str, str]) -> VoiceProfile:
     if profile.voice != voice:
         raise ProfileError(path, f"voice: the profile is for {profile.voice!r}, not {voice!r}")
     return profile
+
+
+def profile_from_study_session(folder: str | Path, voice: str) -> VoiceProfile:
+    """The mapping a study session learned for `voice` (its mapping-<voice>.json), as a profile:
+    pain = face.intensity_per_n of the session's config (the study's PI = 5 x F) x force."""
+    from robopatient.session import logs
+    data = logs.read_mapping(folder, voice)
+    meta = logs.read_meta(folder)
+    per_n = float(meta.get("config", {}).get("face", {}).get("intensity_per_n", 5.0))
+    try:
+        rows = [(r["force_n"], r["amplitude"], r["pitch"]) for r in data["rows"]]
+        for f, a, p in rows:
+            for v in (f, a, p):
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise TypeError(f"{v!r} is not a finite number")
+    except (KeyError, TypeError) as exc:
+        raise ProfileError(Path(folder) / logs.mapping_name(voice), f"rows: {exc}") from exc
+    source = f"study session {meta.get('participant', '?')} ({Path(folder).name}), trial {data.get('seq', '?')}"
+    return profile_from_mapping(voice, rows, per_n, source)
