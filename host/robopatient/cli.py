@@ -31,6 +31,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("bench", "learn"): ("robopatient.learning.bench", "agents on simulated participants"),
     ("bench", "audio"): ("robopatient.audio.bench", "trigger-to-output latency, render time"),
     ("bench", "ui"): ("robopatient.ui.bench", "frame time and UI-thread blocking"),
+    ("bench", "teach"): ("robopatient.teaching.bench", "frame -> sound call latency, pain model throughput"),
 }
 
 

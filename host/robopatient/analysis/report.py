@@ -1,5 +1,6 @@
 """`robopatient analyze PATH... --out DIR [--json]`: an HTML report with PNG figures and CSV
-tables from reference-format folders and session folders.
+tables from reference-format folders, session folders and teaching exam folders (a per-trainee
+table: analysis.teaching).
 
 DIR/report.html      the report (opens in any browser; figures are relative links)
 DIR/figures/*.png    the figures
@@ -31,7 +32,8 @@ from robopatient.reference_format import ReferenceFormatError
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("paths", nargs="+", metavar="PATH",
                         help="folders to search for sessions (reference-format voice folders "
-                             "with 'S<k> Exp T<n>.txt', or session folders with session.json)")
+                             "with 'S<k> Exp T<n>.txt', session folders with session.json) and "
+                             "teaching exams (folders with exam.json)")
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for the report")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.add_argument("--config", metavar="TOML", help="configuration file ([analysis] section)")
@@ -41,29 +43,37 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from robopatient.analysis.teaching import find_exams, has_study_data, trainee_rows
     start = time.perf_counter()
     try:
         config = load_config(args.config)
-        sessions = load_paths(args.paths, strict=not args.lenient)
+        exams = find_exams(args.paths)
+        # a folder of exams only has no study sessions to load
+        study_paths = [p for p in args.paths if not exams or has_study_data(p)]
+        sessions = load_paths(study_paths, strict=not args.lenient) if study_paths else []
     except (ConfigError, LoadError, ReferenceFormatError) as exc:
         print(f"robopatient analyze: error: {exc}", file=sys.stderr)
         return 2
     summary = summarise(sessions, config)
+    teaching = {"exams": exams, "trainees": trainee_rows(exams)} if exams else None
     out = Path(args.out)
     try:
-        report = write_report(summary, out, [str(p) for p in args.paths])
+        report = write_report(summary, out, [str(p) for p in args.paths], teaching)
     except OSError as exc:
         print(f"robopatient analyze: error: cannot write the report to {out}: {exc}",
               file=sys.stderr)
         return 2
     head = headline(summary) | {"report": str(report),
                                 "elapsed_s": round(time.perf_counter() - start, 3)}
+    if teaching:
+        head["teaching"] = {"n_exams": len(exams), "trainees": teaching["trainees"]}
     (out / "summary.json").write_text(json.dumps(head, indent=2) + "\n", encoding="utf-8")
     if args.json:
         print(json.dumps(head, indent=2))
     else:
         print(f"{report}: {head['n_sessions']} sessions, {head['n_main_trials']} main trials, "
-              f"{len(summary.warnings)} data-quality warnings, {head['elapsed_s']:.1f} s")
+              + (f"{len(exams)} teaching exams, " if exams else "")
+              + f"{len(summary.warnings)} data-quality warnings, {head['elapsed_s']:.1f} s")
     return 0
 
 
@@ -147,7 +157,25 @@ _RATES = [("agree_rate", "Agree", "%"), ("disagree_rate", "Disagree", "%"),
           ("no_answer_rate", "no answer", "%"), ("agree_rate_answered", "Agree | answered", "%")]
 
 
-def render_html(s: Summary, figure_paths: dict[str, Path], inputs: list[str]) -> str:
+def _teaching_html(teaching: dict) -> str:
+    return ("<h2>Teaching exams</h2>"
+            f"<p class='small'>{len(teaching['exams'])} exams; tables "
+            "<a href='tables/trainees.csv'>trainees.csv</a>, <a href='tables/exams.csv'>exams.csv</a>. "
+            "Score 0-100 and coverage (fraction of the nine regions palpated lightly and deeply) "
+            "from each exam's debrief; interrupted exams have none.</p>"
+            + _table(teaching["trainees"], [("trainee", "trainee", "l"), ("exams", "exams", ""),
+                                            ("finished", "finished", ""), ("interrupted", "interrupted", ""),
+                                            ("cases", "cases", "l"), ("mean_score", "mean score", ""),
+                                            ("best_score", "best", ""), ("last_score", "last", ""),
+                                            ("mean_coverage", "mean coverage", "%"),
+                                            ("correct", "tender region named", "")])
+            + _table(teaching["exams"], [("created", "when", "l"), ("trainee", "trainee", "l"),
+                                         ("case", "case", "l"), ("mode", "mode", "l"), ("status", "status", "l"),
+                                         ("score", "score", ""), ("coverage", "coverage", "%"),
+                                         ("correct", "named right", "l"), ("duration_s", "duration (s)", "")]))
+
+
+def render_html(s: Summary, figure_paths: dict[str, Path], inputs: list[str], teaching: dict | None = None) -> str:
     w = s.config.analysis.window_trials
     floor = s.config.signal.floor_n
     warn_level = floor + s.config.analysis.floor_tolerance_n
@@ -236,18 +264,21 @@ def render_html(s: Summary, figure_paths: dict[str, Path], inputs: list[str]) ->
         f"<dt><b>{html.escape(name)}</b></dt><dd>{html.escape(stats.ASSUMPTIONS[name])}</dd>"
         for name in dict.fromkeys(t.test for t in s.tests)) + "</dl>")
 
+    if teaching:
+        p.append(_teaching_html(teaching))
     p.append(f"<h2>Data-quality warnings ({len(s.warnings)})</h2><ul>"
              + "".join(f"<li class='warn'>{html.escape(x.message)}</li>" for x in s.warnings)
              + "</ul></body></html>")
     return "\n".join(p)
 
 
-def write_report(s: Summary, out: Path, inputs: list[str]) -> Path:
+def write_report(s: Summary, out: Path, inputs: list[str], teaching: dict | None = None) -> Path:
     """Figures, CSV tables and report.html under `out`; returns the report's path."""
     (out / "tables").mkdir(parents=True, exist_ok=True)
     figure_paths = figures.write_figures(s, out / "figures")
-    for name, rows in _tables(s).items():
+    tables = _tables(s) | ({"trainees": teaching["trainees"], "exams": teaching["exams"]} if teaching else {})
+    for name, rows in tables.items():
         write_csv(out / "tables" / f"{name}.csv", rows)
     report = out / "report.html"
-    report.write_text(render_html(s, figure_paths, inputs), encoding="utf-8")
+    report.write_text(render_html(s, figure_paths, inputs, teaching), encoding="utf-8")
     return report

@@ -188,3 +188,13 @@ def parse_profile(spec: str) -> Profile:
     if name == "live":
         return LiveProfile()
     raise ValueError(f"unknown force profile {spec!r}; use rest, press[:PEAK[:PERIOD]], trace:FILE or live")
+
+
+def force_script(profile: Profile, duration_s: float, step_s: float = 0.01) -> str:
+    """A profile as the simulated board's force script: lines `t F1 F2 F3 F4` (s, N), which
+    hardware/sim plays (`--script FILE` or the `play FILE` control line) with linear steps."""
+    lines = ["# t  F1 F2 F3 F4 (s, N)"]
+    for t in np.arange(0.0, duration_s + step_s / 2, step_s):
+        f = np.maximum(profile.force_at(float(t)), 0.0)
+        lines.append(f"{t:.3f} " + " ".join(f"{v:.4f}" for v in f))
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,161 @@
+"""`robopatient bench teach`: frame -> pain -> sound call latency, and the pain model's throughput.
+
+Latency: the real exam engine (pipeline, pain model, level tracker, silent player) is fed one
+frame per iteration from an in-memory source (newtons at a tender site, presses that cross the
+pain levels again and again: refractory 0). For each sound, the time from the source handing
+over the frame to `player.trigger` being called (its own monotonic stamp). Measured side by
+side in the same run: the study pipeline alone on the same one-frame blocks, and the ratio.
+
+Throughput: `PainModel.process` on blocks of `--block` frames (a replay, the debrief) and on
+one-frame blocks (a live 80 Hz-1 kHz stream), frames per second, median of repeats.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import statistics
+import tempfile
+import time
+from typing import Any
+
+import numpy as np
+
+from robopatient.clock import VirtualClock
+from robopatient.config import Config
+from robopatient.sources.base import LinkEvent, LinkState, RawBlock, Source, Units
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--presses", type=int, default=30, help="presses through the levels (default 30)")
+    parser.add_argument("--block", type=int, default=100_000, help="frames per block for the throughput")
+    parser.add_argument("--repeats", type=int, default=7)
+
+
+class FrameSource(Source):
+    """Pre-made per-cell newtons, one frame per read; notes when each frame was handed over."""
+
+    name = "bench"
+    units = Units.NEWTONS
+
+    def __init__(self, t: np.ndarray, cells: np.ndarray):
+        super().__init__()
+        self.t, self.cells, self.i = t, cells, 0
+        self.t_handed = float("nan")
+
+    def start(self) -> None:
+        self._event(LinkEvent(time.monotonic(), LinkState.CONNECTED, "bench"))
+
+    def close(self) -> None:
+        pass
+
+    def read(self, timeout: float | None = 0.1) -> RawBlock | None:
+        i = self.i
+        if i >= len(self.t):
+            return None
+        self.i += 1
+        block = RawBlock(np.array([i]), self.t[i:i + 1], np.zeros(1), self.cells[i:i + 1], np.zeros((1, 4), np.uint8),
+                         np.full(1, np.nan))
+        self.t_handed = time.monotonic()
+        return block
+
+
+def _press_frames(config: Config, presses: int, rate_hz: float = 1000.0):
+    from robopatient.sources.profiles import cell_weights
+    from robopatient.teaching.abdomen import AbdomenMap
+    amap = AbdomenMap.from_config(config.teaching.abdomen)
+    x, y = amap.body_mm_to_plate(-60.0, 53.0)  # McBurney's point of the shipped appendicitis case
+    # released slowly (100 N/s): level sounds, not rebounds, which would keep the levels latched
+    one = np.concatenate([np.linspace(0, 30, 150), np.full(50, 30.0), np.linspace(30, 0, 300), np.zeros(50)])
+    total = np.tile(one, presses)
+    t = np.arange(len(total)) / rate_hz
+    return t, np.outer(total, cell_weights((x, y), config.plate.cell_positions_mm))
+
+
+def measure_latency(presses: int) -> dict[str, Any]:
+    from robopatient.sources import make_pipeline
+    from robopatient.teaching.cases import shipped_cases
+    from robopatient.teaching.exam import new_exam
+
+    base = Config()
+    config = dataclasses.replace(base, teaching=dataclasses.replace(base.teaching, refractory_s=0.0,
+                                                                    max_duration_s=7200.0))
+    t, cells = _press_frames(config, presses)
+    source = FrameSource(t, cells)
+    source.start()
+    latencies = []
+    with tempfile.TemporaryDirectory() as tmp:
+        engine = new_exam(config, source, shipped_cases()["appendicitis"], data_dir=tmp, clock=VirtualClock())
+        engine.begin()
+        n = 0
+        while source.i < len(t) and engine.step():
+            if len(engine.triggers) > n:  # read the stamp now: Trigger objects are recycled
+                latencies.append(engine.triggers[-1].t_trigger - source.t_handed)
+                n = len(engine.triggers)
+        engine.abort()
+        engine.step()
+        engine.close()
+    pipe_s = []
+    pipeline = make_pipeline(config, source)
+    for i in range(min(len(t), 5_000)):
+        raw = RawBlock(np.array([i]), t[i:i + 1], np.zeros(1), cells[i:i + 1], np.zeros((1, 4), np.uint8),
+                       np.full(1, np.nan))
+        t0 = time.perf_counter()
+        pipeline.process(raw)
+        pipe_s.append(time.perf_counter() - t0)
+    lat = np.asarray(latencies) * 1e3
+    pipe_ms = float(np.median(pipe_s) * 1e3)
+    return {"sounds": len(lat), "frame_to_sound_call_ms_median": float(np.median(lat)),
+            "frame_to_sound_call_ms_p90": float(np.percentile(lat, 90)),
+            "frame_to_sound_call_ms_max": float(lat.max()),
+            "pipeline_only_ms_median": pipe_ms,
+            "sound_call_vs_pipeline_ratio": float(np.median(lat) / pipe_ms)}
+
+
+def measure_throughput(block: int, repeats: int) -> dict[str, Any]:
+    from robopatient.teaching.cases import shipped_cases
+    from robopatient.teaching.pain import PainModel
+    rng = np.random.default_rng(0)
+    t = np.arange(block) * 1e-3
+    force = rng.uniform(0, 40, block)
+    cop = rng.uniform(-100, 100, (block, 2))
+    dfdt = rng.normal(0, 50, block)
+    out = {}
+    for name in ("appendicitis", "peritonitis"):
+        model = PainModel(shipped_cases()[name])
+        rates = []
+        for _ in range(repeats):
+            model.reset()
+            t0 = time.perf_counter()
+            model.process(t, force, cop, dfdt)
+            rates.append(block / (time.perf_counter() - t0))
+        single = []
+        n1 = min(block, 5000)
+        for _ in range(3):
+            t0 = time.perf_counter()
+            for i in range(n1):
+                model.process(t[i:i + 1], force[i:i + 1], cop[i:i + 1], dfdt[i:i + 1])
+            single.append(n1 / (time.perf_counter() - t0))
+        out[f"pain_frames_per_s_block_{name}"] = float(statistics.median(rates))
+        out[f"pain_frames_per_s_single_{name}"] = float(statistics.median(single))
+    out["block_frames"] = block
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    result = measure_latency(args.presses) | measure_throughput(args.block, args.repeats)
+    if args.json:
+        print(json.dumps(result, indent=1))
+        return 0
+    print(f"frame -> sound call: median {result['frame_to_sound_call_ms_median']:.3f} ms, "
+          f"p90 {result['frame_to_sound_call_ms_p90']:.3f} ms, max {result['frame_to_sound_call_ms_max']:.3f} ms "
+          f"over {result['sounds']} sounds (target: median < 1 ms)")
+    print(f"  side by side: study pipeline alone {result['pipeline_only_ms_median']:.3f} ms per frame; "
+          f"sound call / pipeline = {result['sound_call_vs_pipeline_ratio']:.2f}")
+    for name in ("appendicitis", "peritonitis"):
+        print(f"pain model ({name}): {result[f'pain_frames_per_s_block_{name}']:,.0f} frames/s in blocks of "
+              f"{result['block_frames']:,}; {result[f'pain_frames_per_s_single_{name}']:,.0f} frames/s one frame "
+              "per call (target: >= 100,000 frames/s)")
+    return 0
