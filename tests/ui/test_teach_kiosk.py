@@ -8,7 +8,7 @@ import dataclasses
 import json
 
 import pytest
-from PySide6.QtCore import QPoint, Qt
+from PySide6.QtCore import Qt
 
 from robopatient.clock import VirtualClock
 from robopatient.config import Config
@@ -17,7 +17,6 @@ from robopatient.sources.profiles import LiveProfile
 from robopatient.teaching.abdomen import REGIONS
 from robopatient.teaching.exam import ExamState
 from robopatient.ui.debrief_paint import debrief_lines
-from robopatient.ui.teach_console import SURPRISE
 from robopatient.ui.teach_controller import TeachController
 from robopatient.ui.trainee_flow import Screen
 

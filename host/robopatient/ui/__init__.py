@@ -16,5 +16,17 @@ Modules, one concern each:
   the procedure as steps, no Qt.
 - feed: ForceFeed (ring buffer filled on the acquisition thread), TappedPipeline, IdleReader.
 - face_frames: face levels prepared at screen size in a worker; input: KioskInput (answer keys
-  from any window, demo press key, no lone Esc), add_shortcut; screens: pick_screen, place_window.
+  from any window, demo press key, no lone Esc), add_shortcut; screens: pick_screen, place_window,
+  place_kiosk_windows; painted: PaintedScreen (the hand-painted screens' transform, fonts, close
+  guard), content_transform; device_status: DeviceStatusBox (both consoles).
+
+Teaching mode (`robopatient kiosk --mode teach` -> teach_kiosk.run_teach):
+- teach_controller: TeachController(config, source, player, clock=, live_profile=, data_dir=, kiosk=,
+  speed=, trainee_factory=, wall=): the trainee screen and the instructor console around one exam
+  engine per exam; `tick()`, `tick_slow()`, `begin_exam(choice)`, `end_exam()`, `abort()`, `quit()`.
+- trainee_flow: Screen, TRANSITIONS, TraineeFlow (start -> exam -> answer -> debrief -> start), IdleTimer.
+- trainee: TraineeWindow (touch targets, the demo's palpation surface), TraineeView.
+- teach_console: InstructorConsole (next exam, live map, today's exams, CSV, past debriefs), ExamRow.
+- abdomen_paint (MapGeometry, MapView, paint_map), gauge_paint (Bands, paint_gauge), debrief_paint
+  (paint_debrief, debrief_lines): painters shared by the trainee screen and the console.
 """

@@ -407,18 +407,29 @@ class KioskController(QObject):
         if self._closing is not None:
             self._closing.join(timeout=5.0)
         self._stop_idle()
-        app = QApplication.instance()
-        app.removeEventFilter(self.input)
-        app.screenAdded.disconnect(self._screens_changed)
-        app.screenRemoved.disconnect(self._screens_changed)
-        self.participant.allow_close = True
-        self.operator.guard_close = False
-        self.participant.close()
-        self.operator.close()
+        close_kiosk_windows(self.input, self._screens_changed, self.participant, self.operator)
 
     def dispose(self) -> None:
         """Delete the windows now: Qt objects left for interpreter exit can crash it (pyqtgraph)."""
         self.shutdown()
-        for w in (self.participant, self.operator):
-            w.deleteLater()
-        QCoreApplication.sendPostedEvents(None, QEvent.DeferredDelete)
+        delete_windows(self.participant, self.operator)
+
+
+def close_kiosk_windows(input_filter, on_screens, screen_window, operator_window) -> None:
+    """The end of a kiosk: the application-wide input filter and screen watch removed, the close
+    guards lifted, both windows closed."""
+    app = QApplication.instance()
+    app.removeEventFilter(input_filter)
+    app.screenAdded.disconnect(on_screens)
+    app.screenRemoved.disconnect(on_screens)
+    screen_window.allow_close = True
+    operator_window.guard_close = False
+    screen_window.close()
+    operator_window.close()
+
+
+def delete_windows(*windows) -> None:
+    """Delete windows now: Qt objects left for interpreter exit can crash it (pyqtgraph)."""
+    for w in windows:
+        w.deleteLater()
+    QCoreApplication.sendPostedEvents(None, QEvent.DeferredDelete)

@@ -125,24 +125,25 @@ def run(args: argparse.Namespace) -> int:
     if problem:
         print(f"robopatient kiosk: {problem}", file=sys.stderr)
         return 2
-    if mode == "teach":
-        from robopatient.ui.teach_kiosk import run_teach
-        return run_teach(args, config)
-    autopilot_specs = args.autopilot or []
-    demo = args.demo or bool(autopilot_specs)
     if args.demo and not args.fullscreen:
         config = dataclasses.replace(config, ui=dataclasses.replace(config.ui, fullscreen=False, hide_cursor=False))
 
     from PySide6.QtCore import QTimer
     from PySide6.QtWidgets import QApplication
 
+    app = QApplication.instance() or QApplication([sys.argv[0]])
+    app.setApplicationName("Robopatient")
+    if mode == "teach":
+        from robopatient.ui.teach_kiosk import run_teach
+        return run_teach(args, config, app)
+
     from robopatient.clock import RealClock, VirtualClock
     from robopatient.sources import open_source
     from robopatient.sources.profiles import LiveProfile
     from robopatient.ui.controller import KioskController
 
-    app = QApplication.instance() or QApplication([sys.argv[0]])
-    app.setApplicationName("Robopatient")
+    autopilot_specs = args.autopilot or []
+    demo = args.demo or bool(autopilot_specs)
     clock = VirtualClock() if args.speed else RealClock()
     source_name = "emulator" if demo else (args.source or config.acquisition.source)
     live = LiveProfile() if (source_name == "emulator" and not autopilot_specs) else None

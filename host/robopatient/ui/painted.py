@@ -38,6 +38,29 @@ def content_transform(width: float, height: float, rotation_deg: int, mirror: bo
     return t, lw, lh
 
 
+class FontCache:
+    """Fonts by name, sized in pixels; all dropped when the height they were sized for changes
+    (a QFont per text per frame would cost more than the drawing)."""
+
+    def __init__(self) -> None:
+        self._fonts: dict[str, QFont] = {}
+        self._height = 0.0
+
+    def follow(self, height: float) -> None:
+        if height != self._height:
+            self._fonts.clear()
+            self._height = height
+
+    def __call__(self, name: str, px: float, bold: bool = False) -> QFont:
+        f = self._fonts.get(name)
+        if f is None:
+            f = QFont("DejaVu Sans")
+            f.setPixelSize(max(int(px), 8))
+            f.setBold(bold)
+            self._fonts[name] = f
+        return f
+
+
 class PaintedScreen(QWidget):
     """Base of the hand-painted kiosk screens: the transform, fonts, the kiosk's close guard."""
 
@@ -45,8 +68,7 @@ class PaintedScreen(QWidget):
         super().__init__()
         self.setWindowTitle("Robopatient")
         self.ui = ui
-        self._fonts: dict[str, QFont] = {}
-        self._font_height = 0.0
+        self._font = FontCache()
         self.allow_close = True  # the kiosk sets False until it quits
         self.setAttribute(Qt.WA_OpaquePaintEvent)
         self.setMinimumSize(320, 240)
@@ -58,18 +80,7 @@ class PaintedScreen(QWidget):
 
     def _fonts_for(self, lh: float) -> None:
         """Call at the start of each paint: fonts follow the window height."""
-        if lh != self._font_height:
-            self._fonts.clear()
-            self._font_height = lh
-
-    def _font(self, name: str, px: float, bold: bool = False) -> QFont:
-        f = self._fonts.get(name)
-        if f is None:
-            f = QFont("DejaVu Sans")
-            f.setPixelSize(max(int(px), 8))
-            f.setBold(bold)
-            self._fonts[name] = f
-        return f
+        self._font.follow(lh)
 
     def _logical(self, pos) -> QPointF:
         """A window position in logical content coordinates."""

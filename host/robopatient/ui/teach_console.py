@@ -28,7 +28,7 @@ from robopatient.ui.debrief_paint import Ink, case_title, paint_debrief, score_t
 from robopatient.ui.device_status import DeviceStatusBox
 from robopatient.ui.feed import FeedWindow
 from robopatient.ui.gauge_paint import Bands
-from robopatient.ui.painted import BACKGROUND
+from robopatient.ui.painted import BACKGROUND, FontCache
 
 CHOOSE = ""  # the trainee chooses the case on the start screen
 SURPRISE = "*"  # a random case, its name hidden until the debrief
@@ -105,20 +105,11 @@ class DebriefWidget(QWidget):
         self.geo = MapGeometry(abdomen)
         self.debrief = debrief
         self.texts: list[str] = []
-        self._fonts: dict[tuple[str, int], QFont] = {}
+        self._font = FontCache()
         self.setMinimumSize(900, 560)
 
-    def _font(self, name: str, px: float, bold: bool = False) -> QFont:
-        key = (name, int(px))
-        f = self._fonts.get(key)
-        if f is None:
-            f = QFont("DejaVu Sans")
-            f.setPixelSize(max(int(px), 8))
-            f.setBold(bold)
-            self._fonts[key] = f
-        return f
-
     def paintEvent(self, event) -> None:  # noqa: N802
+        self._font.follow(self.height())
         p = QPainter(self)
         p.setRenderHint(QPainter.Antialiasing, True)
         p.fillRect(self.rect(), BACKGROUND)

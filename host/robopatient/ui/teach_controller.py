@@ -12,13 +12,12 @@ VirtualClock (tests, `kiosk --trainee`) a pacer thread steps the engine with a s
 from __future__ import annotations
 
 import dataclasses
-import math
 import random
 import threading
 import time
 from pathlib import Path
 
-from PySide6.QtCore import QCoreApplication, QEvent, QObject, QTimer, Signal
+from PySide6.QtCore import QObject, QTimer, Signal
 from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import QApplication
 
@@ -30,7 +29,8 @@ from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.exam import ExamState, new_exam
 from robopatient.teaching.exam_log import list_exams, load_debrief
 from robopatient.ui.abdomen_paint import MapView
-from robopatient.ui.controller import LINK_BANNER, VirtualPacer, face_or_drawn
+from robopatient.ui.controller import (LINK_BANNER, VirtualPacer, close_kiosk_windows, delete_windows,
+                                       face_or_drawn)
 from robopatient.ui.feed import ForceFeed, IdleReader, TappedPipeline
 from robopatient.ui.gauge_paint import Bands
 from robopatient.ui.input import KioskInput, add_shortcut
@@ -191,6 +191,7 @@ class TeachController(QObject):
         self.hidden = hidden or mode == "assessment"
         self.exam_mode = mode
         self.console.set_running(True)
+        self.console.trainee.clear()  # the id was for this exam; the next trainee gives their own
         self.console.show_message(f"Exam folder: {engine.folder}")
         self.exam_started.emit(engine)
         engine.start()
@@ -225,7 +226,7 @@ class TeachController(QObject):
         self.engine = None
         closing = threading.Thread(target=engine.close, name="exam-close", daemon=True)
         closing.start()
-        self._closing.append(closing)
+        self._closing = [t for t in self._closing if t.is_alive()] + [closing]
         if self.live_profile is not None:
             self.live_profile.set_pressed(False)
         self.console.set_running(False)
@@ -345,8 +346,7 @@ class TeachController(QObject):
             return
         self._reported = True
         d = self.debrief or snap.debrief.to_dict()
-        con = self.console
-        con.add_exam(exam_row(engine.folder, d, time.strftime("%Y-%m-%d %H:%M:%S"), con.next_exam()[0], snap.mode))
+        self.console.add_exam(exam_row(engine.folder, d, time.strftime("%Y-%m-%d %H:%M:%S")))
 
     # ------------------------------------------------------------------ shutdown
 
@@ -365,18 +365,8 @@ class TeachController(QObject):
         for t in self._closing:
             t.join(timeout=5.0)
         self._stop_idle()
-        app = QApplication.instance()
-        app.removeEventFilter(self.input)
-        app.screenAdded.disconnect(self._screens_changed)
-        app.screenRemoved.disconnect(self._screens_changed)
-        self.trainee.allow_close = True
-        self.console.guard_close = False
-        self.trainee.close()
-        self.console.close()
+        close_kiosk_windows(self.input, self._screens_changed, self.trainee, self.console)
 
     def dispose(self) -> None:
-        """Delete the windows now: Qt objects left for interpreter exit can crash it (pyqtgraph)."""
         self.shutdown()
-        for w in (self.trainee, self.console):
-            w.deleteLater()
-        QCoreApplication.sendPostedEvents(None, QEvent.DeferredDelete)
+        delete_windows(self.trainee, self.console)

@@ -13,7 +13,6 @@ a virtual clock (`--speed`, default 10 x real time) and starts its exam at once.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 import tempfile
 
@@ -40,22 +39,17 @@ def _resolve_case_option(controller, name: str) -> str | None:
     return case.name
 
 
-def run_teach(args: argparse.Namespace, config: Config) -> int:
-    from robopatient.ui.kiosk import _open_player, write_pair
-    demo = args.demo or bool(args.trainee)
-    if args.demo and not args.fullscreen:
-        config = dataclasses.replace(config, ui=dataclasses.replace(config.ui, fullscreen=False, hide_cursor=False))
-
+def run_teach(args: argparse.Namespace, config: Config, app) -> int:
+    """Called by kiosk.run with the checked options, the configuration and the QApplication."""
     from PySide6.QtCore import QTimer
-    from PySide6.QtWidgets import QApplication
 
     from robopatient.clock import RealClock, VirtualClock
     from robopatient.sources import open_source
     from robopatient.sources.profiles import LiveProfile
+    from robopatient.ui.kiosk import _open_player, write_pair
     from robopatient.ui.teach_controller import TeachController
 
-    app = QApplication.instance() or QApplication([sys.argv[0]])
-    app.setApplicationName("Robopatient")
+    demo = args.demo or bool(args.trainee)
     clock = VirtualClock() if args.trainee else RealClock()
     source_name = "emulator" if demo else (args.source or config.acquisition.source)
     live = None
