@@ -314,3 +314,29 @@ def test_operator_chords_abort_the_exam_and_raise_the_console(qtbot, teach):
     qtbot.keyClick(c.trainee, Qt.Key_Escape)
     c.trainee.close()
     assert c.trainee.isVisible()
+
+
+def test_calibration_opens_between_exams_only(qtbot, teach, tmp_path):
+    from robopatient.audio import open_player
+    from robopatient.clock import RealClock
+    from robopatient.ui.calibration import CalibrationWizard
+    c = teach()  # virtual clock: the exam
+    c.tick()
+    tap(qtbot, c.trainee, "case:normal")
+    c.console.calibrate_requested.emit()
+    assert c.wizard is None and "between exams" in c.console.message.text()
+    config = teach_config()
+    source = open_source(config, "emulator", clock=RealClock())
+    source.start()
+    player = open_player(config.audio)
+    idle = TeachController(config, source, player, clock=RealClock(), data_dir=tmp_path / "cal", kiosk=False)
+    try:
+        idle.show(windowed=True)
+        idle.console.calibrate_requested.emit()
+        assert isinstance(idle.wizard, CalibrationWizard) and idle.wizard.isVisible()
+        qtbot.waitUntil(lambda: idle.feed.count > 10, timeout=10_000)  # the idle reader feeds it
+        idle.wizard.close()
+    finally:
+        idle.dispose()
+        source.close()
+        player.close()

@@ -280,14 +280,9 @@ class KioskController(QObject):
         if self.engine is not None and self.engine.state.value != "end":
             self.operator.show_message("Calibrate between sessions.", error=True)
             return
-        from robopatient.ui.calibration import CalibrationWizard
         self._start_idle()
-        ui = self.config.ui
-        wizard = CalibrationWizard(self.source, self.feed, self.config.signal, ui.calibration_capture_s,
-                                   pipeline=self._pipeline, min_r2=ui.calibration_min_r2, parent=self.operator)
-        wizard.saved.connect(self._recalibrated)
-        wizard.show()
-        self.wizard = wizard
+        self.wizard = open_calibration(self.config, self.source, self.feed, self._pipeline, self.operator,
+                                       self._recalibrated)
 
     def _recalibrated(self) -> None:
         """The board holds new scales: the idle pipeline must convert with them."""
@@ -413,6 +408,17 @@ class KioskController(QObject):
         """Delete the windows now: Qt objects left for interpreter exit can crash it (pyqtgraph)."""
         self.shutdown()
         delete_windows(self.participant, self.operator)
+
+
+def open_calibration(config: Config, source, feed: ForceFeed, pipeline, parent, on_saved):
+    """The plate calibration wizard over the idle reader's pipeline (both kiosks, between runs)."""
+    from robopatient.ui.calibration import CalibrationWizard
+    ui = config.ui
+    wizard = CalibrationWizard(source, feed, config.signal, ui.calibration_capture_s, pipeline=pipeline,
+                               min_r2=ui.calibration_min_r2, parent=parent)
+    wizard.saved.connect(on_saved)
+    wizard.show()
+    return wizard
 
 
 def close_kiosk_windows(input_filter, on_screens, screen_window, operator_window) -> None:

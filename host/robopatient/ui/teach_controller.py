@@ -30,7 +30,7 @@ from robopatient.teaching.exam import ExamState, new_exam
 from robopatient.teaching.exam_log import list_exams, load_debrief
 from robopatient.ui.abdomen_paint import MapView
 from robopatient.ui.controller import (LINK_BANNER, VirtualPacer, close_kiosk_windows, delete_windows,
-                                       face_or_drawn)
+                                       face_or_drawn, open_calibration)
 from robopatient.ui.feed import ForceFeed, IdleReader, TappedPipeline
 from robopatient.ui.gauge_paint import Bands
 from robopatient.ui.input import KioskInput, add_shortcut
@@ -85,6 +85,8 @@ class TeachController(QObject):
         self.engine = None
         self.pacer: VirtualPacer | None = None
         self.idle: IdleReader | None = None
+        self._pipeline = None  # the idle reader's (calibration works on it)
+        self.wizard = None
         self.hidden = False  # this exam's case is not named until the debrief
         self.exam_mode = t.mode
         self.debrief: dict | None = None
@@ -118,6 +120,7 @@ class TeachController(QObject):
         tw.touched.connect(self._touched)
         tw.surface.connect(self._surface)
         self.console.abort_requested.connect(self.abort)
+        self.console.calibrate_requested.connect(self.calibrate)
         self.shortcuts = [add_shortcut(self.console, seq, fn) for seq, fn in (
             (ui.shortcut_abort, self.abort), (ui.shortcut_quit, self.quit), (ui.shortcut_operator, self.raise_console))]
         app = QGuiApplication.instance()
@@ -156,7 +159,8 @@ class TeachController(QObject):
     def _start_idle(self) -> None:
         if self.virtual or self.idle is not None:
             return
-        self.idle = IdleReader(self.source, make_pipeline(self.config, self.source), self.feed).start()
+        self._pipeline = make_pipeline(self.config, self.source)
+        self.idle = IdleReader(self.source, self._pipeline, self.feed).start()
 
     def _stop_idle(self) -> None:
         if self.idle is not None:
@@ -251,6 +255,19 @@ class TeachController(QObject):
     def abort(self) -> None:
         if self.engine is not None:
             self.engine.abort()
+
+    def calibrate(self) -> None:
+        if self.engine is not None:
+            self.console.show_message("Calibrate between exams.", error=True)
+            return
+        self._start_idle()
+        self.wizard = open_calibration(self.config, self.source, self.feed, self._pipeline, self.console,
+                                       self._recalibrated)
+
+    def _recalibrated(self) -> None:
+        """The board holds new scales: the idle pipeline must convert with them."""
+        self._stop_idle()
+        self._start_idle()
 
     def raise_console(self) -> None:
         self.console.show()
