@@ -97,6 +97,8 @@ def run(args: argparse.Namespace) -> int:
         except (ConfigError, ProfileError, ValueError, OSError) as exc:
             return _fail(str(exc))
         print(f"EXAM {engine.folder}", flush=True)
+        for folder in engine.recovered:  # what a crash or power cut cut short, kept and marked
+            print(f"earlier exam interrupted, kept and marked: {folder}", flush=True)
         return _drive(engine, trainee, source_name, args.json)
     finally:
         source.close()

@@ -34,7 +34,7 @@ import numpy as np
 
 from robopatient import __version__
 from robopatient.clock import Clock, RealClock
-from robopatient.config import Config, config_to_dict
+from robopatient.config import Config, ConfigError, config_to_dict
 from robopatient.session import logs
 from robopatient.sources.base import LinkState, Source, Units
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
@@ -122,15 +122,15 @@ class ExamEngine:
             from robopatient.audio.player import open_player
             player = open_player(dataclasses.replace(config.audio, backend="none"))
         self.player = player
-        voice = self.teaching.voice if self.teaching.voice in player.voices else player.voices[0]
-        self.voice = voice
-        self.profile = profile or profile_for(voice, self.teaching.profiles)
-        if player.voice != voice:
-            player.set_voice(voice)
+        self.voice = exam_voice(config, player)
+        self.profile = profile or profile_for(self.voice, self.teaching.profiles)
+        if player.voice != self.voice:
+            player.set_voice(self.voice)
         # Pre-rendered here, at exam start: the trigger at a crossing only indexes a table.
         self.sounds = self.profile.level_sounds(player.bank, self.teaching.levels)
         self.variants = [player.prepare(*self.sounds[name]) for name in self.levels.names]
         self.state = ExamState.READY
+        self.recovered: list[Path] = []  # exams new_exam found interrupted and marked
         self.error = ""
         self.debrief: Debrief | None = None
         self._inputs: queue.SimpleQueue[_Input] = queue.SimpleQueue()
@@ -510,6 +510,14 @@ TRANSITIONS: dict[tuple[ExamState, str], Callable[[ExamEngine, _Input], ExamStat
 }
 
 
+def exam_voice(config: Config, player) -> str:
+    voice = config.teaching.voice
+    if voice not in player.voices:
+        raise ConfigError(f"teaching.voice: {voice!r} is not a voice of the sound bank; voices: "
+                          f"{', '.join(player.voices)}")
+    return voice
+
+
 def _software() -> dict[str, str]:
     return {"robopatient": __version__, "python": sys.version.split()[0], "numpy": np.__version__,
             "platform": platform.platform()}
@@ -524,13 +532,24 @@ def new_exam(config: Config, source: Source, case: Case, *, player=None, mode: s
     mode = mode or config.teaching.mode
     if mode not in ("practice", "assessment"):
         raise ValueError(f"mode {mode!r}: use 'practice' or 'assessment'")
+    # Everything that can be refused is checked before the exam folder exists.
+    AbdomenMap.from_config(config.teaching.abdomen)
+    LevelTracker(config.teaching.levels)
+    if player is not None:
+        profile = profile or profile_for(exam_voice(config, player), config.teaching.profiles)
     data_dir = Path(data_dir or config.teaching.data_dir)
-    recover_exams(data_dir)
+    recovered = recover_exams(data_dir)
     status = source.status()
     meta = {"trainee": trainee_id, "mode": mode, "case": case.to_dict(), "software": _software(),
             "source": {"name": source.name, "info": status.info, "state": status.state.value},
             "clock": "virtual" if (clock is not None and clock.virtual) else "real",
             "host": {"node": platform.node()}, "config": config_to_dict(config), **(extra_meta or {})}
     log = ExamLog.create(data_dir, trainee_id, case.name, meta)
-    return ExamEngine(config, source, case, log, player=player, mode=mode, trainee_id=trainee_id, clock=clock,
-                      pipeline=pipeline, profile=profile)
+    try:
+        engine = ExamEngine(config, source, case, log, player=player, mode=mode, trainee_id=trainee_id,
+                            clock=clock, pipeline=pipeline, profile=profile)
+    except Exception as exc:
+        log.mark_interrupted(f"the exam could not start: {exc}")
+        raise
+    engine.recovered = recovered
+    return engine
