@@ -515,6 +515,7 @@ def check_teaching(config: Config, mode: str) -> CheckResult:
                                          "profile")
     from robopatient.audio.player import open_player
     from robopatient.teaching.cases import resolve_case, shipped_cases
+    from robopatient.teaching.exam import exam_voice
     from robopatient.teaching.voice_profile import profile_for
     t = config.teaching
     try:
@@ -527,10 +528,7 @@ def check_teaching(config: Config, mode: str) -> CheckResult:
     except (ConfigError, ValueError, OSError) as exc:
         return _fail(name, f"sound bank: {exc}", TEACHING_REMEDY)
     try:
-        if t.voice not in player.voices:
-            return _fail(name, f"teaching.voice {t.voice!r} is not a voice of the sound bank "
-                               f"({', '.join(player.voices)})", TEACHING_REMEDY)
-        profile = profile_for(t.voice, t.profiles)
+        profile = profile_for(exam_voice(config, player), t.profiles)
         sounds = profile.level_sounds(player.bank, t.levels)
     except (ValueError, OSError, KeyError) as exc:
         return _fail(name, f"voice profile: {exc}", TEACHING_REMEDY)

@@ -340,3 +340,18 @@ def test_calibration_opens_between_exams_only(qtbot, teach, tmp_path):
         idle.dispose()
         source.close()
         player.close()
+
+
+def test_a_restart_names_the_exams_a_crash_cut_off(qtbot, teach):
+    c = teach()
+    c.tick()
+    tap(qtbot, c.trainee, "case:normal")
+    step(c, 2.5)
+    folder = c.engine.folder
+    meta = json.loads((folder / "exam.json").read_text())
+    meta["pid"] = 2**22 + 4321  # the writer is gone, as after a power cut
+    (folder / "exam.json").write_text(json.dumps(meta))
+    again = teach()
+    text = again.console.message.text()
+    assert "interrupted" in text and folder.name in text
+    assert not again.console.rows  # an interrupted exam is not in the table of finished ones

@@ -27,7 +27,7 @@ from robopatient.sources.base import LinkState
 from robopatient.teaching.abdomen import AbdomenMap
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.exam import ExamState, new_exam
-from robopatient.teaching.exam_log import list_exams, load_debrief
+from robopatient.teaching.exam_log import list_exams, load_debrief, recover_exams
 from robopatient.ui.abdomen_paint import MapView
 from robopatient.ui.controller import (LINK_BANNER, VirtualPacer, close_kiosk_windows, delete_windows,
                                        face_or_drawn, open_calibration)
@@ -47,7 +47,7 @@ def today_rows(data_dir: str | Path, day: str) -> list:
     """The instructor's table at start-up: the finished exams of `day` (YYYY-MM-DD) in data_dir
     (after a restart the day's table is back; a folder that cannot be read is left out)."""
     rows = []
-    for info in list_exams(data_dir):
+    for info in list_exams(data_dir, recover=False):
         created = str(info.get("created", "")).replace("T", " ")
         if info.get("status") != "finished" or not created.startswith(day):
             continue
@@ -132,7 +132,17 @@ class TeachController(QObject):
         self._slow = QTimer(self)
         self._slow.setInterval(200)
         self._slow.timeout.connect(self.tick_slow)
-        self.console.set_exams(today_rows(self.data_dir, time.strftime("%Y-%m-%d")) if self.data_dir.is_dir() else [])
+        if self.data_dir.is_dir():  # a restart: exams cut off are marked, the day's table is back
+            recovered = recover_exams(self.data_dir)
+            self.console.set_exams(today_rows(self.data_dir, time.strftime("%Y-%m-%d")))
+            self._say_recovered(recovered)
+
+    def _say_recovered(self, folders) -> None:
+        """Exams cut off by a crash or a power cut: kept and marked; the instructor is told."""
+        if folders:
+            names = ", ".join(Path(f).name for f in folders)
+            self.console.show_message(f"{len(folders)} exam(s) were interrupted (crash or power cut) and are "
+                                      f"kept, marked: {names}", error=True)
 
     def add_case(self, case) -> None:
         """A case from a file (kiosk --case FILE): offered like the shipped ones."""
@@ -197,6 +207,7 @@ class TeachController(QObject):
         self.console.set_running(True)
         self.console.trainee.clear()  # the id was for this exam; the next trainee gives their own
         self.console.show_message(f"Exam folder: {engine.folder}")
+        self._say_recovered(engine.recovered)
         self.exam_started.emit(engine)
         engine.start()
         if self.virtual and self.speed > 0:
