@@ -156,25 +156,41 @@ def paint_force(p: QPainter, ink: Ink, rect: QRectF, d: dict, bands: Bands | Non
 
 
 def paint_debrief(p: QPainter, ink: Ink, rect: QRectF, d: dict, geo: MapGeometry) -> None:
-    lh = rect.height()
-    px = lh * 0.032  # base text size
+    """Landscape: the map left, the force and the checklist right; portrait (a rotated
+    back-projection): the map and its legend above, the force and the checklist below."""
+    w, h = rect.width(), rect.height()
+    portrait = w < h
+    px = min(h, w * 0.625) * 0.032  # base text size
     lines = debrief_lines(d)
     bands = Bands.from_dict(d["bands"]) if d.get("bands") else None
-    ink.text(QRectF(rect.left() + lh * 0.03, rect.top(), rect.width() * 0.62, lh * 0.08),
-             Qt.AlignLeft | Qt.AlignVCenter, lines["title"], TEXT, ink.font("db-title", px * 1.5, True))
-    ink.text(QRectF(rect.left() + rect.width() * 0.62, rect.top(), rect.width() * 0.36, lh * 0.08),
-             Qt.AlignRight | Qt.AlignVCenter, lines["score"], TEXT, ink.font("db-score", px * 1.6, True))
-    body = QRectF(rect.left(), rect.top() + lh * 0.09, rect.width(), lh * 0.91)
-    geo.fit(QRectF(body.left() + lh * 0.03, body.top(), body.width() * 0.36, body.height() * 0.78))
+    head = QRectF(rect.left() + px, rect.top(), w - 2 * px, px * 2.6)
+    ink.text(head, Qt.AlignLeft | Qt.AlignVCenter, lines["title"], TEXT, ink.font("db-title", px * 1.5, True))
+    ink.text(head, Qt.AlignRight | Qt.AlignVCenter, lines["score"], TEXT, ink.font("db-score", px * 1.6, True))
+    top = head.bottom() + px * 0.4
+    legend_font = ink.font("db-legend", px * 0.75, False)
+    legend = ("light blue ring: light   dark blue square: deep   red dashes: tender",
+              "dots: pain on pressing   diamonds: pain on release")
+    if portrait:
+        geo.fit(QRectF(rect.left() + px, top, w * 0.58, h * 0.36))
+        box = QRectF(geo.rect.right() + px, geo.rect.top(), rect.right() - geo.rect.right() - 2 * px, geo.rect.height())
+        ink.text(box, Qt.AlignLeft | Qt.AlignVCenter | Qt.TextWordWrap, "\n\n".join(t.replace("   ", "\n")
+                                                                                  for t in legend), DIM, legend_font)
+        below = geo.rect.bottom() + px
+        force = QRectF(rect.left() + px, below, w - 2 * px, h * 0.16)
+        column = QRectF(force.left(), force.bottom() + px, force.width(), rect.bottom() - force.bottom() - px)
+    else:
+        body = QRectF(rect.left(), top, w, rect.bottom() - top)
+        geo.fit(QRectF(body.left() + px, body.top(), body.width() * 0.36, body.height() * 0.78))
+        y = geo.rect.bottom() + px * 0.4
+        for text in legend:
+            ink.text(QRectF(geo.rect.left() - px, y, geo.rect.width() + 2 * px, px * 1.4), Qt.AlignCenter, text, DIM,
+                     legend_font)
+            y += px * 1.4
+        right = QRectF(body.left() + body.width() * 0.42, body.top(), body.width() * 0.56, body.height())
+        force = QRectF(right.left(), right.top(), right.width(), right.height() * 0.28)
+        column = QRectF(right.left(), right.top() + right.height() * 0.31, right.width(), right.height() * 0.69)
     paint_map(p, geo, map_view_of(d, geo.abdomen.to_body))
-    legend = QRectF(geo.rect.left(), geo.rect.bottom() + px * 0.4, geo.rect.width(), px * 1.4)
-    ink.text(legend, Qt.AlignCenter, "light blue ring: light   dark blue square: deep   red dashes: tender", DIM,
-             ink.font("db-legend", px * 0.75, False))
-    ink.text(QRectF(geo.rect.left(), legend.bottom(), geo.rect.width(), px * 1.4), Qt.AlignCenter,
-             "dots: pain on pressing   diamonds: pain on release", DIM, ink.font("db-legend", px * 0.75, False))
-    right = QRectF(body.left() + body.width() * 0.42, body.top(), body.width() * 0.56, body.height())
-    paint_force(p, ink, QRectF(right.left(), right.top(), right.width(), right.height() * 0.28), d, bands, px)
-    column = QRectF(right.left(), right.top() + right.height() * 0.31, right.width(), right.height() * 0.69)
+    paint_force(p, ink, force, d, bands, px)
     # Long tips (every region missed) must not run off the screen: measure, then shrink to fit.
     size = px
     for _ in range(4):

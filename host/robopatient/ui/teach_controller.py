@@ -331,7 +331,8 @@ class TeachController(QObject):
         _, preset, mode = self.console.next_exam()
         if screen == Screen.START:
             choices = tuple((n, c.title) for n, c in self.cases.items()) if preset == CHOOSE else ()
-            title = "" if preset == SURPRISE else getattr(self.cases.get(preset), "title", "")
+            hide = preset == SURPRISE or mode == "assessment"  # the trainee finds out by examining
+            title = "" if hide else getattr(self.cases.get(preset), "title", "")
             return TraineeView(Screen.START, choices=choices, preset=title, mode=mode, bands=self.bands,
                                force_n=force, banner=banner)
         view = TraineeView(

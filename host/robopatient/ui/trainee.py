@@ -8,6 +8,7 @@ trainee did; the teaching controller and the flow (trainee_flow) decide what hap
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -31,9 +32,39 @@ LEVEL_TEXT = {"mild": "Ouch", "moderate": "That hurts!", "severe": "Aaah! Stop!"
 
 @dataclass(frozen=True)
 class Layout:
+    """Where everything of one view goes, in logical coordinates (landscape or portrait)."""
+
+    u: float  # the text unit: fonts are fractions of it (the short side, as seen in landscape)
+    boxes: dict  # name -> QRectF (face, bar, map bounds, texts)
     buttons: dict  # key -> (rect, label, colour, text px)
     map_shown: bool
     map_live: bool  # the map takes taps (answer) or presses (demo exam)
+
+
+# Rects as fractions (x, y, w, h) of the logical width and height: (landscape, portrait). Portrait
+# is the back-projection of the reference set-up (rotation -90): the face above, the map below.
+EXAM_BOXES = {
+    "head": ((0.03, 0.015, 0.94, 0.08), (0.04, 0.01, 0.92, 0.05)),
+    "map": ((0.03, 0.12, 0.34, 0.70), (0.04, 0.50, 0.72, 0.34)),
+    "bar": ((0.887, 0.12, 0.045, 0.66), (0.85, 0.08, 0.07, 0.72)),
+    "done": ((0.62, 0.86, 0.34, 0.11), (0.10, 0.885, 0.80, 0.09)),
+}
+ANSWER_BOXES = {
+    "title": ((0.0, 0.02, 1.0, 0.10), (0.0, 0.01, 1.0, 0.07)),
+    "map": ((0.04, 0.14, 0.58, 0.83), (0.04, 0.09, 0.92, 0.62)),
+    "hint": ((0.66, 0.20, 0.31, 0.16), (0.05, 0.72, 0.90, 0.06)),
+    "none": ((0.66, 0.42, 0.31, 0.16), (0.15, 0.80, 0.70, 0.10)),
+}
+DEBRIEF_BOXES = {
+    "body": ((0.0, 0.02, 1.0, 0.84), (0.0, 0.01, 1.0, 0.87)),
+    "idle": ((0.03, 0.88, 0.50, 0.08), (0.03, 0.93, 0.45, 0.05)),
+    "finish": ((0.66, 0.87, 0.30, 0.11), (0.52, 0.895, 0.44, 0.09)),
+}
+
+
+def _rects(table: dict, portrait: bool, lw: float, lh: float) -> dict[str, QRectF]:
+    return {k: QRectF(f[portrait][0] * lw, f[portrait][1] * lh, f[portrait][2] * lw, f[portrait][3] * lh)
+            for k, f in table.items()}
 
 
 @dataclass(frozen=True)
@@ -84,55 +115,64 @@ class TraineeWindow(PaintedScreen):
         self.update()
 
     def prepare_frames(self, timeout: float = 30.0) -> None:
+        """Wait until every face level is ready at the exam screen's size (screenshots, benchmarks)."""
         _, lw, lh = self._transform()
-        self.frames.set_side(self._face_px(self._face_rect(lw, lh, self.view)))
+        exam = dataclasses.replace(self.view, screen=Screen.EXAM)
+        self.frames.set_side(self._face_px(self._layout(exam, lw, lh).boxes["face"]))
         self.frames.wait_ready(timeout)
+        self._layout(self.view, lw, lh)  # the map placement of the view shown
 
     # ------------------------------------------------------------------ layout
-
-    def _face_rect(self, lw: float, lh: float, v: TraineeView) -> QRectF:
-        side = min(lh * 0.62, lw * 0.36)
-        cx = lw * 0.60 if (v.show_map or v.surface) else lw * 0.45
-        return QRectF(cx - side / 2, lh * 0.13, side, side)
 
     def _face_px(self, rect: QRectF) -> int:
         return max(int(round(rect.width() * self.ui.scale * self.devicePixelRatioF())), 1)
 
     def _layout(self, v: TraineeView, lw: float, lh: float) -> Layout:
-        """Where the buttons and the map of a view go (logical coordinates): painting and
-        hit-testing both use it, so a touch is judged against what the view shows."""
+        """Where the buttons, the map and the texts of a view go (logical coordinates): painting
+        and hit-testing both use it, so a touch is judged against what the view shows."""
+        portrait = lw < lh
+        u = min(lh, lw * 0.625)
+        boxes: dict[str, QRectF] = {}
         buttons: dict[str, tuple[QRectF, str, QColor, float]] = {}
-        map_bounds, live = None, False
+        live = False
         if v.screen == Screen.START:
-            px = lh * 0.042
             if v.choices:
                 items = list(v.choices) + [("", "Surprise me")]
-                cols = 3 if len(items) > 4 else 2
+                cols = 2 if portrait or len(items) <= 4 else 3
                 rows = (len(items) + cols - 1) // cols
                 gap = lw * 0.02
+                top, room = (lh * 0.22, lh * 0.72) if portrait else (lh * 0.32, lh * 0.62)
                 w = (lw * 0.9 - gap * (cols - 1)) / cols
-                h = min(lh * 0.14, (lh * 0.62 - gap * (rows - 1)) / rows)
+                h = min(u * 0.14, (room - gap * (rows - 1)) / rows)
                 for i, (name, title) in enumerate(items):
                     r, c = divmod(i, cols)
-                    rect = QRectF(lw * 0.05 + c * (w + gap), lh * 0.32 + r * (h + gap), w, h)
-                    buttons[f"case:{name}" if name else "surprise"] = (rect, title, BUTTON if name else ACCENT, px)
+                    rect = QRectF(lw * 0.05 + c * (w + gap), top + r * (h + gap), w, h)
+                    buttons[f"case:{name}" if name else "surprise"] = (rect, title, BUTTON if name else ACCENT,
+                                                                      u * 0.042)
             else:
-                buttons["start"] = (QRectF(lw * 0.3, lh * 0.5, lw * 0.4, lh * 0.18), "Start the exam", ACCENT,
-                                    lh * 0.055)
+                buttons["start"] = (QRectF(lw / 2 - u * 0.32, lh * 0.5, u * 0.64, u * 0.18), "Start the exam", ACCENT,
+                                    u * 0.055)
         elif v.screen == Screen.EXAM:
-            if v.show_map or v.surface:
-                map_bounds, live = QRectF(lw * 0.03, lh * 0.12, lw * 0.34, lh * 0.70), v.surface
-            buttons["done"] = (QRectF(lw * 0.62, lh * 0.86, lw * 0.34, lh * 0.11), "Done", GREEN.darker(140),
-                               lh * 0.05)
+            boxes = _rects(EXAM_BOXES, portrait, lw, lh)
+            with_map = v.show_map or v.surface
+            side = min(lw * 0.62, lh * 0.34) if portrait else min(lh * 0.62, lw * 0.36)
+            cx = lw * 0.42 if portrait else (lw * 0.60 if with_map else lw * 0.45)
+            boxes["face"] = face = QRectF(cx - side / 2, lh * 0.07 if portrait else lh * 0.13, side, side)
+            boxes["prompt"] = QRectF(face.left() - u * 0.15, face.bottom() + u * 0.01, face.width() + u * 0.3, u * 0.09)
+            if not with_map:
+                del boxes["map"]
+            live = with_map and v.surface
+            buttons["done"] = (boxes.pop("done"), "Done", GREEN.darker(140), u * 0.05)
         elif v.screen == Screen.ANSWER:
-            map_bounds, live = QRectF(lw * 0.04, lh * 0.14, lw * 0.58, lh * 0.83), True
-            buttons["none"] = (QRectF(lw * 0.66, lh * 0.42, lw * 0.31, lh * 0.16), "No tenderness", BUTTON,
-                               lh * 0.045)
+            boxes = _rects(ANSWER_BOXES, portrait, lw, lh)
+            live = True
+            buttons["none"] = (boxes.pop("none"), "No tenderness", BUTTON, u * 0.045)
         elif v.screen == Screen.DEBRIEF:
-            buttons["finish"] = (QRectF(lw * 0.66, lh * 0.87, lw * 0.30, lh * 0.11), "Finish", ACCENT, lh * 0.05)
-        if map_bounds is not None:
-            self.geo.fit(map_bounds)
-        return Layout(buttons, map_bounds is not None, live)
+            boxes = _rects(DEBRIEF_BOXES, portrait, lw, lh)
+            buttons["finish"] = (boxes.pop("finish"), "Finish", ACCENT, u * 0.05)
+        if "map" in boxes:
+            self.geo.fit(boxes["map"])
+        return Layout(u, boxes, buttons, "map" in boxes, live)
 
     def _paint_buttons(self, ink: Ink, layout: Layout) -> None:
         p = ink.p
@@ -156,80 +196,78 @@ class TraineeWindow(PaintedScreen):
         v = self.view
         layout = self._layout(v, lw, lh)
         {Screen.START: self._paint_start, Screen.EXAM: self._paint_exam, Screen.ANSWER: self._paint_answer,
-         Screen.DEBRIEF: self._paint_debrief}[v.screen](ink, lw, lh)
+         Screen.DEBRIEF: self._paint_debrief}[v.screen](ink, layout, lw, lh)
         self._paint_buttons(ink, layout)
         if v.banner:
-            box = QRectF(0, 0, lw, lh * 0.07)
+            box = QRectF(0, 0, lw, layout.u * 0.07)
             p.fillRect(box, RED)
-            ink.text(box, Qt.AlignCenter, v.banner, TEXT, self._font("banner", lh * 0.035, True))
+            ink.text(box, Qt.AlignCenter, v.banner, TEXT, self._font("banner", layout.u * 0.035, True))
         p.end()
         self.texts = ink.texts
         self.painted.emit(time.perf_counter())
 
-    def _paint_start(self, ink: Ink, lw: float, lh: float) -> None:
-        v = self.view
-        ink.text(QRectF(0, lh * 0.05, lw, lh * 0.11), Qt.AlignCenter, "Abdominal examination", TEXT,
-                 self._font("title", lh * 0.075, True))
+    def _paint_start(self, ink: Ink, layout: Layout, lw: float, lh: float) -> None:
+        v, u = self.view, layout.u
+        top = lh * 0.03 if lw < lh else lh * 0.05
+        ink.text(QRectF(0, top, lw, u * 0.11), Qt.AlignCenter, "Abdominal examination", TEXT,
+                 self._font("title", u * 0.075, True))
         sub = ("Practice: the map shows where you have examined" if v.mode == "practice"
                else "Assessment: examine as you would a real patient")
-        ink.text(QRectF(0, lh * 0.16, lw, lh * 0.06), Qt.AlignCenter, sub, DIM, self._font("sub", lh * 0.035))
+        ink.text(QRectF(0, top + u * 0.11, lw, u * 0.06), Qt.AlignCenter | Qt.TextWordWrap, sub, DIM,
+                 self._font("sub", u * 0.035))
         if v.choices:
-            ink.text(QRectF(0, lh * 0.24, lw, lh * 0.06), Qt.AlignCenter, "Choose a patient", TEXT,
-                     self._font("choose", lh * 0.04, True))
+            ink.text(QRectF(0, top + u * 0.19, lw, u * 0.06), Qt.AlignCenter, "Choose a patient", TEXT,
+                     self._font("choose", u * 0.04, True))
         else:
             what = v.preset or "a surprise patient"
-            ink.text(QRectF(0, lh * 0.34, lw, lh * 0.08), Qt.AlignCenter, f"Your patient: {what}", TEXT,
-                     self._font("preset", lh * 0.045))
+            ink.text(QRectF(0, lh * 0.5 - u * 0.16, lw, u * 0.08), Qt.AlignCenter, f"Your patient: {what}", TEXT,
+                     self._font("preset", u * 0.045))
 
-    def _paint_exam(self, ink: Ink, lw: float, lh: float) -> None:
-        v, p = self.view, ink.p
+    def _paint_exam(self, ink: Ink, layout: Layout, lw: float, lh: float) -> None:
+        v, p, u, box = self.view, ink.p, layout.u, layout.boxes
         head = v.case_title or ("Assessment" if v.mode == "assessment" else "Practice")
-        ink.text(QRectF(lw * 0.03, lh * 0.015, lw * 0.94, lh * 0.08), Qt.AlignLeft | Qt.AlignVCenter,
-                 head, DIM, self._font("head", lh * 0.04, True))
-        if v.show_map or v.surface:
+        ink.text(box["head"], Qt.AlignLeft | Qt.AlignVCenter, head, DIM, self._font("head", u * 0.04, True))
+        if layout.map_shown:
             # Assessment in the demo: the phantom outline only, as the surface to press on.
             paint_map(p, self.geo, v.map if v.show_map else MapView(regions=False))
             if v.surface:
                 r = self.geo.rect
-                ink.text(QRectF(r.left(), r.bottom() + lh * 0.01, r.width(), lh * 0.05), Qt.AlignCenter,
-                         "Press and hold here to palpate", DIM, self._font("hint", lh * 0.03))
-        face = self._face_rect(lw, lh, v)
+                ink.text(QRectF(r.left(), r.bottom() + u * 0.01, r.width(), u * 0.05), Qt.AlignCenter,
+                         "Press and hold here to palpate", DIM, self._font("hint", u * 0.03))
+        face = box["face"]
         self.frames.set_side(self._face_px(face))
         img = self.frames.image(v.pain)
         if img is not None:
             k = self.ui.scale * self.devicePixelRatioF()
             w, h = img.width() / k, img.height() / k
             p.drawImage(QRectF(face.center().x() - w / 2, face.center().y() - h / 2, w, h), img)
-        bar_w = max(lw * 0.045, 18.0)
-        bar = QRectF(lw * 0.91 - bar_w / 2, lh * 0.12, bar_w, lh * 0.66)
-        ink.texts.extend(paint_gauge(p, bar, v.bands, v.force_n, lh * 0.026))
-        ink.text(QRectF(bar.left() - lw * 0.05, bar.bottom() + lh * 0.01, bar.width() + lw * 0.1, lh * 0.05),
-                 Qt.AlignCenter, f"{v.force_n:.0f} N", TEXT, self._font("force", lh * 0.035, True))
-        prompt = LEVEL_TEXT.get(v.level or "", "") if v.pain > 5 else ""
-        if not prompt:
+        bar = box["bar"]
+        ink.texts.extend(paint_gauge(p, bar, v.bands, v.force_n, u * 0.026))
+        ink.text(QRectF(bar.center().x() - u * 0.1, bar.bottom() + u * 0.01, u * 0.2, u * 0.05),
+                 Qt.AlignCenter, f"{v.force_n:.0f} N", TEXT, self._font("force", u * 0.035, True))
+        prompt = LEVEL_TEXT.get(v.level or "", "") if v.pain > 5 else ""  # what the patient says
+        said = bool(prompt)
+        if not said:
             prompt = "Examine the abdomen" if v.examining else "Begin when you are ready"
-        ink.text(QRectF(face.left() - lw * 0.1, face.bottom() + lh * 0.01, face.width() + lw * 0.2, lh * 0.09),
-                 Qt.AlignCenter, prompt, RED if v.pain > 5 else TEXT, self._font("prompt", lh * 0.055, True))
+        ink.text(box["prompt"], Qt.AlignCenter, prompt, RED if said else TEXT, self._font("prompt", u * 0.055, True))
 
-    def _paint_answer(self, ink: Ink, lw: float, lh: float) -> None:
-        v = self.view
-        ink.text(QRectF(0, lh * 0.02, lw, lh * 0.1), Qt.AlignCenter, "Where does it hurt?", TEXT,
-                 self._font("title", lh * 0.075, True))
+    def _paint_answer(self, ink: Ink, layout: Layout, lw: float, lh: float) -> None:
+        v, u, box = self.view, layout.u, layout.boxes
+        ink.text(box["title"], Qt.AlignCenter, "Where does it hurt?", TEXT, self._font("title", u * 0.075, True))
         paint_map(ink.p, self.geo, MapView(regions=True, labels=True, selected=v.map.selected),
-                  self._font("region", lh * 0.028, True))
-        ink.text(QRectF(lw * 0.66, lh * 0.2, lw * 0.31, lh * 0.16), Qt.AlignCenter | Qt.TextWordWrap,
-                 "Tap the region the patient showed you", DIM, self._font("hint2", lh * 0.034))
+                  self._font("region", u * 0.028, True))
+        ink.text(box["hint"], Qt.AlignCenter | Qt.TextWordWrap, "Tap the region the patient showed you", DIM,
+                 self._font("hint2", u * 0.034))
 
-    def _paint_debrief(self, ink: Ink, lw: float, lh: float) -> None:
-        v = self.view
+    def _paint_debrief(self, ink: Ink, layout: Layout, lw: float, lh: float) -> None:
+        v, u, box = self.view, layout.u, layout.boxes
         if v.debrief is not None:
-            paint_debrief(ink.p, ink, QRectF(0, lh * 0.02, lw, lh * 0.84), v.debrief, self.geo)
+            paint_debrief(ink.p, ink, box["body"], v.debrief, self.geo)
         else:
-            ink.text(QRectF(0, lh * 0.4, lw, lh * 0.1), Qt.AlignCenter, "Preparing your debrief...", TEXT,
-                     self._font("title", lh * 0.05, True))
+            ink.text(box["body"], Qt.AlignCenter, "Preparing your debrief...", TEXT, self._font("waiting", u * 0.05, True))
         if v.idle_left_s is not None:
-            ink.text(QRectF(lw * 0.03, lh * 0.88, lw * 0.5, lh * 0.08), Qt.AlignLeft | Qt.AlignVCenter,
-                     f"Back to the start in {max(int(v.idle_left_s), 0)} s", DIM, self._font("idle", lh * 0.03))
+            ink.text(box["idle"], Qt.AlignLeft | Qt.AlignVCenter, f"Back to the start in {max(int(v.idle_left_s), 0)} s",
+                     DIM, self._font("idle", u * 0.03))
 
     def _closing(self) -> None:
         self.frames.close()
