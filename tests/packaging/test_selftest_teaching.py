@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from robopatient import selftest
+from robopatient.selftest import checks as selftest
 from robopatient.config import Config
 
 

@@ -11,7 +11,7 @@ import pytest
 from robopatient.audio.player import open_player
 from robopatient.config import Config
 from robopatient.protocol import GetInfo, SetScale
-from robopatient.sources.profiles import force_script
+from robopatient.sources.emulator.profiles import force_script
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.exam import ExamState, new_exam

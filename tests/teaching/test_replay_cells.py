@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from robopatient.config import Config, PlateConfig
-from robopatient.sources import make_pipeline
+from robopatient.signal import make_pipeline
 from robopatient.sources.cell_traces import CellTrace, CellTraceError, read_cell_trace, write_cell_trace
-from robopatient.sources.profiles import cell_weights
+from robopatient.sources.emulator.profiles import cell_weights
 from robopatient.sources.replay import ReplaySource
 
 from .conftest import teach_json

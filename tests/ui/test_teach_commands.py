@@ -11,7 +11,7 @@ import sys
 import pytest
 from PySide6.QtGui import QImage
 
-from robopatient.ui import kiosk
+from robopatient.ui import cli_kiosk as kiosk
 
 
 def _kiosk(*argv: str, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -79,7 +79,7 @@ def test_bad_kiosk_mode_in_the_config(tmp_path, capsys):
 
 
 def test_bench_ui_reports_the_teaching_screen(qapp, capsys):
-    from robopatient.ui import bench
+    from robopatient.ui import cli_bench as bench
     parser = argparse.ArgumentParser()
     bench.add_arguments(parser)
     args = parser.parse_args(["--json", "--seconds", "0.5", "--paper-updates", "1", "--interactive-updates", "1",

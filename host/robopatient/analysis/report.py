@@ -1,80 +1,24 @@
-"""`robopatient analyze PATH... --out DIR [--json]`: an HTML report with PNG figures and CSV
-tables from reference-format folders, session folders and teaching exam folders (a per-trainee
-table: analysis.teaching).
+"""The analysis report: an HTML page with PNG figures and CSV tables from a Summary (and, given
+teaching exams, a per-trainee table: analysis.teaching).
 
 DIR/report.html      the report (opens in any browser; figures are relative links)
 DIR/figures/*.png    the figures
 DIR/tables/*.csv     every table of the report, and every trial with its measures
-DIR/summary.json     the --json summary (also printed with --json)
+DIR/summary.json     the headline numbers (written by `robopatient analyze`, cli_analyze.py)
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 import html
-import json
 import math
-import sys
-import time
 from datetime import datetime
 from pathlib import Path
 
 from robopatient import __version__
 from robopatient.analysis import figures, stats
-from robopatient.analysis.loading import LoadError, load_paths
-from robopatient.analysis.summary import Summary, headline, summarise
-from robopatient.config import ConfigError, load_config
-from robopatient.reference_format import ReferenceFormatError
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("paths", nargs="+", metavar="PATH",
-                        help="folders to search for sessions (reference-format voice folders "
-                             "with 'S<k> Exp T<n>.txt', session folders with session.json) and "
-                             "teaching exams (folders with exam.json)")
-    parser.add_argument("--out", required=True, metavar="DIR", help="folder for the report")
-    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
-    parser.add_argument("--config", metavar="TOML", help="configuration file ([analysis] section)")
-    parser.add_argument("--lenient", action="store_true",
-                        help="report a missing or unreadable trace as a warning instead of "
-                             "stopping (the trial keeps its answer, without force measures)")
-
-
-def run(args: argparse.Namespace) -> int:
-    from robopatient.analysis.teaching import find_exams, has_study_data, trainee_rows
-    start = time.perf_counter()
-    try:
-        config = load_config(args.config)
-        exams = find_exams(args.paths)
-        # a folder of exams only has no study sessions to load
-        study_paths = [p for p in args.paths if not exams or has_study_data(p)]
-        sessions = load_paths(study_paths, strict=not args.lenient) if study_paths else []
-    except (ConfigError, LoadError, ReferenceFormatError) as exc:
-        print(f"robopatient analyze: error: {exc}", file=sys.stderr)
-        return 2
-    summary = summarise(sessions, config)
-    teaching = {"exams": exams, "trainees": trainee_rows(exams)} if exams else None
-    out = Path(args.out)
-    try:
-        report = write_report(summary, out, [str(p) for p in args.paths], teaching)
-    except OSError as exc:
-        print(f"robopatient analyze: error: cannot write the report to {out}: {exc}",
-              file=sys.stderr)
-        return 2
-    head = headline(summary) | {"report": str(report),
-                                "elapsed_s": round(time.perf_counter() - start, 3)}
-    if teaching:
-        head["teaching"] = {"n_exams": len(exams), "trainees": teaching["trainees"]}
-    (out / "summary.json").write_text(json.dumps(head, indent=2) + "\n", encoding="utf-8")
-    if args.json:
-        print(json.dumps(head, indent=2))
-    else:
-        print(f"{report}: {head['n_sessions']} sessions, {head['n_main_trials']} main trials, "
-              + (f"{len(exams)} teaching exams, " if exams else "")
-              + f"{len(summary.warnings)} data-quality warnings, {head['elapsed_s']:.1f} s")
-    return 0
+from robopatient.analysis.summary import Summary
 
 
 # --------------------------------------------------------------------------- CSV

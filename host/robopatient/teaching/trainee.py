@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from robopatient.config import PlateConfig
-from robopatient.sources.profiles import Presses, press_at
+from robopatient.sources.emulator.profiles import Presses, press_at
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import Case
 

@@ -1,7 +1,8 @@
 """The kiosk's Qt windows (PySide6, pyqtgraph). Nothing outside this package imports it.
 
-    robopatient kiosk [--demo] ...      -> kiosk.run (CLI), KioskController (controller)
-    robopatient bench ui [--json]       -> bench.run
+    robopatient kiosk [--demo] ...      -> cli_kiosk.run (CLI), KioskController (controller)
+    robopatient kiosk --mode teach ...  -> teach_kiosk.run_teach, TeachController (teach_controller)
+    robopatient bench ui [--json]       -> cli_bench.run
 
 Modules, one concern each:
 - controller: KioskController(config, source, player, clock=, live_profile=, data_dir=, kiosk=,
@@ -18,9 +19,10 @@ Modules, one concern each:
 - face_frames: face levels prepared at screen size in a worker; input: KioskInput (answer keys
   from any window, demo press key, no lone Esc), add_shortcut; screens: pick_screen, place_window,
   place_kiosk_windows; painted: PaintedScreen (the hand-painted screens' transform, fonts, close
-  guard), content_transform; device_status: DeviceStatusBox (both consoles).
+  guard), content_transform, FontCache; device_status: DeviceStatusBox (both consoles); kiosk_start:
+  open_player_or_silent, write_pair (--screenshot) for both modes.
 
-Teaching mode (`robopatient kiosk --mode teach` -> teach_kiosk.run_teach):
+Teaching mode:
 - teach_controller: TeachController(config, source, player, clock=, live_profile=, data_dir=, kiosk=,
   speed=, trainee_factory=, wall=): the trainee screen and the instructor console around one exam
   engine per exam; `tick()`, `tick_slow()`, `begin_exam(choice)`, `end_exam()`, `abort()`, `quit()`.

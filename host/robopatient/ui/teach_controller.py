@@ -22,8 +22,8 @@ from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import QApplication
 
 from robopatient.config import Config
-from robopatient.sources import make_pipeline
-from robopatient.sources.base import LinkState
+from robopatient.blocks import LinkState
+from robopatient.signal import make_pipeline
 from robopatient.teaching.abdomen import AbdomenMap
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.exam import ExamState, new_exam

@@ -45,8 +45,8 @@ def run_teach(args: argparse.Namespace, config: Config, app) -> int:
 
     from robopatient.clock import RealClock, VirtualClock
     from robopatient.sources import open_source
-    from robopatient.sources.profiles import LiveProfile
-    from robopatient.ui.kiosk import _open_player, write_pair
+    from robopatient.sources.emulator.profiles import LiveProfile
+    from robopatient.ui.kiosk_start import open_player_or_silent, write_pair
     from robopatient.ui.teach_controller import TeachController
 
     demo = args.demo or bool(args.trainee)
@@ -78,7 +78,7 @@ def run_teach(args: argparse.Namespace, config: Config, app) -> int:
             return make_trainee(args.trainee, case, amap, config.teaching.seed)
     source.start()
     messages: list[str] = []
-    player = _open_player(config, messages)
+    player = open_player_or_silent(config, messages)
     data_dir = args.data_dir or (tempfile.mkdtemp(prefix="robopatient-teach-") if demo else None)
     controller = TeachController(config, source, player, clock=clock, live_profile=live, data_dir=data_dir,
                                  kiosk=not args.windowed, speed=args.speed or TRAINEE_SPEED,

@@ -21,7 +21,7 @@ runs a demo session on the real clock; the emulated plate is pressed and release
   releases every 0.8 s, moving from region to region over the abdomen map, so the face, the gauge,
   the hand and the coverage all change.
 
-Targets (issue 7, the same for both screens): frame_ms_median < 8 ms, no UI-thread block > 50 ms.
+Targets (the same for both screens): frame_ms_median < 8 ms, no UI-thread block > 50 ms.
 """
 
 from __future__ import annotations
@@ -92,9 +92,9 @@ def measure(config, seconds: float, presets: dict[str, int]) -> dict[str, Any]:
     from robopatient.audio import open_player
     from robopatient.clock import RealClock
     from robopatient.sources import open_source
-    from robopatient.sources.profiles import LiveProfile
+    from robopatient.sources.emulator.profiles import LiveProfile
     from robopatient.ui.controller import KioskController
-    from robopatient.ui.kiosk import demo_session
+    from robopatient.ui.cli_kiosk import demo_session
 
     app = QApplication.instance()
     live = LiveProfile()
@@ -196,7 +196,7 @@ def measure_teach(config, seconds: float) -> dict[str, Any]:
     from robopatient.audio import open_player
     from robopatient.clock import RealClock
     from robopatient.sources import open_source
-    from robopatient.sources.profiles import LiveProfile
+    from robopatient.sources.emulator.profiles import LiveProfile
     from robopatient.teaching.abdomen import REGIONS
     from robopatient.ui.teach_controller import TeachController
 

@@ -21,7 +21,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from robopatient.config import Config, ConfigError, load_config
+from robopatient.config import ConfigError, load_config
+from robopatient.ui.kiosk_start import open_player_or_silent, operator_path, write_pair  # noqa: F401 (operator_path: API)
 
 
 STUDY_ONLY = ("full", "participant", "voice", "start", "autopilot")
@@ -63,11 +64,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                             "a file of timed presses (on a virtual clock at --speed, default 10)")
 
 
-def operator_path(path: str | Path) -> Path:
-    p = Path(path)
-    return p.with_name(f"{p.stem}-operator{p.suffix or '.png'}")
-
-
 def demo_session(ui) -> dict:
     """SessionConfig overrides of the short demo protocol."""
     return {"familiarisation_trials": ui.demo_familiarisation_trials, "trials_per_voice": ui.demo_trials_per_voice,
@@ -101,15 +97,6 @@ def _check(args: argparse.Namespace) -> str | None:
     return None
 
 
-def _open_player(config: Config, messages: list[str]):
-    from robopatient.audio import AudioDeviceError, open_player
-    try:
-        return open_player(config.audio)
-    except AudioDeviceError as exc:
-        messages.append(f"no sound output ({str(exc).splitlines()[0]}); running silent")
-        return open_player(dataclasses.replace(config.audio, backend="none"))
-
-
 def run(args: argparse.Namespace) -> int:
     problem = _check(args)
     if problem:
@@ -139,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
 
     from robopatient.clock import RealClock, VirtualClock
     from robopatient.sources import open_source
-    from robopatient.sources.profiles import LiveProfile
+    from robopatient.sources.emulator.profiles import LiveProfile
     from robopatient.ui.controller import KioskController
 
     autopilot_specs = args.autopilot or []
@@ -154,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     source.start()
     messages: list[str] = []
-    player = _open_player(config, messages)
+    player = open_player_or_silent(config, messages)
     data_dir = args.data_dir or (tempfile.mkdtemp(prefix="robopatient-demo-") if demo else None)
     autopilot_factory = None
     if autopilot_specs:
@@ -215,18 +202,3 @@ def save_screenshots(controller, path: str | Path) -> bool:
     controller.tick_slow()
     QApplication.processEvents()  # layouts follow the new texts
     return write_pair(controller.participant, controller.operator, path)
-
-
-def write_pair(screen_window, operator_window, path: str | Path) -> bool:
-    """The participant (trainee) window to PATH, the operator window to PATH-operator."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    screen_window.prepare_frames()
-    screen_window.repaint()
-    ok = screen_window.grab().save(str(path))
-    ok = operator_window.grab().save(str(operator_path(path))) and ok
-    if ok:
-        print(f"robopatient kiosk: wrote {path} and {operator_path(path)}")
-    else:
-        print(f"robopatient kiosk: could not write {path}", file=sys.stderr)
-    return ok
