@@ -26,7 +26,7 @@ from robopatient.blocks import LinkState
 from robopatient.signal import make_pipeline
 from robopatient.teaching.abdomen import AbdomenMap
 from robopatient.teaching.cases import shipped_cases
-from robopatient.teaching.exam import ExamState, new_exam
+from robopatient.teaching.exam import TERMINAL, ExamState, new_exam
 from robopatient.teaching.exam_log import list_exams, load_debrief, recover_exams
 from robopatient.ui.abdomen_paint import MapView
 from robopatient.ui.controller import (LINK_BANNER, VirtualPacer, close_kiosk_windows, delete_windows,
@@ -213,7 +213,7 @@ class TeachController(QObject):
         if self.virtual and self.speed > 0:
             trainee = self.trainee_factory(case) if self.trainee_factory else None
             self.pacer = VirtualPacer(engine, self.clock, self.speed, trainee,
-                                      finished=lambda: engine.state in (ExamState.DEBRIEF, ExamState.ABORTED)).start()
+                                      finished=lambda: engine.state in TERMINAL).start()
         self.idle_timer.touch(self._wall())
         return True
 
@@ -233,7 +233,7 @@ class TeachController(QObject):
         if self.pacer is not None:
             self.pacer.stop()
             self.pacer = None
-        if engine.state not in (ExamState.DEBRIEF, ExamState.ABORTED):
+        if engine.state not in TERMINAL:
             engine.abort()
             if self.virtual:
                 engine.step()
@@ -286,7 +286,7 @@ class TeachController(QObject):
         self.console.activateWindow()
 
     def _close_requested(self) -> None:
-        if self.engine is not None and self.engine.state not in (ExamState.DEBRIEF, ExamState.ABORTED):
+        if self.engine is not None and self.engine.state not in TERMINAL:
             self.console.show_message(f"An exam is running: abort it ({self.config.ui.shortcut_abort}) "
                                       "before closing.", error=True)
             return
