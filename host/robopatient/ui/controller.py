@@ -88,7 +88,54 @@ class VirtualPacer:
             self._thread.join(timeout=5.0)
 
 
-class KioskController(QObject):
+class KioskParts:
+    """What both kiosk controllers (study, teaching) do alike with their two windows and the idle
+    force feed. The controller has config, source, feed, virtual, kiosk and _windows()."""
+
+    idle: IdleReader | None = None
+    _pipeline = None  # the idle reader's (the calibration wizard works on it)
+    _windowed = False
+
+    def _windows(self) -> tuple:
+        """(participant or trainee window, operator or instructor window)."""
+        raise NotImplementedError
+
+    def place_windows(self, windowed: bool | None = None) -> None:
+        """(Re)place both windows on their configured screens; called again on screen changes."""
+        if windowed is not None:
+            self._windowed = windowed
+        screen_window, operator_window = self._windows()
+        place_kiosk_windows(screen_window, operator_window, self.config.ui, kiosk=self.kiosk,
+                            windowed=self._windowed)
+
+    def _screens_changed(self, _screen=None) -> None:
+        self.place_windows()
+
+    def _start_idle(self) -> None:
+        """Outside a session or exam: read the source into the feed (operator plot, calibration)."""
+        if self.virtual or self.idle is not None:
+            return
+        self._pipeline = make_pipeline(self.config, self.source)
+        self.idle = IdleReader(self.source, self._pipeline, self.feed).start()
+
+    def _stop_idle(self) -> None:
+        if self.idle is not None:
+            self.idle.stop()
+            self.idle = None
+
+    def _recalibrated(self) -> None:
+        """The board holds new scales: the idle pipeline must convert with them."""
+        self._stop_idle()
+        self._start_idle()
+
+    def raise_operator(self) -> None:
+        operator_window = self._windows()[1]
+        operator_window.show()
+        operator_window.raise_()
+        operator_window.activateWindow()
+
+
+class KioskController(QObject, KioskParts):
     session_started = Signal(object)  # the engine, before its start(): attach listeners here
 
     def __init__(self, config: Config, source, player=None, *, clock=None, live_profile=None,
@@ -169,26 +216,8 @@ class KioskController(QObject):
         self._slow.start()
         self._start_idle()
 
-    def place_windows(self, windowed: bool | None = None) -> None:
-        """(Re)place both windows on their configured screens; called again on screen changes."""
-        if windowed is not None:
-            self._windowed = windowed
-        place_kiosk_windows(self.participant, self.operator, self.config.ui, kiosk=self.kiosk,
-                            windowed=self._windowed)
-
-    def _screens_changed(self, _screen=None) -> None:
-        self.place_windows()
-
-    def _start_idle(self) -> None:
-        if self.virtual or self.idle is not None:
-            return
-        self._pipeline = make_pipeline(self.config, self.source)
-        self.idle = IdleReader(self.source, self._pipeline, self.feed).start()
-
-    def _stop_idle(self) -> None:
-        if self.idle is not None:
-            self.idle.stop()
-            self.idle = None
+    def _windows(self) -> tuple:
+        return self.participant, self.operator
 
     def _face_for(self, voice: str):
         face = self._faces.get(voice)
@@ -271,11 +300,6 @@ class KioskController(QObject):
             return
         self.quit()
 
-    def raise_operator(self) -> None:
-        self.operator.show()
-        self.operator.raise_()
-        self.operator.activateWindow()
-
     def calibrate(self) -> None:
         if self.engine is not None and self.engine.state.value != "end":
             self.operator.show_message("Calibrate between sessions.", error=True)
@@ -283,11 +307,6 @@ class KioskController(QObject):
         self._start_idle()
         self.wizard = open_calibration(self.config, self.source, self.feed, self._pipeline, self.operator,
                                        self._recalibrated)
-
-    def _recalibrated(self) -> None:
-        """The board holds new scales: the idle pipeline must convert with them."""
-        self._stop_idle()
-        self._start_idle()
 
     # ------------------------------------------------------------------ display
 

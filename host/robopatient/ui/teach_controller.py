@@ -29,12 +29,11 @@ from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.exam import TERMINAL, ExamState, new_exam
 from robopatient.teaching.exam_log import list_exams, load_debrief, recover_exams
 from robopatient.ui.abdomen_paint import MapView
-from robopatient.ui.controller import (LINK_BANNER, VirtualPacer, close_kiosk_windows, delete_windows,
+from robopatient.ui.controller import (LINK_BANNER, KioskParts, VirtualPacer, close_kiosk_windows, delete_windows,
                                        face_or_drawn, open_calibration)
-from robopatient.ui.feed import ForceFeed, IdleReader, TappedPipeline
+from robopatient.ui.feed import ForceFeed, TappedPipeline
 from robopatient.ui.gauge_paint import Bands
 from robopatient.ui.input import KioskInput, add_shortcut
-from robopatient.ui.screens import place_kiosk_windows
 from robopatient.ui.teach_console import CHOOSE, SURPRISE, InstructorConsole, exam_row
 from robopatient.ui.trainee import TraineeView, TraineeWindow
 from robopatient.ui.trainee_flow import IdleTimer, Screen, TraineeFlow
@@ -60,7 +59,7 @@ def today_rows(data_dir: str | Path, day: str) -> list:
     return rows
 
 
-class TeachController(QObject):
+class TeachController(QObject, KioskParts):
     exam_started = Signal(object)  # the engine, before its start(): attach listeners here
 
     def __init__(self, config: Config, source, player=None, *, clock=None, live_profile=None,
@@ -84,8 +83,6 @@ class TeachController(QObject):
         self.feed = ForceFeed()
         self.engine = None
         self.pacer: VirtualPacer | None = None
-        self.idle: IdleReader | None = None
-        self._pipeline = None  # the idle reader's (calibration works on it)
         self.wizard = None
         self.hidden = False  # this exam's case is not named until the debrief
         self.exam_mode = t.mode
@@ -94,7 +91,6 @@ class TeachController(QObject):
         self._closing: list[threading.Thread] = []
         self._reported = False
         self._shut = False
-        self._windowed = False
         face, self.face_error = face_or_drawn(config.face, t.voice)
         self.trainee = TraineeWindow(config.ui, self.abdomen, face)
         self.console = InstructorConsole(config, self.abdomen, [(n, c.title) for n, c in self.cases.items()],
@@ -122,7 +118,7 @@ class TeachController(QObject):
         self.console.abort_requested.connect(self.abort)
         self.console.calibrate_requested.connect(self.calibrate)
         self.shortcuts = [add_shortcut(self.console, seq, fn) for seq, fn in (
-            (ui.shortcut_abort, self.abort), (ui.shortcut_quit, self.quit), (ui.shortcut_operator, self.raise_console))]
+            (ui.shortcut_abort, self.abort), (ui.shortcut_quit, self.quit), (ui.shortcut_operator, self.raise_operator))]
         app = QGuiApplication.instance()
         app.screenAdded.connect(self._screens_changed)
         app.screenRemoved.connect(self._screens_changed)
@@ -151,6 +147,9 @@ class TeachController(QObject):
 
     # ------------------------------------------------------------------ lifecycle
 
+    def _windows(self) -> tuple:
+        return self.trainee, self.console
+
     def show(self, windowed: bool = False, drive_display: bool = True) -> None:
         self.place_windows(windowed)
         if drive_display:
@@ -158,24 +157,6 @@ class TeachController(QObject):
         self._slow.start()
         self._start_idle()
 
-    def place_windows(self, windowed: bool | None = None) -> None:
-        if windowed is not None:
-            self._windowed = windowed
-        place_kiosk_windows(self.trainee, self.console, self.config.ui, kiosk=self.kiosk, windowed=self._windowed)
-
-    def _screens_changed(self, _screen=None) -> None:
-        self.place_windows()
-
-    def _start_idle(self) -> None:
-        if self.virtual or self.idle is not None:
-            return
-        self._pipeline = make_pipeline(self.config, self.source)
-        self.idle = IdleReader(self.source, self._pipeline, self.feed).start()
-
-    def _stop_idle(self) -> None:
-        if self.idle is not None:
-            self.idle.stop()
-            self.idle = None
 
     # ------------------------------------------------------------------ the flow's effects
 
@@ -274,16 +255,6 @@ class TeachController(QObject):
         self._start_idle()
         self.wizard = open_calibration(self.config, self.source, self.feed, self._pipeline, self.console,
                                        self._recalibrated)
-
-    def _recalibrated(self) -> None:
-        """The board holds new scales: the idle pipeline must convert with them."""
-        self._stop_idle()
-        self._start_idle()
-
-    def raise_console(self) -> None:
-        self.console.show()
-        self.console.raise_()
-        self.console.activateWindow()
 
     def _close_requested(self) -> None:
         if self.engine is not None and self.engine.state not in TERMINAL:
