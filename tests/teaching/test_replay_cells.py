@@ -54,9 +54,9 @@ def test_cop_matches_the_traces_position_columns_with_matching_geometry(tmp_path
     assert path.read_text().splitlines()[0] == "Time LC_1 LC_2 LC_3 LC_4 Palpation Force X_pos Y_pos"
     trace = read_cell_trace(path)
     cop, force = replay_cop(path, CELLS)
-    # Firm presses only: below ~20 N the lightest-loaded cell of these positions falls under the
-    # reference dead-band (0.5 N per cell), which is set to 0 and pulls the centre of pressure.
-    firm = (force > 20.0) & np.isfinite(trace.position_mm).all(axis=1)
+    # Above a few N (DESIGN.md: the centre of pressure wanders below), including the ramps where
+    # the lightest-loaded cell carries less than the 0.5 N dead-band.
+    firm = (force > 5.0) & np.isfinite(trace.position_mm).all(axis=1)
     assert firm.sum() > 3000
     err = np.linalg.norm(cop[firm] - trace.position_mm[firm], axis=1)
     assert np.median(err) < 0.5 and err.max() < 3.0

@@ -5,6 +5,9 @@ Steps (defaults reproduce the reference processing):
   -> moving average over a TIME window (20 ms; 20 samples at 1 kHz, 2 at 80 Hz)
   -> dead-band per cell (|F| < 0.5 N -> 0) -> total = sum -> floor (1 N)
   -> centre of pressure (NaN while the total is at the floor) and dF/dt.
+The centre of pressure is taken from the averaged cells *before* the dead-band: a lightly loaded
+corner cell (a press near the opposite corner) flickering across the dead-band would otherwise
+make it jump by centimetres; the dead-band is for the resting total.
 A source whose values are already processed (replay of the study's traces) passes through:
 its filtered total is the recorded value itself.
 """
@@ -31,7 +34,7 @@ class ForceBlock:
     total_n: np.ndarray  # sum of cells_n
     cells_filtered_n: np.ndarray  # after moving average and dead-band
     filtered_n: np.ndarray  # sum of filtered cells, floored: the force the session uses
-    cop_mm: np.ndarray  # (n, 2), NaN while filtered_n is at the floor
+    cop_mm: np.ndarray  # (n, 2) from the averaged cells before the dead-band; NaN while filtered_n is at the floor
     dfdt_n_per_s: np.ndarray
     status: np.ndarray  # (n, 4) per-cell status bits
 
@@ -142,7 +145,7 @@ class Pipeline:
         if self.processed:
             cells = raw.values.astype(float)
             total = cells.sum(axis=1)
-            cells_f, filtered = cells, total
+            smoothed, cells_f, filtered = cells, cells, total
         else:
             cells = self.calibration.apply(raw.values)
             total = cells.sum(axis=1)
@@ -151,7 +154,7 @@ class Pipeline:
             smoothed = moving_average_time(all_t, all_x, c.moving_average_s)[n_hist:]
             cells_f = dead_band(smoothed, c.dead_band_n)
             filtered = np.maximum(cells_f.sum(axis=1), c.floor_n)
-        cop = centre_of_pressure(cells_f, self.positions, filtered > c.floor_n)
+        cop = centre_of_pressure(smoothed, self.positions, filtered > c.floor_n)
         # dF/dt over a short time window: the slope from the sample one window back.
         all_t, all_f, n_hist, self._hist_total_t, self._hist_total = self._with_history(
             self._hist_total_t, self._hist_total, t, filtered, c.dfdt_window_s)

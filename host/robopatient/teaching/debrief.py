@@ -36,11 +36,13 @@ class ExamFrames:
         return ExamFrames(np.empty(0), np.empty(0), np.empty((0, 2)), np.empty(0, dtype=np.int64), np.empty(0))
 
 
-def frame_durations(t: np.ndarray) -> np.ndarray:
-    """Time each frame stands for (to the next frame), gaps capped at MAX_GAP_S."""
+def frame_durations(t: np.ndarray, t_before: float | None = None) -> np.ndarray:
+    """Time each frame stands for (since the frame before it, `t_before` for the first; the
+    very first frame counts 0), gaps capped at MAX_GAP_S. The same for the live coverage and
+    the debrief, so they agree."""
     if len(t) == 0:
         return np.empty(0)
-    return np.minimum(np.diff(t, append=t[-1]), MAX_GAP_S)
+    return np.minimum(np.diff(t, prepend=t[0] if t_before is None else t_before), MAX_GAP_S)
 
 
 def first_examined(t: np.ndarray, region: np.ndarray, in_band: np.ndarray, dwell_s: float) -> dict[int, float]:

@@ -39,7 +39,7 @@ from robopatient.session import logs
 from robopatient.sources.base import LinkState, Source, Units
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import Case
-from robopatient.teaching.debrief import Debrief, ExamFrames, compute_debrief
+from robopatient.teaching.debrief import Debrief, ExamFrames, compute_debrief, frame_durations
 from robopatient.teaching.exam_log import ExamLog, recover_exams
 from robopatient.teaching.pain import PainModel
 from robopatient.teaching.reactions import Follower, LevelTracker
@@ -143,6 +143,8 @@ class ExamEngine:
         self._lock = threading.Lock()
         self._t0_device: float | None = None
         self._t_last = 0.0
+        self._t_done: float | None = None
+        self._t_prev: float | None = None  # exam time of the previous examining frame (coverage)
         self._frames: list[tuple[np.ndarray, ...]] = []
         self.pain_events: list[dict[str, Any]] = []
         self.triggers: list[Any] = []  # audio Triggers of the pain events, in order
@@ -219,11 +221,9 @@ class ExamEngine:
         self._stop.set()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=5.0)
+        self._write(self._flush_job(), wait=True)
         if self.state not in TERMINAL:
-            self._write(self._flush_job(), wait=True)
             self.log.mark_interrupted("the exam was closed before it ended", state=self.state.value)
-        else:
-            self._write(self._flush_job(), wait=True)
         if self._executor is not None:
             self._executor.shutdown(wait=True)
         if self._owns_player:
@@ -348,7 +348,8 @@ class ExamEngine:
 
     def _cover(self, t, force, region) -> None:
         c = self.teaching
-        dt = np.minimum(np.diff(t, prepend=self._t_last if self._t_last <= t[0] else t[0]), 0.1)
+        dt = frame_durations(t, self._t_prev)
+        self._t_prev = float(t[-1])
         for band, mask in enumerate(((force >= c.touch_min_n) & (force <= c.light_max_n), force >= c.deep_min_n)):
             mask = mask & (region >= 0)
             if mask.any():
@@ -418,8 +419,6 @@ class ExamEngine:
         end = self._t_done if self._t_done is not None else np.inf
         keep = fr.t_s <= end
         return ExamFrames(fr.t_s[keep], fr.force_n[keep], fr.cop_mm[keep], fr.region[keep], fr.pain[keep])
-
-    _t_done: float | None = None
 
     def _finish(self, *, answered: bool, named: str | None, ended_by: str = "answer") -> None:
         frames = self._examining_frames()

@@ -1,0 +1,113 @@
+"""The exam engine through its API: states, inputs, snapshots, abort, the screens' extras."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from robopatient.clock import VirtualClock
+from robopatient.config import Config
+from robopatient.sources import open_source
+from robopatient.teaching import exam_log
+from robopatient.teaching.abdomen import REGIONS, AbdomenMap
+from robopatient.teaching.cases import shipped_cases
+from robopatient.teaching.exam import ExamState, new_exam
+from robopatient.teaching.trainee import make_trainee
+
+
+def make(tmp_path: Path, case: str = "appendicitis"):
+    config = Config()
+    clock = VirtualClock()
+    src = open_source(config, "emulator", clock=clock)
+    src.start()
+    engine = new_exam(config, src, shipped_cases()[case], clock=clock, data_dir=tmp_path, trainee_id="api")
+    return config, clock, src, engine
+
+
+def run_until(engine, clock, cond, trainee=None, limit: int = 5000) -> None:
+    for _ in range(limit):
+        if cond():
+            return
+        engine.step()
+        if trainee is not None:
+            trainee.poll(engine)
+        clock.advance(0.05)
+    raise AssertionError("condition never met")
+
+
+def test_states_snapshots_and_the_debrief_agree(tmp_path: Path):
+    config, clock, src, engine = make(tmp_path)
+    trainee = make_trainee("systematic", engine.case, AbdomenMap.from_config(config.teaching.abdomen))
+    states = []
+    engine.add_listener(lambda ev: states.append(ev.data["state"]) if ev.kind == "state" else None)
+    engine.start()
+    assert engine.snapshot().state == ExamState.READY and engine.snapshot().taring
+    engine.answer("right_iliac")  # not now: ignored (logged), the exam goes on
+    run_until(engine, clock, lambda: engine.state == ExamState.EXAMINING, trainee)
+    run_until(engine, clock, lambda: engine.snapshot().region == "right_iliac" and engine.snapshot().pain > 20,
+              trainee)
+    snap = engine.snapshot()
+    assert snap.cop_mm is not None and snap.body_uv[0] < 1 / 3 and snap.body_uv[1] > 2 / 3  # patient's right, low
+    assert snap.level in ("mild", "moderate", "severe") and snap.case_name == "appendicitis"
+    with pytest.raises(ValueError, match="unknown region"):
+        engine.answer("appendix")
+    engine.run_virtual(trainee)
+    engine.close()
+    d = engine.debrief
+    assert engine.state == ExamState.DEBRIEF and states == ["ready", "examining", "answering", "debrief"]
+    end = engine.snapshot()
+    assert end.covered_light == frozenset(d.coverage["light"]) == frozenset(REGIONS)
+    assert end.covered_deep == frozenset(d.coverage["deep"])
+    assert end.debrief is d
+    dd = d.to_dict()
+    assert [c["item"] for c in dd["checklist"]] == ["All regions palpated lightly", "All regions palpated deeply",
+                                                    "Tender area examined last", "Force within the safe limit",
+                                                    "Tender region named"]
+    assert 10 <= len(dd["path"]) <= config.teaching.debrief_points and len(dd["force"]) == config.teaching.debrief_points
+    assert set(dd["bands"]) == {"touch_min_n", "light_max_n", "deep_min_n", "safe_limit_n"}
+    assert "score 100/100" in d.summary_text()
+    events = [json.loads(x) for x in (engine.folder / exam_log.EVENTS).read_text().splitlines()]
+    assert any(e["kind"] == "input" and e.get("ignored") for e in events)
+
+
+def test_abort_marks_the_exam_and_keeps_its_samples(tmp_path: Path):
+    config, clock, src, engine = make(tmp_path)
+    trainee = make_trainee("careless", engine.case, AbdomenMap.from_config(config.teaching.abdomen))
+    engine.start()
+    run_until(engine, clock, lambda: engine.t_s > 2.0, trainee)
+    engine.abort()
+    engine.step()
+    engine.close()
+    assert engine.state == ExamState.ABORTED and engine.debrief is None
+    mark = json.loads((engine.folder / exam_log.INTERRUPTED).read_text())
+    assert mark["reason"] == "aborted" and mark["samples_kept"] > 100
+    assert exam_log.list_exams(tmp_path)[0]["status"] == "interrupted"
+
+
+def test_close_before_the_end_marks_the_exam(tmp_path: Path):
+    _, clock, _, engine = make(tmp_path, "normal")
+    engine.start()
+    for _ in range(50):
+        engine.step()
+        clock.advance(0.05)
+    engine.close()
+    assert "closed before it ended" in json.loads((engine.folder / exam_log.INTERRUPTED).read_text())["reason"]
+
+
+def test_begin_during_the_tare_waits_for_it(tmp_path: Path):
+    _, clock, _, engine = make(tmp_path, "normal")
+    engine.start()
+    engine.begin()
+    engine.step()
+    assert engine.state == ExamState.READY and engine.taring
+    run_until(engine, clock, lambda: engine.state == ExamState.EXAMINING)
+    assert not engine.taring
+    engine.done()
+    engine.step()
+    engine.answer(None)
+    engine.step()
+    assert engine.state == ExamState.DEBRIEF and engine.debrief.answer == {"named": None, "answered": True,
+                                                                           "correct": True}
+    engine.close()
