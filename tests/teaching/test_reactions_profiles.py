@@ -13,8 +13,9 @@ import pytest
 from robopatient.audio.bank import load_bank
 from robopatient.clock import VirtualClock
 from robopatient.config import Config
-from robopatient.sources import make_pipeline, open_source
-from robopatient.sources.profiles import LiveProfile, Presses, press_at
+from robopatient.signal import make_pipeline
+from robopatient.sources import open_source
+from robopatient.sources.emulator.profiles import LiveProfile, Presses, press_at
 from robopatient.teaching.reactions import Follower, LevelTracker
 from robopatient.teaching.voice_profile import (ProfileError, load_profile, preset, profile_from_study_session,
                                                 write_profile)

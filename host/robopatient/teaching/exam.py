@@ -36,7 +36,8 @@ from robopatient import __version__
 from robopatient.clock import Clock, RealClock
 from robopatient.config import Config, ConfigError, config_to_dict
 from robopatient.session import logs
-from robopatient.sources.base import LinkState, Source, Units
+from robopatient.blocks import LinkState, Units
+from robopatient.sources.base import Source
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import Case
 from robopatient.teaching.debrief import Debrief, ExamFrames, compute_debrief, frame_durations
@@ -110,7 +111,7 @@ class ExamEngine:
         self.clock = clock or RealClock()
         self.virtual = bool(self.clock.virtual)
         if pipeline is None:
-            from robopatient.sources import make_pipeline
+            from robopatient.signal import make_pipeline
             pipeline = make_pipeline(config, source)
         self.pipeline = pipeline
         self.map = AbdomenMap.from_config(self.teaching.abdomen)

@@ -24,7 +24,8 @@ import numpy as np
 
 from robopatient.clock import VirtualClock
 from robopatient.config import Config
-from robopatient.sources.base import LinkEvent, LinkState, RawBlock, Source, Units
+from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
+from robopatient.sources.base import Source
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -63,7 +64,7 @@ class FrameSource(Source):
 
 
 def _press_frames(config: Config, presses: int, rate_hz: float = 1000.0):
-    from robopatient.sources.profiles import cell_weights
+    from robopatient.sources.emulator.profiles import cell_weights
     from robopatient.teaching.abdomen import AbdomenMap
     amap = AbdomenMap.from_config(config.teaching.abdomen)
     x, y = amap.body_mm_to_plate(-60.0, 53.0)  # McBurney's point of the shipped appendicitis case
@@ -75,7 +76,7 @@ def _press_frames(config: Config, presses: int, rate_hz: float = 1000.0):
 
 
 def measure_latency(presses: int) -> dict[str, Any]:
-    from robopatient.sources import make_pipeline
+    from robopatient.signal import make_pipeline
     from robopatient.teaching.cases import shipped_cases
     from robopatient.teaching.exam import new_exam
 
