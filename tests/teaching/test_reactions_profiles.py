@@ -3,7 +3,6 @@ learned mapping), and presses at a position on the emulator and the live profile
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
 

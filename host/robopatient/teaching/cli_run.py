@@ -17,7 +17,6 @@ import dataclasses
 import json
 import sys
 import threading
-import time
 
 from robopatient.clock import RealClock, VirtualClock
 from robopatient.config import ConfigError, load_config
@@ -106,7 +105,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _drive(engine, trainee, source_name: str, as_json: bool) -> int:
-    from robopatient.teaching.exam import ExamState
     try:
         if engine.virtual:
             engine.run_virtual(trainee)
@@ -153,5 +151,4 @@ def _inputs_from_stdin(engine) -> None:
                     engine.answer(None if word == "none" else word)
             except ValueError as exc:
                 print(f"robopatient teach: {exc}", file=sys.stderr, flush=True)
-        time.sleep(0)
     threading.Thread(target=read, name="stdin-inputs", daemon=True).start()

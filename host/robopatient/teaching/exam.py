@@ -35,8 +35,8 @@ import numpy as np
 from robopatient import __version__
 from robopatient.clock import Clock, RealClock
 from robopatient.config import Config, ConfigError, config_to_dict
-from robopatient.session import logs
 from robopatient.blocks import LinkState, Units
+from robopatient.session import logs
 from robopatient.sources.base import Source
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import Case
@@ -409,7 +409,7 @@ class ExamEngine:
         return ExamState.ABORTED
 
     def frames(self) -> ExamFrames:
-        """Every frame of the examining phase so far."""
+        """Every frame since the exam began (examining and answering)."""
         if not self._frames:
             return ExamFrames.empty()
         t, f, cop, region, pain = (np.concatenate([p[k] for p in self._frames]) for k in range(5))
@@ -447,7 +447,8 @@ class ExamEngine:
             try:
                 fn(ev)
             except Exception as exc:  # a listener's bug must not stop the exam
-                self._event_batch.append({"t_s": self._t_last, "kind": "error", "message": f"listener: {exc!r}"})
+                with self._lock:
+                    self._event_batch.append({"t_s": self._t_last, "kind": "error", "message": f"listener: {exc!r}"})
 
     def _flush_job(self) -> Callable[[], None]:
         with self._lock:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robopatient.teaching.abdomen import REGIONS, AbdomenMap, region_index
+from robopatient.teaching.abdomen import AbdomenMap, region_index
 from robopatient.teaching.cases import Case
 
 
@@ -72,9 +72,6 @@ class PainModel:
     def reset(self) -> None:
         self._last_arm = -np.inf
         self._last_fire = -np.inf
-
-    def state_dict(self) -> dict[str, float]:
-        return {"last_arm": self._last_arm, "last_fire": self._last_fire}
 
     def process(self, t: np.ndarray, force: np.ndarray, cop_mm: np.ndarray, dfdt: np.ndarray) -> PainFrames:
         t = np.asarray(t, dtype=float)
@@ -131,6 +128,3 @@ class PainModel:
         pain = rb.pain * np.exp(-since / rb.decay_s)
         return pain, np.asarray(fired, dtype=np.int64), felt
 
-
-def region_name(index: int) -> str | None:
-    return REGIONS[index] if index >= 0 else None
