@@ -31,7 +31,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("bench", "learn"): ("robopatient.learning.cli_bench", "agents on simulated participants"),
     ("bench", "audio"): ("robopatient.audio.cli_bench", "trigger-to-output latency, render time"),
     ("bench", "ui"): ("robopatient.ui.cli_bench", "frame time and UI-thread blocking"),
-    ("bench", "teach"): ("robopatient.teaching.bench", "frame -> sound call latency, pain model throughput"),
+    ("bench", "teach"): ("robopatient.teaching.cli_bench", "frame -> sound call latency, pain model throughput"),
 }
 
 

@@ -1,6 +1,6 @@
 """`robopatient analyze PATH... --out DIR [--json]`: an HTML report with PNG figures and CSV
-tables from reference-format folders, session folders and teaching exam folders (report.py writes
-it; analysis.teaching makes the per-trainee table).
+tables from reference-format folders, session folders and teaching exam folders (a per-trainee
+table: analysis.teaching); report.py writes it.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from pathlib import Path
 from robopatient.analysis.loading import LoadError, load_paths
 from robopatient.analysis.report import write_report
 from robopatient.analysis.summary import headline, summarise
+from robopatient.analysis.teaching import find_exams, has_study_data, trainee_rows
 from robopatient.config import ConfigError, load_config
 from robopatient.reference_format import ReferenceFormatError
 
@@ -32,7 +33,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from robopatient.analysis.teaching import find_exams, has_study_data, trainee_rows
     start = time.perf_counter()
     try:
         config = load_config(args.config)

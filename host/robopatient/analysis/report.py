@@ -1,5 +1,5 @@
-"""The analysis report: an HTML page with PNG figures and CSV tables from a Summary (and, given
-teaching exams, a per-trainee table: analysis.teaching).
+"""The analysis report: an HTML page with PNG figures and CSV tables from a Summary (and the
+teaching exams' per-trainee table, analysis.teaching).
 
 DIR/report.html      the report (opens in any browser; figures are relative links)
 DIR/figures/*.png    the figures
