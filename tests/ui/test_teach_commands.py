@@ -90,3 +90,19 @@ def test_bench_ui_reports_the_teaching_screen(qapp, capsys):
     assert 0 < out["teach_frame_ms_median"] < 1000 and 0 < out["teach_frame_cpu_ms_median"] < 1000
     assert 0 < out["teach_force_to_screen_ms_median"] < 1000
     assert out["teach_regions_covered"] >= 1  # the exam ran: the presses covered regions
+
+
+def test_the_demo_press_is_harder_the_longer_it_is_held():
+    from robopatient.config import Config
+    from robopatient.teaching.abdomen import AbdomenMap
+    from robopatient.ui.teach_kiosk import demo_profile
+    cfg = Config()
+    hand = demo_profile(cfg)
+    x, y = AbdomenMap.from_config(cfg.teaching.abdomen).region_centre_mm("epigastric")
+    hand.force_at(0.0)
+    hand.set_pressed(True, x, y)
+    totals = [float(hand.force_at(t).sum()) for t in (0.5, 1.0, 2.0, 4.0, 8.0)]
+    assert all(a < b for a, b in zip(totals, totals[1:]))  # harder while held
+    assert totals[0] < cfg.teaching.light_max_n and totals[-1] > cfg.teaching.safe_limit_n
+    hand.set_pressed(False)
+    assert float(hand.force_at(10.0).sum()) < 1.0  # and it lets go

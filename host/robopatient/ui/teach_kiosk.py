@@ -39,24 +39,28 @@ def _resolve_case_option(controller, name: str) -> str | None:
     return case.name
 
 
+def demo_profile(config: Config):
+    """The demo's hand: pressing on the map pushes toward kiosk.demo_press_max_n with time constant
+    kiosk.demo_press_rise_s, so a press held longer is harder (past the safe limit if held on)."""
+    from robopatient.sources.emulator.profiles import LiveProfile
+    k = config.kiosk
+    return LiveProfile(press_target_n=k.demo_press_max_n, rise_tau_s=k.demo_press_rise_s,
+                       cell_positions_mm=config.plate.cell_positions_mm)
+
+
 def run_teach(args: argparse.Namespace, config: Config, app) -> int:
     """Called by kiosk.run with the checked options, the configuration and the QApplication."""
     from PySide6.QtCore import QTimer
 
     from robopatient.clock import RealClock, VirtualClock
     from robopatient.sources import open_source
-    from robopatient.sources.emulator.profiles import LiveProfile
     from robopatient.ui.kiosk_start import open_player_or_silent, write_pair
     from robopatient.ui.teach_controller import TeachController
 
     demo = args.demo or bool(args.trainee)
     clock = VirtualClock() if args.trainee else RealClock()
     source_name = "emulator" if demo else (args.source or config.acquisition.source)
-    live = None
-    if source_name == "emulator" and not args.trainee:
-        k = config.kiosk
-        live = LiveProfile(press_target_n=k.demo_press_max_n, rise_tau_s=k.demo_press_rise_s,
-                           cell_positions_mm=config.plate.cell_positions_mm)
+    live = demo_profile(config) if source_name == "emulator" and not args.trainee else None
     try:
         source = open_source(config, source_name, port=args.port, path=args.path, profile=live, clock=clock)
     except (ValueError, OSError) as exc:
