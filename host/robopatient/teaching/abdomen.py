@@ -88,8 +88,12 @@ class AbdomenMap:
 
     def regions_at(self, xy_mm: np.ndarray) -> np.ndarray:
         """(n, 2) plate mm -> index into REGIONS per row; -1 off the phantom or NaN."""
-        xy = np.asarray(xy_mm, dtype=float).reshape(-1, 2)
-        u, v = self.to_body(xy[:, 0], xy[:, 1])
+        return self.regions_of_body_mm(self.body_mm(np.asarray(xy_mm, dtype=float).reshape(-1, 2)))
+
+    def regions_of_body_mm(self, body: np.ndarray) -> np.ndarray:
+        """(n, 2) body mm -> index into REGIONS per row; -1 off the phantom or NaN."""
+        u = 0.5 + body[:, 0] / self.size[0]
+        v = 0.5 + body[:, 1] / self.size[1]
         on = (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1)  # NaN compares False: off
         col = np.searchsorted(self.columns, u, side="right")
         row = np.searchsorted(self.rows, v, side="right")

@@ -28,6 +28,9 @@ from robopatient.teaching.abdomen import AbdomenMap, region_index
 from robopatient.teaching.cases import Case
 
 
+UNDER_HAND = -2  # a term felt where the hand is (whole abdomen, rebound everywhere)
+
+
 @dataclass
 class PainFrames:
     pain: np.ndarray  # (n,) 0..100
@@ -40,7 +43,8 @@ class PainFrames:
 def proximity(body_xy: np.ndarray, centres: np.ndarray, spreads: np.ndarray) -> np.ndarray:
     """(n, K) Gaussian weights of n positions to K centres; 0 for NaN positions."""
     d = (body_xy[:, None, :] - centres[None, :, :]) / spreads[None, :, :]
-    return np.nan_to_num(np.exp(-0.5 * (d * d).sum(axis=2)), nan=0.0)
+    w = np.exp(-0.5 * (d * d).sum(axis=2))
+    return np.where(w == w, w, 0.0)  # NaN -> 0 (np.nan_to_num costs 10x more on a live frame)
 
 
 def term_pain(force: np.ndarray, weights: np.ndarray, onsets: np.ndarray, gains: np.ndarray) -> np.ndarray:
@@ -79,52 +83,53 @@ class PainModel:
         cop = np.asarray(cop_mm, dtype=float).reshape(-1, 2)
         n = len(t)
         body = self.map.body_mm(cop)
-        region = self.map.regions_at(cop)
+        region = self.map.regions_of_body_mm(body)
         cols = [term_pain(force, proximity(body, self._centres, self._spreads), self._onsets, self._gains)]
-        felt_cols = [np.broadcast_to(self._felt, (n, len(self._felt)))]
+        felt_of = [self._felt]  # per term: the region it is felt in; UNDER_HAND: where the hand is
         ab = self.case.abdomen
         if ab is not None:
             cols.append((ab.gain * np.maximum(force - ab.threshold_n, 0.0))[:, None])
-            felt_cols.append(region[:, None])
+            felt_of.append(np.array([UNDER_HAND]))
         fired = np.empty(0, dtype=np.int64)
         if self.case.rebound is not None:
-            rebound_pain, fired, felt_r = self._rebound(t, force, body, region, np.asarray(dfdt, dtype=float))
+            rebound_pain, fired = self._rebound(t, force, body, region, np.asarray(dfdt, dtype=float))
             cols.append(rebound_pain[:, None])
-            felt_cols.append(felt_r[:, None])
-        terms = np.hstack(cols) if cols else np.zeros((n, 0))
-        pain = np.minimum(terms.sum(axis=1), 100.0) if terms.shape[1] else np.zeros(n)
-        if terms.shape[1]:
-            top = terms.argmax(axis=1)
-            felt = np.where(pain > 0, np.hstack(felt_cols)[np.arange(n), top], -1)
-        else:
-            felt = np.full(n, -1, dtype=np.int64)
-        return PainFrames(pain, felt.astype(np.int64), region, body, fired)
+            felt_of.append(np.array([UNDER_HAND if self._rebound_site is None else self._rebound_site[2]]))
+        terms = np.concatenate(cols, axis=1)
+        if terms.shape[1] == 0:
+            return PainFrames(np.zeros(n), np.full(n, -1, dtype=np.int64), region, body, fired)
+        pain = np.minimum(terms.sum(axis=1), 100.0)
+        felt = np.concatenate(felt_of)[terms.argmax(axis=1)]
+        felt = np.where(felt == UNDER_HAND, region, felt)
+        return PainFrames(pain, np.where(pain > 0, felt, -1).astype(np.int64), region, body, fired)
 
     def _rebound(self, t, force, body, region, dfdt):
         rb = self.case.rebound
         if self._rebound_site is None:
             near = region >= 0
-            felt = region
         else:
-            centre, spread, felt_region = self._rebound_site
+            centre, spread, _ = self._rebound_site
             near = proximity(body, centre, spread)[:, 0] >= np.exp(-0.5 * rb.near_spreads ** 2)
-            felt = np.full(len(t), felt_region, dtype=np.int64)
         arm = (force >= rb.min_force_n) & near & (dfdt >= -rb.rate_n_per_s)
-        arm_t = np.maximum.accumulate(np.concatenate([[self._last_arm], np.where(arm, t, -np.inf)]))[1:]
-        previous_fire = self._last_fire
-        fired = []
-        # Fast releases are rare (a few frames per exam): a loop over them only.
-        for i in np.flatnonzero(dfdt < -rb.rate_n_per_s):
-            if (arm_t[i] > self._last_fire and t[i] - arm_t[i] <= rb.memory_s
-                    and t[i] - self._last_fire > rb.memory_s):
-                self._last_fire = float(t[i])
-                fired.append(i)
-        if len(t):
+        releases = np.flatnonzero(dfdt < -rb.rate_n_per_s)
+        fired: list[int] = []
+        if not len(releases):  # the usual block: only the arming time moves on
+            if arm.any():
+                self._last_arm = max(self._last_arm, float(t[arm][-1]))
+            since = t - self._last_fire  # inf before the first rebound
+        else:
+            arm_t = np.maximum.accumulate(np.concatenate([[self._last_arm], np.where(arm, t, -np.inf)]))[1:]
+            previous_fire = self._last_fire
+            # Fast releases are rare (a few frames per exam): a loop over them only.
+            for i in releases:
+                if (arm_t[i] > self._last_fire and t[i] - arm_t[i] <= rb.memory_s
+                        and t[i] - self._last_fire > rb.memory_s):
+                    self._last_fire = float(t[i])
+                    fired.append(int(i))
             self._last_arm = float(arm_t[-1])
-        fire_t = np.full(len(t), -np.inf)
-        fire_t[fired] = t[fired]
-        fire_t = np.maximum.accumulate(np.concatenate([[previous_fire], fire_t]))[1:]
-        since = np.where(np.isfinite(fire_t), t - fire_t, np.inf)
-        pain = rb.pain * np.exp(-since / rb.decay_s)
-        return pain, np.asarray(fired, dtype=np.int64), felt
-
+            fire_t = np.full(len(t), -np.inf)
+            fire_t[fired] = t[fired]
+            fire_t = np.maximum.accumulate(np.concatenate([[previous_fire], fire_t]))[1:]
+            since = t - fire_t
+        pain = rb.pain * np.exp(-since / rb.decay_s)  # exp(-inf) = 0: no rebound yet
+        return pain, np.asarray(fired, dtype=np.int64)
