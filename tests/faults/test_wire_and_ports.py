@@ -23,17 +23,22 @@ def _strict_json(text: str) -> dict:
     return json.loads(text, parse_constant=refuse)
 
 
-def test_corrupt_and_dropped_frames_cost_only_those_frames(faults, emulator):
-    emu = emulator("--rate", "80", "--profile", "press:12:1")
-    res_box = {}
-    t = threading.Thread(target=lambda: res_box.update(res=_monitor(
-        faults, "--source", "serial", "--port", emu.pty, "--duration", "4", "--json")))
+def _monitor_during(faults, emu, seconds: float, *commands: str):
+    """`monitor` on the emulator's pty for `seconds`; the emulator commands 1.5 s into it."""
+    box = {}
+    t = threading.Thread(target=lambda: box.update(res=_monitor(
+        faults, "--source", "serial", "--port", emu.pty, "--duration", str(seconds), "--json")))
     t.start()
     time.sleep(1.5)
-    assert emu.send("corrupt 7").startswith("OK")
-    assert emu.send("drop 5").startswith("OK")
+    for c in commands:
+        assert emu.send(c).startswith("OK")
     t.join(60)
-    res = res_box["res"]
+    return box["res"]
+
+
+def test_corrupt_and_dropped_frames_cost_only_those_frames(faults, emulator):
+    emu = emulator("--rate", "80", "--profile", "press:12:1")
+    res = _monitor_during(faults, emu, 4, "corrupt 7", "drop 5")
     assert res.returncode == 0, res.stderr
     s = _strict_json(res.stdout)
     assert s["crc_errors"] + s["framing_errors"] == 7
@@ -42,15 +47,7 @@ def test_corrupt_and_dropped_frames_cost_only_those_frames(faults, emulator):
 
 
 def test_unplug_and_replug_of_the_emulated_board_reconnects_and_counts_the_gap(faults, emulator):
-    emu = emulator("--rate", "80")
-    res_box = {}
-    t = threading.Thread(target=lambda: res_box.update(res=_monitor(
-        faults, "--source", "serial", "--port", emu.pty, "--duration", "6", "--json")))
-    t.start()
-    time.sleep(1.5)
-    assert emu.send("disconnect 1.5").startswith("OK")
-    t.join(60)
-    res = res_box["res"]
+    res = _monitor_during(faults, emulator("--rate", "80"), 6, "disconnect 1.5")
     assert res.returncode == 0, res.stderr
     s = _strict_json(res.stdout)
     assert s["reconnects"] >= 1 and s["link"] == "connected"

@@ -1,11 +1,10 @@
-"""Checkpoints load no code: planted payloads are refused; a damaged last checkpoint falls back
-to the previous intact one and its trials are run again."""
+"""Checkpoints are data only (planted payloads: tests/faults/test_session_folders.py); a damaged
+last checkpoint falls back to the previous intact one and its trials are run again."""
 
 from __future__ import annotations
 
 import csv
 import io
-import pickle
 
 import pytest
 
@@ -21,16 +20,6 @@ break_after_trial = 0
 agent = "interactive"
 """
 COMPARED = ("seq", "trial", "target_n", "track", "action", "amplitude", "pitch", "answer", "reward")
-
-
-class Payload:
-    """What a hostile checkpoint holds: unpickling it runs a command."""
-
-    def __init__(self, marker):
-        self.marker = marker
-
-    def __reduce__(self):
-        return (open, (str(self.marker), "w"))  # creates the marker file when loaded
 
 
 @pytest.fixture(scope="module")
@@ -66,25 +55,6 @@ def test_checkpoints_are_data_only_and_round_trip(folder):
     assert state["format"] == 2 and set(state["agents"]) == {"male"}
     assert (folder / "checkpoints" / "start.ckpt").is_file()
     assert not list(folder.rglob("*.pkl"))
-
-
-@pytest.mark.parametrize("plant", ["pickle", "torch-zip"])
-def test_a_planted_code_payload_is_refused_and_never_runs(folder, tmp_path, capsys, plant):
-    marker = tmp_path / "payload-ran"
-    if plant == "pickle":
-        data = pickle.dumps({"agents": Payload(marker)})
-    else:  # the right container, with an object inside
-        import torch
-        buf = io.BytesIO()
-        torch.save({"agents": {"male": Payload(marker)}}, buf)
-        data = buf.getvalue()
-    last_checkpoint(folder).write_bytes(data)
-    before = {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()}
-    assert cli.main(["session", "resume", str(folder)]) == 2
-    err = capsys.readouterr().err
-    assert "refused" in err and last_checkpoint(folder).name in err
-    assert not marker.exists()  # the payload's code never ran
-    assert {p: p.read_bytes() for p in folder.rglob("*") if p.is_file()} == before
 
 
 @pytest.mark.parametrize("damage", ["zeros", "truncated"])

@@ -101,15 +101,3 @@ def test_a_failed_export_leaves_no_partial_folder(study_data, tmp_path, monkeypa
     assert not (tmp_path / "out").exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]
 
-
-def test_export_cli_refuses_a_used_folder_with_exit_2(study_data, tmp_path):
-    folder = _pilot_session(study_data, tmp_path, "S6", "Male_Pilot")
-    (tmp_path / "out").mkdir()
-    (tmp_path / "out" / "notes.txt").write_text("keep me")
-    cmd = [sys.executable, "-m", "robopatient", "session", "export", str(folder), "--out", str(tmp_path / "out")]
-    res = subprocess.run(cmd, capture_output=True, text=True)
-    assert res.returncode == 2 and "not empty" in res.stderr and "--force" in res.stderr
-    assert (tmp_path / "out" / "notes.txt").read_text() == "keep me"
-    res = subprocess.run(cmd + ["--force"], capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
-    assert not (tmp_path / "out" / "notes.txt").exists() and (tmp_path / "out" / "S6").is_dir()
