@@ -144,3 +144,30 @@ def test_run_on_a_missing_port_names_it_and_fails_instead_of_waiting(faults, tmp
     assert not (tmp_path / "o").exists()  # no empty session folder is left behind
 
 
+
+
+def test_the_kiosk_keeps_retrying_a_missing_port_and_names_it_on_the_operator_window(qtbot, tmp_path):
+    """Unlike a one-shot command, the kiosk waits for the board: it says which port and why."""
+    import dataclasses
+
+    from robopatient.audio import open_player
+    from robopatient.config import Config
+    from robopatient.sources import open_source
+    from robopatient.ui.controller import KioskController
+    cfg = Config()
+    cfg = dataclasses.replace(cfg, audio=dataclasses.replace(cfg.audio, backend="none"))
+    source = open_source(cfg, "serial", port="/dev/nonexistent-board")
+    source.start()
+    player = open_player(cfg.audio)
+    c = KioskController(cfg, source, player, data_dir=tmp_path, kiosk=True)
+    try:
+        c.show(windowed=True)
+        qtbot.wait(1500)  # a few reconnect attempts
+        c.tick_slow()
+        text = c.operator.device.labels["message"].text()
+        assert "/dev/nonexistent-board" in text and "No such file" in text and "retrying" in text
+        assert not c._shut
+    finally:
+        c.dispose()
+        source.close()
+        player.close()
