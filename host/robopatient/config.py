@@ -241,7 +241,7 @@ class AudioConfig:
     blocksize: int = 256  # frames per callback; 0 lets the host API choose
     channels: int = 2  # the mono mix is copied to every channel
     latency: str = "low"  # "low", "high" or seconds as a string, e.g. "0.01"
-    pitch_mode: Literal["resample", "preserve-duration"] = "resample"  # resample = the study
+    pitch_mode: Literal["resample", "preserve-duration", "preserve-formants"] = "resample"  # resample = the study
     bank: str = ""  # empty: the default voices shipped in sounds/
     retrigger: Literal["cut", "mix"] = "cut"  # a trigger while a voice plays: fade it out, or overlay
     fade_ms: float = 5.0  # fade-out of a cut voice (no click)

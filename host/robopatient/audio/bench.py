@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sync", action="store_true",
                         help="start jackd in synchronous mode (-S: one period less output latency)")
     parser.add_argument("--bank", default="", help="voice bank folder (default: the default voices)")
-    parser.add_argument("--pitch-mode", choices=("resample", "preserve-duration"), default="resample")
+    parser.add_argument("--pitch-mode", choices=("resample", "preserve-duration", "preserve-formants"), default="resample")
     parser.add_argument("--seed", type=int, default=0)
 
 

@@ -19,6 +19,19 @@ Pitch modes:
   missed the pitch of a 105 Hz voice by up to 10 % at factor 0.7 and lost 15-35 % of the level;
   librosa (phase vocoder) pulls numba, llvmlite and scikit-learn into the bundle; audiotsm has
   had no release since 2017.
+- ``"preserve-formants"``: the pitch changes by `pitch`, the duration and the formants stay (a
+  pitch change does not make the voice sound like a smaller or larger person): TD-PSOLA
+  (Moulines & Charpentier 1990). Glottal marks one period apart are found in the voiced parts
+  (`measures.pitch_marks`: the lag that best continues each cycle); a Hann grain two periods
+  wide is taken around each mark and laid down again `period / pitch` apart, at the same place
+  in time. A grain keeps its spectral envelope (the formants) while the spacing sets the new
+  pitch. Noise between the voiced runs is laid down as it was. Hand-written because WORLD
+  through pyworld, the well-kept vocoder for this, does not fit: measured here it takes 0.17 s
+  to analyse a 1 s track and 0.04 s per synthesis, about 4 s for the default bank's 12 tracks
+  x 4 pitches against the player's 2 s render budget, and 0.3.5 (the newest release on this
+  package index) has no Linux wheel and imports the deprecated `pkg_resources`; an LPC
+  residual shift tried first kept neither formant within 5 % on a 400 Hz voice (the envelope
+  of a high voice cannot be told from its harmonics by linear prediction).
 Every variant ends with a 2 ms raised-cosine fade-in and fade-out, so a variant starting or
 ending never clicks, and the player plays exactly what was rendered.
 """
@@ -31,11 +44,13 @@ from typing import Literal, NamedTuple, Sequence
 
 import numpy as np
 
-PitchMode = Literal["resample", "preserve-duration"]
+PitchMode = Literal["resample", "preserve-duration", "preserve-formants"]
+PITCH_MODES: tuple[str, ...] = ("resample", "preserve-duration", "preserve-formants")
 DECLICK_S = 0.002
 PITCH_RANGE = (0.25, 4.0)  # outside this a voice is no longer a voice; reject early
 WSOLA_FRAME_S = 0.03  # segments of >= 2 periods of a 70 Hz voice (a male voice at pitch 0.7)
 WSOLA_TOLERANCE_S = 0.01  # search +-10 ms: more than half the longest period
+PSOLA_UNVOICED_S = 0.005  # grain spacing where there is no pitch (noise, breath)
 
 
 class VariantKey(NamedTuple):
@@ -165,6 +180,53 @@ def pitch_preserve_duration(x: np.ndarray, rate: float, pitch: float, out_rate: 
     return out
 
 
+def pitch_preserve_formants(x: np.ndarray, rate: float, pitch: float, out_rate: float) -> np.ndarray:
+    """Shift pitch by `pitch`, keep the duration and the formants (TD-PSOLA, see the module doc)."""
+    from robopatient.audio.measures import f0_track, pitch_marks
+
+    check_pitch(pitch)
+    xs = resample(x, rate, out_rate).astype(np.float64)
+    if pitch == 1.0:
+        return xs.astype(np.float32)
+    times, f0, _ = f0_track(xs, out_rate)
+    marks, periods = analysis_marks(pitch_marks(xs, out_rate, times, f0), len(xs),
+                                    PSOLA_UNVOICED_S * out_rate)
+    pad = int(periods.max()) + 2
+    xp = np.concatenate([np.zeros(pad), xs, np.zeros(pad)])
+    out = np.zeros(len(xp))
+    t = float(marks[0])
+    while t < len(xs):
+        i = int(np.clip(np.searchsorted(marks, t), 1, len(marks) - 1))
+        i -= int(t - marks[i - 1] < marks[i] - t)  # the nearest analysis mark
+        voiced = periods[i] != PSOLA_UNVOICED_S * out_rate
+        step = periods[i] / pitch if voiced else periods[i]
+        half = int(round(periods[i]))
+        m, c = int(round(marks[i])) + pad, int(round(t)) + pad
+        win = 0.5 + 0.5 * np.cos(np.pi * np.arange(-half, half + 1) / (half + 1))
+        # Hann grains 2 periods wide, `step` apart, sum to periods / step on average: rescale.
+        out[c - half:c + half + 1] += xp[m - half:m + half + 1] * win * (step / periods[i])
+        t += step
+    out = out[pad:pad + len(xs)]
+    # Overlapping grains add partly incoherently, so the level drifts with the factor (-25 % at
+    # 1.3): one gain per track restores the original level, as the other modes keep it.
+    return (out * (np.sqrt(np.mean(xs**2)) / max(np.sqrt(np.mean(out**2)), 1e-12))).astype(np.float32)
+
+
+def analysis_marks(runs: list[tuple[np.ndarray, np.ndarray]], n: int,
+                   unvoiced_hop: float) -> tuple[np.ndarray, np.ndarray]:
+    """Every grain centre (samples) and its half-width: the voiced runs' glottal marks with
+    their periods, and marks every `unvoiced_hop` between the runs (noise: not pitch-shifted)."""
+    marks: list[np.ndarray] = []
+    widths: list[np.ndarray] = []
+    pos = 0.0
+    for m, p in runs + [(np.array([float(n) + unvoiced_hop]), np.array([unvoiced_hop]))]:
+        gap = np.arange(pos, m[0] - unvoiced_hop / 2, unvoiced_hop)
+        marks += [gap, m]
+        widths += [np.full(len(gap), unvoiced_hop), p]
+        pos = m[-1] + p[-1]
+    return np.concatenate(marks), np.concatenate(widths)
+
+
 def declick(y: np.ndarray, rate: float) -> np.ndarray:
     """Raised-cosine fade-in and fade-out of DECLICK_S, in place; returns y."""
     n = min(len(y) // 2, max(1, int(DECLICK_S * rate)))
@@ -181,8 +243,10 @@ def render_pitch(x: np.ndarray, rate: float, pitch: float, out_rate: float,
         y = pitch_resample(x, rate, pitch, out_rate)
     elif mode == "preserve-duration":
         y = pitch_preserve_duration(x, rate, pitch, out_rate)
+    elif mode == "preserve-formants":
+        y = pitch_preserve_formants(x, rate, pitch, out_rate)
     else:
-        raise ValueError(f"pitch mode {mode!r} is not 'resample' or 'preserve-duration'")
+        raise ValueError(f"pitch mode {mode!r} is not one of {', '.join(PITCH_MODES)}")
     return declick(np.ascontiguousarray(y, dtype=np.float32), out_rate)
 
 

@@ -1,0 +1,272 @@
+"""Listening-proxy measures of a vocalisation: pitch, its movement, brightness, envelope, voice quality.
+
+Small pure functions on mono float arrays. Hand-written because the field's libraries do not fit
+the bundle: Praat through parselmouth is GPL-3; librosa's pyin pulls numba and llvmlite; the
+definitions below are the textbook ones, short in numpy:
+
+- F0: normalised autocorrelation in 40 ms Hann frames every 10 ms, divided by the window's own
+  autocorrelation (Boersma 1993), the first peak within 10 % of the best one (no octave-down
+  errors on a rough voice), parabolic interpolation; a frame is voiced when that peak >= 0.45
+  and the frame is within 30 dB of the loudest one;
+- F0 spread: 95th / 5th percentile of the voiced frames' F0;
+- spectral centroid: of the whole file's average power spectrum, 50 Hz..min(fs/2, 20 kHz);
+- RMS envelope in 10 ms frames (dB re the loudest frame); envelope spread: the standard
+  deviation of the frames above -30 dB; onset: from the first frame above -30 dB to the first
+  frame within 3 dB of the peak;
+- jitter and shimmer (local): mean |difference| of consecutive glottal periods (amplitudes),
+  over their mean; periods found cycle by cycle as the lag that best correlates one cycle with
+  the next (sub-sample), amplitudes as the cycle's RMS;
+- HNR: 10 log10(r / (1 - r)) from the autocorrelation peak r, median over voiced frames;
+- formants F1, F2: LPC (order 14 at 12 kHz) of the long-term average power spectrum, so the
+  harmonics of a moving F0 are smeared into the envelope and a pitch change alone does not move
+  the estimate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy import linalg
+
+ANALYSIS_RATE = 48_000
+F0_MIN, F0_MAX = 75.0, 1100.0
+F0_FRAME_S, HOP_S = 0.04, 0.01
+ENV_FRAME_S = 0.01
+SOUNDING_DB = -30.0
+VOICED_R = 0.45
+
+
+@dataclass(frozen=True)
+class VoiceMeasures:
+    duration_s: float
+    f0_median_hz: float
+    f0_spread: float  # 95th / 5th percentile
+    centroid_hz: float
+    envelope_spread_db: float
+    onset_s: float
+    voiced_fraction: float
+    jitter: float  # fraction
+    shimmer: float  # fraction
+    hnr_db: float
+    rms_dbfs: float  # over the sounding 10 ms frames
+
+    def as_dict(self) -> dict[str, float]:
+        return {k: round(float(v), 4) for k, v in asdict(self).items()}
+
+
+def to_analysis_rate(x: np.ndarray, fs: float) -> np.ndarray:
+    from robopatient.audio.variants import resample
+
+    return resample(np.asarray(x, np.float32), fs, ANALYSIS_RATE).astype(np.float64)
+
+
+def _frames(x: np.ndarray, n: int, hop: int) -> np.ndarray:
+    if len(x) < n:
+        x = np.pad(x, (0, n - len(x)))
+    count = 1 + (len(x) - n) // hop
+    idx = np.arange(n)[None, :] + hop * np.arange(count)[:, None]
+    return x[idx]
+
+
+def envelope_db(x: np.ndarray, fs: float, frame_s: float = ENV_FRAME_S) -> np.ndarray:
+    """RMS per `frame_s` frame (non-overlapping), in dB re the loudest frame."""
+    n = max(1, int(round(frame_s * fs)))
+    rms = np.sqrt(np.mean(_frames(np.asarray(x, np.float64), n, n) ** 2, axis=1))
+    return 20 * np.log10(np.maximum(rms, 1e-12) / max(rms.max(), 1e-12))
+
+
+def envelope_spread_db(env: np.ndarray) -> float:
+    return float(np.std(env[env > SOUNDING_DB]))
+
+
+def onset_s(env: np.ndarray, frame_s: float = ENV_FRAME_S) -> float:
+    """Time from the first frame above -30 dB to the first frame within 3 dB of the peak."""
+    start = int(np.argmax(env > SOUNDING_DB))
+    top = int(np.argmax(env >= -3.0))
+    return max(0, top - start) * frame_s
+
+
+def f0_track(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(times s, F0 Hz with NaN where unvoiced, autocorrelation peak r) per 10 ms frame."""
+    x = np.asarray(x, np.float64)
+    n, hop = int(F0_FRAME_S * fs), int(HOP_S * fs)
+    frames = _frames(x, n, hop)
+    frames = frames - frames.mean(axis=1, keepdims=True)
+    win = np.hanning(n)
+    nfft = 1 << (2 * n - 1).bit_length()
+    lo, hi = int(fs / F0_MAX), min(int(fs / F0_MIN), n // 2)
+    ac = np.fft.irfft(np.abs(np.fft.rfft(frames * win, nfft, axis=1)) ** 2, nfft, axis=1)[:, :hi + 2]
+    acw = np.fft.irfft(np.abs(np.fft.rfft(win, nfft)) ** 2, nfft)[:hi + 2]
+    r = ac / np.maximum(ac[:, :1], 1e-20) / (acw / acw[0])
+    energy = ac[:, 0]
+    loud = 10 * np.log10(np.maximum(energy, 1e-20) / max(energy.max(), 1e-20)) > SOUNDING_DB
+    f0 = np.full(len(frames), np.nan)
+    peak = np.zeros(len(frames))
+    seg = r[:, lo:hi + 1]
+    is_peak = (seg[:, 1:-1] > seg[:, :-2]) & (seg[:, 1:-1] >= seg[:, 2:])
+    for i in np.flatnonzero(loud):
+        cand = np.flatnonzero(is_peak[i]) + 1
+        if len(cand) == 0:
+            continue
+        best = seg[i, cand].max()
+        k = int(cand[np.argmax(seg[i, cand] >= 0.9 * best)])  # the first peak near the best
+        a, b, c = seg[i, k - 1], seg[i, k], seg[i, k + 1]
+        den = a - 2 * b + c
+        shift = 0.5 * (a - c) / den if den < 0 else 0.0
+        peak[i] = min(b, 0.999)
+        if b >= VOICED_R:
+            f0[i] = fs / (lo + k + shift)
+    times = (np.arange(len(frames)) * hop + n / 2) / fs
+    return times, f0, peak
+
+
+def spread(f0: np.ndarray) -> float:
+    v = f0[np.isfinite(f0)]
+    return float(np.percentile(v, 95) / np.percentile(v, 5)) if len(v) else float("nan")
+
+
+def spectral_centroid(x: np.ndarray, fs: float) -> float:
+    """Centroid of the whole file's average power spectrum (Welch, 2048-point Hann)."""
+    from scipy import signal
+
+    f, p = signal.welch(np.asarray(x, np.float64), fs, nperseg=min(2048, len(x)))
+    keep = (f >= 50.0) & (f <= min(fs / 2, 20_000.0))
+    return float(np.sum(f[keep] * p[keep]) / max(np.sum(p[keep]), 1e-30))
+
+
+def pitch_marks(x: np.ndarray, fs: float, times: np.ndarray,
+                f0: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per voiced run of `f0`: glottal marks (sample positions, sub-sample) one period apart and
+    each period (samples): from each mark, the lag in 0.8..1.2 local periods that best correlates
+    the cycle with the next one."""
+    runs: list[tuple[np.ndarray, np.ndarray]] = []
+    voiced = np.isfinite(f0)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], voiced.astype(int), [0]])))
+    for a, b in zip(edges[::2], edges[1::2]):
+        if b - a < 3:
+            continue
+        start, end = (times[a] - F0_FRAME_S / 2) * fs, (times[b - 1] + F0_FRAME_S / 2) * fs
+        T0 = fs / f0[a]
+        m = start + float(np.argmax(x[int(start):int(start + T0) + 1]))  # a peak: a stable phase
+        marks, periods = [], []
+        while True:
+            T = fs / float(np.interp(m / fs, times[a:b], f0[a:b]))
+            lags = np.arange(int(0.8 * T), int(1.2 * T) + 2)
+            i0, L = int(m), int(T)
+            if m + lags[-1] + L + 1 >= min(end, len(x)):
+                break
+            ref = x[i0:i0 + L]
+            segs = x[i0 + lags[:, None] + np.arange(L)[None, :]]
+            c = segs @ ref / np.maximum(np.sqrt(np.sum(segs**2, axis=1) * np.dot(ref, ref)), 1e-20)
+            k = int(np.argmax(c[1:-1])) + 1
+            den = c[k - 1] - 2 * c[k] + c[k + 1]
+            lag = lags[k] + (0.5 * (c[k - 1] - c[k + 1]) / den if den < 0 else 0.0)
+            marks.append(m)
+            periods.append(lag)
+            m += lag
+        if len(marks) >= 3:
+            runs.append((np.array(marks), np.array(periods)))
+    return runs
+
+
+def cycles(x: np.ndarray, fs: float, times: np.ndarray, f0: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per voiced run: (periods s, cycle RMS) cycle by cycle."""
+    out = []
+    for marks, periods in pitch_marks(x, fs, times, f0):
+        amps = np.array([np.sqrt(np.mean(x[int(m):int(m + p)] ** 2)) for m, p in zip(marks, periods)])
+        out.append((periods / fs, amps))
+    return out
+
+
+def _local_perturbation(runs: list[np.ndarray]) -> float:
+    diffs = np.concatenate([np.abs(np.diff(r)) for r in runs]) if runs else np.array([])
+    values = np.concatenate(runs) if runs else np.array([])
+    return float(diffs.mean() / values.mean()) if len(diffs) else float("nan")
+
+
+def jitter_shimmer(x: np.ndarray, fs: float, times: np.ndarray, f0: np.ndarray) -> tuple[float, float]:
+    runs = cycles(x, fs, times, f0)
+    return _local_perturbation([p for p, _ in runs]), _local_perturbation([a for _, a in runs])
+
+
+def hnr_db(peak: np.ndarray, f0: np.ndarray) -> float:
+    r = peak[np.isfinite(f0)]
+    return float(np.median(10 * np.log10(r / (1 - r)))) if len(r) else float("nan")
+
+
+def measure(x: np.ndarray, fs: float) -> VoiceMeasures:
+    """Every measure of one track (`x` mono at `fs`; analysed at 48 kHz)."""
+    y = to_analysis_rate(x, fs) if fs != ANALYSIS_RATE else np.asarray(x, np.float64)
+    fa = ANALYSIS_RATE
+    env = envelope_db(y, fa)
+    times, f0, peak = f0_track(y, fa)
+    v = f0[np.isfinite(f0)]
+    n_env = max(1, int(round(ENV_FRAME_S * fa)))
+    rms = np.sqrt(np.mean(_frames(y, n_env, n_env) ** 2, axis=1))
+    jit, shim = jitter_shimmer(y, fa, times, f0)
+    sounding = times_sounding(y, fa)
+    return VoiceMeasures(
+        duration_s=len(x) / fs,
+        f0_median_hz=float(np.median(v)) if len(v) else float("nan"),
+        f0_spread=spread(f0),
+        centroid_hz=spectral_centroid(y, fa),
+        envelope_spread_db=envelope_spread_db(env),
+        onset_s=onset_s(env),
+        voiced_fraction=float(len(v) / max(1, sounding)),
+        jitter=jit,
+        shimmer=shim,
+        hnr_db=hnr_db(peak, f0),
+        rms_dbfs=float(20 * np.log10(np.sqrt(np.mean(rms[env > SOUNDING_DB] ** 2)))),
+    )
+
+
+def times_sounding(x: np.ndarray, fs: float) -> int:
+    """Number of F0 frames within 30 dB of the loudest (the voiced fraction's denominator)."""
+    frames = _frames(x, int(F0_FRAME_S * fs), int(HOP_S * fs))
+    e = np.mean(frames**2, axis=1)
+    return int(np.sum(10 * np.log10(np.maximum(e, 1e-20) / max(e.max(), 1e-20)) > SOUNDING_DB))
+
+
+def formants(x: np.ndarray, fs: float, order: int = 14) -> tuple[float, float]:
+    """F1, F2 (Hz) of the whole sound: LPC of the long-term average power spectrum at 12 kHz."""
+    from robopatient.audio.variants import resample
+
+    rate = 12_000
+    y = resample(np.asarray(x, np.float32), fs, rate).astype(np.float64)
+    y = np.append(y[0], y[1:] - 0.63 * y[:-1])  # pre-emphasis: the glottal tilt off
+    n = int(0.03 * rate)
+    frames = _frames(y, n, n // 2)
+    e = np.mean(frames**2, axis=1)
+    frames = frames[e > e.max() * 1e-3] * np.hamming(n)
+    nfft = 4096
+    power = np.mean(np.abs(np.fft.rfft(frames, nfft, axis=1)) ** 2, axis=0)
+    r = np.fft.irfft(power, nfft)[:order + 1]
+    a = linalg.solve_toeplitz(r[:order], -r[1:order + 1])
+    roots = np.roots(np.concatenate([[1.0], a]))
+    roots = roots[np.imag(roots) > 0]
+    freqs = np.angle(roots) * rate / (2 * np.pi)
+    bws = -np.log(np.abs(roots)) * rate / np.pi
+    found = np.sort(freqs[(bws < 600) & (freqs > 150)])
+    if len(found) < 2:
+        return float("nan"), float("nan")
+    return float(found[0]), float(found[1])
+
+
+def envelope_shift(reference: np.ndarray, shifted: np.ndarray, fs: float) -> float:
+    """The factor by which `shifted`'s spectral envelope is stretched against `reference`'s: the
+    frequency warp that best aligns their smoothed long-term log spectra (200 Hz-5 kHz).
+    Robust where LPC formant picking is not (a 400 Hz voice): 1.0 = formants unmoved."""
+    from scipy import signal
+
+    def log_ltas(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        f, p = signal.welch(np.asarray(x, np.float64), fs, nperseg=2048)
+        k = max(1, int(round(200.0 / (f[1] - f[0]))))  # smooth over ~200 Hz: the harmonics go
+        return f, np.convolve(10 * np.log10(np.maximum(p, 1e-20)), np.ones(k) / k, mode="same")
+
+    f, ref = log_ltas(reference)
+    _, out = log_ltas(shifted)
+    band = (f >= 200.0) & (f <= 5000.0)
+    factors = np.geomspace(0.6, 1.6, 401)
+    scores = [np.corrcoef(out[band], np.interp(f[band] / a, f, ref))[0, 1] for a in factors]
+    return float(factors[int(np.argmax(scores))])
