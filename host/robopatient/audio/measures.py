@@ -5,11 +5,12 @@ the bundle: Praat through parselmouth is GPL-3; librosa's pyin pulls numba and l
 definitions below are the textbook ones, short in numpy:
 
 - F0: normalised autocorrelation in 40 ms Hann frames every 10 ms, divided by the window's own
-  autocorrelation (Boersma 1993), the first peak within 10 % of the best one (no octave-down
-  errors on a rough voice), parabolic interpolation; a frame is voiced when that peak >= 0.45
+  autocorrelation (Boersma 1993), the best peak less an octave cost (shorter lags favoured
+  slightly, so a rough voice's subharmonic does not halve F0), parabolic interpolation; a frame is voiced when that peak >= 0.45
   and the frame is within 30 dB of the loudest one;
 - F0 spread: 95th / 5th percentile of the voiced frames' F0;
-- spectral centroid: of the whole file's average power spectrum, 50 Hz..min(fs/2, 20 kHz);
+- spectral centroid: of the whole file's average amplitude spectrum, 50 Hz-8 kHz (the speech
+  band: above it a recording holds mostly its noise floor, a 16-bit file its dither);
 - RMS envelope in 10 ms frames (dB re the loudest frame); envelope spread: the standard
   deviation of the frames above -30 dB; onset: from the first frame above -30 dB to the first
   frame within 3 dB of the peak;
@@ -35,6 +36,8 @@ F0_FRAME_S, HOP_S = 0.04, 0.01
 ENV_FRAME_S = 0.01
 SOUNDING_DB = -30.0
 VOICED_R = 0.45
+CENTROID_MAX_HZ = 8000.0
+OCTAVE_COST = 0.03  # per octave of lag (Praat: 0.01); with the low-pass it keeps both octave errors rare
 
 
 @dataclass(frozen=True)
@@ -109,8 +112,8 @@ def f0_track(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray, np.ndarr
         cand = np.flatnonzero(is_peak[i]) + 1
         if len(cand) == 0:
             continue
-        best = seg[i, cand].max()
-        k = int(cand[np.argmax(seg[i, cand] >= 0.9 * best)])  # the first peak near the best
+        # Praat's octave cost: the best peak, shorter lags (higher F0) favoured a little per octave
+        k = int(cand[np.argmax(seg[i, cand] - OCTAVE_COST * np.log2(lo + cand))])
         a, b, c = seg[i, k - 1], seg[i, k], seg[i, k + 1]
         den = a - 2 * b + c
         shift = 0.5 * (a - c) / den if den < 0 else 0.0
@@ -127,12 +130,13 @@ def spread(f0: np.ndarray) -> float:
 
 
 def spectral_centroid(x: np.ndarray, fs: float) -> float:
-    """Centroid of the whole file's average power spectrum (Welch, 2048-point Hann)."""
+    """Centroid of the whole file's average amplitude spectrum (Welch, 2048-point Hann), 50 Hz-8 kHz."""
     from scipy import signal
 
     f, p = signal.welch(np.asarray(x, np.float64), fs, nperseg=min(2048, len(x)))
-    keep = (f >= 50.0) & (f <= min(fs / 2, 20_000.0))
-    return float(np.sum(f[keep] * p[keep]) / max(np.sum(p[keep]), 1e-30))
+    keep = (f >= 50.0) & (f <= min(fs / 2, CENTROID_MAX_HZ))
+    a = np.sqrt(p[keep])
+    return float(np.sum(f[keep] * a) / max(np.sum(a), 1e-30))
 
 
 def pitch_marks(x: np.ndarray, fs: float, times: np.ndarray,
@@ -161,7 +165,7 @@ def pitch_marks(x: np.ndarray, fs: float, times: np.ndarray,
             c = segs @ ref / np.maximum(np.sqrt(np.sum(segs**2, axis=1) * np.dot(ref, ref)), 1e-20)
             k = int(np.argmax(c[1:-1])) + 1
             den = c[k - 1] - 2 * c[k] + c[k + 1]
-            lag = lags[k] + (0.5 * (c[k - 1] - c[k + 1]) / den if den < 0 else 0.0)
+            lag = lags[k] + (float(np.clip(0.5 * (c[k - 1] - c[k + 1]) / den, -0.5, 0.5)) if den < 0 else 0.0)
             marks.append(m)
             periods.append(lag)
             m += lag

@@ -34,16 +34,20 @@ FORMANTS: dict[tuple[str, str], tuple[tuple[float, ...], tuple[float, ...]]] = {
     ("female", "u"): ((370.0, 950.0, 2670.0, 3900.0), (70.0, 90.0, 140.0, 220.0)),
     ("female", "@"): ((560.0, 1700.0, 2800.0, 4000.0), (80.0, 100.0, 150.0, 220.0)),
     ("female", "a"): ((850.0, 1220.0, 2810.0, 4000.0), (90.0, 110.0, 160.0, 220.0)),
+    ("male", "ae"): ((660.0, 1720.0, 2410.0, 3400.0), (80.0, 100.0, 140.0, 200.0)),
+    ("female", "ae"): ((860.0, 2050.0, 2850.0, 4000.0), (90.0, 110.0, 160.0, 220.0)),
 }
+FORMANT_BLOCK_S = 0.005  # moving formants: the resonators' coefficients change every 5 ms
 
 
 @dataclass(frozen=True)
 class PainCall:
-    """One vocalisation: the vowel, the F0 contour and the voice quality."""
+    """One vocalisation: the vowel (gliding to a second one), the F0 contour, the voice quality."""
 
     name: str
     voice: str  # "male" | "female"
-    vowel: str  # "u" moan, "@" groan, "a" cry
+    vowel: str  # at the start: "u", "@", "a" or "ae"
+    vowel_end: str  # at the end: the formants glide from `vowel` to this one
     duration_s: float
     f0_start_hz: float
     f0_peak_hz: float
@@ -52,32 +56,44 @@ class PainCall:
     tremor_depth: float  # fraction of F0, at tremor_hz
     jitter: float  # period perturbation, fraction (1 sigma)
     shimmer: float  # pulse amplitude perturbation, fraction (1 sigma)
+    roughness: float  # period-doubling: alternate pulses louder and softer by this fraction
     breath: float  # aspiration level relative to voicing
-    level: float  # relative peak level: more pain is louder
-    attack_s: float
-    release_s: float
+    level: float  # relative level: more pain is louder
+    decay_db: float  # the envelope falls by this much from the onset to the end
     seed: int
-    tremor_hz: float = 5.5
-    open_quotient: float = 0.6  # fraction of the period the glottis is open
+    attack_s: float = 0.012  # abrupt onset
+    release_s: float = 0.08
+    tremor_hz: float = 7.0
+    open_quotient: float = 0.5  # fraction of the period the glottis is open
+    closing: float = 0.15  # fraction of the open phase that closes: short = bright
 
 
-# Low, medium and high pain for each voice; F0 stays in 100-150 Hz (male), 200-300 Hz (female).
-DEFAULT_CALLS: tuple[PainCall, ...] = (
-    PainCall("male_moan", "male", "u", 1.30, 102, 114, 100, 0.35, 0.010, 0.008, 0.05, 0.08,
-             0.55, 0.10, 0.35, seed=11),
-    PainCall("male_groan", "male", "@", 1.15, 106, 132, 104, 0.30, 0.018, 0.012, 0.08, 0.12,
-             0.75, 0.06, 0.30, seed=12),
-    PainCall("male_cry", "male", "a", 0.95, 112, 145, 108, 0.25, 0.025, 0.015, 0.10, 0.18,
-             1.00, 0.03, 0.25, seed=13, open_quotient=0.5),
-    PainCall("female_moan", "female", "u", 1.30, 205, 228, 202, 0.35, 0.010, 0.008, 0.05, 0.10,
-             0.55, 0.10, 0.35, seed=21, open_quotient=0.7),
-    PainCall("female_groan", "female", "@", 1.15, 212, 262, 206, 0.30, 0.018, 0.012, 0.08, 0.14,
-             0.75, 0.06, 0.30, seed=22, open_quotient=0.65),
-    PainCall("female_cry", "female", "a", 0.95, 225, 288, 212, 0.25, 0.025, 0.015, 0.10, 0.20,
-             1.00, 0.03, 0.25, seed=23, open_quotient=0.6),
-)
+# Pain is high, moving and loud (Lautenbacher et al. 2017; Raine et al. 2019): F0 rises fast to
+# a peak and falls, the onset is abrupt, the voice rough and breathy, the vowel opens and closes.
+# Study tracks (low, medium, high pain) first, then the graded set for teaching.
+def _calls(voice: str, f0: float, seed: int) -> tuple[PainCall, ...]:
+    v = voice
+    return (
+        PainCall(f"{v}_moan", v, "@", "u", 1.10, 0.78 * f0, 1.30 * f0, 0.80 * f0, 0.22, 0.02,
+                 0.012, 0.06, 0.0, 0.50, 0.55, 28.0, seed + 1),
+        PainCall(f"{v}_groan", v, "a", "@", 0.95, 0.80 * f0, 1.50 * f0, 0.85 * f0, 0.20, 0.03,
+                 0.015, 0.08, 0.0, 0.50, 0.75, 29.0, seed + 2),
+        PainCall(f"{v}_cry", v, "ae", "a", 0.85, 0.85 * f0, 1.75 * f0, 0.95 * f0, 0.18, 0.04,
+                 0.02, 0.10, 0.02, 0.60, 1.00, 30.0, seed + 3),
+        PainCall(f"{v}_mild", v, "@", "@", 0.80, 0.75 * f0, 1.25 * f0, 0.76 * f0, 0.25, 0.015,
+                 0.010, 0.05, 0.0, 0.40, 0.40, 28.0, seed + 4),
+        PainCall(f"{v}_moderate", v, "a", "@", 0.90, 0.80 * f0, 1.50 * f0, 0.85 * f0, 0.20, 0.03,
+                 0.015, 0.08, 0.0, 0.50, 0.70, 29.0, seed + 5),
+        PainCall(f"{v}_severe", v, "ae", "a", 1.00, 0.85 * f0, 1.90 * f0, 0.95 * f0, 0.15, 0.04,
+                 0.02, 0.11, 0.03, 0.65, 1.00, 30.0, seed + 6),
+    )
 
-RMS_REF = 0.18  # RMS of a level-1 call (-15 dBFS): its peaks stay below -1 dBFS
+
+DEFAULT_CALLS: tuple[PainCall, ...] = _calls("male", 215.0, 10) + _calls("female", 360.0, 20)
+STUDY_TRACKS = ("moan", "groan", "cry")  # low, medium, high pain: track index 0, 1, 2
+LEVEL_TRACKS = ("mild", "moderate", "severe")  # the graded set, in bank.PAIN_LEVELS order
+
+RMS_REF = 0.1  # RMS of a level-1 call (-20 dBFS): a rough cry's peaks stay below -1 dBFS
 
 
 def f0_contour(call: PainCall, t: np.ndarray) -> np.ndarray:
@@ -103,30 +119,44 @@ def _glottal_flow(call: PainCall, n: int, fs: int, rng: np.random.Generator) -> 
         t += period
     starts_a, periods_a = np.array(starts), np.array(periods)
     amps = 1.0 + call.shimmer * rng.standard_normal(len(starts_a))
+    amps *= 1.0 + call.roughness * (-1.0) ** np.arange(len(starts_a))  # period doubling
     ts = np.arange(n) / fs
     k = np.searchsorted(starts_a, ts, side="right") - 1
     tau = (ts - starts_a[k]) / periods_a[k]  # phase in the period, 0..1
-    opening = call.open_quotient * 0.7  # 70 % of the open phase opening, 30 % closing
-    closing = call.open_quotient * 0.3
+    opening = call.open_quotient * (1.0 - call.closing)
+    closing = call.open_quotient * call.closing
     flow = np.where(tau < opening, 0.5 - 0.5 * np.cos(np.pi * tau / opening),
                     np.where(tau < opening + closing,
                              np.cos(0.5 * np.pi * (tau - opening) / closing), 0.0))
     return flow * amps[k]
 
 
-def _resonator(x: np.ndarray, freq: float, bw: float, fs: int) -> np.ndarray:
-    """Klatt's two-pole resonator with unity gain at DC."""
-    c = -np.exp(-2 * np.pi * bw / fs)
-    b = 2 * np.exp(-np.pi * bw / fs) * np.cos(2 * np.pi * freq / fs)
-    a = 1.0 - b - c
-    return signal.lfilter([a], [1.0, -b, -c], x)
+def _resonator(x: np.ndarray, freq: np.ndarray, bw: np.ndarray, fs: int) -> np.ndarray:
+    """Klatt's two-pole resonator with unity gain at DC; `freq` and `bw` per FORMANT_BLOCK_S block
+    (the filter state carries over, so a moving formant does not click)."""
+    n = int(FORMANT_BLOCK_S * fs)
+    out = np.empty_like(x)
+    zi = np.zeros(2)
+    for k, start in enumerate(range(0, len(x), n)):
+        c = -np.exp(-2 * np.pi * bw[k] / fs)
+        b = 2 * np.exp(-np.pi * bw[k] / fs) * np.cos(2 * np.pi * freq[k] / fs)
+        out[start:start + n], zi = signal.lfilter([1.0 - b - c], [1.0, -b, -c], x[start:start + n], zi=zi)
+    return out
+
+
+def formant_tracks(call: PainCall, n: int, fs: int) -> tuple[np.ndarray, np.ndarray]:
+    """(F1..F4, B1..B4) per 5 ms block: a raised-cosine glide from `vowel` to `vowel_end`."""
+    blocks = -(-n // int(FORMANT_BLOCK_S * fs))
+    u = 0.5 - 0.5 * np.cos(np.pi * np.linspace(0.0, 1.0, blocks))[:, None]
+    (f0, b0), (f1, b1) = FORMANTS[(call.voice, call.vowel)], FORMANTS[(call.voice, call.vowel_end)]
+    return np.array(f0) + (np.array(f1) - np.array(f0)) * u, np.array(b0) + (np.array(b1) - np.array(b0)) * u
 
 
 def _envelope(call: PainCall, n: int, fs: int) -> np.ndarray:
     t = np.arange(n) / fs
     attack = 0.5 - 0.5 * np.cos(np.pi * np.clip(t / call.attack_s, 0.0, 1.0))
     release = 0.5 - 0.5 * np.cos(np.pi * np.clip((call.duration_s - t) / call.release_s, 0.0, 1.0))
-    decay = 1.0 - 0.2 * t / call.duration_s
+    decay = 10 ** (-call.decay_db * t / call.duration_s / 20)  # falls from the onset on
     return attack * release * decay
 
 
@@ -140,10 +170,10 @@ def synthesise(call: PainCall, fs: int = SAMPLERATE) -> np.ndarray:
     aspiration = noise * (0.3 + 0.7 * flow / max(flow.max(), 1e-9))
     voicing_rms = np.sqrt(np.mean(voicing**2))
     source = voicing + call.breath * voicing_rms * aspiration
-    freqs, bws = FORMANTS[(call.voice, call.vowel)]
+    freqs, bws = formant_tracks(call, n, fs)
     tract = source
-    for f, bw in zip(freqs, bws):
-        tract = _resonator(tract, f, bw, fs)
+    for i in range(freqs.shape[1]):
+        tract = _resonator(tract, freqs[:, i], bws[:, i], fs)
     # A little breath that bypasses the tract (heard as breathiness), band-limited 1-6 kHz.
     sos = signal.butter(2, [1000, 6000], btype="bandpass", fs=fs, output="sos")
     breath = signal.sosfilt(sos, rng.standard_normal(n))
@@ -154,7 +184,7 @@ def synthesise(call: PainCall, fs: int = SAMPLERATE) -> np.ndarray:
 
 
 def write_default_voices(folder: str | Path, fs: int = SAMPLERATE) -> list[Path]:
-    """Write the six default calls as 16-bit mono WAVs; returns the paths."""
+    """Write the default calls (study tracks and graded set) as 16-bit mono WAVs; returns the paths."""
     import soundfile as sf  # only the writer needs it
 
     folder = Path(folder)
