@@ -27,6 +27,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("bench", "ingest"): ("robopatient.sources.bench_ingest", "decode + pipeline throughput, latency"),
     ("bench", "learn"): ("robopatient.learning.bench", "agents on simulated participants"),
     ("bench", "audio"): ("robopatient.audio.bench", "trigger-to-output latency, render time"),
+    ("bench", "voices"): ("robopatient.audio.cli_bench_voices", "voice banks: pitch, brightness, envelope, pitch modes"),
     ("bench", "ui"): ("robopatient.ui.bench", "frame time and UI-thread blocking"),
 }
 

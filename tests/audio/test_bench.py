@@ -17,7 +17,7 @@ def test_bench_audio_json(jack_server, capsys):
     for key in ("trigger_to_output_ms_median", "trigger_to_output_ms_p90", "stream_latency_ms",
                 "render_all_s", "trigger_to_dac_ms_median"):
         assert isinstance(result[key], float), key
-    assert result["variants_rendered"] == 96
+    assert result["variants_rendered"] == 192  # 2 voices x 6 tracks (3 study, 3 graded) x 16
     assert result["measured"] >= 7
     # generous bounds (the machine stalls); the printed numbers are the benchmark
     assert 0 <= result["trigger_to_output_ms_median"] < 30

@@ -43,7 +43,7 @@ def _record_freewheeling(recorder, player, play) -> tuple[np.ndarray, int]:
     return rec, start - leading_zeros(ref) - frame
 
 
-@pytest.mark.parametrize("mode", ["resample", "preserve-duration"])
+@pytest.mark.parametrize("mode", ["resample", "preserve-duration", "preserve-formants"])
 def test_every_variant_plays_as_rendered(jack_server, recorder, default_bank, jack_config, mode):
     jack_config.pitch_mode = mode
     played = []
@@ -60,7 +60,7 @@ def test_every_variant_plays_as_rendered(jack_server, recorder, default_bank, ja
             return played[0][2], played[0][3]
 
         rec, offset = _record_freewheeling(recorder, player, play)
-    assert len(played) == 96  # 2 voices x 3 tracks x 4 amplitudes x 4 pitches
+    assert len(played) == 192  # 2 voices x 6 tracks (3 study, 3 graded) x 4 amplitudes x 4 pitches
     full_level_rms = {}
     for voice, key, frame, ref in played:
         start = frame + offset

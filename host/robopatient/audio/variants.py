@@ -224,7 +224,9 @@ def analysis_marks(runs: list[tuple[np.ndarray, np.ndarray]], n: int,
         marks += [gap, m]
         widths += [np.full(len(gap), unvoiced_hop), p]
         pos = m[-1] + p[-1]
-    return np.concatenate(marks), np.concatenate(widths)
+    m_all, w_all = np.concatenate(marks), np.concatenate(widths)
+    keep = m_all < n  # the end sentinel and anything past the track
+    return m_all[keep], w_all[keep]
 
 
 def declick(y: np.ndarray, rate: float) -> np.ndarray:

@@ -1,0 +1,180 @@
+"""`robopatient bench voices [BANK...] [--json] [--plot DIR]`: listening-proxy measures of voice banks.
+
+For every track of every bank (default: the default voices, and the study's recordings when
+``../shared`` is there, or ``$ROBOPATIENT_SHARED``): the measures of `measures` side by side per
+voice, and each measure's range per bank. Then, on the first bank, each pitch mode against the
+requested factor: the F0 ratio error, the duration ratio and the formant shift (the spectral
+envelope's stretch factor, `measures.envelope_shift`, and F1/F2 by LPC), medians over the tracks;
+and the same on a steady 120 Hz vowel whose formants are known (LPC is reliable there).
+`--plot DIR` writes one spectrogram sheet per bank with the F0 contour over each track.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robopatient.audio import measures, synth
+from robopatient.audio.bank import PAIN_LEVELS, BankError, VoiceBank, load_bank
+from robopatient.audio.variants import PITCH_MODES, render_variant
+
+PITCHES = (0.7, 0.9, 1.1, 1.3)
+STUDY_SOUNDS = Path("assets") / "robopatient-ppo" / "sounds"
+SHOWN = ("f0_median_hz", "f0_spread", "centroid_hz", "envelope_spread_db", "onset_s",
+         "voiced_fraction", "jitter", "shimmer", "hnr_db", "rms_dbfs", "duration_s")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("banks", nargs="*", help="bank folders (default: the default voices and the "
+                                                  "study's recordings if ../shared is there)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--plot", default="", metavar="DIR", help="write spectrogram sheets here")
+    parser.add_argument("--no-modes", action="store_true", help="skip the pitch-mode measurements")
+
+
+def study_bank_path() -> Path | None:
+    """The study's recordings in ../shared (of the working directory or of the repository)."""
+    roots = [Path(os.environ["ROBOPATIENT_SHARED"])] if os.environ.get("ROBOPATIENT_SHARED") else []
+    roots += [Path.cwd().parent / "shared", Path(__file__).resolve().parents[3].parent / "shared"]
+    return next((r / STUDY_SOUNDS for r in roots if (r / STUDY_SOUNDS).is_dir()), None)
+
+
+def graded_names(bank: VoiceBank, voice: str) -> dict[int, str]:
+    return {bank.level_track(voice, lv): lv for lv in PAIN_LEVELS} if voice in bank.levels else {}
+
+
+def bank_measures(bank: VoiceBank) -> dict[str, Any]:
+    tracks = []
+    for voice, ts in bank.voices.items():
+        levels = graded_names(bank, voice)
+        for i, t in enumerate(ts):
+            tracks.append({"voice": voice, "track": i, "name": t.name, "level": levels.get(i, ""),
+                           **measures.measure(t.samples, t.samplerate).as_dict()})
+    ranges = {k: [min(t[k] for t in tracks), max(t[k] for t in tracks)] for k in SHOWN}
+    return {"name": bank.name, "path": str(bank.path), "tracks": tracks, "ranges": ranges}
+
+
+def steady_vowel() -> np.ndarray:
+    """A steady 120 Hz male /a/ (F1 730, F2 1090 Hz), the reference for the formant measure."""
+    base = next(c for c in synth.DEFAULT_CALLS if c.vowel == "ae" and c.voice == "male")
+    call = dataclasses.replace(base, vowel="a", vowel_end="a", f0_start_hz=120.0, f0_peak_hz=120.0,
+                               f0_end_hz=120.0, tremor_depth=0.0, jitter=0.0, shimmer=0.0,
+                               roughness=0.0, breath=0.05, decay_db=6.0, duration_s=1.0)
+    return synth.synthesise(call).astype(np.float32)
+
+
+def mode_errors(x: np.ndarray, fs: int, pitch: float, mode: str) -> dict[str, float]:
+    """One track at one factor: F0 ratio / factor - 1, duration ratio, envelope shift, F1/F2 ratio."""
+    y = render_variant(x, fs, 1.0, pitch, fs, mode)  # type: ignore[arg-type]
+    f0x = np.nanmedian(measures.f0_track(x.astype(np.float64), fs)[1])
+    f0y = np.nanmedian(measures.f0_track(y.astype(np.float64), fs)[1])
+    fx, fy = measures.formants(x, fs), measures.formants(y, fs)
+    return {"f0_ratio_error": float(f0y / f0x / pitch - 1.0), "duration_ratio": len(y) / len(x),
+            "envelope_shift": measures.envelope_shift(x, y, fs),
+            "f1_ratio": fy[0] / fx[0], "f2_ratio": fy[1] / fx[1]}
+
+
+def pitch_modes(bank: VoiceBank) -> dict[str, Any]:
+    fs = measures.ANALYSIS_RATE
+    tracks = [measures.to_analysis_rate(t.samples, t.samplerate).astype(np.float32)
+              for ts in bank.voices.values() for t in ts]
+    vowel = steady_vowel()
+    out: dict[str, Any] = {}
+    for mode in PITCH_MODES:
+        for pitch in PITCHES:
+            rows = [mode_errors(x, fs, pitch, mode) for x in tracks]
+            med = {k: round(float(np.median([r[k] for r in rows])), 4) for k in rows[0]}
+            worst = max(abs(r["f0_ratio_error"]) for r in rows)
+            ref = {k: round(v, 4) for k, v in mode_errors(vowel, fs, pitch, mode).items()}
+            out[f"{mode} x{pitch}"] = {"bank_median": med, "bank_worst_f0_error": round(worst, 4),
+                                      "steady_vowel": ref}
+    return out
+
+
+def plot_sheet(result: dict[str, Any], bank: VoiceBank, folder: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tracks = [(v, t) for v, ts in bank.voices.items() for t in ts]
+    cols = max(len(ts) for ts in bank.voices.values())
+    fig, axes = plt.subplots(len(bank.voices), cols, figsize=(3.2 * cols, 2.8 * len(bank.voices)),
+                             squeeze=False)
+    for ax in axes.flat:
+        ax.set_visible(False)
+    for row, (voice, ts) in enumerate(bank.voices.items()):
+        for col, t in enumerate(ts):
+            ax = axes[row][col]
+            ax.set_visible(True)
+            y = measures.to_analysis_rate(t.samples, t.samplerate)
+            fs = measures.ANALYSIS_RATE
+            ax.specgram(y, NFFT=1024, Fs=fs, noverlap=768, cmap="magma", vmin=-120)
+            times, f0, _ = measures.f0_track(y, fs)
+            ax.plot(times, f0, color="cyan", lw=1.5)
+            ax.set_ylim(0, 5000)
+            ax.set_title(f"{voice}: {t.name}", fontsize=9)
+            ax.tick_params(labelsize=7)
+    fig.suptitle(f"{bank.name}: spectrogram (0-5 kHz) and F0 contour (cyan)")
+    fig.tight_layout()
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"voices-{bank.path.name or 'bank'}.png"
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def print_tables(banks: list[dict[str, Any]]) -> None:
+    voices = list(dict.fromkeys(t["voice"] for b in banks for t in b["tracks"]))
+    for voice in voices:
+        cols = [(b["name"], t) for b in banks for t in b["tracks"] if t["voice"] == voice]
+        print(f"\n== voice {voice}: " + " | ".join(f"{n}" for n in dict.fromkeys(n for n, _ in cols)))
+        print(f"{'':20s}" + "".join(f"{(t['level'] or t['name'])[:11]:>12s}" for _, t in cols))
+        for key in SHOWN:
+            print(f"{key:20s}" + "".join(f"{t[key]:12.3f}" for _, t in cols))
+    print("\n== ranges per bank")
+    print(f"{'':20s}" + "".join(f"{b['name'][:23]:>24s}" for b in banks))
+    for key in SHOWN:
+        print(f"{key:20s}" + "".join(f"{b['ranges'][key][0]:11.3f}-{b['ranges'][key][1]:<12.3f}"
+                                     for b in banks))
+
+
+def run(args: argparse.Namespace) -> int:
+    paths: list[str | None] = list(args.banks) or [None]
+    if not args.banks:
+        study = study_bank_path()
+        if study is not None:
+            paths.append(str(study))
+    try:
+        banks = [load_bank(p) for p in paths]
+    except BankError as exc:
+        print(f"robopatient bench voices: {exc}")
+        return 2
+    result: dict[str, Any] = {"banks": [bank_measures(b) for b in banks]}
+    if not args.no_modes:
+        result["pitch_modes"] = pitch_modes(banks[0])
+        result["pitch_modes_bank"] = banks[0].name
+    if args.plot:
+        result["plots"] = [str(plot_sheet(r, b, Path(args.plot))) for r, b in zip(result["banks"], banks)]
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print_tables(result["banks"])
+    if "pitch_modes" in result:
+        print(f"\n== pitch modes on {result['pitch_modes_bank']} (medians over its tracks; "
+              "steady 120 Hz vowel in brackets)")
+        print(f"{'':28s}{'F0 err':>16s}{'duration':>16s}{'env shift':>16s}{'F1':>16s}{'F2':>16s}")
+        for name, r in result["pitch_modes"].items():
+            m, v = r["bank_median"], r["steady_vowel"]
+            print(f"{name:28s}" + "".join(f"{m[k]:7.3f} ({v[k]:6.3f})" for k in
+                                          ("f0_ratio_error", "duration_ratio", "envelope_shift",
+                                           "f1_ratio", "f2_ratio")))
+    for p in result.get("plots", []):
+        print(f"wrote {p}")
+    return 0
