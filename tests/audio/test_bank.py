@@ -23,15 +23,19 @@ def test_default_bank_loads_with_no_arguments():
     assert bank.path == default_bank_path()
     assert set(bank.voices) == {"male", "female"}
     for voice, tracks in bank.voices.items():
-        assert [t.name for t in tracks] == [f"{voice}_moan", f"{voice}_groan", f"{voice}_cry"]
+        assert [t.name for t in tracks] == [f"{voice}_{k}" for k in
+                                            ("moan", "groan", "cry", "mild", "moderate", "severe")]
         for t in tracks:
             assert t.samples.dtype == np.float32 and t.samples.ndim == 1
             assert t.samplerate == 48_000 and 0.5 < t.duration_s <= 1.5
         # level "voice": the loudest track of each voice sits at the target RMS,
         # and more pain stays louder
+        # (or lower, when the bank-wide peak limit scaled everything down: the rough cries'
+        # peaks reach it first)
         rms = [sounding_rms(t.samples, t.samplerate) for t in tracks]
-        assert max(rms) == pytest.approx(TARGET_RMS, rel=1e-3)
-        assert rms[0] < rms[1] < rms[2]
+        peak = max(float(np.max(np.abs(t.samples))) for ts in bank.voices.values() for t in ts)
+        assert max(rms) == pytest.approx(TARGET_RMS, rel=1e-3) or peak == pytest.approx(PEAK_LIMIT, rel=1e-4)
+        assert rms[0] < rms[1] < rms[2] and rms[3] < rms[4] < rms[5]
         assert max(float(np.max(np.abs(t.samples))) for t in tracks) <= PEAK_LIMIT + 1e-6
 
 

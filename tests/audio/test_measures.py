@@ -106,9 +106,11 @@ def test_hnr_follows_the_noise_level():
 def test_formants_and_envelope_shift_of_a_known_filter():
     from scipy import signal
 
-    x = _pulses(np.full(150, 1 / 150))  # its bursts ring at 400 and 1200 Hz
+    from robopatient.audio.cli_bench_voices import steady_vowel
+
+    x = steady_vowel().astype(np.float64)  # Klatt resonators at F1 730, F2 1090 Hz
     f1, f2 = M.formants(x, FS)
-    assert f1 == pytest.approx(400, rel=0.08) and f2 == pytest.approx(1200, rel=0.05)
+    assert f1 == pytest.approx(730, rel=0.05) and f2 == pytest.approx(1090, rel=0.05)
     stretched = signal.resample_poly(x, 10, 13)  # read at 48 kHz: every frequency x 1.3
     assert M.envelope_shift(x, stretched, FS) == pytest.approx(1.3, rel=0.02)
     assert M.envelope_shift(x, x, FS) == pytest.approx(1.0, abs=0.005)
