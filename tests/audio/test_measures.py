@@ -70,8 +70,6 @@ def test_envelope_spread_and_onset():
     assert M.envelope_spread_db(env) == pytest.approx(expected, abs=0.3)
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: on this pulse train the autocorrelation tracker "
-                   "halves F0 in some frames, and the cycle walk then counts double periods")
 def test_jitter_and_shimmer_of_perturbed_cycles():
     """Random period (1 %) and amplitude (8 %) perturbations: the local measures are what the
     generated sequences give, mean |difference of neighbours| / mean."""

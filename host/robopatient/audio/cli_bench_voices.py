@@ -72,10 +72,8 @@ def steady_vowel() -> np.ndarray:
 def mode_errors(x: np.ndarray, fs: int, pitch: float, mode: str) -> dict[str, float]:
     """One track at one factor: F0 ratio / factor - 1, duration ratio, envelope shift, F1/F2 ratio."""
     y = render_variant(x, fs, 1.0, pitch, fs, mode)  # type: ignore[arg-type]
-    f0x = np.nanmedian(measures.f0_track(x.astype(np.float64), fs)[1])
-    f0y = np.nanmedian(measures.f0_track(y.astype(np.float64), fs)[1])
     fx, fy = measures.formants(x, fs), measures.formants(y, fs)
-    return {"f0_ratio_error": float(f0y / f0x / pitch - 1.0), "duration_ratio": len(y) / len(x),
+    return {"f0_ratio_error": measures.f0_ratio(x, y, fs) / pitch - 1.0, "duration_ratio": len(y) / len(x),
             "envelope_shift": measures.envelope_shift(x, y, fs),
             "f1_ratio": fy[0] / fx[0], "f2_ratio": fy[1] / fx[1]}
 
@@ -90,10 +88,11 @@ def pitch_modes(bank: VoiceBank) -> dict[str, Any]:
         for pitch in PITCHES:
             rows = [mode_errors(x, fs, pitch, mode) for x in tracks]
             med = {k: round(float(np.median([r[k] for r in rows])), 4) for k in rows[0]}
-            worst = max(abs(r["f0_ratio_error"]) for r in rows)
+            # the track farthest from the median, per measure
+            worst = {k: round(float(max((r[k] for r in rows), key=lambda v: abs(v - med[k]))), 4)
+                     for k in rows[0]}
             ref = {k: round(v, 4) for k, v in mode_errors(vowel, fs, pitch, mode).items()}
-            out[f"{mode} x{pitch}"] = {"bank_median": med, "bank_worst_f0_error": round(worst, 4),
-                                      "steady_vowel": ref}
+            out[f"{mode} x{pitch}"] = {"bank_median": med, "bank_worst": worst, "steady_vowel": ref}
     return out
 
 
@@ -167,14 +166,13 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print_tables(result["banks"])
     if "pitch_modes" in result:
-        print(f"\n== pitch modes on {result['pitch_modes_bank']} (medians over its tracks; "
-              "steady 120 Hz vowel in brackets)")
-        print(f"{'':28s}{'F0 err':>16s}{'duration':>16s}{'env shift':>16s}{'F1':>16s}{'F2':>16s}")
+        print(f"\n== pitch modes on {result['pitch_modes_bank']}: median over its tracks "
+              "[the track farthest from it] (steady 120 Hz vowel)")
+        keys = ("f0_ratio_error", "duration_ratio", "envelope_shift", "f1_ratio", "f2_ratio")
+        print(f"{'':24s}" + "".join(f"{k:>24s}" for k in keys))
         for name, r in result["pitch_modes"].items():
-            m, v = r["bank_median"], r["steady_vowel"]
-            print(f"{name:28s}" + "".join(f"{m[k]:7.3f} ({v[k]:6.3f})" for k in
-                                          ("f0_ratio_error", "duration_ratio", "envelope_shift",
-                                           "f1_ratio", "f2_ratio")))
+            m, w, v = r["bank_median"], r["bank_worst"], r["steady_vowel"]
+            print(f"{name:24s}" + "".join(f"{m[k]:7.3f} [{w[k]:6.3f}] ({v[k]:6.3f})" for k in keys))
     for p in result.get("plots", []):
         print(f"wrote {p}")
     return 0

@@ -37,7 +37,10 @@ ENV_FRAME_S = 0.01
 SOUNDING_DB = -30.0
 VOICED_R = 0.45
 CENTROID_MAX_HZ = 8000.0
-OCTAVE_COST = 0.03  # per octave of lag (Praat: 0.01); with the low-pass it keeps both octave errors rare
+OCTAVE_COST = 0.03  # d' per octave of lag: shorter lags (higher F0) favoured a little
+JUMP_COST = 0.3  # d' per octave of F0 change between neighbouring 10 ms frames
+YIN_CANDIDATES = 6  # dips per frame the path may choose from
+YIN_ELIGIBLE = 0.25  # ... those within this d' of the frame's deepest
 
 
 @dataclass(frozen=True)
@@ -91,37 +94,89 @@ def onset_s(env: np.ndarray, frame_s: float = ENV_FRAME_S) -> float:
 
 
 def f0_track(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(times s, F0 Hz with NaN where unvoiced, autocorrelation peak r) per 10 ms frame."""
+    """(times s, F0 Hz with NaN where unvoiced, periodicity r) per 10 ms frame.
+
+    The period is YIN's (de Cheveigne & Kawahara 2002): the cumulative-mean-normalised
+    difference d'(lag) of a 40 ms frame; the shortest lag whose dip comes within YIN_MARGIN of the
+    frame's deepest one (so a rough voice's subharmonic, whose dip is only a little deeper, does
+    not halve F0, and a formant's ringing, whose dip is shallow, does not double it), refined by a
+    parabola. r = 1 - d' there: the share of the frame's power that repeats (~ S / (S + N)); a
+    frame is voiced when r >= VOICED_R and it is within 30 dB of the loudest frame."""
     x = np.asarray(x, np.float64)
     n, hop = int(F0_FRAME_S * fs), int(HOP_S * fs)
+    lo, hi = int(fs / F0_MAX), int(fs / F0_MIN)
+    w = n - hi - 1  # the difference is summed over w samples at every lag up to hi
     frames = _frames(x, n, hop)
     frames = frames - frames.mean(axis=1, keepdims=True)
-    win = np.hanning(n)
-    nfft = 1 << (2 * n - 1).bit_length()
-    lo, hi = int(fs / F0_MAX), min(int(fs / F0_MIN), n // 2)
-    ac = np.fft.irfft(np.abs(np.fft.rfft(frames * win, nfft, axis=1)) ** 2, nfft, axis=1)[:, :hi + 2]
-    acw = np.fft.irfft(np.abs(np.fft.rfft(win, nfft)) ** 2, nfft)[:hi + 2]
-    r = ac / np.maximum(ac[:, :1], 1e-20) / (acw / acw[0])
-    energy = ac[:, 0]
-    loud = 10 * np.log10(np.maximum(energy, 1e-20) / max(energy.max(), 1e-20)) > SOUNDING_DB
+    nfft = 1 << (n + w).bit_length()
+    # sum_j x[j] x[j + lag] over j < w, for every lag: one cross-correlation per frame by FFT
+    cross = np.fft.irfft(np.fft.rfft(frames, nfft, axis=1) * np.conj(np.fft.rfft(frames[:, :w], nfft, axis=1)),
+                         nfft, axis=1)[:, :hi + 2]
+    c = np.concatenate([np.zeros((len(frames), 1)), np.cumsum(frames**2, axis=1)], axis=1)
+    lags = np.arange(hi + 2)
+    energy = c[:, w:w + 1] - c[:, :1]
+    d = np.maximum(energy + (c[:, lags + w] - c[:, lags]) - 2 * cross, 0.0)
+    d[:, 0] = 0.0
+    running = np.cumsum(d, axis=1)
+    dn = np.ones_like(d)
+    dn[:, 1:] = d[:, 1:] * lags[1:] / np.maximum(running[:, 1:], 1e-20)
+    frame_e = energy[:, 0]
+    loud = 10 * np.log10(np.maximum(frame_e, 1e-20) / max(frame_e.max(), 1e-20)) > SOUNDING_DB
+    seg = dn[:, lo:hi + 1]
+    is_dip = (seg[:, 1:-1] < seg[:, :-2]) & (seg[:, 1:-1] <= seg[:, 2:])
+    pick = _best_path(seg, is_dip, loud, lo)
     f0 = np.full(len(frames), np.nan)
     peak = np.zeros(len(frames))
-    seg = r[:, lo:hi + 1]
-    is_peak = (seg[:, 1:-1] > seg[:, :-2]) & (seg[:, 1:-1] >= seg[:, 2:])
-    for i in np.flatnonzero(loud):
-        cand = np.flatnonzero(is_peak[i]) + 1
-        if len(cand) == 0:
-            continue
-        # Praat's octave cost: the best peak, shorter lags (higher F0) favoured a little per octave
-        k = int(cand[np.argmax(seg[i, cand] - OCTAVE_COST * np.log2(lo + cand))])
-        a, b, c = seg[i, k - 1], seg[i, k], seg[i, k + 1]
-        den = a - 2 * b + c
-        shift = 0.5 * (a - c) / den if den < 0 else 0.0
-        peak[i] = min(b, 0.999)
-        if b >= VOICED_R:
+    for i, k in pick.items():
+        a, b, cc = seg[i, k - 1], seg[i, k], seg[i, k + 1]
+        den = a - 2 * b + cc
+        shift = 0.5 * (a - cc) / den if den > 0 else 0.0
+        peak[i] = float(np.clip(1.0 - (b - 0.25 * (a - cc) * shift), 0.0, 0.999))
+        if peak[i] >= VOICED_R:
             f0[i] = fs / (lo + k + shift)
     times = (np.arange(len(frames)) * hop + n / 2) / fs
     return times, f0, peak
+
+
+def _best_path(seg: np.ndarray, is_dip: np.ndarray, loud: np.ndarray, lo: int) -> dict[int, int]:
+    """Per loud frame, the lag index (into `seg`) of its chosen dip: the path through every run of
+    consecutive loud frames that minimises the dips' depths d' plus OCTAVE_COST per octave of
+    lag (shorter lags favoured: a rough voice's subharmonic dip is barely deeper than the
+    period's) plus JUMP_COST per octave between neighbouring frames (a contour does not jump an
+    octave in 10 ms; a vowel whose F1 sits at 2 F0 makes the half period dip as deep for a few
+    frames). Viterbi over each frame's YIN_CANDIDATES shortest-lag dips within YIN_ELIGIBLE of its
+    deepest (a periodic frame dips at every multiple of its period: the period must be among them)."""
+    pick: dict[int, int] = {}
+    cands: list[np.ndarray] = []
+    frames: list[int] = []
+
+    def flush() -> None:
+        if not frames:
+            return
+        lags = [np.log2(lo + c) for c in cands]
+        local = [seg[f, c] + OCTAVE_COST * lg for f, c, lg in zip(frames, cands, lags)]
+        cost, back = local[0], []
+        for j in range(1, len(frames)):
+            total = cost[None, :] + JUMP_COST * np.abs(lags[j][:, None] - lags[j - 1][None, :])
+            back.append(np.argmin(total, axis=1))
+            cost = local[j] + total.min(axis=1)
+        k = int(np.argmin(cost))
+        for j in range(len(frames) - 1, -1, -1):
+            pick[frames[j]] = int(cands[j][k])
+            if j:
+                k = int(back[j - 1][k])
+        frames.clear()
+        cands.clear()
+
+    for i in range(len(seg)):
+        c = np.flatnonzero(is_dip[i]) + 1 if loud[i] else np.array([], int)
+        if len(c) == 0:
+            flush()
+            continue
+        frames.append(i)
+        cands.append(c[seg[i, c] <= seg[i, c].min() + YIN_ELIGIBLE][:YIN_CANDIDATES])
+    flush()
+    return pick
 
 
 def spread(f0: np.ndarray) -> float:
@@ -274,3 +329,15 @@ def envelope_shift(reference: np.ndarray, shifted: np.ndarray, fs: float) -> flo
     factors = np.geomspace(0.6, 1.6, 401)
     scores = [np.corrcoef(out[band], np.interp(f[band] / a, f, ref))[0, 1] for a in factors]
     return float(factors[int(np.argmax(scores))])
+
+
+def f0_ratio(reference: np.ndarray, rendered: np.ndarray, fs: float) -> float:
+    """The F0 of `rendered` over that of `reference` at the same point of the sound (its time
+    scaled by the length ratio), median over the frames voiced in both. The ratio of the two
+    tracks' medians is not used: on a contour spanning an octave it moves by a few percent when
+    the voicing decision at one edge flips."""
+    tx, fx, _ = f0_track(np.asarray(reference, np.float64), fs)
+    ty, fy, _ = f0_track(np.asarray(rendered, np.float64), fs)
+    ratio = fy / np.interp(ty * len(reference) / len(rendered), tx, fx)
+    ratio = ratio[np.isfinite(ratio)]
+    return float(np.median(ratio)) if len(ratio) else float("nan")

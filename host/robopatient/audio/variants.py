@@ -50,7 +50,9 @@ DECLICK_S = 0.002
 PITCH_RANGE = (0.25, 4.0)  # outside this a voice is no longer a voice; reject early
 WSOLA_FRAME_S = 0.03  # segments of >= 2 periods of a 70 Hz voice (a male voice at pitch 0.7)
 WSOLA_TOLERANCE_S = 0.01  # search +-10 ms: more than half the longest period
-PSOLA_UNVOICED_S = 0.005  # grain spacing where there is no pitch (noise, breath)
+ENVELOPE_FRAME_S = 0.02  # STFT frames of the formant correction (hop: a quarter)
+ENVELOPE_UNVOICED_S = 0.001  # the lifter where there is no pitch: ~1 kHz detail
+ENVELOPE_MAX_GAIN = 2.3  # nepers (20 dB): a deep valley is not amplified into noise
 
 
 class VariantKey(NamedTuple):
@@ -180,53 +182,66 @@ def pitch_preserve_duration(x: np.ndarray, rate: float, pitch: float, out_rate: 
     return out
 
 
-def pitch_preserve_formants(x: np.ndarray, rate: float, pitch: float, out_rate: float) -> np.ndarray:
-    """Shift pitch by `pitch`, keep the duration and the formants (TD-PSOLA, see the module doc)."""
-    from robopatient.audio.measures import f0_track, pitch_marks
+def _stft(x: np.ndarray, n: int) -> np.ndarray:
+    """Hann frames of `n` every n/4 (x padded by n at both ends), one rfft per frame (rows)."""
+    hop = n // 4
+    xp = np.concatenate([np.zeros(n), x, np.zeros(n + hop)])
+    count = (len(x) + n) // hop + 1
+    idx = np.arange(n)[None, :] + hop * np.arange(count)[:, None]
+    return np.fft.rfft(xp[idx] * np.hanning(n + 2)[1:-1], axis=1)
 
+
+def _istft(spec: np.ndarray, n: int, length: int) -> np.ndarray:
+    """Weighted overlap-add inverse of `_stft` (the same window again, divided by its square sum)."""
+    hop = n // 4
+    win = np.hanning(n + 2)[1:-1]
+    frames = np.fft.irfft(spec, n, axis=1) * win
+    out = np.zeros(hop * (len(spec) - 1) + n)
+    norm = np.zeros_like(out)
+    for k, f in enumerate(frames):
+        out[k * hop:k * hop + n] += f
+        norm[k * hop:k * hop + n] += win**2
+    return (out / np.maximum(norm, 1e-9))[n:n + length]
+
+
+def log_envelope(xs: np.ndarray, rate: float) -> np.ndarray:
+    """Per `_stft` frame of `xs`, the log spectral envelope: the cepstrum liftered at 3/4 of the
+    frame's period (below the harmonics' ripple, so the smoothed log spectrum is the envelope
+    at the finest detail the pitch allows; ENVELOPE_UNVOICED_S where there is no pitch)."""
+    from robopatient.audio.measures import f0_track
+
+    n = int(ENVELOPE_FRAME_S * rate)
+    spec = _stft(xs, n)
+    times, f0, _ = f0_track(xs, rate)
+    centres = (np.arange(len(spec)) * (n // 4) - n / 2) / rate
+    f0_at = np.interp(centres, times, np.where(np.isfinite(f0), f0, 0.0))
+    cut = np.where(f0_at > 0, 0.75 * rate / np.maximum(f0_at, 1.0), ENVELOPE_UNVOICED_S * rate)
+    cep = np.fft.irfft(np.log(np.maximum(np.abs(spec), 1e-9)), n, axis=1)
+    q = np.minimum(np.arange(n), n - np.arange(n))[None, :]
+    return np.fft.rfft(cep * (q < cut[:, None]), n, axis=1).real
+
+
+def pitch_preserve_formants(x: np.ndarray, rate: float, pitch: float, out_rate: float,
+                            envelope: np.ndarray | None = None) -> np.ndarray:
+    """Shift pitch by `pitch`, keep the duration and the formants (see the module doc).
+    `envelope`: `log_envelope` of the track at `out_rate`, when several pitches share it."""
     check_pitch(pitch)
     xs = resample(x, rate, out_rate).astype(np.float64)
     if pitch == 1.0:
         return xs.astype(np.float32)
-    times, f0, _ = f0_track(xs, out_rate)
-    marks, periods = analysis_marks(pitch_marks(xs, out_rate, times, f0), len(xs),
-                                    PSOLA_UNVOICED_S * out_rate)
-    pad = int(periods.max()) + 2
-    xp = np.concatenate([np.zeros(pad), xs, np.zeros(pad)])
-    out = np.zeros(len(xp))
-    t = float(marks[0])
-    while t < len(xs):
-        i = int(np.clip(np.searchsorted(marks, t), 1, len(marks) - 1))
-        i -= int(t - marks[i - 1] < marks[i] - t)  # the nearest analysis mark
-        voiced = periods[i] != PSOLA_UNVOICED_S * out_rate
-        step = periods[i] / pitch if voiced else periods[i]
-        half = int(round(periods[i]))
-        m, c = int(round(marks[i])) + pad, int(round(t)) + pad
-        win = 0.5 + 0.5 * np.cos(np.pi * np.arange(-half, half + 1) / (half + 1))
-        # Hann grains 2 periods wide, `step` apart, sum to periods / step on average: rescale.
-        out[c - half:c + half + 1] += xp[m - half:m + half + 1] * win * (step / periods[i])
-        t += step
-    out = out[pad:pad + len(xs)]
-    # Overlapping grains add partly incoherently, so the level drifts with the factor (-25 % at
-    # 1.3): one gain per track restores the original level, as the other modes keep it.
+    env = log_envelope(xs, out_rate) if envelope is None else envelope
+    n = int(ENVELOPE_FRAME_S * out_rate)
+    y = pitch_preserve_duration(x, rate, pitch, out_rate).astype(np.float64)
+    # y's envelope is x's stretched by the factor (the resampling moved it): move it back, per
+    # frame, by the gain env(f) - env(f / pitch) (log), linear interpolation between bins.
+    pos = np.minimum(np.arange(env.shape[1]) / pitch, env.shape[1] - 1.0)
+    i = np.minimum(pos.astype(int), env.shape[1] - 2)
+    frac = pos - i
+    moved = env[:, i] * (1 - frac) + env[:, i + 1] * frac
+    gain = np.exp(np.clip(env - moved, -ENVELOPE_MAX_GAIN, ENVELOPE_MAX_GAIN))
+    out = _istft(_stft(y, n) * gain, n, len(xs))
+    # One gain per track restores the original level, as the other modes keep it.
     return (out * (np.sqrt(np.mean(xs**2)) / max(np.sqrt(np.mean(out**2)), 1e-12))).astype(np.float32)
-
-
-def analysis_marks(runs: list[tuple[np.ndarray, np.ndarray]], n: int,
-                   unvoiced_hop: float) -> tuple[np.ndarray, np.ndarray]:
-    """Every grain centre (samples) and its half-width: the voiced runs' glottal marks with
-    their periods, and marks every `unvoiced_hop` between the runs (noise: not pitch-shifted)."""
-    marks: list[np.ndarray] = []
-    widths: list[np.ndarray] = []
-    pos = 0.0
-    for m, p in runs + [(np.array([float(n) + unvoiced_hop]), np.array([unvoiced_hop]))]:
-        gap = np.arange(pos, m[0] - unvoiced_hop / 2, unvoiced_hop)
-        marks += [gap, m]
-        widths += [np.full(len(gap), unvoiced_hop), p]
-        pos = m[-1] + p[-1]
-    m_all, w_all = np.concatenate(marks), np.concatenate(widths)
-    keep = m_all < n  # the end sentinel and anything past the track
-    return m_all[keep], w_all[keep]
 
 
 def declick(y: np.ndarray, rate: float) -> np.ndarray:
@@ -238,25 +253,27 @@ def declick(y: np.ndarray, rate: float) -> np.ndarray:
     return y
 
 
-def render_pitch(x: np.ndarray, rate: float, pitch: float, out_rate: float,
-                 mode: PitchMode) -> np.ndarray:
-    """The track at `pitch`, at `out_rate`, amplitude 1, declicked."""
+def render_pitches(x: np.ndarray, rate: float, pitches: Sequence[float], out_rate: float,
+                   mode: PitchMode) -> list[np.ndarray]:
+    """The track at each of `pitches`, at `out_rate`, amplitude 1, declicked (the formant
+    envelope, for preserve-formants, is analysed once for all of them)."""
     if mode == "resample":
-        y = pitch_resample(x, rate, pitch, out_rate)
+        ys = [pitch_resample(x, rate, p, out_rate) for p in pitches]
     elif mode == "preserve-duration":
-        y = pitch_preserve_duration(x, rate, pitch, out_rate)
+        ys = [pitch_preserve_duration(x, rate, p, out_rate) for p in pitches]
     elif mode == "preserve-formants":
-        y = pitch_preserve_formants(x, rate, pitch, out_rate)
+        env = log_envelope(resample(x, rate, out_rate).astype(np.float64), out_rate)
+        ys = [pitch_preserve_formants(x, rate, p, out_rate, env) for p in pitches]
     else:
         raise ValueError(f"pitch mode {mode!r} is not one of {', '.join(PITCH_MODES)}")
-    return declick(np.ascontiguousarray(y, dtype=np.float32), out_rate)
+    return [declick(np.ascontiguousarray(y, dtype=np.float32), out_rate) for y in ys]
 
 
 def render_variant(x: np.ndarray, rate: float, amplitude: float, pitch: float, out_rate: float,
                    mode: PitchMode = "resample") -> np.ndarray:
     """One variant (also for continuous actions): float32 at `out_rate`."""
     check_amplitude(amplitude)
-    y = render_pitch(x, rate, pitch, out_rate, mode)
+    y = render_pitches(x, rate, [pitch], out_rate, mode)[0]
     y *= np.float32(amplitude)
     return y
 
@@ -272,8 +289,7 @@ def render_grid(tracks: Sequence[tuple[np.ndarray, float]], grid: VariantGrid, o
         check_amplitude(a)
     out: list[np.ndarray] = [np.empty(0, np.float32)] * grid.size
     for t, (x, rate) in enumerate(tracks):
-        for p, pitch in enumerate(grid.pitches):
-            base = render_pitch(x, rate, pitch, out_rate, mode)
+        for p, base in enumerate(render_pitches(x, rate, grid.pitches, out_rate, mode)):
             for a, amplitude in enumerate(grid.amplitudes):
                 out[grid.index(t, a, p)] = base * np.float32(amplitude)
     return out
