@@ -30,11 +30,8 @@ def test_default_bank_loads_with_no_arguments():
             assert t.samplerate == 48_000 and 0.5 < t.duration_s <= 1.5
         # level "voice": the loudest track of each voice sits at the target RMS,
         # and more pain stays louder
-        # (or lower, when the bank-wide peak limit scaled everything down: the rough cries'
-        # peaks reach it first)
         rms = [sounding_rms(t.samples, t.samplerate) for t in tracks]
-        peak = max(float(np.max(np.abs(t.samples))) for ts in bank.voices.values() for t in ts)
-        assert max(rms) == pytest.approx(TARGET_RMS, rel=1e-3) or peak == pytest.approx(PEAK_LIMIT, rel=1e-4)
+        assert max(rms) == pytest.approx(TARGET_RMS, rel=1e-3)
         assert rms[0] < rms[1] < rms[2] and rms[3] < rms[4] < rms[5]
         assert max(float(np.max(np.abs(t.samples))) for t in tracks) <= PEAK_LIMIT + 1e-6
 

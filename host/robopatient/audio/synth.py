@@ -63,6 +63,7 @@ class PainCall:
     seed: int
     attack_s: float = 0.012  # abrupt onset
     release_s: float = 0.08
+    hold: float = 0.2  # the call holds its level for this fraction of the duration, then decays
     tremor_hz: float = 7.0
     open_quotient: float = 0.5  # fraction of the period the glottis is open
     closing: float = 0.15  # fraction of the open phase that closes: short = bright
@@ -84,7 +85,7 @@ def _calls(voice: str, f0: float, seed: int) -> tuple[PainCall, ...]:
                  0.010, 0.05, 0.0, 0.40, 0.40, 28.0, seed + 4),
         PainCall(f"{v}_moderate", v, "a", "@", 0.90, 0.80 * f0, 1.50 * f0, 0.85 * f0, 0.20, 0.03,
                  0.015, 0.08, 0.0, 0.50, 0.70, 29.0, seed + 5),
-        PainCall(f"{v}_severe", v, "ae", "a", 1.00, 0.85 * f0, 1.90 * f0, 0.95 * f0, 0.15, 0.04,
+        PainCall(f"{v}_severe", v, "ae", "a", 1.00, 0.85 * f0, 1.80 * f0, 0.95 * f0, 0.15, 0.04,
                  0.02, 0.11, 0.03, 0.65, 1.00, 30.0, seed + 6),
     )
 
@@ -93,7 +94,8 @@ DEFAULT_CALLS: tuple[PainCall, ...] = _calls("male", 215.0, 10) + _calls("female
 STUDY_TRACKS = ("moan", "groan", "cry")  # low, medium, high pain: track index 0, 1, 2
 LEVEL_TRACKS = ("mild", "moderate", "severe")  # the graded set, in bank.PAIN_LEVELS order
 
-RMS_REF = 0.1  # RMS of a level-1 call (-20 dBFS): a rough cry's peaks stay below -1 dBFS
+RMS_REF = 0.1  # RMS of a level-1 call (-20 dBFS)
+CREST_LIMIT = 3.5  # soft-limit peaks to this x the sounding RMS (the bank allows 5: -6 dBFS at -20)
 
 
 def f0_contour(call: PainCall, t: np.ndarray) -> np.ndarray:
@@ -156,8 +158,10 @@ def _envelope(call: PainCall, n: int, fs: int) -> np.ndarray:
     t = np.arange(n) / fs
     attack = 0.5 - 0.5 * np.cos(np.pi * np.clip(t / call.attack_s, 0.0, 1.0))
     release = 0.5 - 0.5 * np.cos(np.pi * np.clip((call.duration_s - t) / call.release_s, 0.0, 1.0))
-    decay = 10 ** (-call.decay_db * t / call.duration_s / 20)  # falls from the onset on
-    return attack * release * decay
+    # Held, then falling: the loud part carries the level, so the peaks stay near the RMS (a
+    # decay from the onset on would put the peaks 8 x above it and cost the bank 4-5 dB).
+    u = np.clip((t / call.duration_s - call.hold) / (1.0 - call.hold), 0.0, 1.0)
+    return attack * release * 10 ** (-call.decay_db * u / 20)
 
 
 def synthesise(call: PainCall, fs: int = SAMPLERATE) -> np.ndarray:
@@ -180,7 +184,17 @@ def synthesise(call: PainCall, fs: int = SAMPLERATE) -> np.ndarray:
     tract_rms = np.sqrt(np.mean(tract**2))
     out = (tract + 0.5 * call.breath * tract_rms * breath / np.sqrt(np.mean(breath**2))) * _envelope(call, n, fs)
     out = signal.sosfilt(signal.butter(2, 60, btype="highpass", fs=fs, output="sos"), out)
-    return out * (RMS_REF * call.level / np.sqrt(np.mean(out**2)))
+    return soft_limit(out, fs) * (RMS_REF * call.level / np.sqrt(np.mean(out**2)))
+
+
+def soft_limit(x: np.ndarray, fs: int) -> np.ndarray:
+    """Peaks above CREST_LIMIT x the sounding RMS bent down smoothly (tanh), then the RMS
+    restored: the bank's peak limit then leaves the loudest call at its target RMS."""
+    from robopatient.audio.bank import sounding_rms
+
+    ceiling = CREST_LIMIT * sounding_rms(x, fs)
+    y = ceiling * np.tanh(x / ceiling)
+    return y * (np.sqrt(np.mean(x**2)) / np.sqrt(np.mean(y**2)))
 
 
 def write_default_voices(folder: str | Path, fs: int = SAMPLERATE) -> list[Path]:

@@ -43,6 +43,7 @@ from dataclasses import dataclass
 from typing import Literal, NamedTuple, Sequence
 
 import numpy as np
+from scipy.fft import next_fast_len
 
 PitchMode = Literal["resample", "preserve-duration", "preserve-formants"]
 PITCH_MODES: tuple[str, ...] = ("resample", "preserve-duration", "preserve-formants")
@@ -52,6 +53,8 @@ WSOLA_FRAME_S = 0.03  # segments of >= 2 periods of a 70 Hz voice (a male voice 
 WSOLA_TOLERANCE_S = 0.01  # search +-10 ms: more than half the longest period
 ENVELOPE_FRAME_S = 0.02  # STFT frames of the formant correction (hop: a quarter)
 ENVELOPE_UNVOICED_S = 0.001  # the lifter where there is no pitch: ~1 kHz detail
+ENVELOPE_LIFTER = 0.75  # the lifter, in periods of the frame
+ENVELOPE_ITERATIONS = 3  # true-envelope passes (Roebel & Rodet use more; 4 reach the peaks here)
 ENVELOPE_MAX_GAIN = 2.3  # nepers (20 dB): a deep valley is not amplified into noise
 
 
@@ -150,7 +153,8 @@ def wsola(x: np.ndarray, stretch: float, frame: int, tolerance: int) -> np.ndarr
     xp = np.concatenate([np.zeros(t), x.astype(np.float64), np.zeros(frame + 2 * t + hs + int(ha) + 2)])
     y = np.zeros(n_frames * hs + frame)
     wsum = np.zeros_like(y)
-    nfft = 1 << (frame + 2 * tolerance - 1).bit_length()  # cross-correlation by FFT
+    # cross-correlation by FFT: lags 0..2t of `target` inside `region` do not wrap at this length
+    nfft = next_fast_len(frame + 2 * tolerance, real=True)
     prev = 0
     for k in range(n_frames):
         nominal = int(round(k * ha))
@@ -204,10 +208,18 @@ def _istft(spec: np.ndarray, n: int, length: int) -> np.ndarray:
     return (out / np.maximum(norm, 1e-9))[n:n + length]
 
 
-def log_envelope(xs: np.ndarray, rate: float) -> np.ndarray:
-    """Per `_stft` frame of `xs`, the log spectral envelope: the cepstrum liftered at 3/4 of the
-    frame's period (below the harmonics' ripple, so the smoothed log spectrum is the envelope
-    at the finest detail the pitch allows; ENVELOPE_UNVOICED_S where there is no pitch)."""
+class Envelope(NamedTuple):
+    """A track's formant analysis, shared by its pitches: `_stft` frames' log envelopes and the
+    lifter (quefrency, samples) each frame was smoothed at."""
+
+    log: np.ndarray
+    cut: np.ndarray
+
+
+def analyse_envelope(xs: np.ndarray, rate: float) -> Envelope:
+    """Per `_stft` frame of `xs`: the lifter at 3/4 of the frame's period (below the harmonics'
+    ripple: the finest envelope detail the pitch allows; ENVELOPE_UNVOICED_S where there is no
+    pitch), and the log envelope smoothed at it."""
     from robopatient.audio.measures import f0_track
 
     n = int(ENVELOPE_FRAME_S * rate)
@@ -215,31 +227,38 @@ def log_envelope(xs: np.ndarray, rate: float) -> np.ndarray:
     times, f0, _ = f0_track(xs, rate)
     centres = (np.arange(len(spec)) * (n // 4) - n / 2) / rate
     f0_at = np.interp(centres, times, np.where(np.isfinite(f0), f0, 0.0))
-    cut = np.where(f0_at > 0, 0.75 * rate / np.maximum(f0_at, 1.0), ENVELOPE_UNVOICED_S * rate)
-    cep = np.fft.irfft(np.log(np.maximum(np.abs(spec), 1e-9)), n, axis=1)
-    q = np.minimum(np.arange(n), n - np.arange(n))[None, :]
-    return np.fft.rfft(cep * (q < cut[:, None]), n, axis=1).real
+    cut = np.where(f0_at > 0, ENVELOPE_LIFTER * rate / np.maximum(f0_at, 1.0), ENVELOPE_UNVOICED_S * rate)
+    return Envelope(log_envelope(spec, cut), cut)
+
+
+def log_envelope(spec: np.ndarray, cut: np.ndarray) -> np.ndarray:
+    """The "true envelope" of each frame (Roebel & Rodet 2005): the log spectrum liftered at
+    `cut`, raised to the spectrum where it lies below and liftered again, so it rests on the
+    harmonics' peaks rather than running between peaks and valleys."""
+    n = 2 * (spec.shape[1] - 1)
+    log_mag = np.log(np.maximum(np.abs(spec), 1e-9))
+    lifter = np.minimum(np.arange(n), n - np.arange(n))[None, :] < cut[:, None]
+    env = np.full_like(log_mag, -np.inf)
+    for _ in range(ENVELOPE_ITERATIONS):
+        env = np.fft.rfft(np.fft.irfft(np.maximum(log_mag, env), n, axis=1) * lifter, n, axis=1).real
+    return env
 
 
 def pitch_preserve_formants(x: np.ndarray, rate: float, pitch: float, out_rate: float,
-                            envelope: np.ndarray | None = None) -> np.ndarray:
+                            envelope: Envelope | None = None) -> np.ndarray:
     """Shift pitch by `pitch`, keep the duration and the formants (see the module doc).
-    `envelope`: `log_envelope` of the track at `out_rate`, when several pitches share it."""
+    `envelope`: `analyse_envelope` of the track at `out_rate`, when several pitches share it."""
     check_pitch(pitch)
     xs = resample(x, rate, out_rate).astype(np.float64)
     if pitch == 1.0:
         return xs.astype(np.float32)
-    env = log_envelope(xs, out_rate) if envelope is None else envelope
+    env = analyse_envelope(xs, out_rate) if envelope is None else envelope
     n = int(ENVELOPE_FRAME_S * out_rate)
-    y = pitch_preserve_duration(x, rate, pitch, out_rate).astype(np.float64)
-    # y's envelope is x's stretched by the factor (the resampling moved it): move it back, per
-    # frame, by the gain env(f) - env(f / pitch) (log), linear interpolation between bins.
-    pos = np.minimum(np.arange(env.shape[1]) / pitch, env.shape[1] - 1.0)
-    i = np.minimum(pos.astype(int), env.shape[1] - 2)
-    frac = pos - i
-    moved = env[:, i] * (1 - frac) + env[:, i + 1] * frac
-    gain = np.exp(np.clip(env - moved, -ENVELOPE_MAX_GAIN, ENVELOPE_MAX_GAIN))
-    out = _istft(_stft(y, n) * gain, n, len(xs))
+    spec = _stft(pitch_preserve_duration(x, rate, pitch, out_rate).astype(np.float64), n)
+    # The shifted sound's envelope (its periods are 1 / pitch as long: so is its lifter) is
+    # replaced by the original's, frame by frame; its harmonics stay where the shift put them.
+    gain = np.exp(np.clip(env.log - log_envelope(spec, env.cut / pitch), -ENVELOPE_MAX_GAIN, ENVELOPE_MAX_GAIN))
+    out = _istft(spec * gain, n, len(xs))
     # One gain per track restores the original level, as the other modes keep it.
     return (out * (np.sqrt(np.mean(xs**2)) / max(np.sqrt(np.mean(out**2)), 1e-12))).astype(np.float32)
 
@@ -262,7 +281,7 @@ def render_pitches(x: np.ndarray, rate: float, pitches: Sequence[float], out_rat
     elif mode == "preserve-duration":
         ys = [pitch_preserve_duration(x, rate, p, out_rate) for p in pitches]
     elif mode == "preserve-formants":
-        env = log_envelope(resample(x, rate, out_rate).astype(np.float64), out_rate)
+        env = analyse_envelope(resample(x, rate, out_rate).astype(np.float64), out_rate)
         ys = [pitch_preserve_formants(x, rate, p, out_rate, env) for p in pitches]
     else:
         raise ValueError(f"pitch mode {mode!r} is not one of {', '.join(PITCH_MODES)}")
