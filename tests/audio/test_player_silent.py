@@ -34,7 +34,7 @@ def test_none_backend_keeps_block_timing(player):
 def test_opens_the_default_voices_with_no_bank():
     player = open_player(AudioConfig(backend="none"))
     assert player.voices == ["male", "female"] and player.voice == "male"
-    assert sum(g.size for g in player.grids.values()) == 96
+    assert sum(g.size for g in player.grids.values()) == 192  # 2 voices x 6 tracks x 16
     assert player.render_s < 10
 
 
@@ -70,8 +70,8 @@ def test_continuous_actions_are_prepared_into_slots(player):
 def test_bad_triggers_are_refused(player):
     with pytest.raises(IndexError, match="variant id 999 is not rendered"):
         player.trigger(999)
-    with pytest.raises(IndexError, match="variant id 50 is not rendered"):
-        player.trigger(50)  # an empty continuous slot
+    with pytest.raises(IndexError, match="variant id 98 is not rendered"):
+        player.trigger(98)  # an empty continuous slot (the grid is 6 tracks x 16)
     with pytest.raises(KeyError, match="unknown cue 'gong'; cues: palpation_start"):
         player.play_cue("gong")
     with pytest.raises(IndexError, match="outside the grid"):
@@ -135,5 +135,5 @@ def test_prepare_refuses_what_it_cannot_render(default_bank):
     assert player.prepare(0, 1 / 3, 0.7) == player.variant_id(0, 1, 0)  # the grid still works
     with pytest.raises(ValueError, match="not on the grid and audio.continuous_slots is 0"):
         player.prepare(0, 0.5, 1.0)
-    with pytest.raises(IndexError, match="track 3 is outside 0..2"):
-        player.prepare(3, 0.5, 1.0)
+    with pytest.raises(IndexError, match="track 6 is outside 0..5"):
+        player.prepare(6, 0.5, 1.0)

@@ -4,10 +4,10 @@ Small pure functions on mono float arrays. Hand-written because the field's libr
 the bundle: Praat through parselmouth is GPL-3; librosa's pyin pulls numba and llvmlite; the
 definitions below are the textbook ones, short in numpy:
 
-- F0: normalised autocorrelation in 40 ms Hann frames every 10 ms, divided by the window's own
-  autocorrelation (Boersma 1993), the best peak less an octave cost (shorter lags favoured
-  slightly, so a rough voice's subharmonic does not halve F0), parabolic interpolation; a frame is voiced when that peak >= 0.45
-  and the frame is within 30 dB of the loudest one;
+- F0: YIN (de Cheveigne & Kawahara 2002) in 40 ms frames every 10 ms, the dip chosen by a
+  Viterbi path over neighbouring frames (no octave jumps), parabolic refinement; a frame is
+  voiced when its periodicity 1 - d' >= 0.45 and it is within 30 dB of the loudest one;
+  `f0_ratio` compares two renderings frame by frame;
 - F0 spread: 95th / 5th percentile of the voiced frames' F0;
 - spectral centroid: of the whole file's average amplitude spectrum, 50 Hz-8 kHz (the speech
   band: above it a recording holds mostly its noise floor, a 16-bit file its dither);
@@ -17,7 +17,7 @@ definitions below are the textbook ones, short in numpy:
 - jitter and shimmer (local): mean |difference| of consecutive glottal periods (amplitudes),
   over their mean; periods found cycle by cycle as the lag that best correlates one cycle with
   the next (sub-sample), amplitudes as the cycle's RMS;
-- HNR: 10 log10(r / (1 - r)) from the autocorrelation peak r, median over voiced frames;
+- HNR: 10 log10(r / (1 - r)) from the periodicity r, median over voiced frames;
 - formants F1, F2: LPC (order 14 at 12 kHz) of the long-term average power spectrum, so the
   harmonics of a moving F0 are smeared into the envelope and a pitch change alone does not move
   the estimate.

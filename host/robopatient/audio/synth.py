@@ -7,12 +7,14 @@ from acoustic parameters without a trained model or a GPL engine:
   contour with jitter (random period perturbation) and shimmer (random pulse amplitude);
   the flow's derivative is the excitation (it includes the lip-radiation tilt);
 - aspiration: white noise gated by the glottal opening, plus a little steady breath;
-- vocal tract: a cascade of four Klatt resonators (formants) for the vowel;
-- an amplitude envelope (raised-cosine attack and release, slow decay in between).
+- vocal tract: a cascade of four Klatt resonators (formants) gliding from one vowel to another;
+- an amplitude envelope (abrupt raised-cosine attack, held, then a fall of `decay_db`, release);
+- a soft limiter on the peaks (CREST_LIMIT), so the bank can bring the loudest call to its
+  target RMS without reaching its peak limit.
 
 More pain = higher F0, more F0 movement (a bigger rise and fall, tremor), louder, more breath.
 Every call is deterministic: the noise comes from a generator seeded per call.
-`sounds/make_default_voices.py` writes the six shipped WAVs with `write_default_voices`.
+`sounds/make_default_voices.py` writes the twelve shipped WAVs with `write_default_voices`.
 """
 
 from __future__ import annotations
@@ -59,7 +61,7 @@ class PainCall:
     roughness: float  # period-doubling: alternate pulses louder and softer by this fraction
     breath: float  # aspiration level relative to voicing
     level: float  # relative level: more pain is louder
-    decay_db: float  # the envelope falls by this much from the onset to the end
+    decay_db: float  # the envelope falls by this much from the end of the hold to the end
     seed: int
     attack_s: float = 0.012  # abrupt onset
     release_s: float = 0.08

@@ -20,18 +20,17 @@ Pitch modes:
   librosa (phase vocoder) pulls numba, llvmlite and scikit-learn into the bundle; audiotsm has
   had no release since 2017.
 - ``"preserve-formants"``: the pitch changes by `pitch`, the duration and the formants stay (a
-  pitch change does not make the voice sound like a smaller or larger person): TD-PSOLA
-  (Moulines & Charpentier 1990). Glottal marks one period apart are found in the voiced parts
-  (`measures.pitch_marks`: the lag that best continues each cycle); a Hann grain two periods
-  wide is taken around each mark and laid down again `period / pitch` apart, at the same place
-  in time. A grain keeps its spectral envelope (the formants) while the spacing sets the new
-  pitch. Noise between the voiced runs is laid down as it was. Hand-written because WORLD
-  through pyworld, the well-kept vocoder for this, does not fit: measured here it takes 0.17 s
-  to analyse a 1 s track and 0.04 s per synthesis, about 4 s for the default bank's 12 tracks
-  x 4 pitches against the player's 2 s render budget, and 0.3.5 (the newest release on this
-  package index) has no Linux wheel and imports the deprecated `pkg_resources`; an LPC
-  residual shift tried first kept neither formant within 5 % on a 400 Hz voice (the envelope
-  of a high voice cannot be told from its harmonics by linear prediction).
+  pitch change does not make the voice sound like a smaller or larger person): the
+  preserve-duration shift (exact pitch and duration), then its spectral envelope replaced by
+  the original's, frame by frame (20 ms STFT frames, a quarter hop): both envelopes are "true
+  envelopes" (Roebel & Rodet 2005) liftered at 3/4 of the frame's period, the gain their
+  difference, limited to +-20 dB. The harmonics stay where the shift put them; their levels
+  follow the original formants. Hand-written because the libraries do not fit: WORLD through
+  pyworld measured 0.17 s to analyse a 1 s track and 0.04 s per synthesis (about 4 s for 12
+  tracks x 4 pitches against the player's 2 s render budget) and had no Linux wheel on this
+  index; `psola` has had one release (0.0.1, 2021). Tried here first and dropped: TD-PSOLA
+  (its pitch marks slip on a 400-900 Hz gliding voice: F0 up to 11 % off, F1 7 %) and an LPC
+  residual shift (a high voice's envelope cannot be told from its harmonics by LPC).
 Every variant ends with a 2 ms raised-cosine fade-in and fade-out, so a variant starting or
 ending never clicks, and the player plays exactly what was rendered.
 """
