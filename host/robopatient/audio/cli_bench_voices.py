@@ -3,9 +3,10 @@
 For every track of every bank (default: the default voices, and the study's recordings when
 ``../shared`` is there, or ``$ROBOPATIENT_SHARED``): the measures of `measures` side by side per
 voice, and each measure's range per bank. Then, on the first bank, each pitch mode against the
-requested factor: the F0 ratio error, the duration ratio and the formant shift (the spectral
-envelope's stretch factor, `measures.envelope_shift`, and F1/F2 by LPC), medians over the tracks;
-and the same on a steady 120 Hz vowel whose formants are known (LPC is reliable there).
+requested factor: the F0 ratio error (frame by frame, `measures.f0_ratio`), the duration ratio
+and the formant shift (the spectral envelope's stretch factor, `measures.envelope_shift`, and
+F1/F2 by LPC): the median over the tracks and the track farthest from it; and the same on a
+steady 120 Hz vowel whose formants are known (LPC is reliable there).
 `--plot DIR` writes one spectrogram sheet per bank with the F0 contour over each track.
 """
 

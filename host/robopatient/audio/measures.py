@@ -96,12 +96,11 @@ def onset_s(env: np.ndarray, frame_s: float = ENV_FRAME_S) -> float:
 def f0_track(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(times s, F0 Hz with NaN where unvoiced, periodicity r) per 10 ms frame.
 
-    The period is YIN's (de Cheveigne & Kawahara 2002): the cumulative-mean-normalised
-    difference d'(lag) of a 40 ms frame; the shortest lag whose dip comes within YIN_MARGIN of the
-    frame's deepest one (so a rough voice's subharmonic, whose dip is only a little deeper, does
-    not halve F0, and a formant's ringing, whose dip is shallow, does not double it), refined by a
+    The period is YIN's (de Cheveigne & Kawahara 2002): a dip of the cumulative-mean-normalised
+    difference d'(lag) of a 40 ms frame, chosen along the frames by `_best_path`, refined by a
     parabola. r = 1 - d' there: the share of the frame's power that repeats (~ S / (S + N)); a
-    frame is voiced when r >= VOICED_R and it is within 30 dB of the loudest frame."""
+    frame is voiced when r >= VOICED_R and it is within 30 dB of the loudest frame. Hand-written
+    rather than librosa's pyin (numba and llvmlite in the bundle) or Praat (GPL-3)."""
     x = np.asarray(x, np.float64)
     n, hop = int(F0_FRAME_S * fs), int(HOP_S * fs)
     lo, hi = int(fs / F0_MAX), int(fs / F0_MIN)

@@ -50,10 +50,11 @@ DECLICK_S = 0.002
 PITCH_RANGE = (0.25, 4.0)  # outside this a voice is no longer a voice; reject early
 WSOLA_FRAME_S = 0.03  # segments of >= 2 periods of a 70 Hz voice (a male voice at pitch 0.7)
 WSOLA_TOLERANCE_S = 0.01  # search +-10 ms: more than half the longest period
-ENVELOPE_FRAME_S = 0.02  # STFT frames of the formant correction (hop: a quarter)
+ENVELOPE_FRAME_S = 0.02  # STFT frames of the formant correction
+ENVELOPE_OVERLAP = 4  # frames overlapping any one sample (2 moved F2 of a 120 Hz vowel at x0.7 by 5 %)
 ENVELOPE_UNVOICED_S = 0.001  # the lifter where there is no pitch: ~1 kHz detail
 ENVELOPE_LIFTER = 0.75  # the lifter, in periods of the frame
-ENVELOPE_ITERATIONS = 3  # true-envelope passes (Roebel & Rodet use more; 4 reach the peaks here)
+ENVELOPE_ITERATIONS = 3  # true-envelope passes: more moved no measure here (tried 1, 3, 4, 8)
 ENVELOPE_MAX_GAIN = 2.3  # nepers (20 dB): a deep valley is not amplified into noise
 
 
@@ -186,8 +187,8 @@ def pitch_preserve_duration(x: np.ndarray, rate: float, pitch: float, out_rate: 
 
 
 def _stft(x: np.ndarray, n: int) -> np.ndarray:
-    """Hann frames of `n` every n/4 (x padded by n at both ends), one rfft per frame (rows)."""
-    hop = n // 4
+    """Hann frames of `n` every n / ENVELOPE_OVERLAP (x padded by n at both ends), one rfft per frame (rows)."""
+    hop = n // ENVELOPE_OVERLAP
     xp = np.concatenate([np.zeros(n), x, np.zeros(n + hop)])
     count = (len(x) + n) // hop + 1
     idx = np.arange(n)[None, :] + hop * np.arange(count)[:, None]
@@ -196,7 +197,7 @@ def _stft(x: np.ndarray, n: int) -> np.ndarray:
 
 def _istft(spec: np.ndarray, n: int, length: int) -> np.ndarray:
     """Weighted overlap-add inverse of `_stft` (the same window again, divided by its square sum)."""
-    hop = n // 4
+    hop = n // ENVELOPE_OVERLAP
     win = np.hanning(n + 2)[1:-1]
     frames = np.fft.irfft(spec, n, axis=1) * win
     out = np.zeros(hop * (len(spec) - 1) + n)
@@ -216,15 +217,15 @@ class Envelope(NamedTuple):
 
 
 def analyse_envelope(xs: np.ndarray, rate: float) -> Envelope:
-    """Per `_stft` frame of `xs`: the lifter at 3/4 of the frame's period (below the harmonics'
-    ripple: the finest envelope detail the pitch allows; ENVELOPE_UNVOICED_S where there is no
-    pitch), and the log envelope smoothed at it."""
+    """Per `_stft` frame of `xs`: the lifter at ENVELOPE_LIFTER periods of the frame (below
+    the harmonics' ripple: the finest envelope detail the pitch allows; ENVELOPE_UNVOICED_S
+    where there is no pitch), and the log envelope smoothed at it."""
     from robopatient.audio.measures import f0_track
 
     n = int(ENVELOPE_FRAME_S * rate)
     spec = _stft(xs, n)
     times, f0, _ = f0_track(xs, rate)
-    centres = (np.arange(len(spec)) * (n // 4) - n / 2) / rate
+    centres = (np.arange(len(spec)) * (n // ENVELOPE_OVERLAP) - n / 2) / rate
     f0_at = np.interp(centres, times, np.where(np.isfinite(f0), f0, 0.0))
     cut = np.where(f0_at > 0, ENVELOPE_LIFTER * rate / np.maximum(f0_at, 1.0), ENVELOPE_UNVOICED_S * rate)
     return Envelope(log_envelope(spec, cut), cut)
