@@ -21,8 +21,8 @@ from PySide6.QtWidgets import QApplication
 
 from robopatient.config import Config, ConfigError, load_config
 from robopatient.face import load_face
-from robopatient.sources import make_pipeline
-from robopatient.sources.base import LinkState
+from robopatient.signal import make_pipeline
+from robopatient.blocks import LinkState
 from robopatient.ui.feed import ForceFeed, IdleReader, TappedPipeline
 from robopatient.ui.input import KioskInput, add_shortcut
 from robopatient.ui.operator import OperatorWindow, TrialRow
@@ -213,7 +213,7 @@ class KioskController(QObject):
         except (ConfigError, ValueError) as exc:
             self.operator.show_message(str(exc), error=True)
             return False
-        from robopatient.session.engine import new_session
+        from robopatient.session.create import new_session
         self._stop_idle()
         pipeline = TappedPipeline(make_pipeline(config, self.source), self.feed)
         try:

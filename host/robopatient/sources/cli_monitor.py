@@ -10,7 +10,8 @@ import time
 import numpy as np
 
 from robopatient.config import ConfigError, load_config
-from robopatient.sources import SOURCE_NAMES, make_pipeline, open_source
+from robopatient.sources import SOURCE_NAMES, open_source
+from robopatient.signal import make_pipeline
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -39,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
         config = load_config(args.config)
         profile = None
         if (args.source or config.acquisition.source) == "emulator":
-            from robopatient.sources.profiles import parse_profile
+            from robopatient.sources.emulator.profiles import parse_profile
             profile = parse_profile(args.profile)
         source = open_source(config, args.source, port=args.port, path=args.path, profile=profile)
         source.start()
