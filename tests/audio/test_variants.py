@@ -189,9 +189,10 @@ def test_preserve_formants_on_the_voices(voice):
 @pytest.mark.parametrize("pitch", PITCHES)
 def test_preserve_formants_keeps_the_voices_formants(pitch):
     """Over the default tracks (medians): F1 and F2 (LPC) and the envelope's stretch stay within
-    6 % of the original where resampling moves them by the factor. (The target is 5 %: x1.1
-    reads F1 1.052 and a stretch of 1.057, see the bench; on these high, gliding voices the
-    measure itself reads up to 8 % off on a re-synthesis at the shifted F0.)"""
+    6 % of the original where resampling moves them by the factor. Looser than the target of
+    5 %, which the mode misses: x1.1 reads F1 1.059 and a stretch of 1.060, and against the call
+    synthesised again at the shifted F0 x0.9 reads F2 0.932 (`bench voices`); on these high,
+    gliding voices the LPC measure itself reads up to 13 % off on such a re-synthesis."""
     from robopatient.audio.measures import envelope_shift, formants
 
     bank = load_bank()

@@ -5,8 +5,11 @@ For every track of every bank (default: the default voices, and the study's reco
 voice, and each measure's range per bank. Then, on the first bank, each pitch mode against the
 requested factor: the F0 ratio error (frame by frame, `measures.f0_ratio`), the duration ratio
 and the formant shift (the spectral envelope's stretch factor, `measures.envelope_shift`, and
-F1/F2 by LPC): the median over the tracks and the track farthest from it; and the same on a
-steady 120 Hz vowel whose formants are known (LPC is reliable there).
+F1/F2 by LPC, against the original and, for a default call, against the call synthesised again
+at the shifted F0 - a perfect formant-keeping shift, read by LPC with the same F0 bias): the
+median over the tracks and the track farthest from it; and the same on a
+steady 120 Hz vowel whose formants are known (LPC is reliable there); and the time to render
+every variant of the bank (the player's grid) in each mode, side by side.
 `--plot DIR` writes one spectrogram sheet per bank with the F0 contour over each track.
 """
 
@@ -16,6 +19,7 @@ import argparse
 import dataclasses
 import json
 import os
+import time
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +27,7 @@ import numpy as np
 
 from robopatient.audio import measures, synth
 from robopatient.audio.bank import PAIN_LEVELS, BankError, VoiceBank, load_bank
-from robopatient.audio.variants import PITCH_MODES, render_variant
+from robopatient.audio.variants import PITCH_MODES, VariantGrid, render_grid, render_variant
 
 PITCHES = (0.7, 0.9, 1.1, 1.3)
 STUDY_SOUNDS = Path("assets") / "robopatient-ppo" / "sounds"
@@ -61,40 +65,78 @@ def bank_measures(bank: VoiceBank) -> dict[str, Any]:
     return {"name": bank.name, "path": str(bank.path), "tracks": tracks, "ranges": ranges}
 
 
-def steady_vowel() -> np.ndarray:
+def steady_vowel(f0: float = 120.0) -> np.ndarray:
     """A steady 120 Hz male /a/ (F1 730, F2 1090 Hz), the reference for the formant measure."""
     base = next(c for c in synth.DEFAULT_CALLS if c.vowel == "ae" and c.voice == "male")
-    call = dataclasses.replace(base, vowel="a", vowel_end="a", f0_start_hz=120.0, f0_peak_hz=120.0,
-                               f0_end_hz=120.0, tremor_depth=0.0, jitter=0.0, shimmer=0.0,
+    call = dataclasses.replace(base, vowel="a", vowel_end="a", f0_start_hz=f0, f0_peak_hz=f0,
+                               f0_end_hz=f0, tremor_depth=0.0, jitter=0.0, shimmer=0.0,
                                roughness=0.0, breath=0.05, decay_db=6.0, duration_s=1.0)
     return synth.synthesise(call).astype(np.float32)
 
 
-def mode_errors(x: np.ndarray, fs: int, pitch: float, mode: str) -> dict[str, float]:
-    """One track at one factor: F0 ratio / factor - 1, duration ratio, envelope shift, F1/F2 ratio."""
+def resynthesis(name: str, pitch: float) -> np.ndarray | None:
+    """The default call `name` synthesised again with its F0 contour x `pitch`, the same filter:
+    what a perfect formant-keeping shift gives (None for a track that is no default call)."""
+    if name == "steady vowel":
+        return steady_vowel(120.0 * pitch)
+    call = next((c for c in synth.DEFAULT_CALLS if c.name == name), None)
+    if call is None:
+        return None
+    return synth.synthesise(dataclasses.replace(call, f0_start_hz=call.f0_start_hz * pitch,
+                                                f0_peak_hz=call.f0_peak_hz * pitch,
+                                                f0_end_hz=call.f0_end_hz * pitch)).astype(np.float32)
+
+
+def mode_errors(x: np.ndarray, fs: int, pitch: float, mode: str,
+                resynthesised: tuple[float, float] = (np.nan, np.nan)) -> dict[str, float]:
+    """One track at one factor: F0 ratio / factor - 1, duration ratio, envelope shift, F1/F2
+    ratio to the original and to `resynthesised` (F1, F2 of its `resynthesis`: the LPC's
+    dependence on F0 is the same in both, so it cancels)."""
     y = render_variant(x, fs, 1.0, pitch, fs, mode)  # type: ignore[arg-type]
     fx, fy = measures.formants(x, fs), measures.formants(y, fs)
     return {"f0_ratio_error": measures.f0_ratio(x, y, fs) / pitch - 1.0, "duration_ratio": len(y) / len(x),
             "envelope_shift": measures.envelope_shift(x, y, fs),
-            "f1_ratio": fy[0] / fx[0], "f2_ratio": fy[1] / fx[1]}
+            "f1_ratio": fy[0] / fx[0], "f2_ratio": fy[1] / fx[1],
+            "f1_vs_resynth": fy[0] / resynthesised[0], "f2_vs_resynth": fy[1] / resynthesised[1]}
 
 
 def pitch_modes(bank: VoiceBank) -> dict[str, Any]:
     fs = measures.ANALYSIS_RATE
-    tracks = [measures.to_analysis_rate(t.samples, t.samplerate).astype(np.float32)
-              for ts in bank.voices.values() for t in ts]
+    named = [(t.name, measures.to_analysis_rate(t.samples, t.samplerate).astype(np.float32))
+             for ts in bank.voices.values() for t in ts]
     vowel = steady_vowel()
     out: dict[str, Any] = {}
-    for mode in PITCH_MODES:
-        for pitch in PITCHES:
-            rows = [mode_errors(x, fs, pitch, mode) for x in tracks]
+    for pitch in PITCHES:
+        refs = {}
+        for name, _ in named + [("steady vowel", vowel)]:
+            r = resynthesis(name, pitch)
+            refs[name] = measures.formants(r, fs) if r is not None else (np.nan, np.nan)
+        for mode in PITCH_MODES:
+            rows = [mode_errors(x, fs, pitch, mode, refs[name]) for name, x in named]
             med = {k: round(float(np.median([r[k] for r in rows])), 4) for k in rows[0]}
             # the track farthest from the median, per measure
             worst = {k: round(float(max((r[k] for r in rows), key=lambda v: abs(v - med[k]))), 4)
                      for k in rows[0]}
-            ref = {k: round(v, 4) for k, v in mode_errors(vowel, fs, pitch, mode).items()}
+            ref = {k: round(v, 4) for k, v in mode_errors(vowel, fs, pitch, mode, refs["steady vowel"]).items()}
             out[f"{mode} x{pitch}"] = {"bank_median": med, "bank_worst": worst, "steady_vowel": ref}
-    return out
+    return dict(sorted(out.items(), key=lambda kv: PITCH_MODES.index(kv[0].split(" ")[0])))
+
+
+def render_times(bank: VoiceBank, rate: int = 48_000, rounds: int = 3) -> dict[str, float]:
+    """Seconds to render every variant of every voice (the player's grid), per pitch mode: the
+    median of `rounds`, the modes interleaved so a change of the machine's load hits all alike."""
+    from robopatient.config import AudioConfig
+
+    config = AudioConfig()
+    times: dict[str, list[float]] = {m: [] for m in PITCH_MODES}
+    for _ in range(rounds):
+        for mode in PITCH_MODES:
+            t0 = time.perf_counter()
+            for ts in bank.voices.values():
+                grid = VariantGrid(tuple(config.amplitudes), tuple(config.pitches), len(ts))
+                render_grid([(t.samples, t.samplerate) for t in ts], grid, rate, mode)  # type: ignore[arg-type]
+            times[mode].append(time.perf_counter() - t0)
+    return {m: round(float(np.median(v)), 4) for m, v in times.items()}
 
 
 def plot_sheet(result: dict[str, Any], bank: VoiceBank, folder: Path) -> Path:
@@ -160,6 +202,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_modes:
         result["pitch_modes"] = pitch_modes(banks[0])
         result["pitch_modes_bank"] = banks[0].name
+        result["render_all_s"] = render_times(banks[0])
     if args.plot:
         result["plots"] = [str(plot_sheet(r, b, Path(args.plot))) for r, b in zip(result["banks"], banks)]
     if args.json:
@@ -169,11 +212,15 @@ def run(args: argparse.Namespace) -> int:
     if "pitch_modes" in result:
         print(f"\n== pitch modes on {result['pitch_modes_bank']}: median over its tracks "
               "[the track farthest from it] (steady 120 Hz vowel)")
-        keys = ("f0_ratio_error", "duration_ratio", "envelope_shift", "f1_ratio", "f2_ratio")
+        keys = ("f0_ratio_error", "duration_ratio", "envelope_shift", "f1_ratio", "f2_ratio",
+                "f1_vs_resynth", "f2_vs_resynth")
         print(f"{'':24s}" + "".join(f"{k:>24s}" for k in keys))
         for name, r in result["pitch_modes"].items():
             m, w, v = r["bank_median"], r["bank_worst"], r["steady_vowel"]
             print(f"{name:24s}" + "".join(f"{m[k]:7.3f} [{w[k]:6.3f}] ({v[k]:6.3f})" for k in keys))
+    if "render_all_s" in result:
+        print(f"\n== rendering every variant of {result['pitch_modes_bank']} (s, median of 3): "
+              + ", ".join(f"{m} {t:.3f}" for m, t in result["render_all_s"].items()))
     for p in result.get("plots", []):
         print(f"wrote {p}")
     return 0

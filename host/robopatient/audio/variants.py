@@ -23,7 +23,8 @@ Pitch modes:
   pitch change does not make the voice sound like a smaller or larger person): the
   preserve-duration shift (exact pitch and duration), then its spectral envelope replaced by
   the original's, frame by frame (20 ms STFT frames, a quarter hop): both envelopes are "true
-  envelopes" (Roebel & Rodet 2005) liftered at 3/4 of the frame's period, the gain their
+  envelopes" (Roebel & Rodet 2005) liftered at 3/4 of the frame's period (the shifted one's
+  pass starts from the original's stretched by the factor, so one pass does), the gain their
   difference, limited to +-20 dB. The harmonics stay where the shift put them; their levels
   follow the original formants. Hand-written because the libraries do not fit: WORLD through
   pyworld measured 0.17 s to analyse a 1 s track and 0.04 s per synthesis (about 4 s for 12
@@ -42,7 +43,7 @@ from dataclasses import dataclass
 from typing import Literal, NamedTuple, Sequence
 
 import numpy as np
-from scipy.fft import next_fast_len
+from scipy import fft as sfft
 
 PitchMode = Literal["resample", "preserve-duration", "preserve-formants"]
 PITCH_MODES: tuple[str, ...] = ("resample", "preserve-duration", "preserve-formants")
@@ -50,9 +51,11 @@ DECLICK_S = 0.002
 PITCH_RANGE = (0.25, 4.0)  # outside this a voice is no longer a voice; reject early
 WSOLA_FRAME_S = 0.03  # segments of >= 2 periods of a 70 Hz voice (a male voice at pitch 0.7)
 WSOLA_TOLERANCE_S = 0.01  # search +-10 ms: more than half the longest period
+WSOLA_COARSE = 4  # the search's first pass at a quarter of the rate (12 kHz: the voice's band)
 ENVELOPE_FRAME_S = 0.02  # STFT frames of the formant correction
 ENVELOPE_OVERLAP = 4  # frames overlapping any one sample (2 moved F2 of a 120 Hz vowel at x0.7 by 5 %)
 ENVELOPE_UNVOICED_S = 0.001  # the lifter where there is no pitch: ~1 kHz detail
+ENVELOPE_F0_RATE = 8_000  # the lifter needs the pitch roughly: found at 1/20 of the cost
 ENVELOPE_LIFTER = 0.75  # the lifter, in periods of the frame
 ENVELOPE_ITERATIONS = 3  # true-envelope passes: more moved no measure here (tried 1, 3, 4, 8)
 ENVELOPE_MAX_GAIN = 2.3  # nepers (20 dB): a deep valley is not amplified into noise
@@ -146,15 +149,19 @@ def wsola(x: np.ndarray, stretch: float, frame: int, tolerance: int) -> np.ndarr
     hs = frame // 2  # synthesis hop: Hann windows at 50 % overlap sum to 1
     ha = hs / stretch  # analysis hop
     out_len = int(round(len(x) * stretch))
-    win = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(frame) / frame)
+    win = (0.5 - 0.5 * np.cos(2 * np.pi * np.arange(frame) / frame)).astype(np.float32)
     n_frames = out_len // hs + 2
     t = tolerance
     # Padding: `pos` may reach -t at the start and the search runs past the end.
-    xp = np.concatenate([np.zeros(t), x.astype(np.float64), np.zeros(frame + 2 * t + hs + int(ha) + 2)])
-    y = np.zeros(n_frames * hs + frame)
+    xp = np.concatenate([np.zeros(t), x.astype(np.float32), np.zeros(frame + 2 * t + hs + int(ha) + 2, np.float32)])
+    y = np.zeros(n_frames * hs + frame, np.float32)
     wsum = np.zeros_like(y)
-    # cross-correlation by FFT: lags 0..2t of `target` inside `region` do not wrap at this length
-    nfft = next_fast_len(frame + 2 * tolerance, real=True)
+    # The search runs on a copy at 1 / WSOLA_COARSE of the rate, then +-2 coarse samples around
+    # its best lag at the full rate: a twentieth of the work of a full-rate search (np.correlate:
+    # at these lengths faster than an FFT, whose call costs more than the sums).
+    d = WSOLA_COARSE
+    xd = resample(xp, d, 1)
+    fd, td = frame // d, t // d
     prev = 0
     for k in range(n_frames):
         nominal = int(round(k * ha))
@@ -162,11 +169,12 @@ def wsola(x: np.ndarray, stretch: float, frame: int, tolerance: int) -> np.ndarr
             pos = 0
         else:
             # The natural continuation of the previous segment, searched for near `nominal`.
-            target = xp[prev + hs + t:prev + hs + t + frame]
-            region = xp[nominal:nominal + frame + 2 * t]
-            c = np.fft.irfft(np.fft.rfft(region, nfft) * np.conj(np.fft.rfft(target, nfft)), nfft)
-            c = c[:2 * t + 1]  # lags 0..2t of target inside region
-            pos = min(max(nominal + int(np.argmax(c)) - t, -t), len(x))
+            start = prev + hs + t
+            c = np.correlate(xd[nominal // d:nominal // d + fd + 2 * td], xd[start // d:start // d + fd], "valid")
+            guess = (nominal // d + int(np.argmax(c))) * d + start % d
+            lo, hi = max(nominal, guess - 2 * d), min(nominal + 2 * t, guess + 2 * d)
+            fine = np.correlate(xp[lo:hi + frame], xp[start:start + frame], "valid")
+            pos = min(max(lo + int(np.argmax(fine)) - t, -t), len(x))
         y[k * hs:k * hs + frame] += xp[pos + t:pos + t + frame] * win
         wsum[k * hs:k * hs + frame] += win
         prev = pos
@@ -189,22 +197,29 @@ def pitch_preserve_duration(x: np.ndarray, rate: float, pitch: float, out_rate: 
 def _stft(x: np.ndarray, n: int) -> np.ndarray:
     """Hann frames of `n` every n / ENVELOPE_OVERLAP (x padded by n at both ends), one rfft per frame (rows)."""
     hop = n // ENVELOPE_OVERLAP
-    xp = np.concatenate([np.zeros(n), x, np.zeros(n + hop)])
+    xp = np.concatenate([np.zeros(n, np.float32), x.astype(np.float32), np.zeros(n + hop, np.float32)])
     count = (len(x) + n) // hop + 1
-    idx = np.arange(n)[None, :] + hop * np.arange(count)[:, None]
-    return np.fft.rfft(xp[idx] * np.hanning(n + 2)[1:-1], axis=1)
+    frames = np.lib.stride_tricks.sliding_window_view(xp, n)[::hop][:count]
+    return sfft.rfft(frames * _window(n), axis=1, workers=1)
+
+
+def _window(n: int) -> np.ndarray:
+    return np.hanning(n + 2)[1:-1].astype(np.float32)
 
 
 def _istft(spec: np.ndarray, n: int, length: int) -> np.ndarray:
     """Weighted overlap-add inverse of `_stft` (the same window again, divided by its square sum)."""
     hop = n // ENVELOPE_OVERLAP
-    win = np.hanning(n + 2)[1:-1]
-    frames = np.fft.irfft(spec, n, axis=1) * win
-    out = np.zeros(hop * (len(spec) - 1) + n)
-    norm = np.zeros_like(out)
-    for k, f in enumerate(frames):
-        out[k * hop:k * hop + n] += f
-        norm[k * hop:k * hop + n] += win**2
+    win = _window(n)
+    frames = sfft.irfft(spec, n, axis=1, workers=1) * win
+    # overlap-add in hop-long blocks: frame k's j-th block lands on block k + j
+    blocks = np.zeros((len(spec) + ENVELOPE_OVERLAP - 1, hop), np.float32)
+    shaped = frames.reshape(len(spec), ENVELOPE_OVERLAP, hop)
+    norm = np.zeros_like(blocks)
+    for j in range(ENVELOPE_OVERLAP):
+        blocks[j:j + len(spec)] += shaped[:, j]
+        norm[j:j + len(spec)] += (win**2).reshape(ENVELOPE_OVERLAP, hop)[j]
+    out, norm = blocks.ravel(), norm.ravel()
     return (out / np.maximum(norm, 1e-9))[n:n + length]
 
 
@@ -224,23 +239,35 @@ def analyse_envelope(xs: np.ndarray, rate: float) -> Envelope:
 
     n = int(ENVELOPE_FRAME_S * rate)
     spec = _stft(xs, n)
-    times, f0, _ = f0_track(xs, rate)
+    times, f0, _ = f0_track(resample(xs, rate, ENVELOPE_F0_RATE).astype(np.float64), ENVELOPE_F0_RATE)
     centres = (np.arange(len(spec)) * (n // ENVELOPE_OVERLAP) - n / 2) / rate
     f0_at = np.interp(centres, times, np.where(np.isfinite(f0), f0, 0.0))
     cut = np.where(f0_at > 0, ENVELOPE_LIFTER * rate / np.maximum(f0_at, 1.0), ENVELOPE_UNVOICED_S * rate)
     return Envelope(log_envelope(spec, cut), cut)
 
 
-def log_envelope(spec: np.ndarray, cut: np.ndarray) -> np.ndarray:
+def warp(log_env: np.ndarray, pitch: float) -> np.ndarray:
+    """Each frame's envelope with its frequencies multiplied by `pitch` (what resampling does to
+    it), at the same bins: linear interpolation between bins."""
+    src = np.arange(log_env.shape[1]) / pitch
+    i = np.minimum(src.astype(int), log_env.shape[1] - 2)
+    frac = np.minimum(src - i, 1.0).astype(np.float32)
+    return log_env[:, i] * (1 - frac) + log_env[:, i + 1] * frac
+
+
+def log_envelope(spec: np.ndarray, cut: np.ndarray, start: np.ndarray | None = None,
+                 iterations: int = ENVELOPE_ITERATIONS) -> np.ndarray:
     """The "true envelope" of each frame (Roebel & Rodet 2005): the log spectrum liftered at
     `cut`, raised to the spectrum where it lies below and liftered again, so it rests on the
-    harmonics' peaks rather than running between peaks and valleys."""
+    harmonics' peaks rather than running between peaks and valleys. `start`: an envelope close
+    to the answer (then fewer `iterations` do)."""
     n = 2 * (spec.shape[1] - 1)
-    log_mag = np.log(np.maximum(np.abs(spec), 1e-9))
+    log_mag = np.log(np.maximum(np.abs(spec), np.float32(1e-9)))
     lifter = np.minimum(np.arange(n), n - np.arange(n))[None, :] < cut[:, None]
-    env = np.full_like(log_mag, -np.inf)
-    for _ in range(ENVELOPE_ITERATIONS):
-        env = np.fft.rfft(np.fft.irfft(np.maximum(log_mag, env), n, axis=1) * lifter, n, axis=1).real
+    env = np.full_like(log_mag, -np.inf) if start is None else start
+    for _ in range(iterations):
+        env = sfft.rfft(sfft.irfft(np.maximum(log_mag, env), n, axis=1, workers=1) * lifter, n, axis=1,
+                        workers=1).real
     return env
 
 
@@ -257,7 +284,7 @@ def pitch_preserve_formants(x: np.ndarray, rate: float, pitch: float, out_rate: 
     spec = _stft(pitch_preserve_duration(x, rate, pitch, out_rate).astype(np.float64), n)
     # The shifted sound's envelope (its periods are 1 / pitch as long: so is its lifter) is
     # replaced by the original's, frame by frame; its harmonics stay where the shift put them.
-    gain = np.exp(np.clip(env.log - log_envelope(spec, env.cut / pitch), -ENVELOPE_MAX_GAIN, ENVELOPE_MAX_GAIN))
+    gain = np.exp(np.clip(env.log - log_envelope(spec, env.cut / pitch, warp(env.log, pitch), 1), -ENVELOPE_MAX_GAIN, ENVELOPE_MAX_GAIN))
     out = _istft(spec * gain, n, len(xs))
     # One gain per track restores the original level, as the other modes keep it.
     return (out * (np.sqrt(np.mean(xs**2)) / max(np.sqrt(np.mean(out**2)), 1e-12))).astype(np.float32)
