@@ -176,3 +176,35 @@ def test_live_profile_takes_a_position_from_the_ui():
     fresh = LiveProfile()
     fresh.set_pressed(True)  # never given a position: the plate centre, as before
     assert np.allclose(fresh.weights, 0.25)
+
+
+def test_command_line_press_profile_takes_a_position():
+    from robopatient.sources.emulator.profiles import parse_profile
+    cop, force = _emulated_cop(parse_profile("press:25:3@-50,60"), 3.0)
+    assert np.allclose(np.median(cop[force > 15.0], axis=0), (-50.0, 60.0), atol=1.5)
+    with pytest.raises(ValueError):
+        parse_profile("press:25@x,1")
+
+
+def test_emulate_command_press_at_a_position(emulator, tmp_path: Path):
+    """`robopatient emulate --profile live` on a pty: the control line `press X Y` presses there."""
+    import time
+    from robopatient.config import SerialConfig
+    from robopatient.signal import make_pipeline
+    from robopatient.sources.serial_source import SerialSource
+    emu = emulator("--profile", "live")
+    src = SerialSource(SerialConfig(), port=emu.pty)
+    src.start()
+    try:
+        assert emu.send("press 60 -30").startswith("OK")
+        pipe = make_pipeline(Config(), src)
+        cops, deadline = [], time.monotonic() + 10
+        while time.monotonic() < deadline and len(cops) < 40:
+            raw = src.read(0.1)
+            if raw is not None:
+                b = pipe.process(raw)
+                cops += [c for c, f in zip(b.cop_mm, b.filtered_n) if f > 15.0]
+        assert len(cops) >= 40
+        assert np.allclose(np.median(cops, axis=0), (60.0, -30.0), atol=2.0)
+    finally:
+        src.close()

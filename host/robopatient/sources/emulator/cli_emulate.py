@@ -4,7 +4,7 @@ Prints `PTY <path>` as its first line; a host connects to that path (or to `--li
 that survives reconnects) exactly as to a real board. Faults and live force are controlled by
 lines on stdin, each answered with `OK ...` on stdout:
 
-    force N | press | release      live force (with --profile live)
+    force N | press [X Y] | release   live force (with --profile live; X Y: plate mm)
     drop N | corrupt N             lose / corrupt the next N sample frames
     stall S                        send nothing for S seconds
     disconnect S                   close the pty, reopen a new one after S seconds (`PTY <path>` again)
@@ -115,6 +115,8 @@ def handle_command(line: str, board: PtyBoard) -> str:
                 return "ERR force control needs --profile live"
             if cmd == "force":
                 model.profile.set_force(float(args[0]))
+            elif cmd == "press" and args:  # press X_MM Y_MM: at that place on the plate
+                model.profile.set_pressed(True, float(args[0]), float(args[1]))
             else:
                 model.profile.set_pressed(cmd == "press")
         elif cmd == "quit":
@@ -129,7 +131,7 @@ def handle_command(line: str, board: PtyBoard) -> str:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", help="TOML configuration file")
     p.add_argument("--rate", type=float, help="sample rate in Hz (10..1000; default from config: 80)")
-    p.add_argument("--profile", default="rest", help="rest | press[:PEAK_N[:PERIOD_S]] | trace:FILE | live")
+    p.add_argument("--profile", default="rest", help="rest | press[:PEAK_N[:PERIOD_S]][@X,Y] | trace:FILE | live")
     p.add_argument("--link", help="also make a symlink at this path to the current pty")
     p.add_argument("--noise", type=float, help="per-cell noise in N (1 sigma)")
     p.add_argument("--seed", type=int)

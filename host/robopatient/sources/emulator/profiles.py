@@ -176,18 +176,25 @@ class LiveProfile:
 
 
 def parse_profile(spec: str) -> Profile:
-    """`rest`, `press[:peak_n[:period_s]]`, `trace:FILE` or `live` (from the command line)."""
+    """`rest`, `press[:peak_n[:period_s]][@x_mm,y_mm]`, `trace:FILE` or `live` (from the command line)."""
     name, _, arg = spec.partition(":")
+    if name.startswith("press@"):
+        name, arg = "press", "@" + name.split("@", 1)[1] + (":" + arg if arg else "")
     if name == "rest":
         return Rest()
     if name == "press":
+        arg, _, at = arg.partition("@")
         parts = [float(x) for x in arg.split(":") if x] if arg else []
-        return Press(peak_n=parts[0] if parts else 15.0, period_s=parts[1] if len(parts) > 1 else 4.0)
+        kwargs = dict(peak_n=parts[0] if parts else 15.0, period_s=parts[1] if len(parts) > 1 else 4.0)
+        if at:
+            x, y = (float(v) for v in at.split(","))
+            return press_at(x, y, **kwargs)
+        return Press(**kwargs)
     if name == "trace":
         return TraceProfile(arg)
     if name == "live":
         return LiveProfile()
-    raise ValueError(f"unknown force profile {spec!r}; use rest, press[:PEAK[:PERIOD]], trace:FILE or live")
+    raise ValueError(f"unknown force profile {spec!r}; use rest, press[:PEAK[:PERIOD]][@X,Y], trace:FILE or live")
 
 
 def force_script(profile: Profile, duration_s: float, step_s: float = 0.01) -> str:
