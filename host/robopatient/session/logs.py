@@ -277,6 +277,9 @@ def _json_default(o: Any) -> Any:
     raise TypeError(f"cannot write {type(o).__name__} to JSON")
 
 
+json_default = _json_default  # public: other crash-safe writers (teaching.exam_log) use it too
+
+
 # --------------------------------------------------------------------------- reading
 
 

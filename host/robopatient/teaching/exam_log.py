@@ -31,7 +31,7 @@ from robopatient.session import logs
 SCHEMA = "robopatient.exam/1"
 META = "exam.json"
 SAMPLES = "samples.csv"
-EVENTS = "events.jsonl"
+EVENTS = logs.EVENTS
 DEBRIEF = "debrief.json"
 INTERRUPTED = "interrupted.json"
 TORN = "samples.torn"
@@ -40,7 +40,7 @@ SAMPLES_HEADER = ",".join([*logs.SAMPLE_COLUMNS[:-1], *EXTRA_COLUMNS, logs.SAMPL
 
 
 def _json(data: Any) -> bytes:
-    return (json.dumps(data, indent=1, default=logs._json_default) + "\n").encode("utf-8")
+    return (json.dumps(data, indent=1, default=logs.json_default) + "\n").encode("utf-8")
 
 
 class ExamLog:
@@ -61,9 +61,8 @@ class ExamLog:
             logs.append_durable(self.folder / SAMPLES, data)
 
     def append_events(self, events: list[dict[str, Any]]) -> None:
-        if events:
-            text = "".join(json.dumps(e, default=logs._json_default) + "\n" for e in events)
-            logs.append_durable(self.folder / EVENTS, text.encode("utf-8"), fsync=False)
+        """As a study session's event log (same file name and format; informational, no fsync)."""
+        logs.SessionLog(self.folder).append_events(events)
 
     def write_debrief(self, debrief: dict[str, Any]) -> None:
         logs.write_atomic(self.folder / DEBRIEF, _json(debrief))
