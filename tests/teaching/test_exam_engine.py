@@ -111,3 +111,22 @@ def test_begin_during_the_tare_waits_for_it(tmp_path: Path):
     assert engine.state == ExamState.DEBRIEF and engine.debrief.answer == {"named": None, "answered": True,
                                                                            "correct": True}
     engine.close()
+
+
+def test_a_pulled_cable_during_the_exam_is_shown_and_the_exam_goes_on(tmp_path: Path):
+    config, clock, src, engine = make(tmp_path)
+    trainee = make_trainee("systematic", engine.case, AbdomenMap.from_config(config.teaching.abdomen))
+    engine.start()
+    run_until(engine, clock, lambda: engine.t_s > 5.0, trainee)
+    src.emulator.unplug(1.5)
+    links = []
+    run_until(engine, clock, lambda: (links.append(engine.snapshot().link) or False) or engine.t_s > 12.0, trainee)
+    assert "disconnected" in links and links[-1] == "connected"  # the banner, then back by itself
+    engine.run_virtual(trainee)
+    engine.close()
+    assert engine.state == ExamState.DEBRIEF
+    d = engine.debrief.to_dict()
+    assert d["answer"]["correct"] and d["pain_summary"]["count"] == len(d["pain_events"]) >= 1
+    events = [json.loads(x) for x in (engine.folder / exam_log.EVENTS).read_text().splitlines()]
+    states = [e["state"] for e in events if e["kind"] == "link"]
+    assert "connected" in states[states.index("disconnected"):]  # lost, then back, in the exam's log

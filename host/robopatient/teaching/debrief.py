@@ -98,6 +98,7 @@ class Debrief:
     max_force_n: float
     time_above_limit_s: float
     pain_events: list[dict[str, Any]]
+    pain_summary: dict[str, Any]  # count, peak, by_region (where the hand was: count)
     answer: dict[str, Any]
     duration_s: float
     score: float
@@ -121,8 +122,10 @@ class Debrief:
                  f"(coverage {cov['fraction']:.0%})",
                  f"Maximum force {self.max_force_n:.1f} N; {self.time_above_limit_s:.1f} s above "
                  f"{self.bands['safe_limit_n']:g} N",
-                 f"Pain events: {len(self.pain_events)}"
-                 + (f", peak {max(e['pain'] for e in self.pain_events):.0f}" if self.pain_events else "")]
+                 f"Pain events: {self.pain_summary['count']}"
+                 + (f", peak {self.pain_summary['peak']:.0f}, at " + ", ".join(
+                     f"{REGION_TITLES[r]} x{n}" for r, n in self.pain_summary["by_region"].items())
+                    if self.pain_events else "")]
         a = self.answer
         named = "not answered" if not a["answered"] else (REGION_TITLES.get(a["named"], "no tenderness")
                                                             if a["named"] else "no tenderness")
@@ -179,6 +182,9 @@ def compute_debrief(case: Case, frames: ExamFrames, pain_events: list[dict[str, 
         coverage={"light": light_names, "deep": deep_names, "fraction": round(fraction, 4)},
         tender_regions=list(tender), tender_examined_last=order, max_force_n=round(max_force, 3),
         time_above_limit_s=round(above, 3), pain_events=pain_events,
+        pain_summary={"count": len(pain_events), "peak": max((e["pain"] for e in pain_events), default=0.0),
+                      "by_region": {r: sum(e["region"] == r for e in pain_events)
+                                    for r in REGIONS if any(e["region"] == r for e in pain_events)}},
         answer={"named": named, "answered": answered, "correct": bool(correct)},
         duration_s=round(float(duration_s), 3), score=round(score, 2),
         score_parts={k: round(v, 4) for k, v in parts.items()}, checklist=checklist,
