@@ -128,3 +128,33 @@ def test_sigkill_during_a_real_time_exam(tmp_path: Path):
     assert exam_log.read_meta(folder)["case"]["name"] == "appendicitis"
     rows = {r["folder"]: r["status"] for r in exam_log.list_exams(out)}
     assert rows[str(folder)] == "interrupted" and sorted(rows.values()) == ["finished", "interrupted"]
+
+
+@pytest.mark.parametrize("clock", ["--fast", "--audio=none"])  # virtual clock (inline writes) / real clock (writer thread)
+def test_disk_full_during_an_exam_is_shown_and_what_was_written_stays(tmp_path: Path, monkeypatch, capsys, clock):
+    """ENOSPC injected at the log's write boundary (session.logs.append_durable) after the exam
+    has written some samples: `teach run` says so and exits 1; the folder keeps its samples."""
+    import errno
+
+    from robopatient import cli
+    from robopatient.session import logs
+    real = logs.append_durable
+    calls = {"n": 0}
+
+    def filling(path, data, fsync=True):
+        calls["n"] += 1
+        if calls["n"] > 8 and Path(path).name == exam_log.SAMPLES:
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return real(path, data, fsync)
+
+    monkeypatch.setattr(logs, "append_durable", filling)
+    out = tmp_path / "exams"
+    rc = cli.main(["teach", "run", "--case", "appendicitis", "--trainee", "systematic", clock, "--out", str(out)])
+    text = capsys.readouterr()
+    assert rc == 1, text
+    assert "No space left on device" in text.out and "aborted" in text.out
+    (folder,) = [p for p in out.iterdir() if exam_log.is_exam_folder(p)]
+    assert not (folder / exam_log.DEBRIEF).exists()
+    mark = json.loads((folder / exam_log.INTERRUPTED).read_text())
+    assert "cannot write the exam log" in mark["reason"] and mark["samples_kept"] > 0
+    assert len(exam_log.read_exam_samples(folder)["seq"]) == mark["samples_kept"]

@@ -154,6 +154,7 @@ class ExamEngine:
         self._latest = (1.0, None, None, 0.0)  # force, cop, region index, raw pain
         self._link_lost = False
         self._executor = None if self.virtual else ThreadPoolExecutor(1, thread_name_prefix="exam-writer")
+        self._pending: list[Any] = []  # writes in flight on the writer thread
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._ended = threading.Event()
@@ -290,6 +291,7 @@ class ExamEngine:
         self._inputs_in()
         if self.state == ExamState.EXAMINING and self._t_last > self.teaching.max_duration_s:
             self._handle(_Input("timeout"))
+        self._check_writes()
         now = self.clock.now()
         if now - self._last_flush >= FLUSH_S or self.state in TERMINAL:
             self._last_flush = now
@@ -397,12 +399,10 @@ class ExamEngine:
         return ExamState.ANSWERING
 
     def _on_answer(self, inp: _Input) -> ExamState:
-        self._finish(answered=True, named=inp.value)
-        return ExamState.DEBRIEF
+        return self._finish(answered=True, named=inp.value)
 
     def _on_unanswered(self, inp: _Input) -> ExamState:
-        self._finish(answered=False, named=None, ended_by=inp.kind)
-        return ExamState.DEBRIEF
+        return self._finish(answered=False, named=None, ended_by=inp.kind)
 
     def _on_abort(self, inp: _Input) -> ExamState:
         self._finish_aborted("aborted")
@@ -421,7 +421,8 @@ class ExamEngine:
         keep = fr.t_s <= end
         return ExamFrames(fr.t_s[keep], fr.force_n[keep], fr.cop_mm[keep], fr.region[keep], fr.pain[keep])
 
-    def _finish(self, *, answered: bool, named: str | None, ended_by: str = "answer") -> None:
+    def _finish(self, *, answered: bool, named: str | None, ended_by: str = "answer") -> ExamState:
+        """The debrief, computed and committed (debrief.json); ABORTED if it cannot be written."""
         frames = self._examining_frames()
         d = compute_debrief(self.case, frames, self.pain_events, answered=answered, named=named,
                             config=self.teaching, duration_s=self._t_done if self._t_done is not None else self._t_last)
@@ -431,6 +432,7 @@ class ExamEngine:
         self.debrief = dataclasses.replace(d, extra=extra)
         self._write(self._flush_job(), wait=True)
         self._write(lambda: self.log.write_debrief(self.debrief.to_dict()), wait=True)
+        return ExamState.ABORTED if self.error else ExamState.DEBRIEF
 
     def _finish_aborted(self, reason: str) -> None:
         self._write(self._flush_job(), wait=True)
@@ -461,12 +463,35 @@ class ExamEngine:
         return job
 
     def _write(self, job: Callable[[], None], wait: bool = False) -> None:
-        if self._executor is None:
-            job()
-        elif wait:
-            self._executor.submit(job).result()
-        else:
-            self._executor.submit(job)
+        """Run a disk write (inline on a virtual clock, else on the writer thread). A write that
+        fails (disk full, drive gone) ends the exam with the error shown: it is never silent."""
+        try:
+            if self._executor is None:
+                job()
+            elif wait:
+                self._executor.submit(job).result()
+            else:
+                self._pending.append(self._executor.submit(job))
+        except OSError as exc:
+            self._fail(f"cannot write the exam log: {exc}")
+
+    def _check_writes(self) -> None:
+        while self._pending and self._pending[0].done():
+            exc = self._pending.pop(0).exception()
+            if exc is not None:
+                self._fail(f"cannot write the exam log: {exc}")
+
+    def _fail(self, message: str) -> None:
+        if self.state is ExamState.ABORTED:
+            return
+        self.error = message
+        self.state = ExamState.ABORTED
+        self.event("error", message=message)
+        self.event("state", state=self.state.value)
+        try:  # the disk may refuse this too; the folder then shows no debrief: interrupted at the next start
+            self.log.mark_interrupted(message)
+        except OSError:
+            pass
 
     def _publish(self) -> ExamSnapshot:
         force, pos, region, _ = self._latest
