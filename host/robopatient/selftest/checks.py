@@ -490,6 +490,47 @@ def _run_virtual(engine, autopilot, errors: list[BaseException]) -> None:
 # --------------------------------------------------------------------------- table and command
 
 
+# --------------------------------------------------------------------------- teaching
+
+
+TEACHING_REMEDY = ("Fix the file or key named above: teaching cases are TOML files (robopatient teach cases "
+                   "lists the shipped ones), voice profiles are written by `robopatient teach profile`; "
+                   "teaching.profiles maps a voice to its profile file.")
+
+
+def check_teaching(config: Config, mode: str) -> CheckResult:
+    """Teaching mode: every shipped case loads, the configured case resolves, and the voice profile
+    of the configured voice resolves against the sound bank (one sound per pain level)."""
+    name = "teaching"
+    if mode != "teach":
+        return CheckResult(name, "SKIP", "study mode (kiosk.mode); --mode teach checks the cases and the voice "
+                                         "profile")
+    from robopatient.audio.player import open_player
+    from robopatient.teaching.cases import resolve_case, shipped_cases
+    from robopatient.teaching.exam import exam_voice
+    from robopatient.teaching.voice_profile import profile_for
+    t = config.teaching
+    try:
+        cases = shipped_cases()
+        case = resolve_case(t.case)
+    except (ConfigError, ValueError, OSError) as exc:
+        return _fail(name, f"cases: {exc}", TEACHING_REMEDY)
+    try:
+        player = open_player(dataclasses.replace(config.audio, backend="none"))
+    except (ConfigError, ValueError, OSError) as exc:
+        return _fail(name, f"sound bank: {exc}", TEACHING_REMEDY)
+    try:
+        profile = profile_for(exam_voice(config, player), t.profiles)
+        sounds = profile.level_sounds(player.bank, t.levels)
+    except (ValueError, OSError, KeyError) as exc:
+        return _fail(name, f"voice profile: {exc}", TEACHING_REMEDY)
+    finally:
+        player.close()
+    return CheckResult(name, "PASS", f"{len(cases)} cases ({', '.join(cases)}); case {case.name!r}; voice "
+                                     f"{t.voice!r} profile {profile.source or 'preset'}: "
+                                     f"{len(sounds)} pain-level sounds")
+
+
 BUG_REMEDY = "An unexpected error in the program: please report it with the whole output of this command."
 
 
