@@ -66,7 +66,7 @@ def bank_measures(bank: VoiceBank) -> dict[str, Any]:
 
 
 def steady_vowel(f0: float = 120.0) -> np.ndarray:
-    """A steady 120 Hz male /a/ (F1 730, F2 1090 Hz), the reference for the formant measure."""
+    """A steady male /a/ (F1 730, F2 1090 Hz) at `f0`, the reference for the formant measure."""
     base = next(c for c in synth.DEFAULT_CALLS if c.vowel == "ae" and c.voice == "male")
     call = dataclasses.replace(base, vowel="a", vowel_end="a", f0_start_hz=f0, f0_peak_hz=f0,
                                f0_end_hz=f0, tremor_depth=0.0, jitter=0.0, shimmer=0.0,
