@@ -168,8 +168,9 @@ def paint_debrief(p: QPainter, ink: Ink, rect: QRectF, d: dict, geo: MapGeometry
     ink.text(head, Qt.AlignRight | Qt.AlignVCenter, lines["score"], TEXT, ink.font("db-score", px * 1.6, True))
     top = head.bottom() + px * 0.4
     legend_font = ink.font("db-legend", px * 0.75, False)
-    legend = ("light blue ring: light   dark blue square: deep   red dashes: tender",
-              "dots: pain on pressing   diamonds: pain on release")
+    keys = ("light blue ring: light", "dark blue square: deep", "red dashes: tender",
+            "dots: pain on pressing", "diamonds: pain on release")
+    legend = tuple("   ".join(keys[i:i + 2]) for i in range(0, len(keys), 2))  # fits under the map
     if portrait:
         geo.fit(QRectF(rect.left() + px, top, w * 0.58, h * 0.36))
         box = QRectF(geo.rect.right() + px, geo.rect.top(), rect.right() - geo.rect.right() - 2 * px, geo.rect.height())
