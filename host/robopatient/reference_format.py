@@ -9,7 +9,8 @@ Layout of a participant folder (as in ../shared/data/robopatient-ppo-2024)::
 Experiment table: a header line `Trial_No F_Thresh Pain_Sound Amp Pitch Choice`, then
 whitespace-separated rows; the widths below reproduce the MATLAB output exactly (12 then 13
 characters per column, numbers as `%g` with 5 significant digits). Choice is `1` Agree,
-`0` Disagree, `n` no answer. Trace: header `Time   Palpation Force`, then `%12.4f%13.2f` rows.
+`0` Disagree, `n` no answer: the only place these spellings exist (`TableRow.choice` is an
+`Answer`). Trace: header `Time   Palpation Force`, then `%12.4f%13.2f` rows.
 """
 
 from __future__ import annotations
@@ -21,9 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
+from robopatient.answers import Answer
+
 TABLE_COLUMNS = ("Trial_No", "F_Thresh", "Pain_Sound", "Amp", "Pitch", "Choice")
 TRACE_COLUMNS = ("Time", "Palpation Force")
-CHOICES = ("1", "0", "n")
+_CHOICE_OF = {Answer.AGREE: "1", Answer.DISAGREE: "0", Answer.NONE: "n"}
+_ANSWER_OF = {v: k for k, v in _CHOICE_OF.items()}
 TRACE_RATE_HZ = 1000.0
 
 
@@ -35,14 +39,29 @@ class ReferenceFormatError(ValueError):
         super().__init__(f"{path}: {message}")
 
 
+def parse_choice(text: str) -> Answer:
+    """The answer of a Choice cell (`1`, `0`, `n`); ValueError for anything else."""
+    try:
+        return _ANSWER_OF[text]
+    except KeyError:
+        raise ValueError(f"Choice {text!r} is not one of 1, 0, n") from None
+
+
+def choice_of(answer: Answer) -> str:
+    """The Choice cell of an answer."""
+    return _CHOICE_OF[Answer(answer)]
+
+
 @dataclass(frozen=True)
-class TrialRow:
+class TableRow:
+    """One row of an experiment table `S<k> Exp T<n>.txt`."""
+
     trial: int
     target_n: float
     track: int  # Pain_Sound, 1-based
     amplitude: float
     pitch: float
-    choice: str  # "1", "0" or "n"
+    choice: Answer
 
 
 @dataclass(frozen=True)
@@ -93,7 +112,7 @@ def _fmt_g(x: float) -> str:
     return f"{x:.5g}"
 
 
-def read_table(path: str | Path) -> list[TrialRow]:
+def read_table(path: str | Path) -> list[TableRow]:
     path = Path(path)
     try:
         lines = path.read_text(encoding="ascii").splitlines()
@@ -110,12 +129,10 @@ def read_table(path: str | Path) -> list[TrialRow]:
             raise ReferenceFormatError(path, f"line {i}: expected {len(TABLE_COLUMNS)} columns, "
                                              f"got {len(parts)} (truncated file?)")
         try:
-            row = TrialRow(int(parts[0]), float(parts[1]), int(parts[2]),
-                           float(parts[3]), float(parts[4]), parts[5])
+            row = TableRow(int(parts[0]), float(parts[1]), int(parts[2]),
+                           float(parts[3]), float(parts[4]), parse_choice(parts[5]))
         except ValueError as exc:
             raise ReferenceFormatError(path, f"line {i}: {exc}") from exc
-        if row.choice not in CHOICES:
-            raise ReferenceFormatError(path, f"line {i}: Choice {row.choice!r} is not one of 1, 0, n")
         rows.append(row)
     return rows
 
@@ -143,11 +160,11 @@ def read_trace(path: str | Path) -> Trace:
 # --------------------------------------------------------------------------- writing
 
 
-def format_table(rows: list[TrialRow]) -> str:
+def format_table(rows: list[TableRow]) -> str:
     out = ["".join(f"{c:>{12 if i == 0 else 13}}" for i, c in enumerate(TABLE_COLUMNS))]
     for r in rows:
         out.append(f"{r.trial:>12d}{_fmt_g(r.target_n):>13}{r.track:>13d}"
-                   f"{_fmt_g(r.amplitude):>13}{_fmt_g(r.pitch):>13}{r.choice:>13}")
+                   f"{_fmt_g(r.amplitude):>13}{_fmt_g(r.pitch):>13}{choice_of(r.choice):>13}")
     return "\n".join(out) + "\n"
 
 
@@ -166,7 +183,7 @@ def _write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def write_table(path: str | Path, rows: list[TrialRow]) -> None:
+def write_table(path: str | Path, rows: list[TableRow]) -> None:
     _write_atomic(Path(path), format_table(rows))
 
 

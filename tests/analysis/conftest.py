@@ -33,7 +33,7 @@ def write_voice(root: Path, subject: int, folder: str, rows: list[tuple],
     """rows: (trial, target, track, amplitude, pitch, choice '1'/'0'/'n')."""
     d = root / f"S{subject}" / folder
     d.mkdir(parents=True, exist_ok=True)
-    rf.write_table(d / rf.table_name(subject, len(rows)), [rf.TrialRow(*r) for r in rows])
+    rf.write_table(d / rf.table_name(subject, len(rows)), [rf.TableRow(*r[:5], rf.parse_choice(r[5])) for r in rows])
     for trial, f in forces.items():
         rf.write_trace(d / rf.trace_name(trial, subject), np.arange(f.size) / RATE_HZ, f)
     return d

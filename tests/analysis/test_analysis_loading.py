@@ -129,7 +129,7 @@ def test_session_folder_adapter(tmp_path, synth):
 @pytest.mark.parametrize("edit, message", [
     (lambda f: f.joinpath("trials.csv").write_text(
         f.joinpath("trials.csv").read_text().replace("disagree", "maybe")),
-     r"trials\.csv: line 4: answer 'maybe' is not agree, disagree or empty"),
+     r"trials\.csv: line 4: answer 'maybe' is not one of agree, disagree, none"),
     (lambda f: f.joinpath("trials.csv").write_text(
         f.joinpath("trials.csv").read_text().replace("target_n", "target")),
      r"trials\.csv: line 1: expected the header"),

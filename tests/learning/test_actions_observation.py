@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from robopatient.answers import Answer
 from robopatient.config import ConfigError, LearningConfig
 from robopatient.learning import action_space, build_observation, reward_for
 from robopatient.learning.actions import amplitude_to_db
@@ -66,8 +67,8 @@ def test_observation_needing_the_trigger_force_refuses_none():
 
 def test_rewards_are_configurable():
     c = LearningConfig()
-    assert [reward_for(a, c) for a in ("agree", "disagree", None)] == [1.0, 0.0, 0.5]
+    assert [reward_for(a, c) for a in ("agree", "disagree", Answer.NONE)] == [1.0, 0.0, 0.5]
     c = LearningConfig(reward_agree=2.0, reward_disagree=-1.0, reward_no_answer=0.0)
-    assert [reward_for(a, c) for a in ("agree", "disagree", None)] == [2.0, -1.0, 0.0]
+    assert [reward_for(a, c) for a in ("agree", "disagree", Answer.NONE)] == [2.0, -1.0, 0.0]
     with pytest.raises(ValueError, match="answer must be"):
         reward_for("yes", c)

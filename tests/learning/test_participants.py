@@ -3,6 +3,7 @@ import json
 import numpy as np
 import pytest
 
+from robopatient.answers import Answer
 from robopatient.config import LearningConfig
 from robopatient.learning import (ParametricParticipant, ParticipantFileError, SimulatedParticipant,
                                   action_space, load_participant, study_schedule)
@@ -49,7 +50,7 @@ def test_answers_follow_the_model(tmp_path):
     p = load_participant(_write(tmp_path, _valid()))
     rng = np.random.default_rng(0)
     answers = [p.answer(20, 1 / 3, 1.3, rng) for _ in range(4000)]
-    n_none = answers.count(None)
+    n_none = answers.count(Answer.NONE)
     assert n_none / 4000 == pytest.approx(0.1, abs=0.02)
     assert answers.count("agree") / (4000 - n_none) == pytest.approx(0.8, abs=0.03)
 

@@ -1,12 +1,13 @@
 import pytest
 
+from robopatient.answers import Answer
 from robopatient.config import ConfigError, LearningConfig
 from robopatient.learning import StopRule
 
 
 def test_eight_agree_in_last_ten():
     rule = StopRule.from_config(LearningConfig())
-    answers = ["agree"] * 7 + ["disagree", None]  # 7 of 9
+    answers = ["agree"] * 7 + ["disagree", Answer.NONE]  # 7 of 9
     assert not any(rule.record(a) for a in answers)
     assert rule.record("agree")  # 8 of the last 10
     assert rule.met_at == 10
@@ -36,7 +37,7 @@ def test_configurable_and_validated():
 
 def test_state_round_trip():
     rule = StopRule()
-    for a in ["agree", "disagree", None, "agree"]:
+    for a in ["agree", "disagree", Answer.NONE, "agree"]:
         rule.record(a)
     copy = StopRule(window=3, min_agree=1)
     copy.load_state_dict(rule.state_dict())

@@ -75,7 +75,7 @@ def test_every_row_has_its_samples_and_the_sound_fired_on_the_crossing_frame(ses
         s = logs.read_samples(folder / r["samples"])
         if "unreached" in r["flags"]:  # ready and the palpation window (6 s at 80 Hz); no select
             assert len(s["seq"]) == int(r["n_samples"]) >= 470 and set(s["phase"]) == {"ready", "palpate"}
-            assert r["trigger_frame"] == "" and r["answer"] == ""
+            assert r["trigger_frame"] == "" and r["answer"] == "none"
             continue
         assert len(s["seq"]) == int(r["n_samples"]) >= 710  # 9 s at 80 Hz, ready to select
         assert set(s["phase"]) == {"ready", "palpate", "trigger", "select"}
@@ -88,7 +88,7 @@ def test_every_row_has_its_samples_and_the_sound_fired_on_the_crossing_frame(ses
         assert float(r["peak_n"]) >= 1.2 * float(r["target_n"])
         assert float(r["t_palpation_s"]) - float(r["t_ready_s"]) == pytest.approx(config.session.ready_s)
         assert 0.0 <= float(r["onset_delay_s"]) < 0.05  # the silent backend's block latency
-        if r["answer"]:
+        if r["answer"] != "none":
             t_select = float(r["t_palpation_s"]) + config.session.palpation_s
             assert t_select <= float(r["t_answer_s"]) < t_select + config.session.decision_s
             assert float(r["latency_s"]) == pytest.approx(float(r["t_answer_s"]) - float(r["onset_s"]))
@@ -101,13 +101,13 @@ def test_learning_only_on_main_trials_with_the_studys_rewards(session):
     assert all(r["learned"] == "0" and r["reward"] == "" for r in fam)
     assert {(r["amplitude"], r["pitch"]) for r in fam} == {("1.0", "1.0")}  # the recorded sound
     main = [r for r in rows if r["phase"] == "main" and "unreached" not in r["flags"]]
-    reward = {"agree": 1.0, "disagree": 0.0, "": 0.5}
+    reward = {"agree": 1.0, "disagree": 0.0, "none": 0.5}
     assert all(r["learned"] == "1" and float(r["reward"]) == reward[r["answer"]] for r in main)
     assert sum(r["updated"] == "1" for r in main) >= 200  # the interactive preset updates every trial
     assert all(len(r["probs"].split(";")) == 16 and abs(sum(map(float, r["probs"].split(";"))) - 1) < 1e-3
                for r in main)
     answers = Counter(r["answer"] for r in main)
-    assert answers["agree"] and answers["disagree"] and answers[""]  # no-answers happen too
+    assert answers["agree"] and answers["disagree"] and answers["none"]  # no-answers happen too
     for r in rows:
         assert (folder / r["checkpoint"]).is_file()
 
@@ -119,13 +119,12 @@ def test_reference_export_parses_back_to_the_same_values(session, tmp_path):
     assert names == ["S5/Female/S5 Exp T120.txt", "S5/Female_Pilot/S5 Exp T6.txt",
                      "S5/Male/S5 Exp T120.txt", "S5/Male_Pilot/S5 Exp T6.txt"]
     rows = rows_of(folder)
-    choice = {"agree": "1", "disagree": "0", "": "n"}
     for table in tables:
         voice, pilot = table.parent.name.split("_")[0].lower(), table.parent.name.endswith("_Pilot")
         mine = [r for r in rows if r["voice"] == voice and (r["phase"] == "familiarisation") == pilot]
         back = rf.read_table(table)
         assert [(b.trial, b.target_n, b.track, b.choice) for b in back] == \
-               [(int(r["trial"]), float(r["target_n"]), int(r["track"]), choice[r["answer"]]) for r in mine]
+               [(int(r["trial"]), float(r["target_n"]), int(r["track"]), r["answer"]) for r in mine]
         assert all(b.amplitude == pytest.approx(float(r["amplitude"]), rel=1e-4) and
                    b.pitch == pytest.approx(float(r["pitch"]), rel=1e-4) for b, r in zip(back, mine))
         for r in mine[:: 17]:

@@ -89,7 +89,7 @@ def test_autopilot_session_of_20_trials_through_the_windows(qtbot, kiosk, screen
         assert int(r["n_samples"]) > 100, r["seq"]
         assert (engine.folder / r["samples"]).is_file()
     assert c.operator.table.rowCount() >= 20
-    assert sum(1 for r in rows if r["answer"]) > 5  # the autopilot answered
+    assert sum(1 for r in rows if r["answer"] in ("agree", "disagree")) > 5  # the autopilot answered
     assert c.operator.mapping_text.toPlainText().count("\n") >= 8  # both voices' mappings
 
 

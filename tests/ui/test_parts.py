@@ -14,7 +14,8 @@ from robopatient.config import Config
 from robopatient.face.drawn import DrawnFace
 from robopatient.signal.pipeline import ForceBlock
 from robopatient.blocks import LinkState, RawBlock, SourceStatus
-from robopatient.ui.controller import trial_row
+from robopatient.answers import Answer
+from robopatient.ui.controller import console_row
 from robopatient.ui.face_frames import FaceFrames, level_step
 from robopatient.ui.feed import ForceFeed, TappedPipeline
 from robopatient.ui.input import KioskInput
@@ -145,15 +146,15 @@ def test_policy_heatmap_shows_uniform_as_mid_colour(qtbot):
     assert w.heatmaps.images[2].image[3, 1] == 1.0
 
 
-def test_trial_row_from_engine_event():
-    row = trial_row({"seq": 7, "voice": "male", "phase": "main", "trial": 5, "target_n": 15.0, "track": 2,
-                     "amplitude": 1 / 3, "pitch": 0.9, "answer": "", "flags": "unreached", "latency_s": None,
+def test_console_row_from_engine_event():
+    row = console_row({"seq": 7, "voice": "male", "phase": "main", "trial": 5, "target_n": 15.0, "track": 2,
+                     "amplitude": 1 / 3, "pitch": 0.9, "answer": "none", "flags": "unreached", "latency_s": None,
                      "valid": True})
-    assert not row.reached and row.answer == "-" and math.isnan(row.reaction_s)
-    row = trial_row({"seq": 8, "voice": "male", "phase": "main", "trial": 6, "target_n": 15.0, "track": 2,
-                     "amplitude": 1.0, "pitch": 1.1, "answer": "", "flags": "", "latency_s": None, "valid": True})
-    assert row.reached and row.answer == "none"
-    assert trial_row({"seq": 9, "answer": "agree", "flags": "disconnect", "valid": False}).cells()[9] == \
+    assert not row.reached and row.answer is None and row.cells()[9] == "-" and math.isnan(row.reaction_s)
+    row = console_row({"seq": 8, "voice": "male", "phase": "main", "trial": 6, "target_n": 15.0, "track": 2,
+                     "amplitude": 1.0, "pitch": 1.1, "answer": "none", "flags": "", "latency_s": None, "valid": True})
+    assert row.reached and row.answer == Answer.NONE and row.cells()[9] == "none"
+    assert console_row({"seq": 9, "answer": "agree", "flags": "disconnect", "valid": False}).cells()[9] == \
         "agree (invalid)"
 
 

@@ -14,7 +14,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from robopatient.analysis import stats
-from robopatient.analysis.measures import TrialRecord
+from robopatient.analysis.measures import AnalysedTrial
 from robopatient.analysis.summary import Summary
 
 VOICE_COLOURS = {"male": "tab:blue", "female": "tab:red"}
@@ -32,7 +32,7 @@ def _figure(width: float, height: float, ncols: int = 1, nrows: int = 1):
     return fig, fig.subplots(nrows, ncols, squeeze=False).ravel()
 
 
-def _values(records: list[TrialRecord], name: str) -> np.ndarray:
+def _values(records: list[AnalysedTrial], name: str) -> np.ndarray:
     v = np.array([getattr(r, name) for r in records], dtype=float)
     return v[np.isfinite(v)]
 
@@ -71,7 +71,7 @@ def rates_figure(s: Summary) -> Figure:
     return fig
 
 
-def _grouped_boxes(ax, s: Summary, records: list[TrialRecord], name: str, ylabel: str,
+def _grouped_boxes(ax, s: Summary, records: list[AnalysedTrial], name: str, ylabel: str,
                    show_targets: bool) -> None:
     targets = sorted({r.target_n for r in s.main})
     n = len(s.voices)

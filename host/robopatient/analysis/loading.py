@@ -23,14 +23,13 @@ from pathlib import Path
 
 
 from robopatient import reference_format as rf
+from robopatient.answers import Answer
 
-AGREE, DISAGREE, NO_ANSWER = "agree", "disagree", "none"
-CHOICES = (AGREE, DISAGREE, NO_ANSWER)
-_REFERENCE_CHOICE = {"1": AGREE, "0": DISAGREE, "n": NO_ANSWER}
+# Short names of the answers for the analysis' tables and counts (the members of Answer).
+AGREE, DISAGREE, NO_ANSWER = Answer.AGREE, Answer.DISAGREE, Answer.NONE
 
 SESSION_MARKER = "session.json"
 SESSION_TRIALS = "trials.csv"
-SESSION_ANSWERS = {"agree": AGREE, "disagree": DISAGREE, "": NO_ANSWER}
 SESSION_PILOT_BLOCKS = {"familiarisation", "familiarization", "pilot", "practice"}
 
 
@@ -49,7 +48,7 @@ class Trial:
     track: int
     amplitude: float
     pitch: float
-    choice: str  # AGREE, DISAGREE or NO_ANSWER
+    choice: Answer
     trace: rf.Trace | None  # None only when loaded with strict=False and the trace was bad
 
 
@@ -102,8 +101,7 @@ def load_reference_folder(folder: str | Path, *, strict: bool = True) -> Session
     for r in sorted(rows, key=lambda r: r.trial):
         path = folder / rf.trace_name(r.trial, subject)
         trace = _read_or_warn(path, rf.read_trace, strict, warnings)
-        trials.append(Trial(r.trial, r.target_n, r.track, r.amplitude, r.pitch,
-                            _REFERENCE_CHOICE[r.choice], trace))
+        trials.append(Trial(r.trial, r.target_n, r.track, r.amplitude, r.pitch, r.choice, trace))
     return Session(f"S{subject}", voice, pilot, folder, tuple(trials), tuple(warnings))
 
 
@@ -136,12 +134,10 @@ def _read_session_trace(path: Path) -> rf.Trace:
 
 def _parse_session_row(path: Path, row: dict[str, str]) -> tuple[str, bool, Trial]:
     try:
-        answer = (row["answer"] or "").strip().lower()
-        if answer not in SESSION_ANSWERS:
-            raise ValueError(f"answer {row['answer']!r} is not agree, disagree or empty")
+        answer = Answer.parse(row["answer"].strip().lower())
         number = lambda key: float(row[key]) if row[key] else float("nan")  # noqa: E731
         trial = Trial(int(row["trial"]), float(row["target_n"]), int(row["track"]),
-                      number("amplitude"), number("pitch"), SESSION_ANSWERS[answer], None)
+                      number("amplitude"), number("pitch"), answer, None)
     except (TypeError, ValueError) as exc:
         raise LoadError(path, f"line {row['_line']}: {exc}") from exc
     pilot = row["phase"].strip().lower() in SESSION_PILOT_BLOCKS

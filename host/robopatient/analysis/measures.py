@@ -47,7 +47,7 @@ def measure_trace(trace: Trace, target_n: float, rest_window_s: float) -> TraceM
 
 
 @dataclass(frozen=True)
-class TrialRecord:
+class AnalysedTrial:
     """One row of the analysis: a trial with its session and its trace measures."""
 
     session: str
@@ -74,13 +74,13 @@ class TrialRecord:
 _NO_TRACE = TraceMeasures(0, math.nan, math.nan, math.nan, math.nan, False, math.nan)
 
 
-def trial_records(sessions: list[Session], rest_window_s: float) -> list[TrialRecord]:
+def trial_records(sessions: list[Session], rest_window_s: float) -> list[AnalysedTrial]:
     out = []
     for s in sessions:
         for i, tr in enumerate(s.trials):
             m = _NO_TRACE if tr.trace is None else measure_trace(tr.trace, tr.target_n,
                                                                   rest_window_s)
-            out.append(TrialRecord(
+            out.append(AnalysedTrial(
                 s.id, s.participant, s.voice, s.pilot, i, tr.trial, tr.target_n, tr.track,
                 tr.amplitude, tr.pitch, tr.choice, tr.trace is not None, m.n_samples,
                 m.duration_s, m.max_force_n, m.min_force_n, m.resting_n,

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robopatient.analysis.loading import NO_ANSWER, Session
-from robopatient.analysis.measures import TrialRecord
+from robopatient.analysis.measures import AnalysedTrial
 from robopatient.config import AnalysisConfig
 
 MOSTLY_MISSING = "mostly-missing-answers"
@@ -32,7 +32,7 @@ def _trial_list(trials: list[int]) -> str:
     return shown + (f" and {len(trials) - 12} more" if len(trials) > 12 else "")
 
 
-def session_warnings(session: Session, records: list[TrialRecord], cfg: AnalysisConfig,
+def session_warnings(session: Session, records: list[AnalysedTrial], cfg: AnalysisConfig,
                      floor_n: float) -> list[QualityWarning]:
     """Warnings for one session; `records` are that session's rows, in trial order."""
     out: list[QualityWarning] = []

@@ -14,7 +14,7 @@ import numpy as np
 
 from robopatient.analysis import stats
 from robopatient.analysis.loading import AGREE, DISAGREE, Session
-from robopatient.analysis.measures import TrialRecord, trial_records
+from robopatient.analysis.measures import AnalysedTrial, trial_records
 from robopatient.analysis.quality import QualityWarning, session_warnings
 from robopatient.config import Config
 
@@ -25,7 +25,7 @@ COMBINATIONS = "amplitude x pitch combinations"
 class Summary:
     config: Config
     sessions: list[Session]
-    records: list[TrialRecord]  # every trial, pilots included
+    records: list[AnalysedTrial]  # every trial, pilots included
     voices: list[str]  # voices of the main sessions, in config order
     session_rows: list[dict] = field(default_factory=list)
     pooled: dict = field(default_factory=dict)
@@ -44,13 +44,13 @@ class Summary:
     key_tests: dict[str, stats.TestResult] = field(default_factory=dict)  # for the findings
 
     @property
-    def main(self) -> list[TrialRecord]:
+    def main(self) -> list[AnalysedTrial]:
         return [r for r in self.records if not r.pilot]
 
-    def of_voice(self, voice: str, records: list[TrialRecord] | None = None) -> list[TrialRecord]:
+    def of_voice(self, voice: str, records: list[AnalysedTrial] | None = None) -> list[AnalysedTrial]:
         return [r for r in (self.main if records is None else records) if r.voice == voice]
 
-    def last_window(self) -> list[TrialRecord]:
+    def last_window(self) -> list[AnalysedTrial]:
         """The last `window_trials` main trials of each session."""
         w = self.config.analysis.window_trials
         sizes = {s.id: len(s.trials) for s in self.sessions}
@@ -62,7 +62,7 @@ def _num(x: float) -> float | None:
     return None if x is None or (isinstance(x, float) and math.isnan(x)) else float(x)
 
 
-def _col(records: list[TrialRecord], name: str) -> np.ndarray:
+def _col(records: list[AnalysedTrial], name: str) -> np.ndarray:
     return np.array([getattr(r, name) for r in records], dtype=float)
 
 
@@ -95,7 +95,7 @@ def _paired(s: Summary, key: str) -> tuple[list[float], list[float]]:
 
 def _sessions(s: Summary) -> None:
     w = s.config.analysis.window_trials
-    by_session: dict[str, list[TrialRecord]] = {}
+    by_session: dict[str, list[AnalysedTrial]] = {}
     for r in s.records:
         by_session.setdefault(r.session, []).append(r)
     for sess in s.sessions:
@@ -234,7 +234,7 @@ def _actions(s: Summary) -> None:
                 f"{sess.id}: the {len(amps) * len(pitches)} {COMBINATIONS} are equally likely"))
 
 
-def _combo_counts(recs: list[TrialRecord], amps: list[float], pitches: list[float]) -> np.ndarray:
+def _combo_counts(recs: list[AnalysedTrial], amps: list[float], pitches: list[float]) -> np.ndarray:
     out = np.zeros((len(amps), len(pitches)), dtype=int)
     for r in recs:
         ia, ip = stats.level_index(r.amplitude, amps), stats.level_index(r.pitch, pitches)

@@ -34,7 +34,7 @@ Agents (one per participant and voice)
 Observation, reward, stop rule
     build_observation(target_n: float, trigger_force_n: float | None, config) -> np.ndarray
         per config.observation ("target" | "trigger_force" | "both"), (F - 12.5) / 7.5.
-    reward_for(answer: "agree" | "disagree" | None, config) -> float   (1, 0, 0.5 by default)
+    reward_for(answer: answers.Answer, config) -> float   (1, 0, 0.5 by default)
     StopRule(window=10, min_agree=8) / StopRule.from_config(config)
         .record(answer) -> bool (met), .met, .met_at, .state_dict() / .load_state_dict()
 

@@ -6,7 +6,7 @@ Two kinds behind one interface (`SimulatedParticipant`):
 - `ParametricParticipant`: a preferred pitch and amplitude that move linearly with force, a slope
   (how fast agreement falls with distance from the preference) and a lapse rate; for tests.
 
-Answers: with probability `p_no_answer` no answer (None); otherwise Agree with
+Answers: with probability `p_no_answer` no answer (Answer.NONE); otherwise Agree with
 `p_agree(force, amplitude, pitch)` (the probability of Agree given an answer). `answer()` always
 draws two uniforms from the caller's generator, so every agent facing the same participant and
 seed sees the same pattern of no-answers (common random numbers make comparisons sharper).
@@ -23,8 +23,8 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
+from robopatient.answers import Answer
 from robopatient.learning.actions import amplitude_to_db
-from robopatient.learning.rewards import Answer
 
 SCHEMA = "robopatient.participant/1"
 
@@ -54,8 +54,8 @@ class SimulatedParticipant(Protocol):
 def _draw_answer(p_agree: float, p_no_answer: float, rng: np.random.Generator) -> Answer:
     u_no, u_agree = rng.random(2)
     if u_no < p_no_answer:
-        return None
-    return "agree" if u_agree < p_agree else "disagree"
+        return Answer.NONE
+    return Answer.AGREE if u_agree < p_agree else Answer.DISAGREE
 
 
 def _level(axis: tuple[float, ...], value: float) -> int | None:

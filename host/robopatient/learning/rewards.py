@@ -2,18 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Literal
-
+from robopatient.answers import Answer
 from robopatient.config import LearningConfig
-
-Answer = Literal["agree", "disagree"] | None
 
 
 def reward_for(answer: Answer, config: LearningConfig) -> float:
-    if answer == "agree":
+    if answer == Answer.AGREE:
         return config.reward_agree
-    if answer == "disagree":
+    if answer == Answer.DISAGREE:
         return config.reward_disagree
-    if answer is None:
+    if answer == Answer.NONE:
         return config.reward_no_answer
-    raise ValueError(f"answer must be 'agree', 'disagree' or None, got {answer!r}")
+    raise ValueError(f"answer must be an Answer (agree, disagree, none), got {answer!r}")

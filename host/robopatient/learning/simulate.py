@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from robopatient.answers import Answer
 from robopatient.config import LearningConfig
 from robopatient.learning.actions import ActionSpace
 from robopatient.learning.agent import Agent
@@ -30,7 +31,7 @@ class EpisodeResult:
     forces: np.ndarray  # target force per trial
     actions: np.ndarray  # discrete action (grid cell) per trial
     p_agree: np.ndarray  # model P(Agree | answered) of the chosen sound per trial
-    answers: list[str | None]
+    answers: list[Answer]
     stop_at: int | None  # trial at which the stop rule was first met
     act_s: list[float] = field(default_factory=list)
     update_s: list[float] = field(default_factory=list)  # feedback calls that ran an update

@@ -10,8 +10,8 @@ from __future__ import annotations
 from collections import deque
 from typing import Any
 
+from robopatient.answers import Answer
 from robopatient.config import ConfigError, LearningConfig
-from robopatient.learning.rewards import Answer
 
 
 class StopRule:
@@ -39,9 +39,9 @@ class StopRule:
 
     def record(self, answer: Answer) -> bool:
         """Add one trial's answer; True if the rule is (now or already) met."""
-        if answer not in ("agree", "disagree", None):
-            raise ValueError(f"answer must be 'agree', 'disagree' or None, got {answer!r}")
-        self._recent.append(answer == "agree")
+        if answer not in (Answer.AGREE, Answer.DISAGREE, Answer.NONE):
+            raise ValueError(f"answer must be an Answer (agree, disagree, none), got {answer!r}")
+        self._recent.append(answer == Answer.AGREE)
         self.count += 1
         if self.met_at is None and self.agrees_in_window >= self.min_agree:
             self.met_at = self.count

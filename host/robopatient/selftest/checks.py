@@ -26,6 +26,7 @@ from typing import Literal
 
 import numpy as np
 
+from robopatient.answers import Answer
 from robopatient.config import Config, ConfigError, UIConfig
 from robopatient.protocol import CalStatus
 from robopatient.sources import LinkState, SourceStatus, open_source
@@ -473,7 +474,7 @@ def judge_session_log(engine, config: Config, elapsed_s: float) -> CheckResult:
     valid = [r for r in rows if r["valid"] == "1"]
     if left is not None or len(valid) != n:
         return _fail(name, f"{len(valid)} of {n} trials in the log", SESSION_REMEDY)
-    answers = collections.Counter(r["answer"] or "none" for r in valid)
+    answers = collections.Counter(Answer.parse(r["answer"]) for r in valid)
     return CheckResult(name, "PASS", (
         f"{n} autopilot trials ({config.session.voices[0]} voice, agent {config.learning.agent}, emulator, "
         f"silent) in {elapsed_s:.1f} s; answers: " + ", ".join(f"{k} {v}" for k, v in sorted(answers.items()))

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from robopatient.answers import Answer
 from robopatient.config import AutopilotConfig, PlateConfig
 from robopatient.learning import ParametricParticipant, SimulatedParticipant, load_participant
 from robopatient.session.schedule import STREAM_AUTOPILOT, derive_rng
@@ -129,7 +130,7 @@ class Autopilot:
             answer = participant.answer(trial.target_n, amplitude, pitch, rng)
             delay = self.style.answer_median_s * math.exp(self.style.answer_log_sd * rng.standard_normal())
             delay = min(delay, 0.95 * self.engine.config.session.decision_s)
-            if answer is not None:
+            if answer != Answer.NONE:
                 with self._lock:
                     heapq.heappush(self._due, (ev.t + delay, self.key_for[answer]))
 

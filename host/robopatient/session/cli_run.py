@@ -111,7 +111,7 @@ def _printer(total: int):
     def show(ev) -> None:
         if ev.kind == "trial":
             d = ev.data
-            answer = d["answer"] or ("-" if "unreached" in d["flags"] else "n")
+            answer = "-" if "unreached" in d["flags"] else d["answer"]  # "-": no sound, nothing asked
             print(f"trial {d['seq']}/{total} {d['voice']} {d['phase']} #{d['trial']} target {d['target_n']:g} N "
                   f"track {d['track']} amp {d['amplitude'] or 0:.3g} pitch {d['pitch'] or 0:.3g} -> {answer}"
                   + ("" if d["valid"] else f" INVALID ({d['flags']})"), flush=True)

@@ -30,13 +30,13 @@ from typing import Any, Callable
 
 import numpy as np
 
+from robopatient.answers import Answer
 from robopatient.blocks import LinkState
 from robopatient.clock import Clock, RealClock
 from robopatient.config import Config, ConfigError
 from robopatient.learning import StopRule, build_observation, reward_for
 from robopatient.session import logs
-from robopatient.session.logs import SessionLog
-from robopatient.session.machine import Input, Machine, Planned, State, TrialRecord
+from robopatient.session.machine import Input, Machine, Planned, State, Attempt
 from robopatient.session.schedule import MAIN, PlannedTrial
 from robopatient.session.snapshot import LearningView, SessionSnapshot, build_snapshot
 from robopatient.signal import make_pipeline
@@ -59,7 +59,7 @@ class SessionEvent:
 
 
 class SessionEngine:
-    def __init__(self, config: Config, source: Source, log: SessionLog, plan: list[PlannedTrial],
+    def __init__(self, config: Config, source: Source, log: logs.SessionLog, plan: list[PlannedTrial],
                  start: tuple[int, int] | None, state: dict[str, Any], *, participant_id: str,
                  entropy: list[int], player=None, clock: Clock | None = None, pipeline=None,
                  agent_factory: AgentFactory | None = None, completed: int = 0):
@@ -173,7 +173,7 @@ class SessionEngine:
         if value is None:
             self._inputs.put(Input(t, "key", key=str(key)))
             return
-        self._inputs.put(Input(t, "answer", key=str(key), value=value))
+        self._inputs.put(Input(t, "answer", key=str(key), value=Answer(value)))
 
     def pause(self, message: str = "") -> None:
         self._inputs.put(Input(self.clock.now(), "pause", message=message))
@@ -317,10 +317,10 @@ class SessionEngine:
 
     # ================================================================ Effects (called by the machine)
 
-    def play(self, record: TrialRecord, t: float):
+    def play(self, record: Attempt, t: float):
         return self.player.trigger(record.variant)
 
-    def choose_at_crossing(self, record: TrialRecord, force_n: float) -> None:
+    def choose_at_crossing(self, record: Attempt, force_n: float) -> None:
         trial = record.trial
         agent = self.agents[trial.voice]
         decision = agent.act(build_observation(trial.target_n, force_n, self.config.learning))
@@ -344,7 +344,7 @@ class SessionEngine:
     def prepare(self, index: int, attempt: int) -> None:
         self._submit("planned", lambda: self._job_plan(index, attempt))
 
-    def commit(self, record: TrialRecord, next_pos: tuple[int, int] | None) -> None:
+    def commit(self, record: Attempt, next_pos: tuple[int, int] | None) -> None:
         with self._lock:
             batch, self._log_batch = self._log_batch, []
         self._submit("committed", lambda: self._job_commit(record, next_pos, batch))
@@ -413,16 +413,13 @@ class SessionEngine:
         policy.setflags(write=False)
         self._view = LearningView(voice, policy, tuple(agent.learned_mapping(forces)))
 
-    def _job_commit(self, rec: TrialRecord, next_pos: tuple[int, int] | None,
+    def _job_commit(self, rec: Attempt, next_pos: tuple[int, int] | None,
                     events: list[dict[str, Any]]) -> tuple[Planned | None, dict[str, Any]]:
         """Reward and learn, write the attempt durably, prepare the next one."""
         self.log.append_events(events)
         trial = rec.trial
         agent, rule = self.agents[trial.voice], self.stop_rules[trial.voice]
-        onset = self._onset(rec)
-        if rec.crossing is not None and not np.isfinite(onset):
-            rec.flags.append("no_onset")
-        answer = rec.answer.value if rec.answer is not None else None
+        answer = rec.answer.value if rec.answer is not None and rec.answer.value else Answer.NONE
         reward, updated = None, False
         if rec.learns:
             reward = reward_for(answer, self.config.learning)
@@ -432,41 +429,21 @@ class SessionEngine:
         if rec.valid:
             self.completed += 1
         samples, n = _samples_bytes(rec)
-        seq, attempt = trial.seq, rec.attempt
-        d = rec.decision
-        t_answer = rec.answer.t if rec.answer is not None else None
-        row = {
-            "seq": seq, "attempt": attempt, "valid": rec.valid, "run": self.log.run, "voice": trial.voice,
-            "phase": trial.phase, "trial": trial.trial, "block": trial.block, "target_n": trial.target_n,
-            "track": trial.track, "action": getattr(d, "action", None), "amplitude": rec.amplitude,
-            "pitch": rec.pitch, "probs": _probs(d), "t_ready_s": rec.t_ready, "t_palpation_s": rec.t_palpate,
-            "trigger_frame": rec.crossing.seq if rec.crossing else None,
-            "t_trigger_device_s": rec.crossing.t_device_s if rec.crossing else None,
-            "t_trigger_host_s": rec.crossing.t_host_s if rec.crossing else None,
-            "t_sound_call_s": self._call_time(rec), "onset_s": onset,
-            "onset_delay_s": onset - rec.crossing.t_host_s if rec.crossing else None,
-            "force_at_trigger_n": rec.crossing.force_n if rec.crossing else None,
-            "peak_n": _peak(rec), "answer": answer or "", "answer_key": rec.answer.key if rec.answer else "",
-            "t_answer_s": t_answer,
-            "latency_s": (t_answer - onset) if t_answer is not None and np.isfinite(onset) else None,
-            "reward": reward, "learned": rec.learns, "updated": updated, "stop_met": rule.met,
-            "other_keys": ";".join(f"{a.key}@{a.t:.3f}" for a in rec.early_answers + rec.later_answers),
-            "flags": ";".join(rec.flags), "samples": SessionLog.samples_name(seq, attempt), "n_samples": n,
-            "checkpoint": SessionLog.checkpoint_name(seq, attempt),
-            "wall_time": datetime.now().isoformat(timespec="milliseconds"),
-        }
+        row = logs.logged_trial(rec, run=self.log.run, t_sound_call_s=self._call_time(rec), onset_s=self._onset(rec),
+                                reward=reward, updated=updated, stop_met=rule.met, n_samples=n,
+                                wall_time=datetime.now().isoformat(timespec="milliseconds"))
         self.log.commit(row, samples, self._state(next_pos))
         self._update_view(trial.voice)
         planned = self._job_plan(*next_pos) if next_pos is not None else None
-        return planned, {k: v for k, v in row.items() if k in _TRIAL_EVENT_KEYS}
+        return planned, {k: getattr(row, k) for k in _TRIAL_EVENT_KEYS}
 
-    def _call_time(self, rec: TrialRecord) -> float | None:
+    def _call_time(self, rec: Attempt) -> float | None:
         """When player.trigger was called (real clock: the Trigger's own monotonic stamp)."""
         if rec.sound is None:
             return None
         return rec.t_sound_call if self.virtual else float(rec.sound.t_trigger)
 
-    def _onset(self, rec: TrialRecord) -> float:
+    def _onset(self, rec: Attempt) -> float:
         """Sound onset on the session's clock (virtual: the call time plus the player's delay)."""
         tr = rec.sound
         if tr is None:
@@ -497,17 +474,7 @@ _TRIAL_EVENT_KEYS = ("seq", "attempt", "valid", "voice", "phase", "trial", "targ
                      "pitch", "answer", "reward", "flags", "onset_delay_s", "latency_s")
 
 
-def _probs(decision: Any) -> str:
-    probs = getattr(decision, "probs", None)
-    return "" if probs is None else ";".join(f"{p:.5f}" for p in np.asarray(probs).ravel())
-
-
-def _peak(rec: TrialRecord) -> float | None:
-    peaks = [float(b.filtered_n[i:j].max()) for b, i, j, ph in rec.samples if ph in ("palpate", "trigger") and j > i]
-    return max(peaks) if peaks else None
-
-
-def _samples_bytes(rec: TrialRecord) -> tuple[bytes, int]:
+def _samples_bytes(rec: Attempt) -> tuple[bytes, int]:
     parts = [(b, i, j, ph) for b, i, j, ph in rec.samples if j > i]
     if not parts:
         return (",".join(logs.SAMPLE_COLUMNS) + "\n").encode("ascii"), 0

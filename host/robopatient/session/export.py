@@ -18,17 +18,15 @@ from __future__ import annotations
 import dataclasses
 from datetime import datetime
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from robopatient import reference_format as rf
+from robopatient.answers import Answer
 from robopatient.config import Config, config_to_dict
 from robopatient.session import logs
 from robopatient.session.schedule import FAMILIARISATION, MAIN, PlannedTrial
 
-CHOICE_OF = {"agree": "1", "disagree": "0", "": "n"}
-ANSWER_OF = {"1": "agree", "0": "disagree", "n": ""}
 
 
 class ExportError(ValueError):
@@ -75,8 +73,8 @@ def export_reference(folder: str | Path, out_dir: str | Path, rate_hz: float = r
             n = int(row["trial"])
             amplitude = float(row["amplitude"]) if row["amplitude"] else float("nan")
             pitch = float(row["pitch"]) if row["pitch"] else float("nan")
-            table.append(rf.TrialRow(n, float(row["target_n"]), int(row["track"]), amplitude, pitch,
-                                     CHOICE_OF[row["answer"]]))
+            table.append(rf.TableRow(n, float(row["target_n"]), int(row["track"]), amplitude, pitch,
+                                     Answer.parse(row["answer"])))
             t, f = palpation_trace(logs.read_samples(folder / row["samples"]), rate_hz)
             rf.write_trace(dest / rf.trace_name(n, subject), t, f)
         path = dest / rf.table_name(subject, len(table))
@@ -109,7 +107,7 @@ def import_reference(src: str | Path, data_dir: str | Path, config: Config | Non
     """A new session folder under `data_dir` holding the reference logs in `src`."""
     src = Path(src)
     config = config or Config()
-    by_voice: dict[str, dict[str, tuple[Path, int, list[rf.TrialRow]]]] = {}
+    by_voice: dict[str, dict[str, tuple[Path, int, list[rf.TableRow]]]] = {}
     subjects = set()
     for vf in _voice_folders(src):
         table = rf.find_table(vf)
@@ -127,7 +125,7 @@ def import_reference(src: str | Path, data_dir: str | Path, config: Config | Non
     known = [v for v in config.session.voices if v in by_voice]
     order = known + sorted(v for v in by_voice if v not in known)
     plan: list[PlannedTrial] = []
-    sources: list[tuple[PlannedTrial, Path, rf.TrialRow]] = []
+    sources: list[tuple[PlannedTrial, Path, rf.TableRow]] = []
     for vi, voice in enumerate(order):
         for phase in (FAMILIARISATION, MAIN):
             if phase not in by_voice[voice]:
@@ -157,14 +155,14 @@ def import_reference(src: str | Path, data_dir: str | Path, config: Config | Non
         nan = np.full(n, np.nan)
         samples = logs.samples_csv(np.full(n, -1), trace.time_s, nan, np.full((n, 4), np.nan), nan,
                                    trace.force_n, np.zeros((n, 4), np.uint8), ["palpate"] * n)
-        row: dict[str, Any] = {c: None for c in logs.TRIAL_COLUMNS}
-        row.update(seq=trial.seq, attempt=1, valid=True, run=1, voice=trial.voice, phase=trial.phase,
-                   trial=trial.trial, block=trial.block, target_n=trial.target_n, track=trial.track,
-                   action=_grid_index(r.amplitude, r.pitch, space_a, space_p), amplitude=r.amplitude,
-                   pitch=r.pitch, answer=ANSWER_OF[r.choice], samples=log.samples_name(trial.seq, 1),
-                   n_samples=n, checkpoint="", flags="imported", other_keys="")
-        (log.folder / row["samples"]).write_bytes(samples)  # an interrupted import is simply redone
-        lines.append(logs.csv_line([row[c] for c in logs.TRIAL_COLUMNS]))
+        row = logs.LoggedTrial(
+            seq=trial.seq, attempt=1, valid=True, run=1, voice=trial.voice, phase=trial.phase,
+            trial=trial.trial, block=trial.block, target_n=trial.target_n, track=trial.track,
+            action=_grid_index(r.amplitude, r.pitch, space_a, space_p), amplitude=r.amplitude,
+            pitch=r.pitch, answer=r.choice, samples=log.samples_name(trial.seq, 1), n_samples=n,
+            flags="imported")
+        (log.folder / row.samples).write_bytes(samples)  # an interrupted import is simply redone
+        lines.append(logs.csv_line(list(row.values())))
     logs.append_durable(log.folder / logs.TRIALS, b"".join(lines))
     return log.folder
 

@@ -5,8 +5,8 @@ Layout of `<data_dir>/<participant>_<YYYYmmdd-HHMMSS>/`::
     session.json                 written once at creation: schema, participant, voice order,
                                  seeds, the plan, config, software versions, source/device info,
                                  calibration, audio, autopilot (if any)
-    trials.csv                   one row per attempt (TRIAL_COLUMNS), appended and fsync'd; the
-                                 row is the commit point of its attempt
+    trials.csv                   one row per attempt (LoggedTrial, built by `logged_trial`),
+                                 appended and fsync'd; the row is the commit point of its attempt
     samples/<seq>-<attempt>.csv  the attempt's force samples (SAMPLE_COLUMNS), ready..select
     checkpoints/start.pkl        agents and stop rules before the first trial
     checkpoints/<seq>-<attempt>.pkl   the same after the attempt (after the agent's update)
@@ -34,12 +34,17 @@ import os
 import pickle
 import re
 import shutil
-from dataclasses import dataclass, field
+from dataclasses import astuple, dataclass, field, fields
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from robopatient.answers import Answer
+
+if TYPE_CHECKING:  # the machine's record is only read here; logs stay light to import
+    from robopatient.session.machine import Attempt
 
 SCHEMA = "robopatient.session/1"
 META = "session.json"
@@ -50,12 +55,60 @@ CHECKPOINTS_DIR = "checkpoints"
 DISCARDED_DIR = "discarded"
 START_CHECKPOINT = "start.pkl"
 
-TRIAL_COLUMNS = (
-    "seq", "attempt", "valid", "run", "voice", "phase", "trial", "block", "target_n", "track",
-    "action", "amplitude", "pitch", "probs", "t_ready_s", "t_palpation_s", "trigger_frame",
-    "t_trigger_device_s", "t_trigger_host_s", "t_sound_call_s", "onset_s", "onset_delay_s", "force_at_trigger_n",
-    "peak_n", "answer", "answer_key", "t_answer_s", "latency_s", "reward", "learned", "updated",
-    "stop_met", "other_keys", "flags", "samples", "n_samples", "checkpoint", "wall_time")
+
+
+@dataclass(frozen=True)
+class LoggedTrial:
+    """One row of trials.csv: an attempt as committed. The fields are the columns, in order.
+
+    Times are host-clock seconds (the session's clock); None is an empty cell (e.g. no trigger
+    on an unreached trial, no reward on a familiarisation trial).
+    """
+
+    seq: int  # 1-based position in the plan
+    attempt: int
+    valid: bool  # False: link lost, paused, aborted, or unreached and repeated
+    run: int  # which process wrote it (1, then +1 per resume)
+    voice: str
+    phase: str  # schedule.MAIN or schedule.FAMILIARISATION
+    trial: int  # within the voice's phase
+    block: int
+    target_n: float
+    track: int  # 1-based
+    action: int | None = None  # the agent's discrete action
+    amplitude: float | None = None
+    pitch: float | None = None
+    probs: str = ""  # the policy's probabilities over all actions, ';'-separated
+    t_ready_s: float | None = None
+    t_palpation_s: float | None = None
+    trigger_frame: int | None = None  # device sequence number of the crossing frame
+    t_trigger_device_s: float | None = None
+    t_trigger_host_s: float | None = None
+    t_sound_call_s: float | None = None  # when player.trigger was called
+    onset_s: float | None = None  # sound onset (NaN: the player did not report one)
+    onset_delay_s: float | None = None  # onset - trigger
+    force_at_trigger_n: float | None = None
+    peak_n: float | None = None  # over the palpation window
+    answer: Answer = Answer.NONE  # the counted answer
+    answer_key: str = ""
+    t_answer_s: float | None = None
+    latency_s: float | None = None  # answer - onset
+    reward: float | None = None
+    learned: bool | None = None  # the agent was given the reward
+    updated: bool | None = None  # the agent's policy changed
+    stop_met: bool | None = None  # the voice's stop rule, after this attempt
+    other_keys: str = ""  # early and later key presses, "key@t;..."
+    flags: str = ""  # ';'-separated: unreached, repeated, disconnect, paused, aborted, no_onset, ...
+    samples: str = ""  # the samples file, relative to the folder
+    n_samples: int = 0
+    checkpoint: str = ""  # the checkpoint file, relative to the folder
+    wall_time: str = ""  # ISO local time of the commit
+
+    def values(self) -> tuple[Any, ...]:
+        return astuple(self)
+
+
+TRIAL_COLUMNS = tuple(f.name for f in fields(LoggedTrial))
 SAMPLE_COLUMNS = ("seq", "t_device_s", "t_host_s", "cell1_n", "cell2_n", "cell3_n", "cell4_n",
                   "total_n", "filtered_n", "status", "phase")
 
@@ -114,6 +167,42 @@ def csv_line(values: list[Any]) -> bytes:
     buf = io.StringIO()
     csv.writer(buf, lineterminator="\n").writerow([format_value(v) for v in values])
     return buf.getvalue().encode("utf-8")
+
+
+def _probs_text(decision: Any) -> str:
+    probs = getattr(decision, "probs", None)
+    return "" if probs is None else ";".join(f"{p:.5f}" for p in np.asarray(probs).ravel())
+
+
+def peak_force(a: Attempt) -> float | None:
+    """The highest filtered force of the attempt's palpation window (None if it has no samples)."""
+    peaks = [float(b.filtered_n[i:j].max()) for b, i, j, ph in a.samples if ph in ("palpate", "trigger") and j > i]
+    return max(peaks) if peaks else None
+
+
+def logged_trial(a: Attempt, *, run: int, t_sound_call_s: float | None, onset_s: float,
+                 reward: float | None, updated: bool, stop_met: bool, n_samples: int,
+                 wall_time: str) -> LoggedTrial:
+    """The trials.csv row of a finished attempt, from the machine's record and what the engine
+    measured (sound call and onset times) and decided (reward, the agent's update)."""
+    trial, c, ans = a.trial, a.crossing, a.answer
+    flags = list(a.flags) + (["no_onset"] if c is not None and not np.isfinite(onset_s) else [])
+    t_answer = ans.t if ans is not None else None
+    return LoggedTrial(
+        seq=trial.seq, attempt=a.attempt, valid=a.valid, run=run, voice=trial.voice, phase=trial.phase,
+        trial=trial.trial, block=trial.block, target_n=trial.target_n, track=trial.track,
+        action=getattr(a.decision, "action", None), amplitude=a.amplitude, pitch=a.pitch,
+        probs=_probs_text(a.decision), t_ready_s=a.t_ready, t_palpation_s=a.t_palpate,
+        trigger_frame=c.seq if c else None, t_trigger_device_s=c.t_device_s if c else None,
+        t_trigger_host_s=c.t_host_s if c else None, t_sound_call_s=t_sound_call_s, onset_s=onset_s,
+        onset_delay_s=onset_s - c.t_host_s if c else None, force_at_trigger_n=c.force_n if c else None,
+        peak_n=peak_force(a), answer=ans.value if ans is not None and ans.value else Answer.NONE,
+        answer_key=ans.key if ans else "", t_answer_s=t_answer,
+        latency_s=(t_answer - onset_s) if t_answer is not None and np.isfinite(onset_s) else None,
+        reward=reward, learned=a.learns, updated=updated, stop_met=stop_met,
+        other_keys=";".join(f"{x.key}@{x.t:.3f}" for x in a.early_answers + a.later_answers),
+        flags=";".join(flags), samples=SessionLog.samples_name(trial.seq, a.attempt), n_samples=n_samples,
+        checkpoint=SessionLog.checkpoint_name(trial.seq, a.attempt), wall_time=wall_time)
 
 
 def samples_csv(seq: np.ndarray, t_device: np.ndarray, t_host: np.ndarray, cells: np.ndarray,
@@ -201,13 +290,11 @@ class SessionLog:
     def checkpoint_name(seq: int, attempt: int) -> str:
         return f"{CHECKPOINTS_DIR}/{seq:03d}-{attempt}.pkl"
 
-    def commit(self, row: dict[str, Any], samples: bytes, state: dict[str, Any]) -> None:
+    def commit(self, row: LoggedTrial, samples: bytes, state: dict[str, Any]) -> None:
         """Write one attempt durably; the trials.csv row goes last (see the module docstring)."""
-        if set(row) != set(TRIAL_COLUMNS):
-            raise ValueError(f"trial row columns differ from TRIAL_COLUMNS: {sorted(set(row) ^ set(TRIAL_COLUMNS))}")
-        write_atomic(self.folder / row["samples"], samples)
-        write_atomic(self.folder / row["checkpoint"], pickle.dumps(state, protocol=4))
-        append_durable(self.folder / TRIALS, csv_line([row[c] for c in TRIAL_COLUMNS]))
+        write_atomic(self.folder / row.samples, samples)
+        write_atomic(self.folder / row.checkpoint, pickle.dumps(state, protocol=4))
+        append_durable(self.folder / TRIALS, csv_line(list(row.values())))
 
     def append_events(self, events: list[dict[str, Any]]) -> None:
         """Appended without fsync: the event log is informational (a process crash keeps it,

@@ -32,6 +32,7 @@ from typing import Any, Callable, Protocol
 
 import numpy as np
 
+from robopatient.answers import Answer
 from robopatient.config import SessionConfig
 from robopatient.session.schedule import MAIN, PlannedTrial
 
@@ -74,7 +75,7 @@ class Input:
     t: float
     kind: str  # "answer", "pause", "resume", "abort", "link_lost", "link_back", "tared"
     key: str = ""  # answer: the key as typed
-    value: str | None = None  # answer: "agree" / "disagree"
+    value: Answer | None = None  # answer: agree or disagree (None for other inputs)
     message: str = ""
 
 
@@ -99,7 +100,7 @@ class Crossing:
 
 
 @dataclass
-class TrialRecord:
+class Attempt:
     """One attempt as it runs; handed to the worker when it ends."""
 
     trial: PlannedTrial
@@ -131,12 +132,12 @@ class TrialRecord:
 class Effects(Protocol):
     """What the machine asks of the engine."""
 
-    def play(self, record: TrialRecord, t: float) -> Any: ...  # the pain sound, now; returns a handle
-    def choose_at_crossing(self, record: TrialRecord, force_n: float) -> None: ...  # sets decision, variant
+    def play(self, record: Attempt, t: float) -> Any: ...  # the pain sound, now; returns a handle
+    def choose_at_crossing(self, record: Attempt, force_n: float) -> None: ...  # sets decision, variant
     def cue(self, name: str, t: float) -> None: ...
     def tare(self, t: float) -> None: ...
     def prepare(self, index: int, attempt: int) -> None: ...  # async -> Machine.handle("planned")
-    def commit(self, record: TrialRecord, next_pos: tuple[int, int] | None) -> None: ...  # async -> "committed"
+    def commit(self, record: Attempt, next_pos: tuple[int, int] | None) -> None: ...  # async -> "committed"
     def event(self, kind: str, t: float, **data: Any) -> None: ...
 
 
@@ -150,9 +151,9 @@ class Machine:
         self.deadline: float | None = None
         self.entered = 0.0
         self.position = start  # (index into plan, attempt) of the next attempt; None: all done
-        self.record: TrialRecord | None = None
+        self.record: Attempt | None = None
         self.planned: Planned | None = None
-        self.last_answer: str | None = None
+        self.last_answer: Answer | None = None  # of the last judged trial (None before the first)
         self.force_n = float("nan")
         self.link_up = True
         self.hold = ""  # operator pause requested ("" = none)
@@ -258,7 +259,7 @@ class Machine:
             self._rest(self._before.pop(0), t)
             return
         trial = self.plan[self.planned.index]
-        self.record = TrialRecord(trial, self.planned.attempt, self.planned, t)
+        self.record = Attempt(trial, self.planned.attempt, self.planned, t)
         self.planned = None
         self._enter(State.READY, t, self.config.ready_s)
 
@@ -370,7 +371,7 @@ class Machine:
         if rec.later_answers:
             rec.flags.append("later_keys")
         if rec.valid and rec.crossing is not None:
-            self.last_answer = rec.answer.value if rec.answer else None
+            self.last_answer = rec.answer.value if rec.answer and rec.answer.value else Answer.NONE
         index = rec.trial.seq - 1
         if rec.valid:
             next_pos = (index + 1, 1) if index + 1 < len(self.plan) else None

@@ -11,6 +11,7 @@ from typing import Any, Mapping, Protocol
 
 import numpy as np
 
+from robopatient.answers import Answer
 from robopatient.blocks import SourceStatus
 from robopatient.config import SessionConfig
 from robopatient.session.machine import PROMPTS, Machine, State
@@ -47,8 +48,8 @@ class SessionSnapshot:
     force_n: float  # latest filtered total
     reached: bool  # the target was reached this trial: the bar is red
     countdown_s: float | None  # time left in a timed state
-    answer: str | None  # this trial's counted answer so far
-    last_answer: str | None  # the previous judged trial's
+    answer: Answer | None  # this trial's counted answer so far (None: none yet)
+    last_answer: Answer | None  # the previous judged trial's (None before the first)
     completed: int  # committed valid trials
     stop_rule_met: bool  # for the current voice
     agrees_in_window: int

@@ -11,7 +11,7 @@ Modules, one concern each:
   `tick_slow()` (console), `quit()`, `dispose()`; VirtualPacer steps a VirtualClock engine.
 - participant: ParticipantWindow (face, force bar, prompts, touch buttons; rotation / mirror /
   scale), content_transform; view: ParticipantView, participant_view(snapshot), MappingLine.
-- operator: OperatorWindow (set-up, controls, live plot, trials, device, policy, mapping), TrialRow.
+- operator: OperatorWindow (set-up, controls, live plot, trials, device, policy, mapping), ConsoleRow.
 - calibration: CalibrationWizard (tare, weights per cell, save to the board); calibration_steps:
   the procedure as steps, no Qt.
 - feed: ForceFeed (ring buffer filled on the acquisition thread), TappedPipeline, IdleReader.

@@ -19,13 +19,14 @@ from PySide6.QtCore import QCoreApplication, QEvent, QObject, QTimer, Signal
 from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import QApplication
 
+from robopatient.answers import Answer
 from robopatient.config import Config, ConfigError, load_config
 from robopatient.face import load_face
 from robopatient.signal import make_pipeline
 from robopatient.blocks import LinkState
 from robopatient.ui.feed import ForceFeed, IdleReader, TappedPipeline
 from robopatient.ui.input import KioskInput, add_shortcut
-from robopatient.ui.operator import OperatorWindow, TrialRow
+from robopatient.ui.operator import OperatorWindow, ConsoleRow
 from robopatient.ui.participant import ParticipantWindow
 from robopatient.ui.screens import place_window
 from robopatient.ui.view import ParticipantView, mapping_lines, participant_view
@@ -33,17 +34,17 @@ from robopatient.ui.view import ParticipantView, mapping_lines, participant_view
 LINK_BANNER = "Board disconnected - reconnecting..."
 
 
-def trial_row(data: dict) -> TrialRow:
-    """A TrialRow from the engine's "trial" event."""
+def console_row(data: dict) -> ConsoleRow:
+    """A ConsoleRow from the engine's "trial" event (no answer is asked on an unreached trial)."""
     flags = str(data.get("flags") or "").split(";")
     reached = "unreached" not in flags
-    answer = data.get("answer") or ("-" if not reached else "none")
+    answer = Answer.parse(str(data.get("answer") or "")) if reached else None
 
     def num(key: str) -> float:
         v = data.get(key)
         return float(v) if v is not None else math.nan
 
-    return TrialRow(int(data.get("seq", 0)), str(data.get("voice", "")), str(data.get("phase", "")),
+    return ConsoleRow(int(data.get("seq", 0)), str(data.get("voice", "")), str(data.get("phase", "")),
                     int(data.get("trial", 0)), num("target_n"), int(data.get("track") or 0), num("amplitude"),
                     num("pitch"), reached, answer, num("latency_s"), bool(data.get("valid", True)))
 
@@ -340,7 +341,7 @@ class KioskController(QObject):
             snap = engine.snapshot()
             for ev in engine.events():
                 if ev.kind == "trial":
-                    op.add_trial(trial_row(ev.data))
+                    op.add_trial(console_row(ev.data))
                 elif ev.kind == "error":
                     op.show_message(str(ev.data.get("message", "")), error=True)
             state = snap.state
@@ -372,7 +373,7 @@ class KioskController(QObject):
             self.pacer = None
         for ev in engine.events():
             if ev.kind == "trial":
-                self.operator.add_trial(trial_row(ev.data))
+                self.operator.add_trial(console_row(ev.data))
         # close() joins the engine's threads and flushes its event log: not on the UI thread.
         self._closing = threading.Thread(target=engine.close, name="session-close", daemon=True)
         self._closing.start()

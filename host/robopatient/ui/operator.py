@@ -19,6 +19,7 @@ from PySide6.QtWidgets import (QComboBox, QFileDialog, QFormLayout, QGridLayout,
                                QSplitter, QTableWidget, QTableWidgetItem, QVBoxLayout, QWidget)
 
 from robopatient.analysis.measures import cumulative_agree  # no scipy: fast kiosk start
+from robopatient.answers import Answer
 from robopatient.config import Config
 from robopatient.ui.feed import FeedWindow
 from robopatient.ui.view import MappingLine
@@ -32,7 +33,7 @@ TABLE_SAMPLES = ("999", "", "practice", "120", "20", "3", "0.037", "1.30", "yes"
 
 
 @dataclass(frozen=True)
-class TrialRow:
+class ConsoleRow:
     """One finished trial as the console shows it."""
 
     seq: int
@@ -44,15 +45,16 @@ class TrialRow:
     amplitude: float
     pitch: float
     reached: bool
-    answer: str  # "agree" | "disagree" | "none"
+    answer: Answer | None  # None: not asked (the force never reached the target)
     reaction_s: float = math.nan
     valid: bool = True
 
     def cells(self) -> tuple[str, ...]:
+        answer = "-" if self.answer is None else self.answer.value
         return (str(self.seq), self.voice, "practice" if self.phase == "familiarisation" else "main",
                 str(self.trial), f"{self.target_n:g}", str(self.track), f"{self.amplitude:.3f}",
                 f"{self.pitch:.2f}", "yes" if self.reached else "no",
-                self.answer if self.valid else f"{self.answer} (invalid)",
+                answer if self.valid else f"{answer} (invalid)",
                 "" if math.isnan(self.reaction_s) else f"{self.reaction_s:.2f}")
 
 
@@ -340,14 +342,14 @@ class OperatorWindow(QMainWindow):
             c.setData([], [])
         self.mapping_text.clear()
 
-    def add_trial(self, row: TrialRow) -> None:
+    def add_trial(self, row: ConsoleRow) -> None:
         r = self.table.rowCount()
         self.table.insertRow(r)
         for col, text in enumerate(row.cells()):
             item = QTableWidgetItem(text)
             if col == 9 and row.valid:
-                item.setForeground(QColor("#27ae60" if row.answer == "agree" else
-                                          "#c0392b" if row.answer == "disagree" else "#7f8c8d"))
+                item.setForeground(QColor("#27ae60" if row.answer == Answer.AGREE else
+                                          "#c0392b" if row.answer == Answer.DISAGREE else "#7f8c8d"))
             self.table.setItem(r, col, item)
         self.table.scrollToBottom()
         if row.phase == "main" and row.valid:

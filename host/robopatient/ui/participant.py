@@ -15,6 +15,7 @@ from PySide6.QtCore import QPointF, QRectF, Qt, Signal
 from PySide6.QtGui import QColor, QFont, QImage, QPainter, QPen, QTransform
 from PySide6.QtWidgets import QWidget
 
+from robopatient.answers import Answer
 from robopatient.config import FaceConfig, UIConfig
 from robopatient.face import Face, follow, intensity_from_force
 from robopatient.ui.face_frames import FaceFrames
@@ -201,7 +202,7 @@ class ParticipantWindow(QWidget):
     def _paint_texts(self, p: QPainter, box: dict[str, QRectF], lh: float) -> None:
         v = self.view
         prompt, detail = v.texts()
-        p.setPen(RED if v.answer == "disagree" else GREEN if v.answer == "agree" else TEXT)
+        p.setPen(RED if v.answer == Answer.DISAGREE else GREEN if v.answer == Answer.AGREE else TEXT)
         p.setFont(self._font("prompt", lh * 0.075, True))
         p.drawText(box["prompt"], Qt.AlignCenter, prompt)
         p.setPen(DIM)

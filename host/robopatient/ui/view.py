@@ -10,6 +10,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from robopatient.answers import Answer
+
 # Prompts per engine state; the texts are what the participant reads.
 PROMPTS = {
     "idle": ("Welcome", "The session will start soon"),
@@ -25,7 +27,7 @@ PROMPTS = {
     "paused": ("Paused", "Please wait"),
     "end": ("Thank you", "The session is complete"),
 }
-ANSWER_TEXT = {"agree": "Agree", "disagree": "Disagree", "none": "No answer"}
+ANSWER_TEXT = {Answer.AGREE: "Agree", Answer.DISAGREE: "Disagree", Answer.NONE: "No answer"}
 
 
 @dataclass(frozen=True)
@@ -49,7 +51,7 @@ class ParticipantView:
     target_n: float | None = None  # bar marker; None: no target shown
     reached: bool = False  # the bar turns red once the target was reached this trial
     countdown_s: float | None = None  # decision window or break time left
-    answer: str | None = None  # "agree" | "disagree" | "none": the answer given this trial
+    answer: Answer | None = None  # the answer given this trial (None: none yet)
     banner: str = ""  # e.g. the board is unplugged; empty: none
     mapping: tuple[MappingLine, ...] = field(default_factory=tuple)  # shown at the end
 
@@ -98,7 +100,7 @@ def participant_view(snap: Any, banner: str = "") -> ParticipantView:
         target_n=target,
         reached=bool(snap.reached) and shows_target,
         countdown_s=snap.countdown_s,
-        answer=(snap.answer or None) if state in ("select", "learn") else None,  # "agree" / "disagree"
+        answer=snap.answer if state in ("select", "learn") else None,
         banner=banner,
         mapping=mapping_lines(snap.mapping) if state == "end" else (),
     )
