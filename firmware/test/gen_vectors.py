@@ -30,7 +30,7 @@ def _flatten(fields: dict) -> tuple[list[int], list[float]]:
 
 
 def render(vectors: dict) -> str:
-    out = [f"// Generated from tests/vectors/protocol.json by firmware/test/gen_vectors.py. Do not edit.",
+    out = ["// Generated from tests/vectors/protocol.json by firmware/test/gen_vectors.py. Do not edit.",
            f"static const int kVectorsProtocolVersion = {int(vectors['protocol_version'])};"]
     valid_rows = []
     for i, v in enumerate(vectors["valid"]):

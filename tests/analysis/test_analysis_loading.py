@@ -4,8 +4,15 @@ import numpy as np
 import pytest
 
 from robopatient import reference_format as rf
-from robopatient.analysis.loading import (AGREE, DISAGREE, NO_ANSWER, LoadError, load_paths,
-                                          load_reference_folder, load_session_folder)
+from robopatient.analysis.loading import (
+    AGREE,
+    DISAGREE,
+    NO_ANSWER,
+    LoadError,
+    load_paths,
+    load_reference_folder,
+    load_session_folder,
+)
 
 
 def test_reference_study_loads_onto_the_model(study):

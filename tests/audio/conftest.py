@@ -2,8 +2,8 @@
 
 `jack_server` starts `jackd --no-realtime -d dummy -r 48000 -p 256` under a unique server name
 (so parallel runs of other engineers do not clash) before any stream is opened, and points
-PortAudio at it; it stops when the last test of tests/audio is done. Without jackd the JACK tests skip with the reason; on CI (CI set) they fail
-instead, because CI installs jackd2 and must run them.
+PortAudio at it; it stops when the last test of tests/audio is done. Without jackd the JACK tests skip
+with the reason; on CI (CI set) they fail instead, because CI installs jackd2 and must run them.
 """
 
 from __future__ import annotations

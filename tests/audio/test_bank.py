@@ -9,8 +9,15 @@ import pytest
 import soundfile as sf
 
 from robopatient.audio import bank as bank_mod
-from robopatient.audio.bank import (PEAK_LIMIT, TARGET_RMS, BankError, default_bank_path, load_bank,
-                                    read_wav, sounding_rms)
+from robopatient.audio.bank import (
+    PEAK_LIMIT,
+    TARGET_RMS,
+    BankError,
+    default_bank_path,
+    load_bank,
+    read_wav,
+    sounding_rms,
+)
 
 
 def _tone(rate: int, seconds: float, freq: float = 220.0, amp: float = 0.5) -> np.ndarray:

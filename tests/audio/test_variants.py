@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from robopatient.audio.bank import load_bank
-from robopatient.audio.variants import (VariantGrid, VariantKey, declick, render_grid,
-                                        render_variant, resample)
+from robopatient.audio.variants import VariantGrid, VariantKey, declick, render_grid, render_variant, resample
 
 AMPS = (1.0, 1 / 3, 1 / 9, 1 / 27)
 PITCHES = (0.7, 0.9, 1.1, 1.3)

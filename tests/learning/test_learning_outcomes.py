@@ -7,7 +7,7 @@ import pytest
 from robopatient.config import LearningConfig
 from robopatient.learning import ParametricParticipant, action_space, load_participant, make_agent
 from robopatient.learning.participants import participant_files
-from robopatient.learning.simulate import normalisers, normalised_score, run_episode, trial_schedule
+from robopatient.learning.simulate import normalised_score, normalisers, run_episode, trial_schedule
 
 # One clearly best sound at every force: agreed with at 0.975; its neighbours on the grid at
 # <= 0.53, the rest lower. (With a *different* best sound per force none of the agents -

@@ -5,8 +5,14 @@ import pytest
 
 from robopatient.answers import Answer
 from robopatient.config import LearningConfig
-from robopatient.learning import (ParametricParticipant, ParticipantFileError, SimulatedParticipant,
-                                  action_space, load_participant, study_schedule)
+from robopatient.learning import (
+    ParametricParticipant,
+    ParticipantFileError,
+    SimulatedParticipant,
+    action_space,
+    load_participant,
+    study_schedule,
+)
 from robopatient.learning.participants import participant_files
 from robopatient.learning.simulate import normalisers
 

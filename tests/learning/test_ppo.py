@@ -1,5 +1,4 @@
 import dataclasses
-import io
 import math
 
 import numpy as np

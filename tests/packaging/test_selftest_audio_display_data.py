@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from robopatient.selftest import checks
 from robopatient.config import Config, UIConfig
+from robopatient.selftest import checks
 
 # --------------------------------------------------------------------------- audio
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from robopatient.selftest import checks
 from robopatient.protocol import CalStatus, Diag, Info, fields_of
+from robopatient.selftest import checks
 from robopatient.sources import LinkState, SourceStatus
 from robopatient.sources.emulator.source import EmulatorSource
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from robopatient.selftest import checks
 from robopatient.config import Config
+from robopatient.selftest import checks
 
 
 def test_short_autopilot_session_passes_and_its_log_reads_back():

@@ -2,11 +2,28 @@
 
 import dataclasses
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from robopatient.protocol import (
-    Ack, Diag, GetDiag, GetInfo, Info, LoadCal, Nack, Ping, ResetDiag, Sample, SaveCal, SetScale,
-    Start, Stop, StreamDecoder, Tare, decode, encode,
+    Ack,
+    Diag,
+    GetDiag,
+    GetInfo,
+    Info,
+    LoadCal,
+    Nack,
+    Ping,
+    ResetDiag,
+    Sample,
+    SaveCal,
+    SetScale,
+    Start,
+    Stop,
+    StreamDecoder,
+    Tare,
+    decode,
+    encode,
 )
 
 u8, u16, u32 = (st.integers(0, 2**b - 1) for b in (8, 16, 32))

@@ -89,7 +89,8 @@ agent = "random"
 @pytest.mark.parametrize("argv, message", [
     (["session", "run", "--autopilot", "nope.json", "--fast"], r"nope\.json: field '<file>': cannot read"),
     (["session", "run", "--fast"], r"give --participant"),
-    (["session", "run", "--fast", "--autopilot", "parametric", "--source", "serial"], r"--fast runs on a virtual clock"),
+    (["session", "run", "--fast", "--autopilot", "parametric", "--source", "serial"],
+     r"--fast runs on a virtual clock"),
     (["session", "run", "--fast", "--participant", "P1"], r"--fast needs --autopilot"),
     (["session", "run", "--fast", "--participant", "P1", "--config", "CONFIG_BAD"], r"session\.trials: unknown key"),
     (["session", "resume", "NOT_A_SESSION"], r"not a session folder: no session\.json"),

@@ -5,7 +5,6 @@ what the engine's worker would (a Planned attempt), so each protocol rule is see
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 

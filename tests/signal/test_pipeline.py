@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from robopatient.config import PlateConfig, SignalConfig
 from robopatient.signal import Calibration, Pipeline, fit_cell, moving_average_time

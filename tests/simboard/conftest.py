@@ -51,7 +51,7 @@ def _die_with_parent() -> None:
     import ctypes
     import signal
 
-    PR_SET_PDEATHSIG = 1
+    PR_SET_PDEATHSIG = 1  # noqa: N806  (the name in <sys/prctl.h>)
     ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 

@@ -5,10 +5,10 @@ import pytest
 
 from robopatient.clock import VirtualClock
 from robopatient.config import Config
-from robopatient.sources import LinkState, RawBlock, open_source
 from robopatient.signal import make_pipeline
-from robopatient.sources.framed import DeviceClock
+from robopatient.sources import LinkState, RawBlock, open_source
 from robopatient.sources.emulator.profiles import LiveProfile, Press
+from robopatient.sources.framed import DeviceClock
 
 
 def run_virtual(src, clock, seconds, dt=0.01):

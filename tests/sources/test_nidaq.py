@@ -1,6 +1,5 @@
 """NI-DAQ source: the real nidaqmx package without its driver, and a fake Task at the API boundary."""
 
-import threading
 import time
 
 import nidaqmx
@@ -8,8 +7,8 @@ import numpy as np
 import pytest
 
 from robopatient.config import Config
-from robopatient.sources import LinkState, RawBlock
 from robopatient.signal import make_pipeline
+from robopatient.sources import LinkState, RawBlock
 from robopatient.sources.nidaq import NidaqError, NidaqSource
 
 

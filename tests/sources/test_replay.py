@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from robopatient.config import Config
-from robopatient.sources import RawBlock, open_source
 from robopatient.signal import make_pipeline
+from robopatient.sources import RawBlock, open_source
 
 CASES = [("S5", "Male", 1), ("S7", "Female", 37), ("S8", "Male", 118)]
 

@@ -9,8 +9,8 @@ import pytest
 from PySide6.QtCore import Qt
 
 from robopatient.config import Config, EmulatorConfig, SignalConfig
-from robopatient.sources import open_source
 from robopatient.signal import make_pipeline
+from robopatient.sources import open_source
 from robopatient.sources.emulator.profiles import LiveProfile
 from robopatient.ui.calibration import CalibrationWizard
 from robopatient.ui.calibration_steps import CalibrationProcedure, CellFitError, StepKind

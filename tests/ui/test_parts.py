@@ -10,11 +10,11 @@ from PySide6.QtCore import QEvent, Qt
 from PySide6.QtGui import QKeyEvent
 from PySide6.QtWidgets import QLineEdit, QWidget
 
+from robopatient.answers import Answer
+from robopatient.blocks import LinkState, RawBlock, SourceStatus
 from robopatient.config import Config
 from robopatient.face.drawn import DrawnFace
 from robopatient.signal.pipeline import ForceBlock
-from robopatient.blocks import LinkState, RawBlock, SourceStatus
-from robopatient.answers import Answer
 from robopatient.ui.controller import console_row
 from robopatient.ui.face_frames import FaceFrames, level_step
 from robopatient.ui.feed import ForceFeed, TappedPipeline

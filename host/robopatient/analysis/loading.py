@@ -21,7 +21,6 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-
 from robopatient import reference_format as rf
 from robopatient.answers import Answer
 

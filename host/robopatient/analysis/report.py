@@ -19,7 +19,6 @@ from robopatient import __version__
 from robopatient.analysis import figures, stats
 from robopatient.analysis.summary import Summary
 
-
 # --------------------------------------------------------------------------- CSV
 
 

@@ -45,8 +45,7 @@ dummy server and loopback recorder for tests and the benchmark), bench (`robopat
 
 from robopatient.audio.bank import BankError, Track, VoiceBank, default_bank_path, load_bank
 from robopatient.audio.cues import CUES
-from robopatient.audio.player import (AudioDeviceError, Player, SilentPlayer, StreamPlayer,
-                                      Trigger, open_player)
+from robopatient.audio.player import AudioDeviceError, Player, SilentPlayer, StreamPlayer, Trigger, open_player
 from robopatient.audio.variants import VariantGrid, VariantKey
 
 __all__ = ["AudioDeviceError", "BankError", "CUES", "Player", "SilentPlayer", "StreamPlayer",

@@ -28,9 +28,15 @@ from typing import Any
 import numpy as np
 
 from robopatient.audio.bank import load_bank
-from robopatient.audio.loopback import (JackServer, JackUnavailable, LoopbackRecorder,
-                                        first_sound, leading_zeros, release_portaudio,
-                                        use_server)
+from robopatient.audio.loopback import (
+    JackServer,
+    JackUnavailable,
+    LoopbackRecorder,
+    first_sound,
+    leading_zeros,
+    release_portaudio,
+    use_server,
+)
 from robopatient.audio.player import StreamPlayer
 from robopatient.config import AudioConfig
 

@@ -32,8 +32,14 @@ import numpy as np
 from robopatient.audio.bank import VoiceBank, load_bank
 from robopatient.audio.cues import CUES, render_cues
 from robopatient.audio.mixer import CUE, VOICE, Mixer
-from robopatient.audio.variants import (VariantGrid, VariantKey, check_amplitude, check_pitch,
-                                        render_grid, render_variant)
+from robopatient.audio.variants import (
+    VariantGrid,
+    VariantKey,
+    check_amplitude,
+    check_pitch,
+    render_grid,
+    render_variant,
+)
 from robopatient.config import AudioConfig, ConfigError
 
 QUEUE = 256  # power of two: ring index = counter & (QUEUE - 1)

@@ -56,9 +56,14 @@ from robopatient.learning.agent import Agent, Decision
 from robopatient.learning.agents import AGENT_NAMES, make_agent  # torch loads only with a PPO agent
 from robopatient.learning.mapping import MappingRow, format_mapping, heatmap_data
 from robopatient.learning.observation import build_observation, observation_size
-from robopatient.learning.participants import (FileParticipant, ParametricParticipant,
-                                               ParticipantFileError, SimulatedParticipant,
-                                               load_participant, study_schedule)
+from robopatient.learning.participants import (
+                                               FileParticipant,
+                                               ParametricParticipant,
+                                               ParticipantFileError,
+                                               SimulatedParticipant,
+                                               load_participant,
+                                               study_schedule,
+)
 from robopatient.learning.rewards import reward_for
 from robopatient.learning.stop_rule import StopRule
 

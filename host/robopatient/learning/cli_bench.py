@@ -31,8 +31,7 @@ import torch
 from robopatient.config import ConfigError, LearningConfig, load_config
 from robopatient.learning.actions import action_space
 from robopatient.learning.agents import AGENT_NAMES, make_agent
-from robopatient.learning.participants import (FileParticipant, ParticipantFileError, load_participant,
-                                               participant_files)
+from robopatient.learning.participants import FileParticipant, ParticipantFileError, load_participant, participant_files
 from robopatient.learning.simulate import normalisers, run_episode, trial_schedule
 
 LATE_TRIALS = 20

@@ -12,7 +12,7 @@ import dataclasses
 import enum
 import struct
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from cobs import cobs  # maintained C implementation of COBS
 
@@ -340,5 +340,5 @@ def fields_of(frame: Frame) -> dict:
 
 def frame_from_fields(values: dict) -> Frame:
     cls = _LAYOUTS[FrameType[values["type"]]][0]
-    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items() if k != "type"}
+    kwargs: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items() if k != "type"}
     return cls(**kwargs)

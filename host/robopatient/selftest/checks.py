@@ -29,8 +29,8 @@ import numpy as np
 from robopatient.answers import Answer
 from robopatient.config import Config, ConfigError, UIConfig
 from robopatient.protocol import CalStatus
-from robopatient.sources import LinkState, SourceStatus, open_source
 from robopatient.signal import make_pipeline
+from robopatient.sources import LinkState, SourceStatus, open_source
 
 Outcome = Literal["PASS", "FAIL", "SKIP"]
 

@@ -19,7 +19,14 @@ import sys
 
 from robopatient.config import ConfigError, SelftestConfig, load_config
 from robopatient.selftest.checks import (
-    CheckResult, DisplayProbe, check_audio, check_board, check_data_folder, check_session, guarded, probe_display,
+    CheckResult,
+    DisplayProbe,
+    check_audio,
+    check_board,
+    check_data_folder,
+    check_session,
+    guarded,
+    probe_display,
 )
 from robopatient.sources import SOURCE_NAMES
 

@@ -21,10 +21,18 @@ from robopatient.clock import Clock
 from robopatient.config import Config, ConfigError, config_from_dict, config_to_dict
 from robopatient.learning import StopRule
 from robopatient.session import logs
-from robopatient.session.engine import AgentFactory, SessionEngine, default_agent_factory
+from robopatient.session.engine import SessionEngine, default_agent_factory
 from robopatient.session.logs import ResumePoint, SessionLog, recover
-from robopatient.session.schedule import (STREAM_AGENT, PlannedTrial, build_plan, check_config, derive_seed,
-                                          participant_number, session_entropy)
+from robopatient.session.schedule import (
+    STREAM_AGENT,
+    PlannedTrial,
+    build_plan,
+    check_config,
+    derive_seed,
+    participant_number,
+    session_entropy,
+)
+from robopatient.session.seams import AgentFactory, SessionPipeline, SessionPlayer
 from robopatient.signal import make_pipeline
 from robopatient.sources.base import Source
 
@@ -40,9 +48,9 @@ def _software() -> dict[str, str]:
 
 
 def new_session(config: Config, source: Source, participant_id: str, *, data_dir: str | Path | None = None,
-                player=None, clock: Clock | None = None, pipeline=None,
-                agent_factory: AgentFactory | None = None, voices: list[str] | None = None,
-                extra_meta: dict[str, Any] | None = None) -> SessionEngine:
+                player: SessionPlayer | None = None, clock: Clock | None = None,
+                pipeline: SessionPipeline | None = None, agent_factory: AgentFactory | None = None,
+                voices: list[str] | None = None, extra_meta: dict[str, Any] | None = None) -> SessionEngine:
     """Create the session folder and an engine ready to `start()` (the source already started)."""
     check_config(config.session)
     if not participant_id or not participant_id.strip():
@@ -93,8 +101,9 @@ def load_session_config(meta: dict[str, Any]) -> Config:
         raise logs.SessionLogError("session.json", f"config: {exc}") from exc
 
 
-def resume_session(folder: str | Path, source: Source, *, player=None, clock: Clock | None = None,
-                   pipeline=None, agent_factory: AgentFactory | None = None,
+def resume_session(folder: str | Path, source: Source, *, player: SessionPlayer | None = None,
+                   clock: Clock | None = None, pipeline: SessionPipeline | None = None,
+                   agent_factory: AgentFactory | None = None,
                    point: ResumePoint | None = None) -> SessionEngine:
     """An engine that continues the session in `folder` at its next trial (see logs.recover)."""
     point = point or recover(folder)

@@ -32,20 +32,19 @@ import numpy as np
 
 from robopatient.answers import Answer
 from robopatient.blocks import LinkState
-from robopatient.clock import Clock, RealClock
-from robopatient.config import Config, ConfigError
+from robopatient.clock import Clock, RealClock, VirtualClock
+from robopatient.config import Config, ConfigError, LearningConfig
 from robopatient.learning import StopRule, build_observation, reward_for
 from robopatient.session import logs
-from robopatient.session.machine import Input, Machine, Planned, State, Attempt
+from robopatient.session.machine import Attempt, Input, Machine, Planned, State
 from robopatient.session.schedule import MAIN, PlannedTrial
+from robopatient.session.seams import AgentFactory, SessionAgent, SessionPipeline, SessionPlayer, SoundHandle
 from robopatient.session.snapshot import LearningView, SessionSnapshot, build_snapshot
 from robopatient.signal import make_pipeline
 from robopatient.sources.base import Source
 
-AgentFactory = Callable[..., Any]  # (LearningConfig, seed, name) -> learning.Agent
 
-
-def default_agent_factory(learning_config, seed: int, name: str | None = None):
+def default_agent_factory(learning_config: LearningConfig, seed: int, name: str | None = None) -> SessionAgent:
     """learning.make_agent (it imports torch only for the PPO presets)."""
     from robopatient.learning import make_agent
     return make_agent(learning_config, seed, name)
@@ -61,8 +60,9 @@ class SessionEvent:
 class SessionEngine:
     def __init__(self, config: Config, source: Source, log: logs.SessionLog, plan: list[PlannedTrial],
                  start: tuple[int, int] | None, state: dict[str, Any], *, participant_id: str,
-                 entropy: list[int], player=None, clock: Clock | None = None, pipeline=None,
-                 agent_factory: AgentFactory | None = None, completed: int = 0):
+                 entropy: list[int], player: SessionPlayer | None = None, clock: Clock | None = None,
+                 pipeline: SessionPipeline | None = None, agent_factory: AgentFactory | None = None,
+                 completed: int = 0):
         self.config = config
         self.source = source
         self.log = log
@@ -85,9 +85,9 @@ class SessionEngine:
         if self._act_at_crossing and learn.action_space == "continuous":
             raise ConfigError("learning.observation needs the trigger force, but continuous actions "
                               "must be rendered before the trial: use observation = 'target'")
-        factory = agent_factory or default_agent_factory
+        factory: AgentFactory = agent_factory or default_agent_factory
         self.voices = list(dict.fromkeys(t.voice for t in plan))
-        self.agents = {}
+        self.agents: dict[str, SessionAgent] = {}
         self.stop_rules = {}
         self._agent_bytes: dict[str, bytes] = {}  # pickled state of agents unchanged since
         for v in self.voices:                      # the last checkpoint (pickling costs ~5 ms)
@@ -146,7 +146,8 @@ class SessionEngine:
 
     def run_virtual(self, autopilot=None, max_steps: int | None = None) -> None:
         """Advance the virtual clock and step until the session ends."""
-        if not self.virtual:
+        clock = self.clock
+        if not isinstance(clock, VirtualClock):
             raise RuntimeError("run_virtual needs a VirtualClock; call start() on the real clock")
         step_s = self.config.session.virtual_step_s
         steps = 0
@@ -159,7 +160,7 @@ class SessionEngine:
                 due = autopilot.next_due()
                 if due is not None:
                     wake = min(wake, due)
-            self.clock.advance(max(wake - now, 1e-4))
+            clock.advance(max(wake - now, 1e-4))
             if autopilot is not None:
                 autopilot.poll(self.clock.now())
             steps += 1
@@ -185,11 +186,7 @@ class SessionEngine:
         self._inputs.put(Input(self.clock.now(), "abort"))
 
     def snapshot(self) -> SessionSnapshot:
-        snap = self._snapshot
-        if snap is None:
-            self._publish(self.clock.now())
-            snap = self._snapshot
-        return snap
+        return self._snapshot or self._publish(self.clock.now())
 
     def events(self) -> list[SessionEvent]:
         out = []
@@ -317,7 +314,9 @@ class SessionEngine:
 
     # ================================================================ Effects (called by the machine)
 
-    def play(self, record: Attempt, t: float):
+    def play(self, record: Attempt, t: float) -> SoundHandle:
+        if record.variant is None:  # the machine sets it at the crossing, before it plays
+            raise RuntimeError(f"trial {record.trial.seq}: no sound was prepared")
         return self.player.trigger(record.variant)
 
     def choose_at_crossing(self, record: Attempt, force_n: float) -> None:
@@ -422,6 +421,8 @@ class SessionEngine:
         answer = rec.answer.value if rec.answer is not None and rec.answer.value else Answer.NONE
         reward, updated = None, False
         if rec.learns:
+            if rec.decision is None:  # a main trial whose sound played was chosen by the agent
+                raise RuntimeError(f"trial {trial.seq}: the agent's decision is missing")
             reward = reward_for(answer, self.config.learning)
             updated = bool(agent.feedback(rec.decision, reward))
             self._agent_bytes.pop(trial.voice, None)
@@ -465,9 +466,11 @@ class SessionEngine:
 
     # ================================================================ snapshots
 
-    def _publish(self, now: float) -> None:
-        self._snapshot = build_snapshot(now, self.machine, self._view, self.stop_rules, self.source.status(),
-                                        self.config.session, len(self.voices), self.completed, str(self.folder))
+    def _publish(self, now: float) -> SessionSnapshot:
+        snap = build_snapshot(now, self.machine, self._view, self.stop_rules, self.source.status(),
+                              self.config.session, len(self.voices), self.completed, str(self.folder))
+        self._snapshot = snap
+        return snap
 
 
 _TRIAL_EVENT_KEYS = ("seq", "attempt", "valid", "voice", "phase", "trial", "target_n", "track", "amplitude",

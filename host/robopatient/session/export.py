@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +27,6 @@ from robopatient.answers import Answer
 from robopatient.config import Config, config_to_dict
 from robopatient.session import logs
 from robopatient.session.schedule import FAMILIARISATION, MAIN, PlannedTrial
-
 
 
 class ExportError(ValueError):
@@ -111,7 +111,10 @@ def import_reference(src: str | Path, data_dir: str | Path, config: Config | Non
     subjects = set()
     for vf in _voice_folders(src):
         table = rf.find_table(vf)
-        subject, n = rf.parse_table_name(table.name)
+        parsed = rf.parse_table_name(table.name) if table is not None else None
+        if table is None or parsed is None:
+            raise ExportError(f"{vf}: no 'S<k> Exp T<n>.txt' table")
+        subject, n = parsed
         rows = rf.read_table(table)
         if len(rows) != n:
             raise ExportError(f"{table}: {len(rows)} rows but the name says {n} (truncated file?)")
@@ -141,7 +144,7 @@ def import_reference(src: str | Path, data_dir: str | Path, config: Config | Non
     session = dataclasses.replace(config.session, voices=order, counterbalance=False,
                                   familiarisation_trials=max(n_fam), trials_per_voice=max(n_main))
     participant = f"S{subject}"
-    meta = {"schema": logs.SCHEMA, "participant": participant, "participant_number": subject,
+    meta: dict[str, Any] = {"schema": logs.SCHEMA, "participant": participant, "participant_number": subject,
             "voices": order, "created": datetime.now().isoformat(timespec="seconds"),
             "imported_from": str(src.resolve()), "plan": [t.to_dict() for t in plan],
             "config": config_to_dict(dataclasses.replace(config, session=session)),

@@ -28,13 +28,18 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
-from typing import Any, Callable, Protocol
+from typing import TYPE_CHECKING, Any, Callable, Protocol
 
 import numpy as np
 
 from robopatient.answers import Answer
 from robopatient.config import SessionConfig
 from robopatient.session.schedule import MAIN, PlannedTrial
+from robopatient.session.seams import SoundHandle
+
+if TYPE_CHECKING:
+    from robopatient.learning import Decision
+    from robopatient.signal import ForceBlock
 
 
 class State(str, enum.Enum):
@@ -85,7 +90,7 @@ class Planned:
 
     index: int  # into the plan
     attempt: int
-    decision: Any = None  # learning.Decision; None for familiarisation or acting at the crossing
+    decision: Decision | None = None  # None for familiarisation or acting at the crossing
     amplitude: float | None = None
     pitch: float | None = None
     variant: int | None = None  # player variant id; None: choose at the crossing
@@ -109,11 +114,11 @@ class Attempt:
     t_ready: float
     t_palpate: float = float("nan")
     t_end: float = float("nan")
-    samples: list[tuple[Any, int, int, str]] = field(default_factory=list)  # (ForceBlock, i, j, phase)
+    samples: list[tuple[ForceBlock, int, int, str]] = field(default_factory=list)  # (block, i, j, phase)
     crossing: Crossing | None = None
-    sound: Any = None  # the player's Trigger handle
+    sound: SoundHandle | None = None  # the player's handle of the pain sound
     t_sound_call: float = float("nan")
-    decision: Any = None
+    decision: Decision | None = None
     amplitude: float | None = None
     pitch: float | None = None
     variant: int | None = None
@@ -132,7 +137,7 @@ class Attempt:
 class Effects(Protocol):
     """What the machine asks of the engine."""
 
-    def play(self, record: Attempt, t: float) -> Any: ...  # the pain sound, now; returns a handle
+    def play(self, record: Attempt, t: float) -> SoundHandle: ...  # the pain sound, now
     def choose_at_crossing(self, record: Attempt, force_n: float) -> None: ...  # sets decision, variant
     def cue(self, name: str, t: float) -> None: ...
     def tare(self, t: float) -> None: ...
@@ -162,9 +167,15 @@ class Machine:
         self.error = ""
         self._tared = False
         self._before: list[str] = []  # resting states still due before the next trial
-        self._resume_to: tuple[State, float] | None = None  # paused resting state, time left
+        self._resume_to: tuple[State, float | None] | None = None  # paused resting state, time left
 
     # ---------------------------------------------------------------- driving
+
+    def _running(self) -> Attempt:
+        """The attempt a trial-state handler works on (the table calls them only during one)."""
+        if self.record is None:
+            raise RuntimeError(f"no attempt is running in state {self.state.value}")
+        return self.record
 
     @property
     def current(self) -> PlannedTrial | None:
@@ -194,21 +205,21 @@ class Machine:
             self.deadline = None
             self._dispatch("timeout", d)
 
-    def feed(self, block: Any, inputs: list[Input], now: float) -> None:
+    def feed(self, block: ForceBlock | None, inputs: list[Input], now: float) -> None:
         """Process a ForceBlock (or None) and inputs, merged in time order, then time up to now."""
         i, n = 0, (len(block) if block is not None else 0)
         for inp in sorted(inputs, key=lambda x: x.t):
-            if n:
+            if block is not None and n:
                 j = i + int(np.searchsorted(block.t_host_s[i:], inp.t, side="right"))
                 self._frames(block, i, j)
                 i = j
             self.handle(inp.kind, inp.t, inp=inp)
-        if n:
+        if block is not None and n:
             self._frames(block, i, n)
             self.force_n = float(block.filtered_n[-1])
         self.advance_time(now)
 
-    def _frames(self, block: Any, i: int, j: int) -> None:
+    def _frames(self, block: ForceBlock, i: int, j: int) -> None:
         """Frames i..j-1, split at deadlines so each frame is judged in the state it arrived in."""
         while i < j:
             self.advance_time(float(block.t_host_s[i]))
@@ -312,12 +323,12 @@ class Machine:
         self._go_next(t)
 
     def _on_palpation_start(self, t: float, **_: Any) -> None:
-        self.record.t_palpate = t
+        self._running().t_palpate = t
         self.fx.cue("palpation_start", t)
         self._enter(State.PALPATE, t, self.config.palpation_s)
 
     def _on_cross(self, t: float, crossing: Crossing, **_: Any) -> None:
-        rec = self.record
+        rec = self._running()
         rec.crossing = crossing
         planned = rec.planned
         if planned.variant is None:
@@ -334,7 +345,7 @@ class Machine:
         self.fx.event("state", t, state=State.TRIGGER.value, seq=rec.trial.seq, attempt=rec.attempt)
 
     def _on_unreached(self, t: float, **_: Any) -> None:
-        rec = self.record
+        rec = self._running()
         rec.flags.append("unreached")
         rec.decision, rec.amplitude, rec.pitch = rec.planned.decision, rec.planned.amplitude, rec.planned.pitch
         if self.config.repeat_unreached:
@@ -346,7 +357,7 @@ class Machine:
         self._enter(State.SELECT, t, self.config.decision_s)
 
     def _on_answer(self, t: float, inp: Input, **_: Any) -> None:
-        rec = self.record
+        rec = self._running()
         if rec.answer is None:
             rec.answer = inp
             self.fx.event("answer", t, seq=rec.trial.seq, key=inp.key, answer=inp.value, counted=True)
@@ -364,7 +375,7 @@ class Machine:
         self._finish(t)
 
     def _finish(self, t: float) -> None:
-        rec = self.record
+        rec = self._running()
         rec.t_end = t
         if rec.early_answers:
             rec.flags.append("early_key")
@@ -389,11 +400,11 @@ class Machine:
     def _on_interrupt(self, t: float, inp: Input | None = None, **_: Any) -> None:
         kind = inp.kind if inp is not None else "abort"
         reason = {"link_lost": "disconnect", "pause": "paused", "abort": "aborted"}[kind]
-        if kind == "pause":
+        if inp is not None and kind == "pause":
             self.hold = inp.message or "paused by the operator"
         if kind == "abort":
             self.aborted = True
-        rec = self.record
+        rec = self._running()
         rec.valid = False
         rec.flags.append(reason)
         rec.decision = rec.decision or rec.planned.decision

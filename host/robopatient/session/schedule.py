@@ -162,12 +162,13 @@ def build_plan(config: SessionConfig, participant_id: str,
         fam = familiarisation_trials(config, rng)
         blocks = main_blocks(config, rng)
         for i, (track, target) in enumerate(fam):
-            before = (("voice_switch",) if vi and i == 0 else ()) + (("familiarisation",) if i == 0 else ())
+            before: tuple[str, ...] = (("voice_switch",) if vi and i == 0 else ()) + \
+                (("familiarisation",) if i == 0 else ())
             plan.append(PlannedTrial(len(plan) + 1, voice, vi, FAMILIARISATION, i + 1, 1, target, track, before))
         for i in range(config.trials_per_voice):
             block = i // config.block_size
             track, target = blocks[block]
-            before: tuple[str, ...] = ()
+            before = ()
             if i == 0 and vi and not fam:
                 before = ("voice_switch",)
             elif config.break_after_trial and i == config.break_after_trial:

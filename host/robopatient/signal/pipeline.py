@@ -110,7 +110,9 @@ class Pipeline:
 
     def _collect_tare(self, raw: RawBlock) -> None:
         if self._tare_t0 is None and len(raw):
-            self._tare_t0 = raw.t_device_s[0]
+            self._tare_t0 = float(raw.t_device_s[0])
+        if self._tare_t0 is None or self._tare_s is None:
+            return
         keep = raw.t_device_s < self._tare_t0 + self._tare_s
         self._tare_values.append(raw.values[keep])
         if not keep.all():

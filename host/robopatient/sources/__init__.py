@@ -9,9 +9,9 @@
 
 from __future__ import annotations
 
+from robopatient.blocks import LinkEvent, LinkState, RawBlock, SourceStatus, Units
 from robopatient.clock import Clock
 from robopatient.config import Config
-from robopatient.blocks import LinkEvent, LinkState, RawBlock, SourceStatus, Units
 from robopatient.sources.base import Source
 
 SOURCE_NAMES = ("serial", "nidaq", "emulator", "replay")

@@ -3,21 +3,24 @@
 A source hands out `RawBlock`s through `read(timeout)`: the board sources do their I/O inside
 `read` (on a real or a virtual clock), the NI-DAQ and real-time replay read in a thread. Values
 are in the source's own units (`units`): HX711 counts for the board and the emulator, volts for
-the NI-DAQ, newtons for replay; the signal pipeline turns them into force. The data types live
-in `robopatient.blocks` so that the pipeline needs nothing from this package. Link problems never raise into the consumer: they show in
-`status()` (state, gaps, counters) and in the link events, and `read` just returns None.
+the NI-DAQ, newtons for replay; the signal pipeline turns them into force. Link problems never
+raise into the consumer: they show in `status()` (state, gaps, counters) and in the link events,
+and `read` just returns None. The data types live in `robopatient.blocks`, so that the pipeline
+needs nothing from this package.
 """
 
 from __future__ import annotations
 
 import collections
+import copy
+import dataclasses
 import queue
 import threading
 from abc import ABC, abstractmethod
 
 import numpy as np
 
-from robopatient.blocks import LinkEvent, LinkState, RawBlock, SourceStatus, Units
+from robopatient.blocks import LinkEvent, RawBlock, SourceStatus, Units
 
 
 class RateMeter:
@@ -84,8 +87,11 @@ class Source(ABC):
 
     def status(self) -> SourceStatus:
         with self._status_lock:
-            return SourceStatus(**{k: (list(v) if isinstance(v, list) else v)
-                                   for k, v in self._status.__dict__.items()})
+            out = copy.copy(self._status)  # a copy whose lists the caller may keep
+            for f in dataclasses.fields(out):
+                if isinstance(v := getattr(out, f.name), list):
+                    setattr(out, f.name, list(v))
+        return out
 
     def conversion(self) -> tuple[np.ndarray, np.ndarray]:
         """(offset, newtons per unit) per cell: this source's own units-to-force conversion."""

@@ -43,7 +43,8 @@ def _stream(n: int, rate_hz: float = 1000.0) -> bytes:
     rng = np.random.default_rng(0)
     counts = rng.integers(-50_000, 50_000, size=(n, 4))
     return b"".join(encode(Sample(seq=i & 0xFFFF, t_us=int(i * 1e6 / rate_hz) & 0xFFFFFFFF,
-                                  counts=tuple(int(c) for c in counts[i]), total_mn=int(i)))
+                                  counts=(int(counts[i, 0]), int(counts[i, 1]), int(counts[i, 2]), int(counts[i, 3])),
+                                  total_mn=int(i)))
                     for i in range(n))
 
 
@@ -72,6 +73,7 @@ def cpu_per_stream_second(rate_hz: float, seconds: float, min_read_interval_s: f
     if min_read_interval_s is not None:
         config.min_read_interval_s = min_read_interval_s
     try:
+        assert emu.stdout is not None  # stdout=PIPE
         pty = emu.stdout.readline().split()[1]
         src = SerialSource(config, port=pty)
         src.start()
@@ -160,5 +162,6 @@ def run(args: argparse.Namespace) -> int:
     else:
         for k, v in result.items():
             target = TARGETS.get(k)
-            print(f"{k:<26} {v:>12}" + (f"   target {'>=' if k.startswith('decode') else '<'} {target}" if target else ""))
+            bound = f"   target {'>=' if k.startswith('decode') else '<'} {target}" if target else ""
+            print(f"{k:<26} {v:>12}{bound}")
     return 0

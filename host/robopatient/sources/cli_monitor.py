@@ -10,8 +10,8 @@ import time
 import numpy as np
 
 from robopatient.config import ConfigError, load_config
-from robopatient.sources import SOURCE_NAMES, open_source
 from robopatient.signal import make_pipeline
+from robopatient.sources import SOURCE_NAMES, open_source
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -59,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
         while args.duration <= 0 or time.monotonic() - t0 < args.duration:
             raw = source.read(timeout=0.1)
             if raw is None:
-                if getattr(source, "finished", None) is not None and source.finished.is_set():
+                finished = getattr(source, "finished", None)  # a replay that reached its end
+                if finished is not None and finished.is_set():
                     break
                 continue
             force = pipeline.process(raw)

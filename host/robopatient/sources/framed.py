@@ -14,11 +14,22 @@ from typing import Protocol
 
 import numpy as np
 
-from robopatient.clock import Clock, RealClock
-from robopatient.protocol import (
-    Ack, Diag, Frame, GetInfo, Info, Nack, Reason, Sample, Start, StreamDecoder, encode, fields_of,
-)
 from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
+from robopatient.clock import Clock, RealClock, VirtualClock
+from robopatient.protocol import (
+    Ack,
+    Diag,
+    Frame,
+    GetInfo,
+    Info,
+    Nack,
+    Reason,
+    Sample,
+    Start,
+    StreamDecoder,
+    encode,
+    fields_of,
+)
 from robopatient.sources.base import RateMeter, Source
 
 _NIBBLES = np.arange(4) * 4
@@ -254,7 +265,7 @@ class FramedSource(Source):
             deadline = time.monotonic() + timeout
             while not box and time.monotonic() < deadline and self._connected:
                 self._pump(0.01)  # whichever thread pumps routes the answer into box
-                if self.clock.virtual and not box:
+                if isinstance(self.clock, VirtualClock) and not box:
                     self.clock.advance(0.01)  # e.g. TARE needs samples: let board time pass
         finally:
             self._pending.pop(seq, None)

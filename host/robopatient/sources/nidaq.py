@@ -12,8 +12,8 @@ import time
 
 import numpy as np
 
-from robopatient.config import NidaqConfig
 from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
+from robopatient.config import NidaqConfig
 from robopatient.sources.base import RateMeter, Source
 
 

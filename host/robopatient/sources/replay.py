@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from robopatient.reference_format import parse_trace_name, read_trace
 from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
+from robopatient.reference_format import parse_trace_name, read_trace
 from robopatient.sources.base import Source
 
 

@@ -86,8 +86,8 @@ def measure(config, seconds: float, presets: dict[str, int]) -> dict[str, Any]:
     from robopatient.clock import RealClock
     from robopatient.sources import open_source
     from robopatient.sources.emulator.profiles import LiveProfile
-    from robopatient.ui.controller import KioskController
     from robopatient.ui.cli_kiosk import demo_session
+    from robopatient.ui.controller import KioskController
 
     app = QApplication.instance()
     live = LiveProfile()

@@ -20,13 +20,13 @@ from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import QApplication
 
 from robopatient.answers import Answer
+from robopatient.blocks import LinkState
 from robopatient.config import Config, ConfigError, load_config
 from robopatient.face import load_face
 from robopatient.signal import make_pipeline
-from robopatient.blocks import LinkState
 from robopatient.ui.feed import ForceFeed, IdleReader, TappedPipeline
 from robopatient.ui.input import KioskInput, add_shortcut
-from robopatient.ui.operator import OperatorWindow, ConsoleRow
+from robopatient.ui.operator import ConsoleRow, OperatorWindow
 from robopatient.ui.participant import ParticipantWindow
 from robopatient.ui.screens import place_window
 from robopatient.ui.view import ParticipantView, mapping_lines, participant_view

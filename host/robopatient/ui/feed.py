@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robopatient.signal.pipeline import ForceBlock
 from robopatient.blocks import RawBlock
+from robopatient.signal.pipeline import ForceBlock
 
 
 @dataclass

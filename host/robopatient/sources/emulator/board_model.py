@@ -13,13 +13,26 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from robopatient.config import EmulatorConfig
 from robopatient.protocol import (
-    RATE_MAX_HZ, RATE_MIN_HZ, Ack, CalStatus, Diag, FrameError, FrameType, Info, Nack, Reason,
-    Sample, Status, encode, pack_status,
+    RATE_MAX_HZ,
+    RATE_MIN_HZ,
+    Ack,
+    CalStatus,
+    Diag,
+    FrameError,
+    FrameType,
+    Info,
+    Nack,
+    Reason,
+    Sample,
+    Status,
+    encode,
+    pack_status,
 )
 from robopatient.protocol.frames import COMMAND_TYPES, MAX_FRAME, decode
 from robopatient.sources.emulator.profiles import Profile, Rest
@@ -67,13 +80,13 @@ class BoardModel:
         self._next_diag_s = t_s + self.config.diag_period_s
         self._out = bytearray(b"\x00")  # boot sync delimiter
         self._rx = bytearray()
-        self._tare: dict | None = None
+        self._tare: dict[str, Any] | None = None
         self._last_counts = [0, 0, 0, 0]
         self.load_calibration()
         self.reset_diagnostics()
 
     def reset_diagnostics(self) -> None:
-        self.diag = {"good": [0] * 4, "saturated": [0] * 4, "fault": [0] * 4, "rx_errors": 0,
+        self.diag: dict[str, Any] = {"good": [0] * 4, "saturated": [0] * 4, "fault": [0] * 4, "rx_errors": 0,
                      "samples_in_period": 0, "rate_dhz": [0] * 4}
         self.frames_sent = 0
 
@@ -207,13 +220,15 @@ class BoardModel:
 
     def _command(self, packet: bytes, t_s: float) -> None:
         try:
-            cmd = decode(packet)
+            cmd: Any = decode(packet)  # each command type has its own fields: dispatched on TYPE below
         except FrameError as exc:
             self.diag["rx_errors"] += 1
             reason = {"crc": Reason.BAD_CRC, "version": Reason.BAD_VERSION, "type": Reason.UNKNOWN_TYPE,
                       "length": Reason.BAD_LENGTH}.get(exc.kind, Reason.BAD_FRAMING)
-            trusted = exc.seq is not None  # CRC was good: seq and type can be echoed
-            self._nack(t_s, exc.seq if trusted else 0xFFFF, exc.ftype if trusted else 0xFF, reason)
+            # CRC was good: seq and type can be echoed
+            trusted = exc.seq is not None and exc.ftype is not None
+            self._nack(t_s, exc.seq if exc.seq is not None and trusted else 0xFFFF,
+                       exc.ftype if exc.ftype is not None and trusted else 0xFF, reason)
             return
         t = cmd.TYPE
         if t not in COMMAND_TYPES:

@@ -10,8 +10,8 @@ from __future__ import annotations
 from robopatient.clock import Clock, RealClock
 from robopatient.config import EmulatorConfig
 from robopatient.sources.emulator.board_model import BoardModel
-from robopatient.sources.framed import FramedSource
 from robopatient.sources.emulator.profiles import Profile
+from robopatient.sources.framed import FramedSource
 
 
 class EmulatorTransport:
