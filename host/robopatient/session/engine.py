@@ -418,7 +418,7 @@ class SessionEngine:
         self.log.append_events(events)
         trial = rec.trial
         agent, rule = self.agents[trial.voice], self.stop_rules[trial.voice]
-        answer = rec.answer.value if rec.answer is not None and rec.answer.value else Answer.NONE
+        answer = rec.counted_answer
         reward, updated = None, False
         if rec.learns:
             if rec.decision is None:  # a main trial whose sound played was chosen by the agent

@@ -196,7 +196,7 @@ def logged_trial(a: Attempt, *, run: int, t_sound_call_s: float | None, onset_s:
         trigger_frame=c.seq if c else None, t_trigger_device_s=c.t_device_s if c else None,
         t_trigger_host_s=c.t_host_s if c else None, t_sound_call_s=t_sound_call_s, onset_s=onset_s,
         onset_delay_s=onset_s - c.t_host_s if c else None, force_at_trigger_n=c.force_n if c else None,
-        peak_n=peak_force(a), answer=ans.value if ans is not None and ans.value else Answer.NONE,
+        peak_n=peak_force(a), answer=a.counted_answer,
         answer_key=ans.key if ans else "", t_answer_s=t_answer,
         latency_s=(t_answer - onset_s) if t_answer is not None and np.isfinite(onset_s) else None,
         reward=reward, learned=a.learns, updated=updated, stop_met=stop_met,

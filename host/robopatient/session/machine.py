@@ -129,6 +129,11 @@ class Attempt:
     valid: bool = True
 
     @property
+    def counted_answer(self) -> Answer:
+        """The answer that counts: the first one in the decision window, else NONE."""
+        return self.answer.value if self.answer is not None and self.answer.value else Answer.NONE
+
+    @property
     def learns(self) -> bool:
         """Does this attempt train the agent: a valid main trial whose sound played."""
         return self.valid and self.trial.phase == MAIN and self.crossing is not None
@@ -382,7 +387,7 @@ class Machine:
         if rec.later_answers:
             rec.flags.append("later_keys")
         if rec.valid and rec.crossing is not None:
-            self.last_answer = rec.answer.value if rec.answer and rec.answer.value else Answer.NONE
+            self.last_answer = rec.counted_answer
         index = rec.trial.seq - 1
         if rec.valid:
             next_pos = (index + 1, 1) if index + 1 < len(self.plan) else None
