@@ -1,5 +1,6 @@
 """`robopatient analyze PATH... --out DIR [--json]`: an HTML report with PNG figures and CSV
-tables from reference-format folders and session folders (report.py writes it).
+tables from reference-format folders, session folders and teaching exam folders (a per-trainee
+table: analysis.teaching); report.py writes it.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from pathlib import Path
 from robopatient.analysis.loading import LoadError, load_paths
 from robopatient.analysis.report import write_report
 from robopatient.analysis.summary import headline, summarise
+from robopatient.analysis.teaching import find_exams, has_study_data, trainee_rows
 from robopatient.config import ConfigError, load_config
 from robopatient.reference_format import ReferenceFormatError
 
@@ -20,7 +22,8 @@ from robopatient.reference_format import ReferenceFormatError
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("paths", nargs="+", metavar="PATH",
                         help="folders to search for sessions (reference-format voice folders "
-                             "with 'S<k> Exp T<n>.txt', or session folders with session.json)")
+                             "with 'S<k> Exp T<n>.txt', session folders with session.json) and "
+                             "teaching exams (folders with exam.json)")
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for the report")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.add_argument("--config", metavar="TOML", help="configuration file ([analysis] section)")
@@ -33,24 +36,31 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     try:
         config = load_config(args.config)
-        sessions = load_paths(args.paths, strict=not args.lenient)
+        exams = find_exams(args.paths)
+        # a folder of exams only has no study sessions to load
+        study_paths = [p for p in args.paths if not exams or has_study_data(p)]
+        sessions = load_paths(study_paths, strict=not args.lenient) if study_paths else []
     except (ConfigError, LoadError, ReferenceFormatError) as exc:
         print(f"robopatient analyze: error: {exc}", file=sys.stderr)
         return 2
     summary = summarise(sessions, config)
+    teaching = {"exams": exams, "trainees": trainee_rows(exams)} if exams else None
     out = Path(args.out)
     try:
-        report = write_report(summary, out, [str(p) for p in args.paths])
+        report = write_report(summary, out, [str(p) for p in args.paths], teaching)
     except OSError as exc:
         print(f"robopatient analyze: error: cannot write the report to {out}: {exc}",
               file=sys.stderr)
         return 2
     head = headline(summary) | {"report": str(report),
                                 "elapsed_s": round(time.perf_counter() - start, 3)}
+    if teaching:
+        head["teaching"] = {"n_exams": len(exams), "trainees": teaching["trainees"]}
     (out / "summary.json").write_text(json.dumps(head, indent=2) + "\n", encoding="utf-8")
     if args.json:
         print(json.dumps(head, indent=2))
     else:
         print(f"{report}: {head['n_sessions']} sessions, {head['n_main_trials']} main trials, "
-              f"{len(summary.warnings)} data-quality warnings, {head['elapsed_s']:.1f} s")
+              + (f"{len(exams)} teaching exams, " if exams else "")
+              + f"{len(summary.warnings)} data-quality warnings, {head['elapsed_s']:.1f} s")
     return 0

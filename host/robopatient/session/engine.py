@@ -435,6 +435,7 @@ class SessionEngine:
                                 wall_time=datetime.now().isoformat(timespec="milliseconds"))
         self.log.commit(row, samples, self._state(next_pos))
         self._update_view(trial.voice)
+        logs.write_mapping(self.folder, trial.voice, self._view.mapping, seq=trial.seq, stop_met=rule.met)
         planned = self._job_plan(*next_pos) if next_pos is not None else None
         return planned, {k: getattr(row, k) for k in _TRIAL_EVENT_KEYS}
 

@@ -1,0 +1,379 @@
+"""The teaching kiosk's controller: the trainee screen and the instructor console around one exam
+engine at a time, exam after exam, unattended.
+
+The exam engine (robopatient.teaching.exam) runs on its own thread and triggers the sounds; the
+controller polls `engine.snapshot()` at display rate for the trainee screen and a few times a
+second for the console, drives the trainee flow (trainee_flow) from the trainee's touches, the
+engine's state and the idle timer, and starts a fresh engine for each exam. Outside an exam an
+IdleReader keeps the live force (console plot, activity) flowing, as in the study kiosk. On a
+VirtualClock (tests, `kiosk --trainee`) a pacer thread steps the engine with a scripted trainee.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import random
+import threading
+import time
+from pathlib import Path
+
+from PySide6.QtCore import QObject, QTimer, Signal
+from PySide6.QtGui import QGuiApplication
+from PySide6.QtWidgets import QApplication
+
+from robopatient.blocks import LinkState
+from robopatient.config import Config
+from robopatient.signal import make_pipeline
+from robopatient.teaching.abdomen import AbdomenMap
+from robopatient.teaching.cases import shipped_cases
+from robopatient.teaching.exam import TERMINAL, ExamState, new_exam
+from robopatient.teaching.exam_log import list_exams, load_debrief, recover_exams
+from robopatient.ui.abdomen_paint import MapView
+from robopatient.ui.controller import (
+    LINK_BANNER,
+    KioskParts,
+    VirtualPacer,
+    close_kiosk_windows,
+    delete_windows,
+    face_or_drawn,
+    open_calibration,
+)
+from robopatient.ui.feed import ForceFeed, TappedPipeline
+from robopatient.ui.gauge_paint import Bands
+from robopatient.ui.input import KioskInput, add_shortcut
+from robopatient.ui.teach_console import CHOOSE, SURPRISE, InstructorConsole, exam_row
+from robopatient.ui.trainee import TraineeView, TraineeWindow
+from robopatient.ui.trainee_flow import IdleTimer, Screen, TraineeFlow
+
+ENGINE_EVENTS = {ExamState.ANSWERING: "engine_answering", ExamState.DEBRIEF: "engine_debrief",
+                 ExamState.ABORTED: "engine_aborted"}
+
+
+def today_rows(data_dir: str | Path, day: str) -> list:
+    """The instructor's table at start-up: the finished exams of `day` (YYYY-MM-DD) in data_dir
+    (after a restart the day's table is back; a folder that cannot be read is left out)."""
+    rows = []
+    for info in list_exams(data_dir, recover=False):
+        created = str(info.get("created", "")).replace("T", " ")
+        if info.get("status") != "finished" or not created.startswith(day):
+            continue
+        try:
+            debrief = load_debrief(info["folder"])
+        except ValueError:
+            continue
+        rows.append(exam_row(info["folder"], debrief, created[:19], str(info.get("trainee", "")),
+                             str(info.get("mode", ""))))
+    return rows
+
+
+class TeachController(QObject, KioskParts):
+    exam_started = Signal(object)  # the engine, before its start(): attach listeners here
+
+    def __init__(self, config: Config, source, player=None, *, clock=None, live_profile=None,
+                 data_dir: str | Path | None = None, kiosk: bool = True, speed: float = 10.0,
+                 trainee_factory=None, seed: int | None = None, wall=time.monotonic):
+        super().__init__()
+        self.config = config
+        self.source, self.player, self.clock = source, player, clock
+        self.virtual = bool(clock is not None and clock.virtual)
+        self.live_profile = live_profile  # demo: the map on the trainee screen presses the plate
+        self.data_dir = Path(data_dir or config.teaching.data_dir)
+        self.speed = speed
+        self.trainee_factory = trainee_factory  # (case) -> scripted trainee, virtual clock only
+        self.kiosk = kiosk
+        self._wall = wall  # the idle timer's clock (wall time even on a virtual exam clock)
+        self._rng = random.Random(seed)
+        t = config.teaching
+        self.abdomen = AbdomenMap.from_config(t.abdomen)
+        self.cases = shipped_cases()
+        self.bands = Bands(t.light_max_n, t.deep_min_n, t.safe_limit_n)
+        self.feed = ForceFeed()
+        self.engine = None
+        self.pacer: VirtualPacer | None = None
+        self.wizard = None
+        self.hidden = False  # this exam's case is not named until the debrief
+        self.exam_mode = t.mode
+        self.debrief: dict | None = None
+        self.shown_sample_t: float | None = None  # host arrival time of the force last shown (bench)
+        self._closing: list[threading.Thread] = []
+        self._reported = False
+        self._shut = False
+        face, self.face_error = face_or_drawn(config.face, t.voice)
+        self.trainee = TraineeWindow(config.ui, self.abdomen, face)
+        self.console = InstructorConsole(config, self.abdomen, [(n, c.title) for n, c in self.cases.items()],
+                                         self.bands)
+        self.console.set_next_exam(mode=t.mode)
+        self.console.set_running(False)
+        if kiosk:
+            self.trainee.allow_close = False
+            self.console.guard_close = True
+            self.console.close_requested.connect(self._close_requested)
+        self.flow = TraineeFlow(self)
+        self.idle_timer = IdleTimer(config.kiosk.idle_return_s, self._wall())
+        ui = config.ui
+        self.input = KioskInput({}, ui.demo_press_key if live_profile is not None else "",
+                                (self.trainee, self.console))
+        QApplication.instance().installEventFilter(self.input)
+        self.input.press.connect(self._press_key)
+        tw = self.trainee
+        tw.chosen.connect(lambda choice: self.flow.handle("choose", choice=choice))
+        tw.done.connect(lambda: self.flow.handle("done"))
+        tw.answered.connect(lambda region: self.flow.handle("answer", region=region))
+        tw.finished.connect(lambda: self.flow.handle("finish"))
+        tw.touched.connect(self._touched)
+        tw.surface.connect(self._surface)
+        self.console.abort_requested.connect(self.abort)
+        self.console.calibrate_requested.connect(self.calibrate)
+        self.shortcuts = [add_shortcut(self.console, seq, fn) for seq, fn in (
+            (ui.shortcut_abort, self.abort), (ui.shortcut_quit, self.quit), (ui.shortcut_operator, self.raise_operator))]
+        app = QGuiApplication.instance()
+        app.screenAdded.connect(self._screens_changed)
+        app.screenRemoved.connect(self._screens_changed)
+        self._display = QTimer(self)
+        self._display.setInterval(max(1, int(round(1000.0 / ui.display_hz))))
+        self._display.timeout.connect(self.tick)
+        self._slow = QTimer(self)
+        self._slow.setInterval(200)
+        self._slow.timeout.connect(self.tick_slow)
+        if self.data_dir.is_dir():  # a restart: exams cut off are marked, the day's table is back
+            recovered = recover_exams(self.data_dir)
+            self.console.set_exams(today_rows(self.data_dir, time.strftime("%Y-%m-%d")))
+            self._say_recovered(recovered)
+
+    def _say_recovered(self, folders) -> None:
+        """Exams cut off by a crash or a power cut: kept and marked; the instructor is told."""
+        if folders:
+            names = ", ".join(Path(f).name for f in folders)
+            self.console.show_message(f"{len(folders)} exam(s) were interrupted (crash or power cut) and are "
+                                      f"kept, marked: {names}", error=True)
+
+    def add_case(self, case) -> None:
+        """A case from a file (kiosk --case FILE): offered like the shipped ones."""
+        self.cases[case.name] = case
+        self.console.add_case(case.name, case.title)
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def _windows(self) -> tuple:
+        return self.trainee, self.console
+
+    def show(self, windowed: bool = False, drive_display: bool = True) -> None:
+        self.place_windows(windowed)
+        if drive_display:
+            self._display.start()
+        self._slow.start()
+        self._start_idle()
+
+
+    # ------------------------------------------------------------------ the flow's effects
+
+    def begin_exam(self, choice: str) -> bool:
+        """A new exam: the instructor's preset case wins over the trainee's choice."""
+        trainee_id, preset, mode = self.console.next_exam()
+        pick = choice if preset == CHOOSE else preset
+        if pick in ("", SURPRISE):
+            name = self._rng.choice(sorted(self.cases))
+            hidden = True
+        else:
+            name, hidden = pick, False
+        case = self.cases.get(name)
+        if case is None:
+            self.console.show_message(f"unknown case {name!r}", error=True)
+            return False
+        self._stop_idle()
+        pipeline = TappedPipeline(make_pipeline(self.config, self.source), self.feed)
+        try:
+            engine = new_exam(self.config, self.source, case, player=self.player, mode=mode, trainee_id=trainee_id,
+                              data_dir=self.data_dir, clock=self.clock, pipeline=pipeline)
+        except (ValueError, OSError) as exc:
+            self.console.show_message(f"Cannot start the exam: {exc}", error=True)
+            self._start_idle()
+            return False
+        self.engine, self.debrief, self._reported = engine, None, False
+        self.hidden = hidden or mode == "assessment"
+        self.exam_mode = mode
+        self.console.set_running(True)
+        self.console.trainee.clear()  # the id was for this exam; the next trainee gives their own
+        self.console.show_message(f"Exam folder: {engine.folder}")
+        self._say_recovered(engine.recovered)
+        self.exam_started.emit(engine)
+        engine.start()
+        if self.virtual and self.speed > 0:
+            trainee = self.trainee_factory(case) if self.trainee_factory else None
+            self.pacer = VirtualPacer(engine, self.clock, self.speed, trainee,
+                                      finished=lambda: engine.state in TERMINAL).start()
+        self.idle_timer.touch(self._wall())
+        return True
+
+    def finish_examining(self) -> None:
+        if self.engine is not None:
+            self.engine.done()
+
+    def give_answer(self, region: str | None) -> None:
+        if self.engine is not None:
+            self.engine.answer(region)
+
+    def end_exam(self) -> None:
+        """Back to the start: an unfinished exam is aborted; the engine closes off the UI thread."""
+        engine = self.engine
+        if engine is None:
+            return
+        if self.pacer is not None:
+            self.pacer.stop()
+            self.pacer = None
+        if engine.state not in TERMINAL:
+            engine.abort()
+            if self.virtual:
+                engine.step()
+        self._report(engine)
+        self.engine = None
+        closing = threading.Thread(target=engine.close, name="exam-close", daemon=True)
+        closing.start()
+        self._closing = [t for t in self._closing if t.is_alive()] + [closing]
+        if self.live_profile is not None:
+            self.live_profile.set_pressed(False)
+        self.console.set_running(False)
+        self._start_idle()
+
+    # ------------------------------------------------------------------ inputs
+
+    def _touched(self) -> None:
+        self.idle_timer.touch(self._wall())
+
+    def _surface(self, pressed: bool, x_mm: float, y_mm: float) -> None:
+        if self.live_profile is not None:
+            if pressed:
+                self.live_profile.set_pressed(True, x_mm, y_mm)
+            else:
+                self.live_profile.set_pressed(False)
+
+    def _press_key(self, held: bool) -> None:
+        if self.live_profile is not None:
+            self.live_profile.set_pressed(held)
+
+    def abort(self) -> None:
+        if self.engine is not None:
+            self.engine.abort()
+
+    def calibrate(self) -> None:
+        if self.engine is not None:
+            self.console.show_message("Calibrate between exams.", error=True)
+            return
+        self._start_idle()
+        self.wizard = open_calibration(self.config, self.source, self.feed, self._pipeline, self.console,
+                                       self._recalibrated)
+
+    def _close_requested(self) -> None:
+        if self.engine is not None and self.engine.state not in TERMINAL:
+            self.console.show_message(f"An exam is running: abort it ({self.config.ui.shortcut_abort}) "
+                                      "before closing.", error=True)
+            return
+        self.quit()
+
+    # ------------------------------------------------------------------ display
+
+    def _map_view(self, snap) -> MapView:
+        if snap is None:
+            return MapView()
+        pressing = snap.force_n >= self.config.teaching.touch_min_n
+        return MapView(light=frozenset(snap.covered_light), deep=frozenset(snap.covered_deep),
+                       hand_uv=snap.body_uv if pressing else None, pressing=pressing)
+
+    def tick(self) -> None:
+        """Display rate: the trainee screen."""
+        now = self._wall()
+        latest = self.feed.latest()
+        self.shown_sample_t = latest[0] if latest else None
+        force = latest[1] if latest else 0.0
+        snap = self.engine.snapshot() if self.engine is not None else None
+        if snap is not None:
+            event = ENGINE_EVENTS.get(snap.state)
+            if event:
+                self.flow.handle(event)
+            if snap.debrief is not None and self.debrief is None:
+                self.debrief = snap.debrief.to_dict()
+                self._report(self.engine)
+        if force > self.config.kiosk.activity_force_n:
+            self.idle_timer.touch(now)
+        if self.flow.screen != Screen.START and self.idle_timer.expired(now):
+            self.flow.handle("idle")
+            snap = None
+        self.trainee.show_view(self._view(snap, force, now))
+
+    def _view(self, snap, force: float, now: float) -> TraineeView:
+        screen = self.flow.screen
+        banner = ""
+        link = snap.link if snap is not None else self.source.status().state.value
+        if link not in (LinkState.CONNECTED.value, ""):
+            banner = LINK_BANNER
+        _, preset, mode = self.console.next_exam()
+        if screen == Screen.START:
+            choices = tuple((n, c.title) for n, c in self.cases.items()) if preset == CHOOSE else ()
+            hide = preset == SURPRISE or mode == "assessment"  # the trainee finds out by examining
+            title = "" if hide else getattr(self.cases.get(preset), "title", "")
+            return TraineeView(Screen.START, choices=choices, preset=title, mode=mode, bands=self.bands,
+                               force_n=force, banner=banner)
+        view = TraineeView(
+            screen, mode=self.exam_mode, bands=self.bands, force_n=force, banner=banner,
+            case_title="" if (self.hidden or snap is None) else snap.case_title,
+            pain=snap.pain if snap is not None else 0.0, level=snap.level if snap is not None else None,
+            examining=snap is not None and snap.state == ExamState.EXAMINING,
+            map=self._map_view(snap), show_map=self.exam_mode == "practice",
+            surface=self.live_profile is not None, debrief=self.debrief)
+        if screen == Screen.DEBRIEF:
+            view = dataclasses.replace(view, idle_left_s=self.idle_timer.remaining(now))
+        return view
+
+    def tick_slow(self) -> None:
+        """A few Hz: the instructor console."""
+        con = self.console
+        con.show_status(self.source.status())
+        engine = self.engine
+        snap = engine.snapshot() if engine is not None else None
+        if engine is not None:
+            for ev in engine.events():
+                if ev.kind == "error":
+                    con.show_message(str(ev.data.get("message", "")), error=True)
+            hidden = " (hidden from the trainee)" if self.hidden else ""
+            con.show_state(f"{snap.state.value}: {snap.case_title}{hidden}, {snap.mode}, {snap.t_s:.0f} s")
+            if self.pacer is not None and self.pacer.error is not None:
+                con.show_message(f"exam stopped: {self.pacer.error}", error=True)
+        else:
+            con.show_state(f"waiting for a trainee ({self.flow.screen.value} screen)")
+        con.show_live(self._map_view(snap), snap.pain if snap is not None else None,
+                      snap.level if snap is not None else None)
+        con.show_plot(self.feed.window(self.config.ui.plot_window_s))
+
+    def _report(self, engine) -> None:
+        """A finished exam goes into the instructor's table once."""
+        if self._reported or engine is None:
+            return
+        snap = engine.snapshot()
+        if snap.debrief is None:
+            return
+        self._reported = True
+        d = self.debrief or snap.debrief.to_dict()
+        self.console.add_exam(exam_row(engine.folder, d, time.strftime("%Y-%m-%d %H:%M:%S")))
+
+    # ------------------------------------------------------------------ shutdown
+
+    def quit(self) -> None:
+        self.shutdown()
+        QApplication.instance().quit()
+
+    def shutdown(self) -> None:
+        if self._shut:
+            return
+        self._shut = True
+        self._display.stop()
+        self._slow.stop()
+        if self.engine is not None:
+            self.end_exam()
+        for t in self._closing:
+            t.join(timeout=5.0)
+        self._stop_idle()
+        close_kiosk_windows(self.input, self._screens_changed, self.trainee, self.console)
+
+    def dispose(self) -> None:
+        self.shutdown()
+        delete_windows(self.trainee, self.console)
