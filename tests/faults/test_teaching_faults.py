@@ -34,7 +34,8 @@ def assert_refused(proc: subprocess.CompletedProcess, *words: str) -> None:
 
 @pytest.mark.parametrize("text,words", [
     ("name = \n", ["not valid TOML"]),
-    (GOOD_SITE.replace('region = "right_iliac"', 'region = "appendix"'), ["site[0].region", "allowed: right_hypochondrium"]),
+    (GOOD_SITE.replace('region = "right_iliac"', 'region = "appendix"'),
+     ["site[0].region", "allowed: right_hypochondrium"]),
     (GOOD_SITE.replace("gain = 2.0", "gain = 500.0"), ["site[0].gain", "out of range"]),
     ("colour = 1\n" + GOOD_SITE, ["colour: unknown key; allowed keys"]),
     (GOOD_SITE.replace('title = "T"\n', ""), ["title: missing"]),

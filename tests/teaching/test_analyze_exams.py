@@ -57,7 +57,8 @@ def test_per_trainee_table_from_exams_and_a_study_session(tmp_path: Path):
 
 
 def test_a_folder_of_exams_only(tmp_path: Path):
-    teach_json("--case", "normal", "--trainee", "systematic", "--fast", "--trainee-id", "cy", "--out", str(tmp_path / "e"))
+    teach_json("--case", "normal", "--trainee", "systematic", "--fast", "--trainee-id", "cy",
+               "--out", str(tmp_path / "e"))
     proc = analyze(str(tmp_path / "e"), "--out", str(tmp_path / "r"))
     assert proc.returncode == 0, proc.stderr
     assert "0 sessions" in proc.stdout and "1 teaching exams" in proc.stdout

@@ -65,7 +65,8 @@ def test_states_snapshots_and_the_debrief_agree(tmp_path: Path):
     assert [c["item"] for c in dd["checklist"]] == ["All regions palpated lightly", "All regions palpated deeply",
                                                     "Tender area examined last", "Force within the safe limit",
                                                     "Tender region named"]
-    assert 10 <= len(dd["path"]) <= config.teaching.debrief_points and len(dd["force"]) == config.teaching.debrief_points
+    assert 10 <= len(dd["path"]) <= config.teaching.debrief_points
+    assert len(dd["force"]) == config.teaching.debrief_points
     assert set(dd["bands"]) == {"touch_min_n", "light_max_n", "deep_min_n", "safe_limit_n"}
     assert "score 100/100" in d.summary_text()
     events = [json.loads(x) for x in (engine.folder / exam_log.EVENTS).read_text().splitlines()]

@@ -106,7 +106,8 @@ def test_practice_shows_the_live_map_and_assessment_hides_it(qtbot, screenshots,
     w.show_view(TraineeView(Screen.EXAM, map=cover, show_map=True, bands=BANDS, force_n=12.0, pain=40.0,
                             case_title="Acute appendicitis", examining=True))
     practice = grab(w)
-    assert same(colour_at(practice, w, "epigastric"), LIGHT) and same(colour_at(practice, w, "umbilical", "inner"), DEEP)
+    assert same(colour_at(practice, w, "epigastric"), LIGHT)
+    assert same(colour_at(practice, w, "umbilical", "inner"), DEEP)
     assert same(colour_at(practice, w, "umbilical"), UNCOVERED)  # deep only: no light ring
     assert same(colour_at(practice, w, "left_iliac"), UNCOVERED) and same(colour_at(practice, w, "left_iliac", "inner"),
                                                                           UNCOVERED)

@@ -81,7 +81,7 @@ def read_cell_trace(path: str | Path) -> CellTrace:
     total = _find(names, TOTAL_NAMES)
     x, y = _find(names, X_NAMES), _find(names, Y_NAMES)
     has_pos = x is not None and y is not None
-    use = [t_col, *cells] + ([total] if total is not None else []) + ([x, y] if has_pos else [])
+    use = [c for c in [t_col, *cells, total, *((x, y) if has_pos else ())] if c is not None]
     body = [line for line in body if line.strip()]
     if not body:
         raise CellTraceError(path, "no samples")

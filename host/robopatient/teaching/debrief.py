@@ -138,8 +138,8 @@ def compute_debrief(case: Case, frames: ExamFrames, pain_events: list[dict[str, 
                     named: str | None, config: TeachingConfig, duration_s: float | None = None) -> Debrief:
     c = config
     light, deep = bands(frames, c)
-    light_names = [REGIONS[r] for r in sorted(light, key=light.get)]
-    deep_names = [REGIONS[r] for r in sorted(deep, key=deep.get)]
+    light_names = [REGIONS[r] for r in sorted(light, key=lambda r: light[r])]
+    deep_names = [REGIONS[r] for r in sorted(deep, key=lambda r: deep[r])]
     fraction = (len(light) + len(deep)) / (2 * len(REGIONS))
     tender = case.tender_regions
     order = tender_last(tender, light, deep)

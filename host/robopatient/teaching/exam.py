@@ -34,7 +34,7 @@ import numpy as np
 
 from robopatient import __version__
 from robopatient.blocks import LinkState, Units
-from robopatient.clock import Clock, RealClock
+from robopatient.clock import Clock, RealClock, VirtualClock
 from robopatient.config import Config, ConfigError, config_to_dict
 from robopatient.session import logs
 from robopatient.sources.base import Source
@@ -150,8 +150,9 @@ class ExamEngine:
         self.pain_events: list[dict[str, Any]] = []
         self.triggers: list[Any] = []  # audio Triggers of the pain events, in order
         self._dwell = np.zeros((2, len(REGIONS)))  # light, deep seconds per region
-        self._covered = (set(), set())
-        self._latest = (1.0, None, None, 0.0)  # force, cop, region index, raw pain
+        self._covered: tuple[set[str], set[str]] = (set(), set())  # region names palpated light, deep
+        # force, cop, region index, raw pain
+        self._latest: tuple[float, tuple[float, float] | None, int | None, float] = (1.0, None, None, 0.0)
         self._link_lost = False
         self._executor = None if self.virtual else ThreadPoolExecutor(1, thread_name_prefix="exam-writer")
         self._thread: threading.Thread | None = None
@@ -203,13 +204,14 @@ class ExamEngine:
 
     def run_virtual(self, trainee=None, max_steps: int | None = None) -> None:
         """Advance the virtual clock and step until the exam ends; `trainee` drives it."""
-        if not self.virtual:
+        clock = self.clock
+        if not isinstance(clock, VirtualClock):
             raise RuntimeError("run_virtual needs a VirtualClock; call start() on the real clock")
         steps = 0
         while self.step():
             if trainee is not None:
                 trainee.poll(self)
-            self.clock.advance(self.teaching.virtual_step_s)
+            clock.advance(self.teaching.virtual_step_s)
             steps += 1
             if max_steps is not None and steps >= max_steps:
                 break
@@ -284,8 +286,7 @@ class ExamEngine:
                 self.event("tared", calibration=self.pipeline.calibration.as_dict())
             if not self._taring:
                 self._frames_in(block)
-        elif self.state in (ExamState.EXAMINING, ExamState.ANSWERING) and getattr(self.source, "finished", None) \
-                is not None and self.source.finished.is_set():
+        elif self.state in (ExamState.EXAMINING, ExamState.ANSWERING) and _finished(self.source):
             self._handle(_Input("source_ended"))
         self._inputs_in()
         if self.state == ExamState.EXAMINING and self._t_last > self.teaching.max_duration_s:
@@ -428,9 +429,9 @@ class ExamEngine:
         extra = {"trainee": self.trainee_id, "mode": self.mode, "voice": self.voice, "profile": self.profile.source,
                  "ended_by": ended_by, "folder": str(self.folder),
                  "finished": datetime.now().isoformat(timespec="seconds")}
-        self.debrief = dataclasses.replace(d, extra=extra)
+        debrief = self.debrief = dataclasses.replace(d, extra=extra)
         self._write(self._flush_job(), wait=True)
-        self._write(lambda: self.log.write_debrief(self.debrief.to_dict()), wait=True)
+        self._write(lambda: self.log.write_debrief(debrief.to_dict()), wait=True)
 
     def _finish_aborted(self, reason: str) -> None:
         self._write(self._flush_job(), wait=True)
@@ -482,6 +483,12 @@ class ExamEngine:
             link_message=status.message, taring=self._taring, folder=str(self.folder), error=self.error,
             debrief=self.debrief)
         return self._snapshot
+
+
+def _finished(source: Source) -> bool:
+    """A replay source that reached the end of its traces (live sources never finish)."""
+    finished = getattr(source, "finished", None)
+    return finished is not None and finished.is_set()
 
 
 def _slice(block, keep: np.ndarray):

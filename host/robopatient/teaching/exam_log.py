@@ -125,7 +125,7 @@ def exam_status(folder: Path) -> str:
 
 def recover_exams(data_dir: str | Path) -> list[Path]:
     """Mark every exam whose writer is gone and which has no debrief; returns those marked."""
-    marked = []
+    marked: list[Path] = []
     data_dir = Path(data_dir)
     if not data_dir.is_dir():
         return marked
@@ -161,7 +161,7 @@ def list_exams(data_dir: str | Path, recover: bool = True) -> list[dict[str, Any
     if recover:
         recover_exams(data_dir)
     data_dir = Path(data_dir)
-    rows = []
+    rows: list[dict[str, Any]] = []
     if not data_dir.is_dir():
         return rows
     for folder in sorted(p for p in data_dir.iterdir() if is_exam_folder(p)):

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robopatient.teaching.abdomen import AbdomenMap, region_index
-from robopatient.teaching.cases import Case
+from robopatient.teaching.cases import Case, Referred, Site
 
 UNDER_HAND = -2  # a term felt where the hand is (whole abdomen, rebound everywhere)
 
@@ -55,7 +55,7 @@ class PainModel:
     def __init__(self, case: Case, amap: AbdomenMap | None = None):
         self.case = case
         self.map = amap or AbdomenMap()
-        terms = [*case.sites, *case.referred]
+        terms: list[Site | Referred] = [*case.sites, *case.referred]
         centres = [t.centre_mm if t.centre_mm is not None else self.map.region_centre_body_mm(t.region)
                    for t in terms]
         self._centres = np.asarray(centres, dtype=float).reshape(-1, 2)
@@ -104,6 +104,8 @@ class PainModel:
 
     def _rebound(self, t, force, body, region, dfdt):
         rb = self.case.rebound
+        if rb is None:  # called only for a case with rebound tenderness
+            raise ValueError(f"case {self.case.name!r} has no rebound tenderness")
         if self._rebound_site is None:
             near = region >= 0
         else:

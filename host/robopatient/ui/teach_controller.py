@@ -125,7 +125,8 @@ class TeachController(QObject, KioskParts):
         self.console.abort_requested.connect(self.abort)
         self.console.calibrate_requested.connect(self.calibrate)
         self.shortcuts = [add_shortcut(self.console, seq, fn) for seq, fn in (
-            (ui.shortcut_abort, self.abort), (ui.shortcut_quit, self.quit), (ui.shortcut_operator, self.raise_operator))]
+            (ui.shortcut_abort, self.abort), (ui.shortcut_quit, self.quit),
+            (ui.shortcut_operator, self.raise_operator))]
         app = QGuiApplication.instance()
         app.screenAdded.connect(self._screens_changed)
         app.screenRemoved.connect(self._screens_changed)

@@ -1,8 +1,8 @@
-"""`robopatient kiosk --mode teach`: the teaching kiosk (trainee screen and instructor console).
+r"""`robopatient kiosk --mode teach`: the teaching kiosk (trainee screen and instructor console).
 
     robopatient kiosk --mode teach --demo            # emulated plate: press and hold on the abdomen map
     robopatient kiosk --mode teach --source serial   # the real plate; exams back to back, unattended
-    robopatient kiosk --mode teach --demo --trainee systematic --case appendicitis \\
+    robopatient kiosk --mode teach --demo --trainee systematic --case appendicitis \
         --screenshot shot.png --exit-after 12       # a scripted trainee plays; the debrief and console as PNGs
 
 `--case` and `--assessment` preset the instructor's choice for the next exams (the console can

@@ -264,10 +264,11 @@ class TraineeWindow(PaintedScreen):
         if v.debrief is not None:
             paint_debrief(ink.p, ink, box["body"], v.debrief, self.geo)
         else:
-            ink.text(box["body"], Qt.AlignCenter, "Preparing your debrief...", TEXT, self._font("waiting", u * 0.05, True))
+            ink.text(box["body"], Qt.AlignCenter, "Preparing your debrief...", TEXT,
+                     self._font("waiting", u * 0.05, True))
         if v.idle_left_s is not None:
-            ink.text(box["idle"], Qt.AlignLeft | Qt.AlignVCenter, f"Back to the start in {max(int(v.idle_left_s), 0)} s",
-                     DIM, self._font("idle", u * 0.03))
+            ink.text(box["idle"], Qt.AlignLeft | Qt.AlignVCenter,
+                     f"Back to the start in {max(int(v.idle_left_s), 0)} s", DIM, self._font("idle", u * 0.03))
 
     def _closing(self) -> None:
         self.frames.close()
