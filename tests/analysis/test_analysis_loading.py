@@ -4,8 +4,15 @@ import numpy as np
 import pytest
 
 from robopatient import reference_format as rf
-from robopatient.analysis.loading import (AGREE, DISAGREE, NO_ANSWER, LoadError, load_paths,
-                                          load_reference_folder, load_session_folder)
+from robopatient.analysis.loading import (
+    AGREE,
+    DISAGREE,
+    NO_ANSWER,
+    LoadError,
+    load_paths,
+    load_reference_folder,
+    load_session_folder,
+)
 
 
 def test_reference_study_loads_onto_the_model(study):
@@ -129,7 +136,7 @@ def test_session_folder_adapter(tmp_path, synth):
 @pytest.mark.parametrize("edit, message", [
     (lambda f: f.joinpath("trials.csv").write_text(
         f.joinpath("trials.csv").read_text().replace("disagree", "maybe")),
-     r"trials\.csv: line 4: answer 'maybe' is not agree, disagree or empty"),
+     r"trials\.csv: line 4: answer 'maybe' is not one of agree, disagree, none"),
     (lambda f: f.joinpath("trials.csv").write_text(
         f.joinpath("trials.csv").read_text().replace("target_n", "target")),
      r"trials\.csv: line 1: expected the header"),

@@ -25,7 +25,7 @@ def test_bad_participant_file_is_exit_2_naming_the_file_and_field(faults, tmp_pa
 def _voice(root, subject=1, forces=None):
     d = root / f"S{subject}" / "Male"
     d.mkdir(parents=True)
-    rows = [rf.TrialRow(i, 5.0, 1, 1.0, 0.7, "1") for i in (1, 2, 3)]
+    rows = [rf.TableRow(i, 5.0, 1, 1.0, 0.7, rf.parse_choice("1")) for i in (1, 2, 3)]
     rf.write_table(d / rf.table_name(subject, 3), rows)
     for i in (1, 2, 3):
         f = np.minimum(1.0 + 0.05 * np.clip(np.arange(3000) - 200, 0, None), 20.0)

@@ -34,7 +34,8 @@ def assert_refused(proc: subprocess.CompletedProcess, *words: str) -> None:
 
 @pytest.mark.parametrize("text,words", [
     ("name = \n", ["not valid TOML"]),
-    (GOOD_SITE.replace('region = "right_iliac"', 'region = "appendix"'), ["site[0].region", "allowed: right_hypochondrium"]),
+    (GOOD_SITE.replace('region = "right_iliac"', 'region = "appendix"'),
+     ["site[0].region", "allowed: right_hypochondrium"]),
     (GOOD_SITE.replace("gain = 2.0", "gain = 500.0"), ["site[0].gain", "out of range"]),
     ("colour = 1\n" + GOOD_SITE, ["colour: unknown key; allowed keys"]),
     (GOOD_SITE.replace('title = "T"\n', ""), ["title: missing"]),
@@ -130,7 +131,8 @@ def test_sigkill_during_a_real_time_exam(tmp_path: Path):
     assert rows[str(folder)] == "interrupted" and sorted(rows.values()) == ["finished", "interrupted"]
 
 
-@pytest.mark.parametrize("clock", ["--fast", "--audio=none"])  # virtual clock (inline writes) / real clock (writer thread)
+# a virtual clock (inline writes) and the real clock (writer thread)
+@pytest.mark.parametrize("clock", ["--fast", "--audio=none"])
 def test_disk_full_during_an_exam_is_shown_and_what_was_written_stays(tmp_path: Path, monkeypatch, capsys, clock):
     """ENOSPC injected at the log's write boundary (session.logs.append_durable) after the exam
     has written some samples: `teach run` says so and exits 1; the folder keeps its samples."""

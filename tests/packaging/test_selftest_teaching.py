@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from robopatient.selftest import checks as selftest
 from robopatient.config import Config
+from robopatient.selftest import checks as selftest
 
 
 def teaching(**kw) -> Config:

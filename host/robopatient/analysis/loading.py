@@ -30,14 +30,13 @@ from pathlib import Path
 import numpy as np
 
 from robopatient import reference_format as rf
+from robopatient.answers import Answer
 
-AGREE, DISAGREE, NO_ANSWER = "agree", "disagree", "none"
-CHOICES = (AGREE, DISAGREE, NO_ANSWER)
-_REFERENCE_CHOICE = {"1": AGREE, "0": DISAGREE, "n": NO_ANSWER}
+# Short names of the answers for the analysis' tables and counts (the members of Answer).
+AGREE, DISAGREE, NO_ANSWER = Answer.AGREE, Answer.DISAGREE, Answer.NONE
 
 SESSION_MARKER = "session.json"
 SESSION_TRIALS = "trials.csv"
-SESSION_ANSWERS = {"agree": AGREE, "disagree": DISAGREE, "": NO_ANSWER}
 SESSION_PILOT_BLOCKS = {"familiarisation", "familiarization", "pilot", "practice"}
 
 
@@ -56,7 +55,7 @@ class Trial:
     track: int
     amplitude: float
     pitch: float
-    choice: str  # AGREE, DISAGREE or NO_ANSWER
+    choice: Answer
     trace: rf.Trace | None  # None only when loaded with strict=False and the trace was bad
 
 
@@ -138,7 +137,7 @@ def load_reference_folder(folder: str | Path, *, strict: bool = True) -> Session
             excluded.append(f"{problem}; trial {r.trial} excluded")
             continue
         trials.append(Trial(r.trial, r.target_n, r.track, r.amplitude, r.pitch,
-                            _REFERENCE_CHOICE[r.choice], trace))
+                            r.choice, trace))
     return Session(f"S{subject}", voice, pilot, folder, tuple(trials), tuple(warnings),
                    tuple(excluded))
 
@@ -173,12 +172,10 @@ def _read_session_trace(path: Path) -> rf.Trace:
 def _parse_session_row(path: Path, row: dict[str, str]) -> tuple[str, bool, Trial, str]:
     """(voice, pilot, trial, why it is excluded or '')."""
     try:
-        answer = (row["answer"] or "").strip().lower()
-        if answer not in SESSION_ANSWERS:
-            raise ValueError(f"answer {row['answer']!r} is not agree, disagree or empty")
+        answer = Answer.parse(row["answer"].strip().lower())
         number = lambda key: float(row[key]) if row[key] else float("nan")  # noqa: E731
         trial = Trial(int(row["trial"]), float(row["target_n"]), int(row["track"]),
-                      number("amplitude"), number("pitch"), SESSION_ANSWERS[answer], None)
+                      number("amplitude"), number("pitch"), answer, None)
     except (TypeError, ValueError) as exc:
         raise LoadError(path, f"line {row['_line']}: {exc}") from exc
     pilot = row["phase"].strip().lower() in SESSION_PILOT_BLOCKS

@@ -28,9 +28,15 @@ from typing import Any
 import numpy as np
 
 from robopatient.audio.bank import load_bank
-from robopatient.audio.loopback import (JackServer, JackUnavailable, LoopbackRecorder,
-                                        first_sound, leading_zeros, release_portaudio,
-                                        use_server)
+from robopatient.audio.loopback import (
+    JackServer,
+    JackUnavailable,
+    LoopbackRecorder,
+    first_sound,
+    leading_zeros,
+    release_portaudio,
+    use_server,
+)
 from robopatient.audio.player import StreamPlayer
 from robopatient.config import AudioConfig
 
@@ -47,7 +53,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sync", action="store_true",
                         help="start jackd in synchronous mode (-S: one period less output latency)")
     parser.add_argument("--bank", default="", help="voice bank folder (default: the default voices)")
-    parser.add_argument("--pitch-mode", choices=("resample", "preserve-duration", "preserve-formants"), default="resample")
+    parser.add_argument("--pitch-mode", choices=("resample", "preserve-duration", "preserve-formants"),
+                        default="resample")
     parser.add_argument("--seed", type=int, default=0)
 
 

@@ -145,7 +145,6 @@ def plot_sheet(result: dict[str, Any], bank: VoiceBank, folder: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    tracks = [(v, t) for v, ts in bank.voices.items() for t in ts]
     cols = max(len(ts) for ts in bank.voices.values())
     fig, axes = plt.subplots(len(bank.voices), cols, figsize=(3.2 * cols, 2.8 * len(bank.voices)),
                              squeeze=False)

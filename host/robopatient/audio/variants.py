@@ -284,7 +284,8 @@ def pitch_preserve_formants(x: np.ndarray, rate: float, pitch: float, out_rate: 
     spec = _stft(pitch_preserve_duration(x, rate, pitch, out_rate).astype(np.float64), n)
     # The shifted sound's envelope (its periods are 1 / pitch as long: so is its lifter) is
     # replaced by the original's, frame by frame; its harmonics stay where the shift put them.
-    gain = np.exp(np.clip(env.log - log_envelope(spec, env.cut / pitch, warp(env.log, pitch), 1), -ENVELOPE_MAX_GAIN, ENVELOPE_MAX_GAIN))
+    shifted = log_envelope(spec, env.cut / pitch, warp(env.log, pitch), 1)
+    gain = np.exp(np.clip(env.log - shifted, -ENVELOPE_MAX_GAIN, ENVELOPE_MAX_GAIN))
     out = _istft(spec * gain, n, len(xs))
     # One gain per track restores the original level, as the other modes keep it.
     return (out * (np.sqrt(np.mean(xs**2)) / max(np.sqrt(np.mean(out**2)), 1e-12))).astype(np.float32)

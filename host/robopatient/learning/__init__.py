@@ -34,7 +34,7 @@ Agents (one per participant and voice)
 Observation, reward, stop rule
     build_observation(target_n: float, trigger_force_n: float | None, config) -> np.ndarray
         per config.observation ("target" | "trigger_force" | "both"), (F - 12.5) / 7.5.
-    reward_for(answer: "agree" | "disagree" | None, config) -> float   (1, 0, 0.5 by default)
+    reward_for(answer: answers.Answer, config) -> float   (1, 0, 0.5 by default)
     StopRule(window=10, min_agree=8) / StopRule.from_config(config)
         .record(answer) -> bool (met), .met, .met_at, .state_dict() / .load_state_dict()
 
@@ -56,9 +56,14 @@ from robopatient.learning.agent import Agent, Decision
 from robopatient.learning.agents import AGENT_NAMES, make_agent  # torch loads only with a PPO agent
 from robopatient.learning.mapping import MappingRow, format_mapping, heatmap_data
 from robopatient.learning.observation import build_observation, observation_size
-from robopatient.learning.participants import (FileParticipant, ParametricParticipant,
-                                               ParticipantFileError, SimulatedParticipant,
-                                               load_participant, study_schedule)
+from robopatient.learning.participants import (
+                                               FileParticipant,
+                                               ParametricParticipant,
+                                               ParticipantFileError,
+                                               SimulatedParticipant,
+                                               load_participant,
+                                               study_schedule,
+)
 from robopatient.learning.rewards import reward_for
 from robopatient.learning.stop_rule import StopRule
 

@@ -20,7 +20,14 @@ import sys
 
 from robopatient.config import ConfigError, SelftestConfig, load_config
 from robopatient.selftest.checks import (
-    CheckResult, DisplayProbe, check_audio, check_board, check_data_folder, check_session, check_teaching, guarded,
+    CheckResult,
+    DisplayProbe,
+    check_audio,
+    check_board,
+    check_data_folder,
+    check_session,
+    check_teaching,
+    guarded,
     probe_display,
 )
 from robopatient.sources import SOURCE_NAMES

@@ -103,7 +103,8 @@ def run(args: argparse.Namespace) -> int:
             raw = source.read(timeout=0.1)
             now = time.monotonic()
             if raw is None:
-                if getattr(source, "finished", None) is not None and source.finished.is_set():
+                finished = getattr(source, "finished", None)  # a replay that reached its end
+                if finished is not None and finished.is_set():
                     break
                 if not args.json and now - last_frame > SILENT_WARNING_S and now - last_print > 1.0:
                     last_print = now

@@ -51,7 +51,7 @@ class VoiceProfile:
         return min(self.points, key=lambda p: abs(p.pain - pain))
 
     def level_sounds(self, bank, thresholds) -> dict[str, tuple[int, float, float]]:
-        """level -> (track, amplitude, pitch) for a bank (`audio.bank.VoiceBank`)."""
+        """Level -> (track, amplitude, pitch) for a bank (`audio.bank.VoiceBank`)."""
         out = {}
         for level, pain in zip(PAIN_LEVELS, thresholds):
             track = self.tracks.get(level)
@@ -74,7 +74,7 @@ def preset(voice: str) -> VoiceProfile:
 
 
 def profile_from_mapping(voice: str, rows, intensity_per_n: float = 5.0, source: str = "") -> VoiceProfile:
-    """rows of (force N, amplitude, pitch) -> a profile with pain = intensity_per_n x force."""
+    """Rows of (force N, amplitude, pitch) -> a profile with pain = intensity_per_n x force."""
     points = tuple(ProfilePoint(min(100.0, intensity_per_n * float(f)), float(a), float(p)) for f, a, p in rows)
     if not points:
         raise ValueError(f"no learned mapping rows for voice {voice!r}")

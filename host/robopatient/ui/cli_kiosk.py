@@ -28,7 +28,6 @@ from pathlib import Path
 from robopatient.config import ConfigError, load_config
 from robopatient.ui.kiosk_start import open_player_or_silent, operator_path, write_pair  # noqa: F401 (operator_path: API)
 
-
 STUDY_ONLY = ("full", "participant", "voice", "start", "autopilot")
 TEACH_ONLY = ("trainee", "case", "assessment", "trainee_id")
 

@@ -185,11 +185,11 @@ def parse_profile(spec: str) -> Profile:
     if name == "press":
         arg, _, at = arg.partition("@")
         parts = [float(x) for x in arg.split(":") if x] if arg else []
-        kwargs = dict(peak_n=parts[0] if parts else 15.0, period_s=parts[1] if len(parts) > 1 else 4.0)
+        peak_n, period_s = parts[0] if parts else 15.0, parts[1] if len(parts) > 1 else 4.0
         if at:
             x, y = (float(v) for v in at.split(","))
-            return press_at(x, y, **kwargs)
-        return Press(**kwargs)
+            return press_at(x, y, peak_n=peak_n, period_s=period_s)
+        return Press(peak_n=peak_n, period_s=period_s)
     if name == "trace":
         return TraceProfile(arg)
     if name == "live":
