@@ -1,4 +1,9 @@
-"""Shared fixtures: where ../shared is, and a folder for test artefacts (plots, screenshots)."""
+"""Shared fixtures: where ../shared is, and a folder for test artefacts (plots, screenshots).
+
+No silent skips on CI: a test that needs a system tool (simavr, the AVR toolchain, jackd) skips
+with a reason starting "missing tool:" on a dev machine; under CI=true the hook below turns that
+skip into a failure, because CI installs every tool (scripts/apt-packages.txt) and must run them.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +17,23 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("ROBOPATIENT_SHARED", REPO.parent / "shared"))
 TEST_OUTPUT = REPO / "test-output"
+MISSING_TOOL = "missing tool:"
+
+
+def _on_ci() -> bool:
+    return os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    report = outcome.get_result()
+    if not (report.skipped and _on_ci() and call.excinfo is not None):
+        return
+    reason = str(getattr(call.excinfo.value, "msg", ""))
+    if reason.startswith(MISSING_TOOL):
+        report.outcome = "failed"
+        report.longrepr = f"CI=true and a required tool is absent ({reason}); CI must run this test"
 
 
 @pytest.fixture(scope="session")

@@ -2,8 +2,8 @@
 
 `jack_server` starts `jackd --no-realtime -d dummy -r 48000 -p 256` under a unique server name
 (so parallel runs of other engineers do not clash) before any stream is opened, and points
-PortAudio at it; it stops when the last test of tests/audio is done. Without jackd the JACK tests skip with the reason; on CI (CI set) they fail
-instead, because CI installs jackd2 and must run them.
+PortAudio at it; it stops when the last test of tests/audio is done. Without jackd the JACK tests skip
+with a "missing tool:" reason (a failure under CI=true: tests/conftest.py).
 """
 
 from __future__ import annotations
@@ -21,18 +21,13 @@ from robopatient.config import AudioConfig
 @pytest.fixture(scope="package")
 def jack_server():
     if shutil.which("jackd") is None:
-        reason = "jackd is not installed (apt-get install jackd2 libportaudio2)"
-        if os.environ.get("CI"):
-            pytest.fail(reason + ": CI must run the JACK tests")
-        pytest.skip(reason)
+        pytest.skip("missing tool: jackd is not installed (apt-get install jackd2 libportaudio2)")
     previous = os.environ.get("JACK_DEFAULT_SERVER")
     server = loopback.JackServer(rate=48_000, period=256)
     try:
         server.start()
     except loopback.JackUnavailable as exc:
-        if os.environ.get("CI"):
-            pytest.fail(str(exc))
-        pytest.skip(str(exc))
+        pytest.skip(f"missing tool: {exc}")
     loopback.use_server(server.name)
     yield server
     loopback.release_portaudio()

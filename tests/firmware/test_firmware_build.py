@@ -21,7 +21,7 @@ def _make(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
 def _need(*tools: str) -> None:
     missing = [t for t in tools if shutil.which(t) is None]
     if missing:
-        pytest.skip(f"{', '.join(missing)} not installed (see scripts/apt-packages.txt)")
+        pytest.skip(f"missing tool: {', '.join(missing)} not installed (see scripts/apt-packages.txt)")
 
 
 def test_core_unit_tests_pass_under_sanitizers():
@@ -53,7 +53,7 @@ def test_golden_vectors_reach_the_cpp_tests():
 def built_image() -> str:
     _need("make", "avr-gcc", "avr-size")
     if not (Path("/usr/share/arduino/hardware/arduino/avr/cores/arduino")).is_dir():
-        pytest.skip("arduino-core-avr not installed (see scripts/apt-packages.txt)")
+        pytest.skip("missing tool: arduino-core-avr not installed (see scripts/apt-packages.txt)")
     run = _make()
     assert run.returncode == 0, (run.stdout + run.stderr)[-4000:]
     return run.stdout

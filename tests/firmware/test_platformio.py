@@ -33,7 +33,7 @@ def config():
 
 def _make_config(board: str) -> dict[str, str]:
     if shutil.which("make") is None:
-        pytest.skip("make not installed")
+        pytest.skip("missing tool: make not installed")
     out = subprocess.run(["make", "-s", "-C", str(FIRMWARE), f"BOARD={board}", "print-config"],
                          capture_output=True, text=True, check=True).stdout
     return dict(line.split("=", 1) for line in out.splitlines() if "=" in line)

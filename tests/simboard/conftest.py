@@ -38,7 +38,7 @@ def _missing_toolchain() -> str | None:
 def sim_binaries() -> tuple[Path, Path]:
     reason = _missing_toolchain()
     if reason:
-        pytest.skip(f"the simulated board needs the AVR toolchain and simavr: {reason} "
+        pytest.skip(f"missing tool: the simulated board needs the AVR toolchain and simavr: {reason} "
                     "(install scripts/apt-packages.txt)")
     for folder in ("firmware", "hardware/sim"):
         run = subprocess.run(["make", "-s", "-C", str(REPO / folder)], capture_output=True, text=True, timeout=600)
