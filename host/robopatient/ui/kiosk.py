@@ -98,6 +98,12 @@ def run(args: argparse.Namespace) -> int:
     if args.demo and not args.fullscreen:
         config = dataclasses.replace(config, ui=dataclasses.replace(config.ui, fullscreen=False, hide_cursor=False))
 
+    from robopatient.ui.display import NO_DISPLAY_HINT, display_problem
+    no_display = display_problem()
+    if no_display:
+        print(f"robopatient kiosk: {no_display}; {NO_DISPLAY_HINT}", file=sys.stderr)
+        return 2
+
     from PySide6.QtCore import QTimer
     from PySide6.QtWidgets import QApplication
 
