@@ -19,6 +19,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("emulate",): ("robopatient.sources.pty_board", "board emulator on a pty"),
     ("kiosk",): ("robopatient.ui.kiosk", "participant and operator windows"),
     ("selftest",): ("robopatient.selftest", "check a set-up: board, audio, display, disk"),
+    ("config",): ("robopatient.cli_config", "every setting: default, range, meaning; check a file"),
     ("analyze",): ("robopatient.analysis.report", "figures and statistics from logs"),
     ("session", "run"): ("robopatient.session.cli_run", "run a session (autopilot or live)"),
     ("session", "resume"): ("robopatient.session.cli_resume", "resume a session folder"),

@@ -7,9 +7,13 @@ A TOML file overrides any subset, e.g.::
     [session]
     trials_per_voice = 120
 
-`load_config(path)` validates every key against these dataclasses: an unknown key, a wrong
-type or a value outside a `Literal` fails with `ConfigError` naming the key and what is allowed.
-Each package owns its section; nothing else defines configuration.
+Every field is declared with `setting(default, help=..., min=..., max=..., unit=...)`: its meaning
+and allowed range sit next to it, and `robopatient config --show` prints them. `load_config(path)`
+checks every key once against these dataclasses: an unknown key, a wrong type, a value outside a
+`Literal`, a non-finite number, a number outside its range or a list of the wrong length fails with
+`ConfigError` naming the key and what is allowed. Checks that relate two fields stay with the code
+that needs them (e.g. a PPO window vs its update interval). Each package owns its section; nothing
+else defines configuration.
 """
 
 from __future__ import annotations
@@ -28,17 +32,26 @@ class ConfigError(ValueError):
 
 
 def setting(default: Any = dataclasses.MISSING, *, help: str, min: float | None = None,
-            max: float | None = None, min_exclusive: bool = False, unit: str = "",
-            default_factory: Any = dataclasses.MISSING) -> Any:
+            max: float | None = None, min_exclusive: bool = False, max_exclusive: bool = False,
+            unit: str = "", length: int | tuple[int, ...] | None = None, min_length: int = 0,
+            unique: bool = False, default_factory: Any = dataclasses.MISSING) -> Any:
     """A configuration field that describes itself: its meaning and allowed range.
 
-    The loader checks every number (and every number in a list) against `min`/`max` once, and
-    refuses NaN and infinity everywhere; `robopatient config --show` prints `help` and the range.
+    The loader checks every number (and every number in a list) against `min`/`max` once, a
+    list's `length` (one allowed length or several), `min_length` and `unique`, and refuses NaN
+    and infinity everywhere; `robopatient config --show` prints `help`, the default and the range.
     """
-    meta = {"help": help, "min": min, "max": max, "min_exclusive": min_exclusive, "unit": unit}
+    meta = {"help": help, "min": min, "max": max, "min_exclusive": min_exclusive,
+            "max_exclusive": max_exclusive, "unit": unit, "length": length, "min_length": min_length,
+            "unique": unique}
     if default_factory is not dataclasses.MISSING:
         return field(default_factory=default_factory, metadata=meta)
     return field(default=default, metadata=meta)
+
+
+def section(cls: Any, help: str = "", factory: Any = None) -> Any:
+    """A nested section: a table of its own (its meaning: `help`, else the class's docstring)."""
+    return field(default_factory=factory or cls, metadata={"help": help or (cls.__doc__ or "").split("\n")[0]})
 
 
 def _check_number(value: Any, meta: Any, key: str) -> None:
@@ -53,15 +66,41 @@ def _check_number(value: Any, meta: Any, key: str) -> None:
         raise ConfigError(f"{key}: {value!r} is not a finite number")
     lo, hi = meta.get("min"), meta.get("max")
     too_low = lo is not None and (value <= lo if meta.get("min_exclusive") else value < lo)
-    if too_low or (hi is not None and value > hi):
+    too_high = hi is not None and (value >= hi if meta.get("max_exclusive") else value > hi)
+    if too_low or too_high:
         raise ConfigError(f"{key}: {value!r} is out of range; allowed {_range_text(meta)}")
+
+
+def _check_items(value: Any, meta: Any, key: str) -> None:
+    """A list's (or table's) length, and distinct items where the field asks for them."""
+    if not isinstance(value, (list, dict)):
+        return
+    allowed = meta.get("length")
+    allowed = (allowed,) if isinstance(allowed, int) else allowed
+    if (allowed and len(value) not in allowed) or len(value) < meta.get("min_length", 0):
+        raise ConfigError(f"{key}: {value!r} has {len(value)} items; allowed {_length_text(meta)}")
+    if meta.get("unique") and len({repr(v) for v in value}) != len(value):
+        raise ConfigError(f"{key}: {value!r} repeats an item; the items must be distinct")
 
 
 def _range_text(meta: Any) -> str:
     lo, hi = meta.get("min"), meta.get("max")
     left = "" if lo is None else (f"> {lo}" if meta.get("min_exclusive") else f">= {lo}")
-    right = "" if hi is None else f"<= {hi}"
+    right = "" if hi is None else (f"< {hi}" if meta.get("max_exclusive") else f"<= {hi}")
     return " and ".join(t for t in (left, right) if t) or "any finite number"
+
+
+def _length_text(meta: Any) -> str:
+    allowed = meta.get("length")
+    if allowed is not None:
+        allowed = (allowed,) if isinstance(allowed, int) else allowed
+        return " or ".join(str(n) for n in allowed) + " items"
+    n = meta.get("min_length", 0)
+    return f"at least {n} item{'' if n == 1 else 's'}"
+
+
+SIGNED_24 = (-(1 << 23), (1 << 23) - 1)
+PITCH_MIN, PITCH_MAX = 0.25, 4.0  # a pitch factor outside this is no longer a voice
 
 
 # --------------------------------------------------------------------------- plate and acquisition
@@ -71,200 +110,249 @@ def _range_text(meta: Any) -> str:
 class PlateConfig:
     """Geometry of the force plate (reference: 250 x 250 mm acrylic, cells 246 mm apart)."""
 
-    # Cell positions (x, y) in mm from the plate centre, in channel order 1..4:
-    # 1 front-left, 2 front-right, 3 back-right, 4 back-left (see hardware/README.md).
-    cell_positions_mm: list[list[float]] = field(
+    cell_positions_mm: list[list[float]] = setting(
+        help="cell positions [x, y] from the plate centre in channel order 1..4: front-left, front-right, "
+             "back-right, back-left (hardware/README.md)", min=-1000.0, max=1000.0, unit="mm", length=4,
         default_factory=lambda: [[-123.0, -123.0], [123.0, -123.0], [123.0, 123.0], [-123.0, 123.0]])
-    plate_size_mm: float = 250.0
-    cell_capacity_kg: float = 20.0
+    plate_size_mm: float = setting(250.0, help="side of the square plate", min=10.0, max=2000.0, unit="mm")
+    cell_capacity_kg: float = setting(20.0, help="rated load of one cell", min=0.0, min_exclusive=True,
+                                      max=10_000.0, unit="kg")
 
 
 @dataclass
 class SerialConfig:
-    port: str = ""  # empty: find the board by USB id or by its INFO reply
-    baudrate: int = 500_000
-    # USB (vid, pid) pairs of the usual Nano/Uno bridges: CH340, FTDI FT232R, ATmega16U2 (Uno).
-    usb_ids: list[list[int]] = field(
+    """The board on a USB serial port (robopatient.sources.serial_source)."""
+
+    port: str = setting("", help="serial port of the board; empty: find it by USB id or by its INFO reply")
+    baudrate: int = setting(500_000, help="UART speed, as the firmware sets it", min=1200, max=4_000_000,
+                            unit="baud")
+    usb_ids: list[list[int]] = setting(
+        help="USB [vid, pid] pairs searched for the board: CH340, FTDI FT232R, ATmega16U2 (Uno)",
+        min=0, max=0xFFFF,
         default_factory=lambda: [[0x1A86, 0x7523], [0x0403, 0x6001], [0x2341, 0x0043], [0x2341, 0x0001]])
-    reconnect_initial_s: float = 0.1
-    reconnect_max_s: float = 2.0
-    read_timeout_s: float = 0.05
-    # Reads closer together than this are batched: at 80 Hz (12.5 ms) it never delays a
-    # frame; at 1 kHz it bounds the wake-ups (CPU) at the cost of at most this much latency.
-    min_read_interval_s: float = 0.004
+    reconnect_initial_s: float = setting(0.1, help="first wait before reconnecting a lost board (doubles)",
+                                         min=0.0, min_exclusive=True, max=60.0, unit="s")
+    reconnect_max_s: float = setting(2.0, help="longest wait between reconnection attempts", min=0.0,
+                                     min_exclusive=True, max=600.0, unit="s")
+    read_timeout_s: float = setting(0.05, help="timeout of one serial read", min=0.0, min_exclusive=True,
+                                    max=10.0, unit="s")
+    # At 80 Hz (12.5 ms) it never delays a frame; at 1 kHz it bounds the wake-ups (CPU).
+    min_read_interval_s: float = setting(0.004, help="reads closer together than this are batched "
+                                         "(at most this much added latency)", min=0.0, max=1.0, unit="s")
 
 
 @dataclass
 class NidaqConfig:
     """The original lab set-up: NI USB-6212, ai1..ai4, +-0.2 V, 1 kHz."""
 
-    device: str = "Dev1"
-    channels: list[str] = field(default_factory=lambda: ["ai1", "ai2", "ai3", "ai4"])
-    range_v: float = 0.2
-    rate_hz: float = 1000.0
-    read_block: int = 50  # samples per channel per read (50 ms at 1 kHz)
-    # Measured per-cell scale of the reference plate, N per volt.
-    scale_n_per_v: list[float] = field(default_factory=lambda: [4.019e4, 4.137e4, 4.080e4, 4.049e4])
+    device: str = setting("Dev1", help="NI-DAQmx device name")
+    channels: list[str] = setting(help="analog input channels, one per cell in channel order", min_length=1,
+                                  unique=True, default_factory=lambda: ["ai1", "ai2", "ai3", "ai4"])
+    range_v: float = setting(0.2, help="input range +-range_v", min=0.0, min_exclusive=True, max=10.0,
+                             unit="V")
+    rate_hz: float = setting(1000.0, help="sample rate per channel", min=1.0, max=100_000.0, unit="Hz")
+    read_block: int = setting(50, help="samples per channel per read (50 ms at 1 kHz)", min=1,
+                              max=100_000)
+    scale_n_per_v: list[float] = setting(help="measured per-cell scale of the reference plate", unit="N/V",
+                                         default_factory=lambda: [4.019e4, 4.137e4, 4.080e4, 4.049e4])
 
 
 @dataclass
 class EmulatorConfig:
+    """The built-in board emulator (robopatient.sources.emulator_source)."""
+
     rate_hz: float = setting(80.0, help="sample rate of the emulated board (HX711 with RATE high)",
                              min=10.0, max=1000.0, unit="Hz")  # the protocol's range
     noise_n: float = setting(0.1, help="per-cell jitter (1 sigma), like the real cells", min=0.0,
                              unit="N")
-    # HX711 model: counts = offset + counts_per_n * force, clipped to 24 bits.
-    offsets: list[int] = field(default_factory=lambda: [8_300, -12_100, 5_400, -2_700])
-    counts_per_n: list[float] = field(default_factory=lambda: [2_180.0, 2_240.0, 2_205.0, 2_195.0])
-    diag_period_s: float = 1.0
-    seed: int = 0
+    offsets: list[int] = setting(help="HX711 model: zero-load counts per cell (counts = offset + "
+                                 "counts_per_n * force, clipped to 24 bits)", min=SIGNED_24[0],
+                                 max=SIGNED_24[1], length=4, default_factory=lambda: [8_300, -12_100, 5_400, -2_700])
+    counts_per_n: list[float] = setting(help="HX711 model: counts per newton per cell", min=0.0,
+                                        min_exclusive=True, max=1e6, length=4,
+                                        default_factory=lambda: [2_180.0, 2_240.0, 2_205.0, 2_195.0])
+    diag_period_s: float = setting(1.0, help="period of the emulated DIAG reports", min=0.0,
+                                   min_exclusive=True, max=60.0, unit="s")
+    seed: int = setting(0, help="seed of the emulated noise", min=0)
 
 
 @dataclass
 class ReplayConfig:
-    speed: float = 1.0  # 1 = real time; 0 = as fast as possible
-    rate_hz: float = 1000.0  # rate of the reference traces
+    """Replay of recorded reference traces (robopatient.sources.replay)."""
+
+    speed: float = setting(1.0, help="playback speed: 1 = real time; 0 = as fast as possible", min=0.0,
+                           max=1000.0)
+    rate_hz: float = setting(1000.0, help="sample rate of the reference traces", min=1.0, max=100_000.0,
+                             unit="Hz")
 
 
 @dataclass
 class AcquisitionConfig:
-    source: Literal["serial", "nidaq", "emulator", "replay"] = "emulator"
-    serial: SerialConfig = field(default_factory=SerialConfig)
-    nidaq: NidaqConfig = field(default_factory=NidaqConfig)
-    emulator: EmulatorConfig = field(default_factory=EmulatorConfig)
-    replay: ReplayConfig = field(default_factory=ReplayConfig)
+    """Where the force comes from, and each source's settings."""
+
+    source: Literal["serial", "nidaq", "emulator", "replay"] = setting(
+        "emulator", help="force source: the board, the NI DAQ, the emulator, or a recorded trace")
+    serial: SerialConfig = section(SerialConfig)
+    nidaq: NidaqConfig = section(NidaqConfig)
+    emulator: EmulatorConfig = section(EmulatorConfig)
+    replay: ReplayConfig = section(ReplayConfig)
 
 
 @dataclass
 class SignalConfig:
     """Reference processing: 2 s tare, 20 ms moving average, +-0.5 N dead-band, floor 1 N."""
 
-    tare_s: float = 2.0
+    tare_s: float = setting(2.0, help="no-load averaging time of a tare", min=0.0, max=60.0, unit="s")
     moving_average_s: float = setting(
         0.020, help="per-cell moving average, a time window so 80 Hz and 1 kHz behave the same",
         min=0.0, max=1.0, unit="s")
     dead_band_n: float = setting(0.5, help="per-cell |F| below this is set to 0", min=0.0, max=50.0,
                                  unit="N")
-    floor_n: float = 1.0
-    calibration_weights_kg: list[float] = field(default_factory=lambda: [0.5, 1.0, 1.5])
-    gravity_m_s2: float = 9.80665
-    dfdt_window_s: float = 0.050
+    floor_n: float = setting(1.0, help="the total force is floored at this", min=0.0, max=50.0, unit="N")
+    calibration_weights_kg: list[float] = setting(
+        help="known weights of a calibration, in order", min=0.0, min_exclusive=True, max=100.0, unit="kg",
+        min_length=2, default_factory=lambda: [0.5, 1.0, 1.5])
+    gravity_m_s2: float = setting(9.80665, help="local gravity (weights to newtons)", min=9.7, max=9.9,
+                                  unit="m/s^2")
+    dfdt_window_s: float = setting(0.050, help="window of the force's rate of change dF/dt", min=0.0,
+                                   min_exclusive=True, max=1.0, unit="s")
 
 
 # --------------------------------------------------------------------------- learning, audio, face
+
+_POSITIVE = {"min": 0.0, "min_exclusive": True}
 
 
 @dataclass
 class PPOConfig:
     """Hyper-parameters of one PPO preset; the defaults are the study's (preset `paper`)."""
 
-    policy: Literal["joint", "factored"] = "joint"  # factored: amplitude head x pitch head
-    hidden: list[int] = field(default_factory=lambda: [64, 64])  # actor and critic alike
-    activation: Literal["tanh", "relu"] = "tanh"
-    init: Literal["default", "orthogonal"] = "default"  # default: torch's nn.Linear init
-    policy_init_gain: float = 0.01  # orthogonal init of the policy output layer (~uniform start)
-    lr: float = 3e-4
-    critic_lr: float = 0.0  # 0: same as lr
-    # Learning-rate factor of the actor's force-dependent weights (all but its output bias, which
-    # every force shares): < 1 lets what is learned at one force carry over to the others.
-    force_lr_scale: float = 1.0
-    adam_betas: list[float] = field(default_factory=lambda: [0.9, 0.999])
-    clip: float = 0.2
-    epochs: int = 10
-    minibatch: int = 64
-    update_every: int = 64  # new transitions between updates
-    window: int = 0  # 0: learn from the transitions since the last update, then drop them;
-    # N > 0: learn from the last N transitions (a sliding window), kept across updates
-    ratio_reference: Literal["behaviour", "previous"] = "behaviour"  # see learning/README.md
-    entropy_start: float = 0.01
-    entropy_end: float = 0.01
-    entropy_decay_trials: int = 0  # linear from start to end over this many learned trials
-    value_coef: float = 0.5
-    normalize_advantage: bool = False
-    max_grad_norm: float = 0.5  # 0: no clipping
-    log_std_init: float = -0.5  # continuous actions: initial log std (normalised action units)
+    policy: Literal["joint", "factored"] = setting("joint", help="joint: one head over the grid; "
+                                                   "factored: amplitude head x pitch head")
+    hidden: list[int] = setting(help="hidden layer sizes of actor and critic alike; empty: linear",
+                                min=1, max=4096, default_factory=lambda: [64, 64])
+    activation: Literal["tanh", "relu"] = setting("tanh", help="hidden-layer activation")
+    init: Literal["default", "orthogonal"] = setting("default", help="weight init (default: torch's nn.Linear)")
+    policy_init_gain: float = setting(0.01, help="orthogonal init gain of the policy output layer "
+                                      "(small: a near-uniform start)", min=0.0, max=10.0)
+    lr: float = setting(3e-4, help="Adam learning rate", **_POSITIVE, max=1.0)
+    critic_lr: float = setting(0.0, help="critic learning rate; 0: same as lr", min=0.0, max=1.0)
+    force_lr_scale: float = setting(1.0, help="learning-rate factor of the actor's force-dependent "
+                                    "weights (< 1 carries what one force learns to the others)", min=0.0, max=10.0)
+    adam_betas: list[float] = setting(help="Adam (beta1, beta2)", min=0.0, max=1.0, max_exclusive=True,
+                                      length=2, default_factory=lambda: [0.9, 0.999])
+    clip: float = setting(0.2, help="PPO clip range of the probability ratio", **_POSITIVE, max=1.0,
+                          max_exclusive=True)
+    epochs: int = setting(10, help="passes over the batch per update", min=1, max=1000)
+    minibatch: int = setting(64, help="minibatch size", min=1, max=100_000)
+    update_every: int = setting(64, help="new transitions between updates", min=1, max=100_000)
+    window: int = setting(0, help="0: learn from the transitions since the last update, then drop them; "
+                          "N: learn from the last N (a sliding window; N >= update_every)", min=0, max=100_000)
+    ratio_reference: Literal["behaviour", "previous"] = setting(
+        "behaviour", help="policy the ratio is taken against (learning/README.md)")
+    entropy_start: float = setting(0.01, help="entropy bonus at the first learned trial", min=0.0, max=10.0)
+    entropy_end: float = setting(0.01, help="entropy bonus after entropy_decay_trials", min=0.0, max=10.0)
+    entropy_decay_trials: int = setting(0, help="learned trials of the linear decay from start to end",
+                                        min=0, max=100_000)
+    value_coef: float = setting(0.5, help="weight of the value loss", min=0.0, max=100.0)
+    normalize_advantage: bool = setting(False, help="normalise advantages per minibatch")
+    max_grad_norm: float = setting(0.5, help="gradient norm clip; 0: no clipping", min=0.0, max=1000.0)
+    log_std_init: float = setting(-0.5, help="continuous actions: initial log std (normalised units)",
+                                  min=-10.0, max=2.0)
 
 
-@dataclass
-class InteractivePPOConfig(PPOConfig):
+def interactive_preset() -> PPOConfig:
     """Preset `interactive`: PPO for ~120 noisy answers. Chosen by measuring with
-    `robopatient bench learn`; why each value: host/robopatient/learning/README.md.
-    (Its own class so that a TOML [learning.interactive] table overrides these defaults.)"""
-
-    policy: Literal["joint", "factored"] = "factored"
-    hidden: list[int] = field(default_factory=list)  # linear: shared biases + force slopes
-    init: Literal["default", "orthogonal"] = "orthogonal"
-    lr: float = 0.03
-    force_lr_scale: float = 0.3
-    adam_betas: list[float] = field(default_factory=lambda: [0.5, 0.999])
-    epochs: int = 4
-    update_every: int = 1
-    window: int = 16
-    ratio_reference: Literal["behaviour", "previous"] = "previous"
-    entropy_start: float = 0.15
-    entropy_end: float = 0.0
-    entropy_decay_trials: int = 60
+    `robopatient bench learn`; why each value: host/robopatient/learning/README.md."""
+    return PPOConfig(policy="factored", hidden=[], init="orthogonal", lr=0.03, force_lr_scale=0.3,
+                     adam_betas=[0.5, 0.999], epochs=4, update_every=1, window=16,
+                     ratio_reference="previous", entropy_start=0.15, entropy_end=0.0,
+                     entropy_decay_trials=60)
 
 
 @dataclass
 class LearningConfig:
-    agent: Literal["paper", "interactive", "thompson", "random"] = "interactive"
-    action_space: Literal["discrete", "continuous"] = "discrete"
-    amplitudes: list[float] = field(default_factory=lambda: [1.0, 1 / 3, 1 / 9, 1 / 27])
-    pitches: list[float] = field(default_factory=lambda: [0.7, 0.9, 1.1, 1.3])
-    # Continuous option: a box of pitch factors and amplitude in dB (1/27 = -28.6 dB).
-    pitch_range: list[float] = field(default_factory=lambda: [0.7, 1.3])
-    amplitude_db_range: list[float] = field(default_factory=lambda: [-28.63, 0.0])
-    observation: Literal["target", "trigger_force", "both"] = "target"
-    # Forces are normalised as (F - centre) / scale: 5..20 N -> -1..1.
-    force_centre_n: float = 12.5
-    force_scale_n: float = 7.5
-    reward_agree: float = 1.0
-    reward_disagree: float = 0.0
-    reward_no_answer: float = 0.5
-    stop_window: int = 10
-    stop_min_agree: int = 8
-    thompson_prior: list[float] = field(default_factory=lambda: [1.0, 1.0])  # Beta(a, b)
-    torch_threads: int = 1  # tiny nets run fastest on one thread; 0 leaves torch's default
-    paper: PPOConfig = field(default_factory=PPOConfig)
-    interactive: InteractivePPOConfig = field(default_factory=InteractivePPOConfig)
-    seed: int = 0
+    """The agent that learns which sound fits which force (robopatient.learning)."""
+
+    agent: Literal["paper", "interactive", "thompson", "random"] = setting(
+        "interactive", help="the learner: a PPO preset, Thompson sampling, or random choices")
+    action_space: Literal["discrete", "continuous"] = setting(
+        "discrete", help="discrete: the amplitude x pitch grid; continuous: a box of them")
+    amplitudes: list[float] = setting(help="amplitude levels of the discrete grid", **_POSITIVE, max=1.0,
+                                      min_length=1, default_factory=lambda: [1.0, 1 / 3, 1 / 9, 1 / 27])
+    pitches: list[float] = setting(help="pitch factors of the discrete grid (playback rate)", min=PITCH_MIN,
+                                   max=PITCH_MAX, min_length=1, default_factory=lambda: [0.7, 0.9, 1.1, 1.3])
+    pitch_range: list[float] = setting(help="continuous: [low, high] pitch factor", min=PITCH_MIN,
+                                       max=PITCH_MAX, length=2, default_factory=lambda: [0.7, 1.3])
+    amplitude_db_range: list[float] = setting(help="continuous: [low, high] amplitude (1/27 = -28.6 dB)",
+                                              min=-120.0, max=0.0, unit="dB", length=2,
+                                              default_factory=lambda: [-28.63, 0.0])
+    observation: Literal["target", "trigger_force", "both"] = setting(
+        "target", help="what the agent sees of the trial's force")
+    force_centre_n: float = setting(12.5, help="forces are normalised as (F - centre) / scale: 5..20 N -> -1..1",
+                                    min=0.0, max=200.0, unit="N")
+    force_scale_n: float = setting(7.5, help="see force_centre_n", **_POSITIVE, max=200.0, unit="N")
+    reward_agree: float = setting(1.0, help="reward of an Agree answer")
+    reward_disagree: float = setting(0.0, help="reward of a Disagree answer")
+    reward_no_answer: float = setting(0.5, help="reward when no answer came in the decision window")
+    stop_window: int = setting(10, help="stop rule: over the last N trials", min=1, max=10_000)
+    stop_min_agree: int = setting(8, help="stop rule: at least this many Agree (<= stop_window)", min=1,
+                                  max=10_000)
+    thompson_prior: list[float] = setting(help="Thompson sampling prior Beta(a, b)", **_POSITIVE, max=1e6,
+                                          length=2, default_factory=lambda: [1.0, 1.0])
+    torch_threads: int = setting(1, help="torch threads (tiny nets run fastest on one); 0: torch's default",
+                                 min=0, max=256)
+    paper: PPOConfig = section(PPOConfig, "PPO preset `paper`: the study's hyper-parameters")
+    interactive: PPOConfig = section(PPOConfig, "PPO preset `interactive`: tuned for ~120 noisy answers",
+                                     interactive_preset)
+    seed: int = setting(0, help="seed of the agents", min=0)
 
 
 @dataclass
 class AudioConfig:
     """Pain-sound output (robopatient.audio). The variant grid repeats the study's action values."""
 
-    backend: Literal["sounddevice", "none"] = "sounddevice"  # "none": silent, keeps timing
-    device: str = ""  # empty: the default output device; else an index or part of the name
-    samplerate: int = 48_000
-    blocksize: int = 256  # frames per callback; 0 lets the host API choose
-    channels: int = 2  # the mono mix is copied to every channel
-    latency: str = "low"  # "low", "high" or seconds as a string, e.g. "0.01"
-    pitch_mode: Literal["resample", "preserve-duration"] = "resample"  # resample = the study
-    bank: str = ""  # empty: the default voices shipped in sounds/
-    retrigger: Literal["cut", "mix"] = "cut"  # a trigger while a voice plays: fade it out, or overlay
-    fade_ms: float = 5.0  # fade-out of a cut voice (no click)
-    amplitudes: list[float] = field(default_factory=lambda: [1.0, 1 / 3, 1 / 9, 1 / 27])
-    pitches: list[float] = field(default_factory=lambda: [0.7, 0.9, 1.1, 1.3])
-    continuous_slots: int = 8  # variants rendered on demand for the continuous action space
+    backend: Literal["sounddevice", "none"] = setting("sounddevice", help="sounddevice: PortAudio; "
+                                                      "none: silent, keeps timing")
+    device: str = setting("", help="output device: an index or part of its name; empty: the default")
+    samplerate: int = setting(48_000, help="output sample rate", min=8000, max=384_000, unit="Hz")
+    blocksize: int = setting(256, help="frames per callback; 0 lets the host API choose", min=0, max=16384)
+    channels: int = setting(2, help="output channels (the mono mix is copied to each)", min=1, max=64)
+    latency: Literal["low", "high"] | float = setting(
+        "low", help="output latency: 'low', 'high' or seconds", **_POSITIVE, max=2.0, max_exclusive=True,
+        unit="s")
+    pitch_mode: Literal["resample", "preserve-duration"] = setting(
+        "resample", help="how pitch changes: resample (the study; duration changes too) or keep duration")
+    bank: str = setting("", help="folder of voices; empty: the default voices shipped with the package")
+    retrigger: Literal["cut", "mix"] = setting("cut", help="a trigger while a voice plays: fade it out, or overlay")
+    fade_ms: float = setting(5.0, help="fade-out of a cut voice (no click)", min=0.0, max=1000.0, unit="ms")
+    amplitudes: list[float] = setting(help="amplitudes rendered in advance", **_POSITIVE, max=1.0,
+                                      min_length=1, default_factory=lambda: [1.0, 1 / 3, 1 / 9, 1 / 27])
+    pitches: list[float] = setting(help="pitch factors rendered in advance", min=PITCH_MIN, max=PITCH_MAX,
+                                   min_length=1, default_factory=lambda: [0.7, 0.9, 1.1, 1.3])
+    continuous_slots: int = setting(8, help="variants rendered on demand for the continuous action space",
+                                    min=0, max=1024)
 
 
 @dataclass
 class FaceConfig:
     """The pain face (robopatient.face): a pack of frames, or the built-in drawn face."""
 
-    pack: str = ""  # empty: the built-in drawn face; else a folder of frames 0..N.png per identity
-    # voice -> identity sub-folder of the pack; empty: a sub-folder named like the voice or ending
-    # in "_<voice>" (the reference layout white_male/, white_female/), else the pack folder itself
-    identities: dict[str, str] = field(default_factory=dict)
-    crop: list[int] = field(default_factory=list)  # [x, y, width, height] in frame pixels; empty: none
-    rotation_deg: float = 0.0  # applied to every frame of the pack after the crop
-    scale: float = 1.0  # applied after the rotation
-    intensity_per_n: float = 5.0  # PI = 5 x F: 20 N is full pain
-    max_intensity: int = 100
-    smoothing_s: float = 0.05  # time constant of the displayed intensity following the force
-    drawn_style: Literal["auto", "male", "female"] = "auto"  # auto: follows the voice
+    pack: str = setting("", help="folder of frames 0..N.png per identity; empty: the built-in drawn face")
+    identities: dict[str, str] = setting(
+        help="voice -> identity sub-folder of the pack; empty: a sub-folder named like the voice or ending "
+             "in _<voice> (white_male/), else the pack folder itself", default_factory=dict)
+    crop: list[int] = setting(help="[x, y, width, height] in frame pixels; empty: no crop", min=0,
+                              length=(0, 4), default_factory=list)
+    rotation_deg: float = setting(0.0, help="rotation of every frame after the crop", min=-360.0, max=360.0,
+                                  unit="deg")
+    scale: float = setting(1.0, help="scale of every frame after the rotation", **_POSITIVE, max=10.0)
+    intensity_per_n: float = setting(5.0, help="pain intensity per newton (5: 20 N is full pain)", min=0.0,
+                                     max=1000.0, unit="1/N")
+    max_intensity: int = setting(100, help="full pain intensity (the last frame)", min=1, max=10_000)
+    smoothing_s: float = setting(0.05, help="time constant of the displayed intensity following the force",
+                                 min=0.0, max=10.0, unit="s")
+    drawn_style: Literal["auto", "male", "female"] = setting("auto", help="drawn face; auto: follows the voice")
 
 
 # --------------------------------------------------------------------------- session and UI
@@ -280,82 +368,105 @@ class AutopilotConfig:
     reached the target. Times and forces are log-normal around the medians.
     """
 
-    onset_median_s: float = 0.95
-    onset_log_sd: float = 0.35
-    rise_median_s: float = 0.7
-    rise_log_sd: float = 0.3
-    hold_s: float = 0.25
-    release_s: float = 0.8
-    peak_median_n: float = 41.0
-    peak_log_sd: float = 0.4
-    p_short: float = 0.013  # the press stops below the target
-    cop_sd_mm: float = 20.0  # where the hand presses, around the plate centre
-    answer_median_s: float = 0.8  # key press after the decision window opens
-    answer_log_sd: float = 0.35
+    onset_median_s: float = setting(0.95, help="press onset after the window opens (median)", **_POSITIVE,
+                                    max=60.0, unit="s")
+    onset_log_sd: float = setting(0.35, help="log-normal spread of the onset", min=0.0, max=5.0)
+    rise_median_s: float = setting(0.7, help="onset to peak (median)", **_POSITIVE, max=60.0, unit="s")
+    rise_log_sd: float = setting(0.3, help="log-normal spread of the rise", min=0.0, max=5.0)
+    hold_s: float = setting(0.25, help="time held at the peak", min=0.0, max=60.0, unit="s")
+    release_s: float = setting(0.8, help="peak to release", min=0.0, max=60.0, unit="s")
+    peak_median_n: float = setting(41.0, help="peak force (median)", **_POSITIVE, max=500.0, unit="N")
+    peak_log_sd: float = setting(0.4, help="log-normal spread of the peak", min=0.0, max=5.0)
+    p_short: float = setting(0.013, help="probability that a press stops below the target", min=0.0, max=1.0)
+    cop_sd_mm: float = setting(20.0, help="spread of where the hand presses around the plate centre",
+                               min=0.0, max=500.0, unit="mm")
+    answer_median_s: float = setting(0.8, help="key press after the decision window opens (median)",
+                                     **_POSITIVE, max=60.0, unit="s")
+    answer_log_sd: float = setting(0.35, help="log-normal spread of the answer time", min=0.0, max=5.0)
 
 
 @dataclass
 class SessionConfig:
     """The study protocol (robopatient.session); defaults are the reference study's."""
 
-    voices: list[str] = field(default_factory=lambda: ["male", "female"])
-    counterbalance: bool = True  # even participant numbers start with the second voice
-    familiarisation_trials: int = 6  # per voice, before the main trials; they do not train
-    # The study's practice trials played the recorded sound (amplitude 1, pitch 1).
-    familiarisation_amplitude: float = 1.0
-    familiarisation_pitch: float = 1.0
-    familiarisation_intro_s: float = 3.0  # "practice" prompt before each voice's practice trials
-    trials_per_voice: int = 120
-    block_size: int = 10  # target and track constant within a block
-    targets_n: list[float] = field(default_factory=lambda: [5.0, 10.0, 15.0, 20.0])
-    tracks: int = 3
-    tare_at_start: bool = True  # no-load tare (signal.tare_s) when a session starts or resumes
-    ready_s: float = 1.0
-    palpation_s: float = 5.0
-    decision_s: float = 3.0
-    break_after_trial: int = 60  # main trial of each voice after which to break; 0: no break
-    break_s: float = 90.0
-    voice_break_s: float = 300.0
-    repeat_unreached: bool = False  # repeat a trial whose force never reached the target
-    answer_keys: dict[str, str] = field(default_factory=lambda: {"1": "agree", "0": "disagree"})
-    onset_timeout_s: float = 1.0  # how long to wait for the audio path to report a sound onset
-    virtual_step_s: float = 0.25  # --fast: virtual-clock step (crossings still found per frame)
-    data_dir: str = "robopatient-data"
-    seed: int = 0
-    autopilot: AutopilotConfig = field(default_factory=AutopilotConfig)
+    voices: list[str] = setting(help="voices of the session", min_length=1, unique=True,
+                                default_factory=lambda: ["male", "female"])
+    counterbalance: bool = setting(True, help="even participant numbers start with the second voice")
+    familiarisation_trials: int = setting(6, help="practice trials per voice; they do not train", min=0,
+                                          max=1000)
+    familiarisation_amplitude: float = setting(1.0, help="amplitude of the practice sound (the study: "
+                                               "the recorded sound)", **_POSITIVE, max=1.0)
+    familiarisation_pitch: float = setting(1.0, help="pitch factor of the practice sound", min=PITCH_MIN,
+                                           max=PITCH_MAX)
+    familiarisation_intro_s: float = setting(3.0, help="'practice' prompt before each voice's practice",
+                                             min=0.0, max=600.0, unit="s")
+    trials_per_voice: int = setting(120, help="main trials per voice", min=1, max=10_000)
+    block_size: int = setting(10, help="trials with the same target and track", min=1, max=10_000)
+    targets_n: list[float] = setting(help="target forces; the sound plays when the force reaches the target",
+                                     **_POSITIVE, max=500.0, unit="N", min_length=1,
+                                     default_factory=lambda: [5.0, 10.0, 15.0, 20.0])
+    tracks: int = setting(3, help="pain tracks per voice", min=1, max=100)
+    tare_at_start: bool = setting(True, help="no-load tare (signal.tare_s) when a session starts or resumes")
+    ready_s: float = setting(1.0, help="'ready' before each palpation", min=0.0, max=600.0, unit="s")
+    palpation_s: float = setting(5.0, help="palpation window (the original code: 3 s)", **_POSITIVE,
+                                 max=600.0, unit="s")
+    decision_s: float = setting(3.0, help="decision window; no answer: reward_no_answer", min=0.0,
+                                max=600.0, unit="s")
+    break_after_trial: int = setting(60, help="main trial of each voice after which to break; 0: no break",
+                                     min=0, max=10_000)
+    break_s: float = setting(90.0, help="the mid-voice break", min=0.0, max=3600.0, unit="s")
+    voice_break_s: float = setting(300.0, help="the break between voices", min=0.0, max=3600.0, unit="s")
+    repeat_unreached: bool = setting(False, help="repeat a trial whose force never reached the target")
+    answer_keys: dict[str, Literal["agree", "disagree"]] = setting(
+        help="key -> answer", min_length=1, default_factory=lambda: {"1": "agree", "0": "disagree"})
+    onset_timeout_s: float = setting(1.0, help="wait for the audio path to report a sound onset", min=0.0,
+                                     max=60.0, unit="s")
+    virtual_step_s: float = setting(0.25, help="--fast: virtual-clock step (crossings still found per frame)",
+                                    **_POSITIVE, max=60.0, unit="s")
+    data_dir: str = setting("robopatient-data", help="session folders go here")
+    seed: int = setting(0, help="seed of the trial schedule", min=0)
+    autopilot: AutopilotConfig = section(AutopilotConfig)
 
 
 @dataclass
 class UIConfig:
     """The kiosk windows (robopatient.ui)."""
 
-    participant_screen: int = 0
-    operator_screen: int = -1  # -1: same screen as the participant window
-    rotation_deg: Literal[0, 90, 180, 270, -90, -180, -270] = 0  # the reference back-projection used -90
-    mirror: bool = False  # horizontal flip, for a projector behind a screen
-    scale: float = 1.0  # the reference used 2; content is scaled about the window centre
-    fullscreen: bool = True
-    display_hz: float = 60.0
-    bar_full_scale_n: float = 0.0  # 0: the largest session target (20 N)
-    show_touch_buttons: bool = True  # on-screen Agree / Disagree during the decision window
-    hide_cursor: bool = True  # over the participant window
-    plot_window_s: float = 10.0  # operator live plot history
-    # Operator shortcuts: a modifier chord, so a participant cannot hit them by accident.
-    shortcut_pause: str = "Ctrl+Shift+P"
-    shortcut_resume: str = "Ctrl+Shift+R"
-    shortcut_abort: str = "Ctrl+Shift+A"
-    shortcut_quit: str = "Ctrl+Shift+Q"
-    shortcut_operator: str = "Ctrl+Shift+O"  # show / raise the operator window
-    demo_press_key: str = "Space"  # demo: hold to press the emulated plate (or hold the mouse)
-    calibration_capture_s: float = 2.0  # averaging time of each calibration reading
-    calibration_min_r2: float = 0.98  # a cell fit below this is refused (weight missing / misplaced)
+    participant_screen: int = setting(0, help="screen of the participant window (0 = first)", min=0, max=16)
+    operator_screen: int = setting(-1, help="screen of the operator window; -1: the participant's", min=-1,
+                                   max=16)
+    rotation_deg: Literal[0, 90, 180, 270, -90, -180, -270] = setting(
+        0, help="rotation of the participant window (the reference back-projection: -90)", unit="deg")
+    mirror: bool = setting(False, help="horizontal flip, for a projector behind a screen")
+    scale: float = setting(1.0, help="content scale about the window centre (the reference: 2)", **_POSITIVE,
+                           max=10.0)
+    fullscreen: bool = setting(True, help="fullscreen participant window")
+    display_hz: float = setting(60.0, help="UI refresh rate", min=1.0, max=500.0, unit="Hz")
+    bar_full_scale_n: float = setting(0.0, help="force bar full scale; 0: the largest session target",
+                                      min=0.0, max=500.0, unit="N")
+    show_touch_buttons: bool = setting(True, help="on-screen Agree / Disagree during the decision window")
+    hide_cursor: bool = setting(True, help="hide the cursor over the participant window")
+    plot_window_s: float = setting(10.0, help="operator live plot history", **_POSITIVE, max=3600.0, unit="s")
+    # A modifier chord, so a participant cannot hit them by accident.
+    shortcut_pause: str = setting("Ctrl+Shift+P", help="operator shortcut: pause")
+    shortcut_resume: str = setting("Ctrl+Shift+R", help="operator shortcut: resume")
+    shortcut_abort: str = setting("Ctrl+Shift+A", help="operator shortcut: abort the session")
+    shortcut_quit: str = setting("Ctrl+Shift+Q", help="operator shortcut: quit")
+    shortcut_operator: str = setting("Ctrl+Shift+O", help="operator shortcut: show / raise the operator window")
+    demo_press_key: str = setting("Space", help="demo: hold to press the emulated plate (or hold the mouse)")
+    calibration_capture_s: float = setting(2.0, help="averaging time of each calibration reading",
+                                           **_POSITIVE, max=60.0, unit="s")
+    calibration_min_r2: float = setting(0.98, help="a cell fit below this is refused (weight missing or "
+                                        "misplaced)", min=0.0, max=1.0)
     # `robopatient kiosk --demo`: every phase of the study, shortened for a visitor (--full: the study's).
-    demo_familiarisation_trials: int = 2
-    demo_trials_per_voice: int = 6
-    demo_block_size: int = 2
-    demo_break_after_trial: int = 3
-    demo_break_s: float = 10.0
-    demo_voice_break_s: float = 15.0
+    demo_familiarisation_trials: int = setting(2, help="demo: practice trials per voice", min=0, max=1000)
+    demo_trials_per_voice: int = setting(6, help="demo: main trials per voice", min=1, max=10_000)
+    demo_block_size: int = setting(2, help="demo: trials per block", min=1, max=10_000)
+    demo_break_after_trial: int = setting(3, help="demo: break after this main trial; 0: none", min=0,
+                                          max=10_000)
+    demo_break_s: float = setting(10.0, help="demo: the mid-voice break", min=0.0, max=3600.0, unit="s")
+    demo_voice_break_s: float = setting(15.0, help="demo: the break between voices", min=0.0, max=3600.0,
+                                        unit="s")
 
 
 # --------------------------------------------------------------------------- analysis
@@ -365,12 +476,18 @@ class UIConfig:
 class AnalysisConfig:
     """`robopatient analyze`: windows and data-quality thresholds (floor: signal.floor_n)."""
 
-    window_trials: int = 24  # compare the first and the last N main trials of each voice
-    rest_window_s: float = 0.1  # resting level = median force over the trace's first 100 ms
-    floor_tolerance_n: float = 0.5  # "at the floor" = within this of signal.floor_n (the dead-band)
-    mostly_missing_fraction: float = 0.5  # warn when more answers than this are missing
-    short_trace_fraction: float = 0.95  # warn below this fraction of the session's median length
-    alpha: float = 0.05  # significance level used in the report's sentences
+    window_trials: int = setting(24, help="compare the first and the last N main trials of each voice",
+                                 min=1, max=10_000)
+    rest_window_s: float = setting(0.1, help="resting level = median force over the trace's first ...",
+                                   **_POSITIVE, max=10.0, unit="s")
+    floor_tolerance_n: float = setting(0.5, help="'at the floor' = within this of signal.floor_n",
+                                       min=0.0, max=50.0, unit="N")
+    mostly_missing_fraction: float = setting(0.5, help="warn when more answers than this are missing",
+                                             min=0.0, max=1.0)
+    short_trace_fraction: float = setting(0.95, help="warn below this fraction of the session's median "
+                                          "trace length", min=0.0, max=1.0)
+    alpha: float = setting(0.05, help="significance level of the report's sentences", **_POSITIVE,
+                           max=1.0, max_exclusive=True)
 
 
 # --------------------------------------------------------------------------- selftest
@@ -380,29 +497,38 @@ class AnalysisConfig:
 class SelftestConfig:
     """`robopatient selftest`: how long each check runs and what counts as a pass."""
 
-    source_s: float = 2.5  # board check: long enough for two DIAG reports (1 s period)
-    rate_tolerance: float = 0.05  # measured sample rate within 5 % of the configured one
-    audio_latency_max_ms: float = 50.0  # cue trigger to first sample at the DAC
-    audio_timeout_s: float = 2.0  # a stream that has not called back by then is not running
-    display_timeout_s: float = 30.0  # Qt start-up in a child process (slow first start from a bundle)
+    source_s: float = setting(2.5, help="board check: long enough for two DIAG reports (1 s period)",
+                              **_POSITIVE, max=600.0, unit="s")
+    rate_tolerance: float = setting(0.05, help="measured sample rate within this fraction of the "
+                                    "configured one", min=0.0, max=1.0)
+    audio_latency_max_ms: float = setting(50.0, help="cue trigger to first sample at the DAC", **_POSITIVE,
+                                          max=10_000.0, unit="ms")
+    audio_timeout_s: float = setting(2.0, help="a stream that has not called back by then is not running",
+                                     **_POSITIVE, max=600.0, unit="s")
+    display_timeout_s: float = setting(30.0, help="Qt start-up in a child process (a bundle's first start "
+                                       "is slow)", **_POSITIVE, max=600.0, unit="s")
     # A 1 kHz session (252 trials, traces as text) takes ~200 MB; leave room for several.
-    min_free_mb: float = 1000.0
-    session_trials: int = 5  # autopilot trials run headless on a virtual clock
-    session_timeout_s: float = 120.0
+    min_free_mb: float = setting(1000.0, help="free space needed in the data folder", min=0.0, unit="MB")
+    session_trials: int = setting(5, help="autopilot trials run headless on a virtual clock", min=1,
+                                  max=10_000)
+    session_timeout_s: float = setting(120.0, help="time allowed for those trials", **_POSITIVE,
+                                       max=3600.0, unit="s")
 
 
 @dataclass
 class Config:
-    plate: PlateConfig = field(default_factory=PlateConfig)
-    acquisition: AcquisitionConfig = field(default_factory=AcquisitionConfig)
-    signal: SignalConfig = field(default_factory=SignalConfig)
-    learning: LearningConfig = field(default_factory=LearningConfig)
-    audio: AudioConfig = field(default_factory=AudioConfig)
-    face: FaceConfig = field(default_factory=FaceConfig)
-    session: SessionConfig = field(default_factory=SessionConfig)
-    ui: UIConfig = field(default_factory=UIConfig)
-    analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
-    selftest: SelftestConfig = field(default_factory=SelftestConfig)
+    """Every setting of the program; a TOML file overrides any subset."""
+
+    plate: PlateConfig = section(PlateConfig)
+    acquisition: AcquisitionConfig = section(AcquisitionConfig)
+    signal: SignalConfig = section(SignalConfig)
+    learning: LearningConfig = section(LearningConfig)
+    audio: AudioConfig = section(AudioConfig)
+    face: FaceConfig = section(FaceConfig)
+    session: SessionConfig = section(SessionConfig)
+    ui: UIConfig = section(UIConfig)
+    analysis: AnalysisConfig = section(AnalysisConfig)
+    selftest: SelftestConfig = section(SelftestConfig)
 
 
 # --------------------------------------------------------------------------- loading and validation
@@ -414,16 +540,26 @@ def _describe(tp: Any) -> str:
         return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
     if origin in (list, dict):
         return str(tp).replace("typing.", "")
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_describe(a) for a in typing.get_args(tp))
     return getattr(tp, "__name__", str(tp))
+
+
+def allowed_text(tp: Any, meta: Any) -> str:
+    """What a field accepts, in words: its choices or type, its range, its list length."""
+    parts = [_describe(tp)]
+    if meta.get("min") is not None or meta.get("max") is not None:
+        parts.append(("items " if typing.get_origin(tp) is list else "") + _range_text(meta))
+    if meta.get("length") is not None or meta.get("min_length"):
+        parts.append(_length_text(meta))
+    if meta.get("unique"):
+        parts.append("distinct")
+    return "; ".join(parts)
 
 
 def _coerce(value: Any, tp: Any, key: str) -> Any:
     """Check `value` against the annotation `tp`; return it (ints accepted for floats)."""
     origin = typing.get_origin(tp)
-    if dataclasses.is_dataclass(tp):
-        if not isinstance(value, dict):
-            raise ConfigError(f"{key}: expected a table, got {type(value).__name__}")
-        return _build(tp, value, key)
     if origin is Literal:
         if value not in typing.get_args(tp):
             raise ConfigError(f"{key}: {value!r} is not allowed; expected {_describe(tp)}")
@@ -444,7 +580,7 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
                 return _coerce(value, option, key)
             except ConfigError:
                 pass
-        raise ConfigError(f"{key}: {value!r} does not match {tp}")
+        raise ConfigError(f"{key}: {value!r} is not allowed; expected {_describe(tp)}")
     if tp is float and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     if tp is type(None) and value is None:
@@ -454,21 +590,44 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
     raise ConfigError(f"{key}: expected {_describe(tp)}, got {value!r}")
 
 
-def _build(cls: type, values: dict[str, Any], prefix: str = "") -> Any:
+def _build(cls: type, values: dict[str, Any], prefix: str = "", base: Any = None) -> Any:
+    """`cls` from a TOML table: `base` (else the class's defaults) with the table's keys overridden,
+    each checked against its type (ranges: `check_config`)."""
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
+    base = cls() if base is None else base
     kwargs = {}
     for key, value in values.items():
         full = f"{prefix}.{key}" if prefix else key
         if key not in fields:
             raise ConfigError(f"{full}: unknown key; allowed keys: {', '.join(fields)}")
+        if dataclasses.is_dataclass(hints[key]):
+            if not isinstance(value, dict):
+                raise ConfigError(f"{full}: expected a table, got {type(value).__name__}")
+            kwargs[key] = _build(hints[key], value, full, getattr(base, key))
+            continue
         kwargs[key] = _coerce(value, hints[key], full)
-        _check_number(kwargs[key], fields[key].metadata, full)
-    return cls(**kwargs)
+    return dataclasses.replace(base, **kwargs)
+
+
+def check_config(section: Any, prefix: str = "") -> None:
+    """ConfigError naming the first value of `section` (a config dataclass, e.g. a whole `Config`)
+    outside its field's declared range or length. The loader runs it on every file; code that
+    builds or changes a configuration itself runs it before use (the session engine does)."""
+    for f in dataclasses.fields(section):
+        value, key = getattr(section, f.name), f"{prefix}.{f.name}" if prefix else f.name
+        if dataclasses.is_dataclass(value):
+            check_config(value, key)
+        else:
+            _check_number(value, f.metadata, key)
+            _check_items(value, f.metadata, key)
 
 
 def config_from_dict(values: dict[str, Any]) -> Config:
-    return _build(Config, values)
+    """A `Config` from plain data (a parsed TOML file, a session's saved configuration), checked."""
+    config = _build(Config, values)
+    check_config(config)
+    return config
 
 
 def load_config(path: str | Path | None = None) -> Config:

@@ -226,7 +226,7 @@ def check_board(config: Config, source_name: str, *, port: str | None = None,
 AUDIO_DEVICE_REMEDY = ("Connect speakers or headphones and check that the system shows an output device; "
                        "choose one with audio.device (its index or part of its name, as listed); or run "
                        "silently with --audio none.")
-AUDIO_LATENCY_REMEDY = ("Lower the output latency: audio.latency = \"low\" or seconds such as \"0.01\", "
+AUDIO_LATENCY_REMEDY = ("Lower the output latency: audio.latency = \"low\" or seconds such as 0.01, "
                         "audio.blocksize = 256; on Windows choose a WASAPI or ASIO device in audio.device.")
 AUDIO_CUES = 3
 
@@ -539,25 +539,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--probe-display", action="store_true", help=argparse.SUPPRESS)
 
 
-def check_selftest_config(cfg: SelftestConfig) -> None:
-    """ConfigError naming the first `[selftest]` value that would make a check meaningless."""
-    positive = ("source_s", "audio_timeout_s", "display_timeout_s", "session_timeout_s", "audio_latency_max_ms")
-    for key in positive:
-        if not getattr(cfg, key) > 0:
-            raise ConfigError(f"selftest.{key}: must be > 0, got {getattr(cfg, key)}")
-    for key in ("rate_tolerance", "min_free_mb"):
-        if not getattr(cfg, key) >= 0:
-            raise ConfigError(f"selftest.{key}: must be >= 0, got {getattr(cfg, key)}")
-    if cfg.session_trials < 1:
-        raise ConfigError(f"selftest.session_trials: must be >= 1, got {cfg.session_trials}")
-
-
 def run(args: argparse.Namespace) -> int:
     if args.probe_display:
         return probe_display()
     try:
         config = load_config(args.config)
-        check_selftest_config(config.selftest)
     except ConfigError as exc:
         print(f"selftest: {exc}", file=sys.stderr)
         return 2

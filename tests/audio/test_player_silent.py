@@ -114,15 +114,14 @@ def test_trigger_objects_are_reused_after_a_full_ring(player):
 
 @pytest.mark.parametrize("values,match", [
     ({"samplerate": 0}, "audio.samplerate"), ({"channels": 0}, "audio.channels"),
-    ({"latency": "fast"}, "audio.latency"), ({"latency": "5"}, "audio.latency"),
+    ({"latency": "fast"}, "audio.latency"), ({"latency": 5.0}, "audio.latency"),
     ({"pitches": [0.7, 9.0]}, "audio.pitches"), ({"amplitudes": [1.5]}, "audio.amplitudes"),
     ({"fade_ms": -1.0}, "audio.fade_ms"), ({"amplitudes": []}, "audio.amplitudes"),
     ({"pitches": []}, "audio.pitches"), ({"blocksize": -1}, "audio.blocksize"),
-    ({"continuous_slots": -1}, "audio.continuous_slots"), ({"latency": "0"}, "audio.latency")])
-def test_bad_config_is_refused(default_bank, values, match):
-    config = config_from_dict({"audio": {"backend": "none", **values}}).audio
+    ({"continuous_slots": -1}, "audio.continuous_slots"), ({"latency": 0}, "audio.latency")])
+def test_bad_config_is_refused(values, match):
     with pytest.raises(ConfigError, match=match):
-        open_player(config, default_bank)
+        config_from_dict({"audio": {"backend": "none", **values}})
 
 
 def test_config_rejects_unknown_backend_at_load():

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from robopatient.config import ConfigError, LearningConfig
+from robopatient.config import ConfigError, LearningConfig, config_from_dict
 from robopatient.learning import action_space, build_observation, reward_for
 from robopatient.learning.actions import amplitude_to_db
 
@@ -37,14 +37,19 @@ def test_grid_cells_of_continuous_actions():
 
 
 @pytest.mark.parametrize("kwargs, fragment", [
-    ({"amplitudes": []}, "must not be empty"),
-    ({"amplitudes": [1.0, 0.0]}, "learning.amplitudes"),
-    ({"pitches": [-1.0]}, "learning.pitches"),
-    ({"pitch_range": [1.3, 0.7]}, "learning.pitch_range"),
+    ({"amplitudes": []}, r"learning.amplitudes: \[\] has 0 items; allowed at least 1 item"),
+    ({"amplitudes": [1.0, 0.0]}, r"learning.amplitudes\[1\]: 0.0 is out of range"),
+    ({"pitches": [-1.0]}, r"learning.pitches\[0\]: -1.0 is out of range"),
+    ({"pitch_range": [0.7]}, "learning.pitch_range: .* allowed 2 items"),
 ])
-def test_bad_action_config_is_a_clear_error(kwargs, fragment):
+def test_bad_action_config_is_refused_by_the_loader(kwargs, fragment):
     with pytest.raises(ConfigError, match=fragment):
-        action_space(LearningConfig(**kwargs))
+        config_from_dict({"learning": kwargs})
+
+
+def test_an_inverted_box_is_a_clear_error():
+    with pytest.raises(ConfigError, match="learning.pitch_range: expected \\[low, high\\] with low < high"):
+        action_space(config_from_dict({"learning": {"pitch_range": [1.3, 0.7]}}).learning)
 
 
 def test_observation_modes_normalise_forces():

@@ -164,8 +164,10 @@ def test_state_from_another_agent_or_preset_is_refused():
 
 
 def test_bad_presets_and_names_are_config_errors():
-    c = LearningConfig(interactive=dataclasses.replace(LearningConfig().interactive, window=0, epochs=0))
-    with pytest.raises(ConfigError, match="learning.interactive: epochs must be >= 1"):
+    with pytest.raises(ConfigError, match="learning.interactive.epochs: 0 is out of range; allowed >= 1"):
+        config_from_dict({"learning": {"interactive": {"window": 0, "epochs": 0}}})
+    c = config_from_dict({"learning": {"interactive": {"window": 8, "update_every": 16}}}).learning
+    with pytest.raises(ConfigError, match="learning.interactive.window: 8 must be 0 or >= update_every"):
         make_agent(c, 0, "interactive")
     with pytest.raises(ConfigError, match="unknown agent 'ppo'"):
         make_agent(LearningConfig(), 0, "ppo")

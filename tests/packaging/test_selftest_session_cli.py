@@ -105,9 +105,9 @@ def test_bad_config_exits_2_naming_the_key(cli, tmp_path):
     assert out.stdout == ""
 
 
-@pytest.mark.parametrize("line, key", [("source_s = 0", "selftest.source_s: must be > 0"),
-                                       ("session_trials = 0", "selftest.session_trials: must be >= 1"),
-                                       ("min_free_mb = -1", "selftest.min_free_mb: must be >= 0")])
+@pytest.mark.parametrize("line, key", [("source_s = 0", "selftest.source_s: 0.0 is out of range; allowed > 0.0"),
+                                       ("session_trials = 0", "selftest.session_trials: 0 is out of range; allowed >= 1"),
+                                       ("min_free_mb = -1", "selftest.min_free_mb: -1.0 is out of range; allowed >= 0.0")])
 def test_meaningless_selftest_settings_exit_2(cli, tmp_path, line, key):
     bad = tmp_path / "bad.toml"
     bad.write_text(f"[selftest]\n{line}\n", encoding="utf-8")

@@ -7,7 +7,7 @@ from collections import Counter
 
 import pytest
 
-from robopatient.config import ConfigError, SessionConfig
+from robopatient.config import ConfigError, SessionConfig, config_from_dict
 from robopatient.session.schedule import FAMILIARISATION, MAIN, build_plan, voice_order
 
 
@@ -79,4 +79,4 @@ def test_more_blocks_than_pairs_and_a_short_last_block():
 ])
 def test_unusable_protocols_are_rejected_with_the_key(change, key):
     with pytest.raises(ConfigError, match=f"session.{key}"):
-        build_plan(dataclasses.replace(SessionConfig(), **change), "P1")
+        config_from_dict({"session": change})

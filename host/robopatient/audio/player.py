@@ -32,8 +32,7 @@ import numpy as np
 from robopatient.audio.bank import VoiceBank, load_bank
 from robopatient.audio.cues import CUES, render_cues
 from robopatient.audio.mixer import CUE, VOICE, Mixer
-from robopatient.audio.variants import (VariantGrid, VariantKey, check_amplitude, check_pitch,
-                                        render_grid, render_variant)
+from robopatient.audio.variants import VariantGrid, VariantKey, render_grid, render_variant
 from robopatient.config import AudioConfig, ConfigError
 
 QUEUE = 256  # power of two: ring index = counter & (QUEUE - 1)
@@ -87,49 +86,6 @@ class Trigger:
                 f"onset={self._onset:.6f}, dropped={self.dropped})")
 
 
-def _check_config(c: AudioConfig) -> None:
-    def bad(key: str, why: str) -> ConfigError:
-        return ConfigError(f"audio.{key}: {why}")
-
-    if c.samplerate <= 0:
-        raise bad("samplerate", f"must be > 0, got {c.samplerate}")
-    if c.blocksize < 0:
-        raise bad("blocksize", f"must be >= 0, got {c.blocksize}")
-    if c.channels < 1:
-        raise bad("channels", f"must be >= 1, got {c.channels}")
-    if c.fade_ms < 0:
-        raise bad("fade_ms", f"must be >= 0, got {c.fade_ms}")
-    if c.continuous_slots < 0:
-        raise bad("continuous_slots", f"must be >= 0, got {c.continuous_slots}")
-    if not c.amplitudes:
-        raise bad("amplitudes", "must not be empty")
-    if not c.pitches:
-        raise bad("pitches", "must not be empty")
-    for a in c.amplitudes:
-        try:
-            check_amplitude(a)
-        except ValueError as exc:
-            raise bad("amplitudes", str(exc)) from None
-    for p in c.pitches:
-        try:
-            check_pitch(p)
-        except ValueError as exc:
-            raise bad("pitches", str(exc)) from None
-    parse_latency(c.latency)
-
-
-def parse_latency(text: str) -> str | float:
-    if text in ("low", "high"):
-        return text
-    try:
-        value = float(text)
-    except ValueError:
-        raise ConfigError(f"audio.latency: {text!r} is not 'low', 'high' or seconds") from None
-    if not 0 < value < 2:
-        raise ConfigError(f"audio.latency: {value} s is outside (0, 2)")
-    return value
-
-
 class Player:
     """Variants, voices and the trigger API; a backend subclass delivers the sound."""
 
@@ -137,7 +93,6 @@ class Player:
     QUEUE = QUEUE  # triggers in flight; a Trigger object is reused after QUEUE more triggers
 
     def __init__(self, config: AudioConfig, bank: VoiceBank) -> None:
-        _check_config(config)
         self.config = config
         self.bank = bank
         self.samplerate = int(config.samplerate)
@@ -340,7 +295,6 @@ class StreamPlayer(Player):
         except OSError as exc:  # the PortAudio library itself is missing
             raise AudioDeviceError(f"PortAudio is not available ({exc}); install libportaudio2, "
                                    "or use audio backend 'none' (--audio none)") from exc
-        latency = parse_latency(config.latency)
         self.device = select_output_device(sd, config.device)
         info = sd.query_devices(self.device)
         self.device_name = str(info["name"])
@@ -356,7 +310,7 @@ class StreamPlayer(Player):
         try:
             self._stream = sd.OutputStream(samplerate=self.samplerate, blocksize=config.blocksize,
                                            device=self.device, channels=channels, dtype="float32",
-                                           latency=latency, callback=self._callback)
+                                           latency=config.latency, callback=self._callback)
             self._stream.start()
         except sd.PortAudioError as exc:
             raise AudioDeviceError(f"cannot open audio output {self.device_name!r}: {exc}. "

@@ -88,17 +88,10 @@ class ActionSpace:
 
 def action_space(config: LearningConfig) -> ActionSpace:
     """The action space of `config`; a clear ConfigError on an unusable grid or box."""
-    if not config.amplitudes or not config.pitches:
-        raise ConfigError("learning.amplitudes and learning.pitches must not be empty")
-    if any(a <= 0 for a in config.amplitudes):
-        raise ConfigError(f"learning.amplitudes: factors must be > 0, got {config.amplitudes}")
-    if any(p <= 0 for p in config.pitches):
-        raise ConfigError(f"learning.pitches: factors must be > 0, got {config.pitches}")
+    # Single values and lengths are checked by the loader (config.py); this relates a pair.
     for key, box in (("pitch_range", config.pitch_range), ("amplitude_db_range", config.amplitude_db_range)):
-        if len(box) != 2 or not box[0] < box[1]:
+        if not box[0] < box[1]:
             raise ConfigError(f"learning.{key}: expected [low, high] with low < high, got {box}")
-    if config.pitch_range[0] <= 0:
-        raise ConfigError(f"learning.pitch_range: pitch factors must be > 0, got {config.pitch_range}")
     return ActionSpace(config.action_space, tuple(config.amplitudes), tuple(config.pitches),
                        (config.pitch_range[0], config.pitch_range[1]),
                        (config.amplitude_db_range[0], config.amplitude_db_range[1]))

@@ -66,31 +66,15 @@ def mlp(sizes: list[int], activation: str, init: str, out_gain: float) -> nn.Seq
     return nn.Sequential(*layers)
 
 
-def check_preset(preset: PPOConfig, where: str) -> None:
-    problems = []
-    for key in ("epochs", "minibatch", "update_every"):
-        if getattr(preset, key) < 1:
-            problems.append(f"{key} must be >= 1")
-    if preset.window < 0:
-        problems.append("window must be >= 0")
-    if preset.window and preset.window < preset.update_every:
-        problems.append("window must be 0 or >= update_every (else transitions are never learned from)")
-    if not preset.lr > 0 or preset.critic_lr < 0 or preset.force_lr_scale < 0 or not 0 < preset.clip < 1:
-        problems.append("lr must be > 0, critic_lr >= 0, force_lr_scale >= 0 and 0 < clip < 1")
-    if len(preset.adam_betas) != 2 or not all(0 <= b < 1 for b in preset.adam_betas):
-        problems.append("adam_betas must be two numbers in [0, 1)")
-    if any(h < 1 for h in preset.hidden):
-        problems.append("hidden layer sizes must be >= 1")
-    if problems:
-        raise ConfigError(f"{where}: " + "; ".join(problems))
-
-
 class PPOAgent(Agent):
     kind = "ppo"
 
     def __init__(self, config: LearningConfig, seed: int, name: str, preset: PPOConfig):
         super().__init__(config, seed, name)
-        check_preset(preset, f"learning.{name}")
+        # Ranges are the loader's (config.py); this one relates two fields.
+        if preset.window and preset.window < preset.update_every:
+            raise ConfigError(f"learning.{name}.window: {preset.window} must be 0 or >= update_every "
+                              f"({preset.update_every}), else transitions are never learned from")
         self.preset = preset
         self.discrete = self.space.kind == "discrete"
         self.factored = self.discrete and preset.policy == "factored"

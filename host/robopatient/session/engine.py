@@ -36,12 +36,12 @@ import numpy as np
 
 from robopatient import __version__
 from robopatient.clock import Clock, RealClock
-from robopatient.config import Config, ConfigError, config_from_dict, config_to_dict
+from robopatient.config import Config, ConfigError, check_config, config_from_dict, config_to_dict
 from robopatient.learning import StopRule, build_observation, reward_for
 from robopatient.session import logs
 from robopatient.session.logs import ResumePoint, SessionLog, recover
 from robopatient.session.machine import Input, Machine, Planned, State, TrialRecord, PROMPTS
-from robopatient.session.schedule import (MAIN, STREAM_AGENT, PlannedTrial, build_plan, check_config,
+from robopatient.session.schedule import (MAIN, STREAM_AGENT, PlannedTrial, build_plan,
                                           derive_seed, participant_number, session_entropy)
 from robopatient.sources.base import LinkState, Source
 
@@ -619,7 +619,7 @@ def new_session(config: Config, source: Source, participant_id: str, *, data_dir
                 agent_factory: AgentFactory | None = None, voices: list[str] | None = None,
                 extra_meta: dict[str, Any] | None = None) -> SessionEngine:
     """Create the session folder and an engine ready to `start()` (the source already started)."""
-    check_config(config.session)
+    check_config(config)  # a configuration built or changed in code has not met the loader
     if not participant_id or not participant_id.strip():
         raise ConfigError("a participant id is needed (e.g. P7)")
     plan = build_plan(config.session, participant_id, voices)

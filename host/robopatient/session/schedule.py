@@ -67,8 +67,6 @@ def participant_number(participant_id: str) -> int | None:
 
 def voice_order(config: SessionConfig, participant_id: str, override: list[str] | None = None) -> list[str]:
     """The voices in session order (see the module docstring)."""
-    if not config.voices:
-        raise ConfigError("session.voices must name at least one voice")
     if override:
         unknown = [v for v in override if v not in config.voices]
         if unknown or len(set(override)) != len(override):
@@ -100,36 +98,6 @@ def derive_rng(entropy: list[int], *path: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([*entropy, *path]))
 
 
-def check_config(config: SessionConfig) -> None:
-    """Clear errors for a protocol that cannot run."""
-    def bad(key: str, why: str) -> ConfigError:
-        return ConfigError(f"session.{key}: {why}")
-
-    if len(set(config.voices)) != len(config.voices):
-        raise bad("voices", f"voices must be distinct, got {config.voices}")
-    if config.trials_per_voice < 1:
-        raise bad("trials_per_voice", f"must be >= 1, got {config.trials_per_voice}")
-    if config.familiarisation_trials < 0:
-        raise bad("familiarisation_trials", f"must be >= 0, got {config.familiarisation_trials}")
-    if config.block_size < 1:
-        raise bad("block_size", f"must be >= 1, got {config.block_size}")
-    if not config.targets_n or any(not t > 0 for t in config.targets_n):
-        raise bad("targets_n", f"need at least one target force > 0 N, got {config.targets_n}")
-    if config.tracks < 1:
-        raise bad("tracks", f"must be >= 1, got {config.tracks}")
-    for key in ("ready_s", "palpation_s", "decision_s", "break_s", "voice_break_s",
-                "familiarisation_intro_s", "onset_timeout_s"):
-        if getattr(config, key) < 0:
-            raise bad(key, f"must be >= 0, got {getattr(config, key)}")
-    if config.palpation_s <= 0 or config.virtual_step_s <= 0:
-        raise bad("palpation_s" if config.palpation_s <= 0 else "virtual_step_s", "must be > 0")
-    if config.break_after_trial < 0:
-        raise bad("break_after_trial", f"must be >= 0, got {config.break_after_trial}")
-    answers = set(config.answer_keys.values())
-    if not answers <= {"agree", "disagree"} or not config.answer_keys:
-        raise bad("answer_keys", f"values must be 'agree' or 'disagree', got {config.answer_keys}")
-
-
 def main_blocks(config: SessionConfig, rng: np.random.Generator) -> list[tuple[int, float]]:
     """(track, target) per main block, in order."""
     pairs = [(track, float(target)) for track in range(1, config.tracks + 1) for target in config.targets_n]
@@ -151,7 +119,6 @@ def familiarisation_trials(config: SessionConfig, rng: np.random.Generator) -> l
 def build_plan(config: SessionConfig, participant_id: str,
                voices: list[str] | None = None) -> list[PlannedTrial]:
     """Every trial of the session in order."""
-    check_config(config)
     order = voice_order(config, participant_id, voices)
     entropy = session_entropy(config, participant_id)
     plan: list[PlannedTrial] = []

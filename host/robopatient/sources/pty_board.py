@@ -22,7 +22,7 @@ import time
 import tty
 from pathlib import Path
 
-from robopatient.config import load_config
+from robopatient.config import ConfigError, load_config
 from robopatient.sources.board_model import BoardModel
 from robopatient.sources.profiles import LiveProfile, parse_profile
 
@@ -137,7 +137,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    config = load_config(args.config).acquisition.emulator
+    try:
+        config = load_config(args.config).acquisition.emulator
+    except ConfigError as exc:
+        print(f"emulate: {exc}", file=sys.stderr)
+        return 2
     if args.rate is not None:
         if not 10 <= args.rate <= 1000:
             print("emulate: --rate must be between 10 and 1000 Hz", file=sys.stderr)
