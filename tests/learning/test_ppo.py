@@ -196,3 +196,31 @@ def test_learned_mapping_rows_per_force():
         assert row.action == int(np.argmax(probs))
         assert row.probability == pytest.approx(probs.max())
         assert 0.0 <= row.p_agree_est <= 1.0
+
+
+def test_a_deferred_agent_builds_on_first_use_and_decides_like_a_fresh_one():
+    from robopatient.learning.agents import DeferredAgent, deferred_agent
+    c = LearningConfig()
+    lazy = deferred_agent(c, 7, "interactive")
+    assert isinstance(lazy, DeferredAgent) and lazy._agent is None
+    assert lazy.state_dict() is None and lazy.seed == 7  # fresh: nothing built, nothing to save
+    lazy.load_state_dict(None)
+    eager = make_agent(c, 7, "interactive")
+    obs = build_observation(10.0, None, c)
+    assert lazy.act(obs).action == eager.act(obs).action  # built now, with the same seeded weights
+    assert lazy._agent is not None and lazy.state_dict()["kind"] == "ppo"
+    assert type(deferred_agent(c, 7, "thompson")).__name__ == "ThompsonAgent"  # no torch: built at once
+
+
+def test_a_deferred_agent_given_a_state_takes_it_when_built():
+    from robopatient.learning.agents import deferred_agent
+    c = LearningConfig()
+    trained = make_agent(c, 3, "interactive")
+    obs = build_observation(15.0, None, c)
+    for _ in range(5):
+        trained.feedback(trained.act(obs), 1.0)
+    saved = trained.state_dict()
+    lazy = deferred_agent(c, 3, "interactive")
+    lazy.load_state_dict(saved)
+    assert lazy.state_dict() is saved  # not built yet: the pending state is what a checkpoint saves
+    assert np.allclose(lazy.policy_table([15.0]), trained.policy_table([15.0]))

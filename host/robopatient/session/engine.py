@@ -49,9 +49,9 @@ AgentFactory = Callable[..., Any]  # (LearningConfig, seed, name) -> learning.Ag
 
 
 def default_agent_factory(learning_config, seed: int, name: str | None = None):
-    """learning.make_agent (it imports torch only for the PPO presets)."""
-    from robopatient.learning import make_agent
-    return make_agent(learning_config, seed, name)
+    """learning.make_agent, a PPO agent built on first use (torch loads off the start-up path)."""
+    from robopatient.learning.agents import deferred_agent
+    return deferred_agent(learning_config, seed, name)
 
 
 @dataclass(frozen=True)
@@ -143,7 +143,9 @@ class SessionEngine:
         for v in self.voices:                      # the last checkpoint (pickling costs ~5 ms)
             agent = factory(learn, state["seeds"][v])
             blob = state["agents"][v]
-            agent.load_state_dict(pickle.loads(blob) if isinstance(blob, bytes) else blob)
+            saved = pickle.loads(blob) if isinstance(blob, bytes) else blob
+            if saved is not None:  # None: a deferred agent never built, still fresh from its seed
+                agent.load_state_dict(saved)
             self._agent_bytes[v] = blob if isinstance(blob, bytes) else pickle.dumps(blob, protocol=4)
             self.agents[v] = agent
             rule = StopRule.from_config(learn)
@@ -640,7 +642,7 @@ def new_session(config: Config, source: Source, participant_id: str, *, data_dir
         "participant_number": participant_number(participant_id), "voices": order,
         "created": datetime.now().isoformat(timespec="seconds"), "software": _software(),
         "seeds": {"session": config.session.seed, "entropy": entropy, "agents": seeds},
-        "agent": {"name": config.learning.agent, "class": type(next(iter(agents.values()))).__name__},
+        "agent": {"name": config.learning.agent, "class": _agent_class(next(iter(agents.values())))},
         "source": {"name": source.name, "info": status.info, "configured_rate_hz": status.configured_rate_hz,
                    "state": status.state.value},
         "calibration": _calibration(pipeline), "audio": _audio_meta(player, config),
@@ -653,6 +655,10 @@ def new_session(config: Config, source: Source, participant_id: str, *, data_dir
     return SessionEngine(config, source, log, plan, (0, 1), state, participant_id=participant_id,
                          entropy=entropy, player=player, clock=clock, pipeline=pipeline,
                          agent_factory=factory)
+
+
+def _agent_class(agent: Any) -> str:
+    return getattr(agent, "agent_class", type(agent).__name__)
 
 
 def _audio_meta(player, config: Config) -> dict[str, Any]:
