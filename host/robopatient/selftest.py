@@ -36,7 +36,7 @@ from typing import Literal
 import numpy as np
 
 from robopatient.config import Config, ConfigError, SelftestConfig, UIConfig, load_config
-from robopatient.protocol import CalStatus
+from robopatient.protocol import CalStatus, Status
 from robopatient.sources import SOURCE_NAMES, LinkState, SourceStatus, make_pipeline, open_source
 
 Outcome = Literal["PASS", "FAIL", "SKIP"]
@@ -81,6 +81,8 @@ SATURATION_REMEDY = ("Take any load off the plate; if it stays saturated, the ce
                      "faulty (hardware/README.md).")
 CALIBRATION_REMEDY = ("Calibrate the plate: kiosk operator window -> Calibration (tare, known weights "
                       "per cell, save to the board); hardware/README.md describes the procedure.")
+TOTAL_REMEDY = ("The board and this program disagree on the calibration or the arithmetic: reconnect the "
+                "board (it re-reads the calibration), and flash the current firmware (firmware/README.md).")
 POWER_REMEDY = "Power the board from a good USB port or powered hub; a watchdog reset means a firmware fault."
 # DIAG reset_cause bits (MCUSR, firmware/PROTOCOL.md) that mean trouble.
 RESET_BROWN_OUT, RESET_WATCHDOG = 0x04, 0x08
@@ -98,6 +100,7 @@ class BoardReading:
     framed: bool = False  # speaks the board protocol (INFO, DIAG); NI-DAQ and replay do not
     median_force_n: float = float("nan")
     error: str = ""  # the source could not be opened or started
+    total_diff_n: float = float("nan")  # largest |board's own total - host's sum of the cells|
 
 
 def read_board(config: Config, source_name: str, *, port: str | None = None,
@@ -128,6 +131,10 @@ def read_board(config: Config, source_name: str, *, port: str | None = None,
             first = raw.t_device_s[0] if first is None else first
             last = raw.t_device_s[-1]
             forces.append(pipeline.process(raw).filtered_n)
+            info = source.status().info
+            if info and "offsets" in info:
+                diff = total_discrepancy_n(raw, info["offsets"], info["scales"])
+                reading.total_diff_n = np.nanmax([reading.total_diff_n, diff])
     finally:
         reading.duration_s = time.monotonic() - t0
         reading.status = source.status()
@@ -136,6 +143,22 @@ def read_board(config: Config, source_name: str, *, port: str | None = None,
         reading.device_span_s = float(last - first)
         reading.median_force_n = float(np.median(np.concatenate(forces)))
     return reading
+
+
+# The board rounds its total to 1 mN and scales in f32; the host sums in f64.
+TOTAL_TOLERANCE_N = 0.005
+
+
+def total_discrepancy_n(raw, offsets, scales) -> float:
+    """Largest difference between the board's own total and the host's sum of the cells, each
+    cell as the board computes it (PROTOCOL.md SAMPLE: (count - offset) / scale, FAULT cells left
+    out), with the calibration the board reported in INFO. NaN when the board sent no totals."""
+    board = np.asarray(raw.board_total_n, dtype=float)
+    if not np.isfinite(board).any():
+        return float("nan")
+    cells = (np.asarray(raw.values, dtype=float) - np.asarray(offsets, float)) / np.asarray(scales, float)
+    cells[(np.asarray(raw.status) & int(Status.FAULT)) != 0] = 0.0
+    return float(np.nanmax(np.abs(cells.sum(axis=1) - board)))
 
 
 def judge_link(r: BoardReading) -> CheckResult:
@@ -198,6 +221,9 @@ def judge_diagnostics(r: BoardReading) -> CheckResult:
         if s.saturated[ch]:
             problems.append(f"{cell} saturated")
             remedies.append(SATURATION_REMEDY)
+    if r.total_diff_n > TOTAL_TOLERANCE_N:
+        problems.append(f"the board's total differs from the sum of its cells by up to {r.total_diff_n:.3f} N")
+        remedies.append(TOTAL_REMEDY)
     if d["rx_errors"] or d["uart_overruns"]:
         problems.append(f"{d['rx_errors']} corrupted commands, {d['uart_overruns']} UART overruns")
         remedies.append(RATE_REMEDY)
@@ -211,8 +237,9 @@ def judge_diagnostics(r: BoardReading) -> CheckResult:
     if problems:
         return _fail(name, "; ".join(problems), " ".join(dict.fromkeys(remedies)))
     rates = "/".join(f"{v / 10:.0f}" for v in d["rate_dhz"])
+    total = "" if np.isnan(r.total_diff_n) else f", board total = sum of cells within {r.total_diff_n * 1e3:.1f} mN"
     return CheckResult(name, "PASS", f"4 cells responding ({rates} Hz), none saturated, calibration "
-                                     f"loaded, up {d['uptime_s']} s")
+                                     f"loaded{total}, up {d['uptime_s']} s")
 
 
 def check_board(config: Config, source_name: str, *, port: str | None = None,
@@ -249,7 +276,8 @@ def check_audio(config: Config, backend: str | None = None) -> CheckResult:
     try:
         tracks = sum(len(t) for t in player.bank.voices.values())
         variants = sum(g.size for g in player.grids.values())
-        bank = f"{variants} variants of the {tracks} tracks of {player.bank.name!r} rendered in {player.render_s:.2f} s"
+        bank = (f"{variants} variants of the {tracks} tracks of {player.bank.name!r} ({player.bank.path}) "
+                f"rendered in {player.render_s:.2f} s")
         latencies = []
         for _ in range(AUDIO_CUES):
             cue = player.play_cue("palpation_start")

@@ -24,7 +24,18 @@ def test_healthy_emulator_passes_all_three(quick_config):
     assert [r.outcome for r in results.values()] == ["PASS"] * 3, results
     assert "80.0 Hz" in results["board rate"].detail
     assert "calibration loaded" in results["board diagnostics"].detail
+    assert "board total = sum of cells within" in results["board diagnostics"].detail
     assert all(not r.remedy for r in results.values())
+
+
+def test_a_board_total_that_is_not_the_sum_of_its_cells_fails_diagnostics(quick_config):
+    source = _emulator(quick_config)
+    own_total = source.model._total_mn
+    source.model._total_mn = lambda counts, status: own_total(counts, status) + 50  # 50 mN off
+    diag = _by_name(selftest.check_board(quick_config, "emulator", source=source))["board diagnostics"]
+    assert diag.outcome == "FAIL"
+    assert "the board's total differs from the sum of its cells by up to 0.050 N" in diag.detail
+    assert diag.remedy == selftest.TOTAL_REMEDY
 
 
 def test_missing_serial_port_fails_link_with_remedy_and_skips_the_rest(quick_config):
