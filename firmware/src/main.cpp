@@ -106,12 +106,12 @@ void loop() {
     uint32_t t = micros();
     uint8_t snaps[rp::kDataBits];
     PCICR &= uint8_t(~_BV(PCIE2));  // the burst's own DOUT edges are not news: no ISR per bit
-    Bus::read(snaps);
+    uint8_t desync = Bus::read(snaps);
     PCIFR = _BV(PCIF2);
     PCICR |= _BV(PCIE2);
     int32_t raw[rp::kChannels];
     rp::decode_burst(snaps, raw);
-    g_board.on_burst(t, ready, raw);
+    g_board.on_burst(t, ready, raw, uint8_t(desync & ready));
   }
   uint8_t b;
   while (g_board.rx_ready() && uart::read(&b)) g_board.on_rx_byte(b, micros());

@@ -119,10 +119,10 @@ static void print_stats(board_t *b, const char *kind)
 		hx711_chip_t *c = &k->chip[i];
 		n += snprintf(chips + n, sizeof chips - n,
 		              "%s{\"conversions\":%llu,\"reads\":%llu,\"overwritten\":%llu,\"lost_mid_read\":%llu,"
-		              "\"rate_hz\":%.4f,\"dead\":%d,\"saturate\":%d}",
+		              "\"rate_hz\":%.4f,\"dead\":%d,\"saturate\":%d,\"slipped\":%llu}",
 		              i ? "," : "", (unsigned long long)c->conversions, (unsigned long long)c->reads,
 		              (unsigned long long)c->overwritten, (unsigned long long)c->lost_mid_read, f / c->period,
-		              c->dead, c->saturate);
+		              c->dead, c->saturate, (unsigned long long)c->slipped);
 	}
 	event("{\"event\":\"%s\",\"sim_s\":%.6f,\"wall_s\":%.3f,\"cycles\":%llu,\"resets\":%llu,"
 	      "\"bursts\":%llu,\"burst_cycles_min\":%llu,\"burst_cycles_max\":%llu,\"burst_cycles_mean\":%.1f,"
@@ -255,6 +255,8 @@ static void command(board_t *b, char *line)
 		hx711_set_dead(&b->bank, chip, !strcmp(cmd, "dead"));
 	} else if ((!strcmp(cmd, "saturate") || !strcmp(cmd, "unsaturate")) && chip >= 0) {
 		hx711_set_saturate(&b->bank, chip, !strcmp(cmd, "saturate"));
+	} else if (!strcmp(cmd, "slip") && chip >= 0) {
+		hx711_add_slips(&b->bank, chip, argc > 2 ? atoi(argv[2]) : 1);
 	} else if (!strcmp(cmd, "noise-rx") && argc == 2) {
 		uart_link_inject(&b->link, atoi(argv[1]));
 	} else if (!strcmp(cmd, "corrupt-tx") && argc == 2) {
@@ -368,7 +370,7 @@ static void usage(void)
 	        "  --noise-n X         noise per cell, N (1 sigma, 0.02)\n"
 	        "  --seed N            noise and fault seed (1)\n"
 	        "  --dead K            chip K (1..4) does not answer from the start\n"
-	        "stdin: force F1 F2 F3 F4 | play FILE | dead K | alive K | saturate K | unsaturate K |\n"
+	        "stdin: force F1 F2 F3 F4 | play FILE | dead K | alive K | saturate K | unsaturate K | slip K [N] |\n"
 	        "       noise-rx N | corrupt-tx N | reset | stats | quit\n");
 }
 

@@ -188,6 +188,15 @@ static void sck_rise(hx711_bank_t *b, uint64_t now)
 			c->reading = 1;
 			c->pulses = 0;
 			c->reads++;
+			if (c->slips > 0) {
+				/* This edge never reaches the chip: it shifts out one pulse late, so the
+				 * firmware's 25th pulse meets its last data bit. An even count keeps that
+				 * bit 0 (DOUT low in a gain pulse: what a desync check can see). */
+				c->slips--;
+				c->slipped++;
+				c->data &= ~1u;
+				continue;
+			}
 		}
 		c->pulses++;
 		if (c->pulses <= 24)
@@ -278,3 +287,5 @@ void hx711_set_dead(hx711_bank_t *b, int chip, int dead)
 }
 
 void hx711_set_saturate(hx711_bank_t *b, int chip, int saturate) { b->chip[chip].saturate = saturate; }
+
+void hx711_add_slips(hx711_bank_t *b, int chip, int n) { b->chip[chip].slips += n > 0 ? n : 0; }

@@ -5,7 +5,8 @@
  * pulse pulls DOUT high, and 25/26/27 pulses select A/128, B/32, A/64 for the next conversion.
  * A chip that is not ready when a burst starts ignores it. SCK high for more than 60 us powers
  * every chip down; SCK low again resets them (gain 128) and the first conversion comes after the
- * settling time (4 periods). Faults: a chip can stop answering (DOUT stays high) or saturate. */
+ * settling time (4 periods). Faults: a chip can stop answering (DOUT stays high), saturate, or
+ * slip: miss the first SCK pulse of a read, so that it shifts out one pulse late (desync). */
 #ifndef HX711_H
 #define HX711_H
 
@@ -25,13 +26,14 @@ typedef struct {
 	double counts_per_n;
 	double noise_counts;    /* 1 sigma */
 	int dead, saturate;     /* injected faults */
+	int slips;              /* reads still to come that miss their first SCK pulse */
 	int powered;
 	int ready;              /* a conversion waits to be read */
 	int dout;
 	uint32_t data;          /* 24-bit two's complement */
 	int reading, pulses;    /* the read in progress */
 	int gain_pulses;        /* 25, 26 or 27: input and gain of the next conversion */
-	uint64_t conversions, reads, overwritten, lost_mid_read;
+	uint64_t conversions, reads, overwritten, lost_mid_read, slipped;
 } hx711_chip_t;
 
 struct hx711_bank {
@@ -69,6 +71,8 @@ void hx711_attach(hx711_bank_t *b, avr_t *avr, uint64_t *time_base, const forces
 void hx711_rearm(hx711_bank_t *b);
 void hx711_set_dead(hx711_bank_t *b, int chip, int dead);
 void hx711_set_saturate(hx711_bank_t *b, int chip, int saturate);
+/* The chip's next n reads each miss their first SCK pulse (a glitch on the clock line). */
+void hx711_add_slips(hx711_bank_t *b, int chip, int n);
 /* Close the burst in progress, if SCK has been idle long enough (for statistics). */
 void hx711_flush_burst(hx711_bank_t *b);
 

@@ -221,6 +221,10 @@ def judge_diagnostics(r: BoardReading) -> CheckResult:
         if s.saturated[ch]:
             problems.append(f"{cell} saturated")
             remedies.append(SATURATION_REMEDY)
+        if d["desync"][ch]:
+            problems.append(f"{cell} out of step in {d['desync'][ch]} reads (its data line was low during "
+                            "the gain pulses: a glitch on the clock line)")
+            remedies.append(CELL_REMEDY)
     if r.total_diff_n > TOTAL_TOLERANCE_N:
         problems.append(f"the board's total differs from the sum of its cells by up to {r.total_diff_n:.3f} N")
         remedies.append(TOTAL_REMEDY)

@@ -86,6 +86,16 @@ def test_saturated_cell_fails_diagnostics(quick_config):
     assert diag.remedy == selftest.SATURATION_REMEDY
 
 
+def test_a_cell_out_of_step_fails_diagnostics(quick_config):
+    source = _emulator(quick_config)
+    source.model.faults.desync_channels.add(2)
+    diag = _by_name(selftest.check_board(quick_config, "emulator", source=source))["board diagnostics"]
+    assert diag.outcome == "FAIL"
+    assert "cell 3 out of step in" in diag.detail and "gain pulses" in diag.detail
+    assert "cell 1" not in diag.detail
+    assert diag.remedy == selftest.CELL_REMEDY
+
+
 def test_uncalibrated_board_fails_diagnostics(quick_config):
     source = _emulator(quick_config)
     source.model.eeprom = None  # blank EEPROM: the board boots with default scales

@@ -91,3 +91,22 @@ def test_noise_on_the_board_to_host_line_costs_only_the_hit_frames(sim_board, ho
     assert 1 <= status.crc_errors + status.framing_errors <= 6
     assert 1 <= status.seq_gaps <= 6
     assert len(data) > 70
+
+
+def test_a_chip_out_of_step_sets_desync_and_the_diag_counts_it(sim_board, host):
+    # A glitch on the clock line: chip 2 misses the first SCK pulse of each of its next 5 reads,
+    # so the firmware's 25th (gain) pulse meets a data bit instead of the high DOUT of a chip in step.
+    board = sim_board()
+    src = host.connect(board.port)
+    host.collect(src, until_device_s=1.0)
+    src.command(GetDiag)
+    assert src.status().diag["desync"] == [0, 0, 0, 0]
+    t_slip = board.control("slip 2 5")["sim_s"]
+    data = host.collect(src, until_device_s=t_slip + 1.0)
+    desync = (data.status & 0x8) != 0
+    assert desync[:, 1].sum() == 5
+    assert not desync[:, [0, 2, 3]].any()
+    assert not desync[data.t_device_s < t_slip].any()
+    src.command(GetDiag)
+    assert src.status().diag["desync"] == [0, 5, 0, 0]
+    assert board.stats()["chips"][1]["slipped"] == 5

@@ -74,9 +74,9 @@ void Board::reply(uint16_t seq, uint8_t cmd_type, uint8_t why, uint32_t now_us) 
   else send(type::kNack, now_us, p, pack_nack(p, seq, cmd_type, why), 0);
 }
 
-void Board::on_burst(uint32_t t_us, uint8_t ready, const int32_t raw[kChannels]) {
+void Board::on_burst(uint32_t t_us, uint8_t ready, const int32_t raw[kChannels], uint8_t desync) {
   Sample s;
-  sampler_.take(t_us, ready, raw, &s);
+  sampler_.take(t_us, ready, raw, &s, desync);
   SampleFields f;
   for (uint8_t k = 0; k < kChannels; ++k) f.counts[k] = s.counts[k];
   f.status = s.status_word();
@@ -251,6 +251,7 @@ void Board::diag_fields(DiagFields* f) const {
     f->good[k] = c.good;
     f->saturated[k] = c.saturated;
     f->fault[k] = c.faults;
+    f->desync[k] = c.desyncs;
   }
   f->frames_sent = frames_sent_;
   uint16_t lost = uint16_t(uart_lost_total_ - uart_lost_base_);

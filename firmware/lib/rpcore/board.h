@@ -29,7 +29,7 @@ class Board {
 
   // Sampling: ask with the chips' ready mask; read the bus when due, then hand over the burst.
   bool sample_due(uint32_t now_us, uint8_t ready) { return sampler_.due(now_us, ready); }
-  void on_burst(uint32_t t_us, uint8_t ready, const int32_t raw[kChannels]);
+  void on_burst(uint32_t t_us, uint8_t ready, const int32_t raw[kChannels], uint8_t desync = 0);
 
   // Received bytes. Feed only while rx_ready(): the TX queue then has room for any reply, so
   // no answer is ever dropped (unread bytes wait in the UART's receive ring instead).

@@ -80,6 +80,7 @@ uint8_t pack_diag(uint8_t* out, const DiagFields& f) {
   w.u16(f.worst_loop_us);
   w.u32(f.uptime_s);
   w.u8(f.reset_cause);
+  for (uint8_t i = 0; i < kChannels; ++i) w.u32(f.desync[i]);
   return w.n;
 }
 

@@ -7,7 +7,7 @@
 
 namespace rp {
 
-// Largest wire size of a frame this board sends (DIAG): COBS of 8+71+2 bytes, plus delimiter.
+// Largest wire size of a frame this board sends (DIAG): COBS of 8+87+2 bytes, plus delimiter.
 const uint8_t kMaxBoardFrame = kHeaderSize + kDiagPayload + kCrcSize;
 const uint8_t kMaxBoardWire = kMaxBoardFrame + 2;
 
@@ -58,6 +58,7 @@ struct DiagFields {
   uint16_t worst_loop_us;
   uint32_t uptime_s;
   uint8_t reset_cause;
+  uint32_t desync[kChannels];
 };
 struct InfoFields {
   uint8_t fw_version[3];

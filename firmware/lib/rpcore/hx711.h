@@ -38,7 +38,11 @@ struct Hx711Bus {
   static uint8_t ready_mask() { return uint8_t(~Pins::dout() & 0x0F); }
 
   // One burst: 24 data pulses, DOUT sampled after each rising edge, then the gain pulses.
-  static void read(uint8_t snaps[kDataBits], uint8_t pulses = gain::kA128) {
+  // Returns the desync mask: bit k = chip k held DOUT low during a gain pulse. A chip in step
+  // drives DOUT high from the 25th pulse until its next conversion, so a low there means it
+  // lost or gained a pulse and the 24 bits just read are not its count (as Klipper's
+  // sensor_hx71x checks). Only chips that were ready before the burst are meaningful.
+  static uint8_t read(uint8_t snaps[kDataBits], uint8_t pulses = gain::kA128) {
     for (uint8_t i = 0; i < kDataBits; ++i) {
       Pins::sck_high();
       Pins::hold();
@@ -46,12 +50,15 @@ struct Hx711Bus {
       Pins::sck_low();
       Pins::hold();
     }
+    uint8_t low = 0;
     for (uint8_t i = kDataBits; i < pulses; ++i) {
       Pins::sck_high();
       Pins::hold();
+      low |= uint8_t(~Pins::dout());
       Pins::sck_low();
       Pins::hold();
     }
+    return uint8_t(low & 0x0F);
   }
 };
 

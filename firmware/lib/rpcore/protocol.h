@@ -28,7 +28,7 @@ enum : uint8_t {
 
 // Per-channel status bits; channel i uses bits 4i..4i+3 of the sample's status word.
 namespace status {
-enum : uint8_t { kNotReady = 0x1, kSaturated = 0x2, kFault = 0x4 };
+enum : uint8_t { kNotReady = 0x1, kSaturated = 0x2, kFault = 0x4, kDesync = 0x8 };
 }
 
 namespace cal_status {
@@ -36,7 +36,7 @@ enum : uint8_t { kLoaded = 0, kBlank = 1, kCorrupt = 2, kUnsaved = 3 };
 }
 
 // Payload sizes (exact) per frame type.
-const uint8_t kSamplePayload = 18, kDiagPayload = 71, kInfoPayload = 45, kAckPayload = 3,
+const uint8_t kSamplePayload = 18, kDiagPayload = 87, kInfoPayload = 45, kAckPayload = 3,
               kNackPayload = 4;
 
 // Exact payload size of a frame type, or -1 when the type is unknown.

@@ -51,7 +51,7 @@ bool Sampler::due(uint32_t now_us, uint8_t ready) {
   return (ready & 0x0F) != 0 || now_us - last_sample_us_ >= period_us_;
 }
 
-void Sampler::take(uint32_t t_us, uint8_t ready, const int32_t raw[kChannels], Sample* out) {
+void Sampler::take(uint32_t t_us, uint8_t ready, const int32_t raw[kChannels], Sample* out, uint8_t desync) {
   out->t_us = t_us;
   out->fresh = uint8_t(ready & 0x0F);
   last_sample_us_ = t_us;
@@ -67,6 +67,10 @@ void Sampler::take(uint32_t t_us, uint8_t ready, const int32_t raw[kChannels], S
       if (is_saturated(raw[k])) {
         st |= status::kSaturated;
         ++counters_[k].saturated;
+      }
+      if (desync & bit) {
+        st |= status::kDesync;
+        ++counters_[k].desyncs;
       }
       if (!window_started_[k]) {
         window_started_[k] = true;

@@ -19,6 +19,7 @@ struct ChipCounters {
   uint32_t good;       // samples read since the last reset of diagnostics
   uint32_t saturated;  // of those, at a clip value
   uint32_t faults;     // transitions into FAULT
+  uint32_t desyncs;    // reads whose gain pulses found DOUT low (the chip out of step)
 };
 
 class Sampler {
@@ -36,8 +37,9 @@ class Sampler {
   bool due(uint32_t now_us, uint8_t ready);
 
   // Turn a burst into a sample. `ready` is the mask sampled just before the burst; raw holds
-  // the decoded counts (ignored for chips that were not ready).
-  void take(uint32_t t_us, uint8_t ready, const int32_t raw[kChannels], Sample* out);
+  // the decoded counts (ignored for chips that were not ready); `desync` the burst's desync
+  // mask (Hx711Bus::read): those chips' samples carry DESYNC and are counted.
+  void take(uint32_t t_us, uint8_t ready, const int32_t raw[kChannels], Sample* out, uint8_t desync = 0);
 
   uint8_t fault_mask() const { return fault_; }
   const ChipCounters& counters(uint8_t chip) const { return counters_[chip]; }

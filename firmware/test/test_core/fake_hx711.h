@@ -15,6 +15,7 @@ struct FakeChip {
   uint8_t pulses;     // pulses of the current read
   uint8_t last_read_pulses;
   uint8_t dout;
+  bool late;          // misses the first pulse of its next read (a glitch on SCK): one bit behind
 };
 
 struct FakeBus {
@@ -26,7 +27,7 @@ struct FakeBus {
 
   static void reset() {
     for (uint8_t k = 0; k < rp::kChannels; ++k) {
-      chips[k] = FakeChip{true, false, 0, false, 0, 0, 1};
+      chips[k] = FakeChip{true, false, 0, false, 0, 0, 1, false};
     }
     sck = false;
     holds_while_high = max_holds_while_high = rising_edges = 0;
@@ -68,6 +69,10 @@ struct FakeBus {
         if (!c.ready) continue;
         c.reading = true;
         c.pulses = 0;
+        if (c.late) {  // this edge is lost: every later bit comes one pulse late
+          c.late = false;
+          continue;
+        }
       }
       ++c.pulses;
       if (c.pulses <= 24) c.dout = uint8_t((c.data >> (24 - c.pulses)) & 1u);

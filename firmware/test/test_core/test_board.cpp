@@ -38,13 +38,14 @@ struct Rig {
   uint32_t next_conv;
   int32_t counts[4];
   uint8_t ready_mask;  // chips that answer
+  uint8_t desync_mask; // chips out of step in every burst
   std::vector<uint8_t> rx;
   std::vector<Frame> frames;
   int bad_frames;
   int leading_zeros;
   bool drain;
 
-  Rig() : board(tx, ee, kConfig), now(0), next_conv(5000), ready_mask(0x0F), bad_frames(0),
+  Rig() : board(tx, ee, kConfig), now(0), next_conv(5000), ready_mask(0x0F), desync_mask(0), bad_frames(0),
           leading_zeros(0), drain(true) {
     for (int k = 0; k < 4; ++k) counts[k] = 1000 * (k + 1);
   }
@@ -85,7 +86,7 @@ struct Rig {
       now += 500;
       uint8_t ready = int32_t(now - next_conv) >= 0 ? ready_mask : 0;
       if (board.sample_due(now, ready)) {
-        board.on_burst(now, ready, counts);
+        board.on_burst(now, ready, counts, uint8_t(desync_mask & ready));
         if (ready) next_conv += 12500;
       }
       if (int32_t(now - next_conv) >= 12500) next_conv += 12500;  // a dead chip does not hold time
@@ -333,6 +334,8 @@ TEST(diag_every_second_and_reset) {
   CHECK_EQ(last.u16(60), 5);         // uart_overruns
   CHECK_EQ(last.u32(66), 3);         // uptime_s
   CHECK_EQ(last.p[70], 8);           // reset_cause
+  CHECK_EQ(last.p.size(), rp::kDiagPayload);
+  CHECK_EQ(last.u32(71), 0);         // desync: none
   r.send(rp::type::kResetDiag, 5);
   r.send(rp::type::kGetDiag, 6);
   std::vector<Frame> d2 = r.of_type(rp::type::kDiag);
@@ -455,4 +458,19 @@ TEST(full_tx_queue_drops_samples_visibly_but_never_replies) {
   CHECK_EQ(r.reply_to(99).type, rp::type::kAck);
   // Samples made while the queue was full were numbered and dropped: the host sees the gap.
   CHECK(!r.no_seq_gap());
+}
+
+TEST(desync_in_samples_and_diag) {
+  Rig r;
+  r.boot();
+  r.desync_mask = 0x02;
+  r.run_us(1000000 + 14000);
+  std::vector<Frame> samples = r.of_type(rp::type::kSample);
+  CHECK(samples.size() >= 79);
+  CHECK_EQ(samples.back().u16(12), uint16_t(rp::status::kDesync) << 4);  // channel 2 only
+  std::vector<Frame> diags = r.of_type(rp::type::kDiag);
+  const Frame& d = diags.back();
+  CHECK(d.u32(71 + 4) >= 79);  // desync of chip 2
+  CHECK_EQ(d.u32(71), 0);
+  CHECK_EQ(d.u32(71 + 8), 0);
 }

@@ -46,6 +46,7 @@ int pack_from_fields(const ValidVector& v, uint8_t* p) {
     f.worst_loop_us = uint16_t(x[19]);
     f.uptime_s = uint32_t(x[20]);
     f.reset_cause = uint8_t(x[21]);
+    for (int k = 0; k < 4; ++k) f.desync[k] = uint32_t(x[22 + k]);
     return rp::pack_diag(p, f);
   }
   if (is(v, "INFO")) {

@@ -58,6 +58,21 @@ TEST(gain_pulses_select_input) {
   for (int k = 0; k < 4; ++k) CHECK_EQ(FakeBus::chips[k].last_read_pulses, 26);
 }
 
+TEST(a_chip_out_of_step_is_caught_in_the_gain_pulses) {
+  FakeBus::reset();
+  for (uint8_t k = 0; k < 4; ++k) FakeBus::convert(k, 0x123456);  // LSB 0: low on the 25th pulse
+  FakeBus::chips[2].late = true;
+  uint8_t snaps[24];
+  CHECK_EQ(Bus::read(snaps, rp::gain::kA128), 0x04);  // only chip 3 held DOUT low
+  FakeBus::finish_reads();
+  int32_t got[4];
+  rp::decode_burst(snaps, got);
+  CHECK_EQ(got[0], 0x123456);
+  CHECK(got[2] != 0x123456);  // its 24 bits were shifted: the count is not the conversion
+  for (uint8_t k = 0; k < 4; ++k) FakeBus::convert(k, 77);
+  CHECK_EQ(Bus::read(snaps, rp::gain::kA64), 0x00);  // in step again: every chip high, 3 pulses
+}
+
 TEST(not_ready_chip_ignores_the_burst) {
   FakeBus::reset();
   FakeBus::convert(0, 100);
@@ -176,6 +191,23 @@ TEST(saturation_sets_bit_and_counts) {
   s.reset_counters();
   CHECK_EQ(s.counters(0).saturated, 0);
   CHECK_EQ(s.counters(0).good, 0);
+}
+
+TEST(desync_sets_bit_and_counts) {
+  rp::Sampler s(12500);
+  s.begin(0);
+  const int32_t raw[4] = {10, 20, 30, 40};
+  rp::Sample out;
+  s.take(100, 0x0B, raw, &out, 0x0C);  // chip 3 not ready: its desync bit means nothing
+  CHECK_EQ(out.status[3], rp::status::kDesync);
+  CHECK_EQ(out.status[2], rp::status::kNotReady);
+  CHECK_EQ(out.status[0], 0);
+  CHECK_EQ(out.status_word(), 0x8100);
+  CHECK_EQ(s.counters(3).desyncs, 1);
+  CHECK_EQ(s.counters(2).desyncs, 0);
+  CHECK_EQ(s.counters(3).good, 1);  // still read: the host decides what a suspect count is worth
+  s.reset_counters();
+  CHECK_EQ(s.counters(3).desyncs, 0);
 }
 
 TEST(rates_in_decihertz) {

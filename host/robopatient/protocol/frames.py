@@ -67,6 +67,7 @@ class Status(enum.IntFlag):
     NOT_READY = 0x1  # chip had no new conversion: count repeats the last one
     SATURATED = 0x2  # count at the 24-bit limit
     FAULT = 0x4  # chip not ready past the timeout (unplugged, unpowered)
+    DESYNC = 0x8  # DOUT low during the gain pulses: the chip was out of step, the count is suspect
 
 
 class CalStatus(enum.IntEnum):
@@ -128,6 +129,7 @@ class Diag(Frame):
     worst_loop_us: int = 0
     uptime_s: int = 0
     reset_cause: int = 0  # MCUSR bits: 1 power-on, 2 external, 4 brown-out, 8 watchdog
+    desync: tuple[int, int, int, int] = (0, 0, 0, 0)  # reads with DOUT low in the gain pulses, per chip
     TYPE: ClassVar[FrameType] = FrameType.DIAG
 
 
@@ -220,10 +222,10 @@ class GetDiag(Frame):
 # as many struct slots as it has elements). Int24 counts are packed by hand: struct has no i24.
 _LAYOUTS: dict[FrameType, tuple[type[Frame], struct.Struct, tuple[tuple[str, int], ...]]] = {
     FrameType.SAMPLE: (Sample, struct.Struct("<12sHi"), (("counts", 0), ("status", 1), ("total_mn", 1))),
-    FrameType.DIAG: (Diag, struct.Struct("<4H4I4I4IIHHHIB"),
+    FrameType.DIAG: (Diag, struct.Struct("<4H4I4I4IIHHHIB4I"),
                      (("rate_dhz", 4), ("good", 4), ("saturated", 4), ("fault", 4), ("frames_sent", 1),
                       ("uart_overruns", 1), ("rx_errors", 1), ("worst_loop_us", 1), ("uptime_s", 1),
-                      ("reset_cause", 1))),
+                      ("reset_cause", 1), ("desync", 4))),
     FrameType.INFO: (Info, struct.Struct("<3BBIBHBB4i4f"),
                      (("fw_version", 3), ("protocol", 1), ("board_id", 1), ("channels", 1),
                       ("rate_hz", 1), ("streaming", 1), ("cal_status", 1), ("offsets", 4),

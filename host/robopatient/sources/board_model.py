@@ -29,6 +29,7 @@ BOARD_ID = 0x454D5531  # "EMU1"
 INT24_MIN, INT24_MAX = -(1 << 23), (1 << 23) - 1
 # Plain ints: IntFlag arithmetic costs microseconds per sample at 1 kHz on a virtual clock.
 _NOT_READY, _SATURATED, _FAULT = int(Status.NOT_READY), int(Status.SATURATED), int(Status.FAULT)
+_DESYNC = int(Status.DESYNC)
 
 
 @dataclass
@@ -40,6 +41,7 @@ class Faults:
     stall_until_s: float = -1.0  # no output before this emulator time
     dead_channels: set[int] = field(default_factory=set)  # chips that never become ready
     saturate_channels: set[int] = field(default_factory=set)
+    desync_channels: set[int] = field(default_factory=set)  # chips one SCK pulse out of step
 
 
 class BoardModel:
@@ -73,7 +75,7 @@ class BoardModel:
         self.reset_diagnostics()
 
     def reset_diagnostics(self) -> None:
-        self.diag = {"good": [0] * 4, "saturated": [0] * 4, "fault": [0] * 4, "rx_errors": 0,
+        self.diag = {"good": [0] * 4, "saturated": [0] * 4, "fault": [0] * 4, "desync": [0] * 4, "rx_errors": 0,
                      "samples_in_period": 0, "rate_dhz": [0] * 4}
         self.frames_sent = 0
 
@@ -113,6 +115,10 @@ class BoardModel:
                 counts[ch] = min(max(counts[ch], INT24_MIN), INT24_MAX)
                 status[ch] |= _SATURATED
                 diag["saturated"][ch] += 1
+            if ch in faults.desync_channels:  # its bits arrive one pulse late, as the firmware sees it
+                counts[ch] = int(counts[ch]) >> 1
+                status[ch] |= _DESYNC
+                diag["desync"][ch] += 1
             diag["good"][ch] += 1
         counts = [int(c) for c in counts]
         self._last_counts = counts
@@ -160,7 +166,7 @@ class BoardModel:
                    saturated=tuple(self.diag["saturated"]), fault=tuple(self.diag["fault"]),
                    frames_sent=self.frames_sent & 0xFFFFFFFF, uart_overruns=0,
                    rx_errors=self.diag["rx_errors"] & 0xFFFF, worst_loop_us=120,
-                   uptime_s=int(t_s - self.t0), reset_cause=1)
+                   uptime_s=int(t_s - self.t0), reset_cause=1, desync=tuple(self.diag["desync"]))
 
     def advance(self, t_s: float) -> bytes:
         """Run the board up to emulator time t_s; return the bytes it sent meanwhile."""
