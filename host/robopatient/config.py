@@ -159,7 +159,7 @@ class NidaqConfig:
 
 @dataclass
 class EmulatorConfig:
-    """The built-in board emulator (robopatient.sources.emulator_source)."""
+    """The built-in board emulator (robopatient.sources.emulator)."""
 
     rate_hz: float = setting(80.0, help="sample rate of the emulated board (HX711 with RATE high)",
                              min=10.0, max=1000.0, unit="Hz")  # the protocol's range

@@ -12,7 +12,7 @@ import sys
 # screenshot (the first frame) was taken while torch was still absent or loading.
 PROBE = r"""
 import json, sys, threading
-import robopatient.ui.kiosk as kiosk
+import robopatient.ui.cli_kiosk as kiosk
 seen = {}
 class Finder:
     def find_spec(self, name, path=None, target=None):
