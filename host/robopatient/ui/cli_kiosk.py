@@ -159,7 +159,12 @@ def run(args: argparse.Namespace) -> int:
             return 2
         controller.operator.first_voice.setCurrentIndex(i)
     if demo or args.start:
-        QTimer.singleShot(0, lambda: controller.start_session(participant, args.voice))
+        # Once the participant window has drawn its first frame: creating the session, and the
+        # agents' torch import that follows on its worker thread, then never delay that frame.
+        def start_after_first_frame(_t: float) -> None:
+            controller.participant.painted.disconnect(start_after_first_frame)
+            QTimer.singleShot(0, lambda: controller.start_session(participant, args.voice))
+        controller.participant.painted.connect(start_after_first_frame)
     if data_dir and demo:
         print(f"robopatient kiosk: session logs in {data_dir}")
     result = {"code": 0}
