@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-from scipy.interpolate import RegularGridInterpolator
 
 from robopatient.learning.actions import amplitude_to_db
 from robopatient.learning.rewards import Answer
@@ -90,7 +89,7 @@ class FileParticipant:
     oracle_p: float | None = None
     random_p: float | None = None
     path: Path | None = None
-    _interp: RegularGridInterpolator = field(init=False, repr=False)
+    _interp: Any = field(init=False, repr=False)  # scipy's RegularGridInterpolator
 
     def __post_init__(self) -> None:
         # RegularGridInterpolator needs ascending axes; amplitudes are usually given loudest first.
@@ -98,6 +97,8 @@ class FileParticipant:
                 np.array(self.pitches, float)]
         orders = [np.argsort(a) for a in axes]
         table = self.table[np.ix_(*orders)]
+        # scipy here, not at module level: the kiosk imports this package on its start-up path.
+        from scipy.interpolate import RegularGridInterpolator
         self._interp = RegularGridInterpolator([a[o] for a, o in zip(axes, orders)], table)
         self._bounds = [(a.min(), a.max()) for a in axes]
 
