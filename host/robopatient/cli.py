@@ -25,10 +25,16 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("session", "resume"): ("robopatient.session.cli_resume", "resume a session folder"),
     ("session", "export"): ("robopatient.session.cli_export", "export a session to another format"),
     ("session", "import"): ("robopatient.session.cli_import", "import reference-format logs as a session"),
+    ("teach", "run"): ("robopatient.teaching.cli_run", "one teaching exam, headless, and its debrief"),
+    ("teach", "cases"): ("robopatient.teaching.cli_cases", "list the clinical cases"),
+    ("teach", "profile"): ("robopatient.teaching.cli_profile", "a study session's learned mapping as voice profiles"),
     ("bench", "ingest"): ("robopatient.sources.cli_bench", "decode + pipeline throughput, latency"),
     ("bench", "learn"): ("robopatient.learning.cli_bench", "agents on simulated participants"),
     ("bench", "audio"): ("robopatient.audio.cli_bench", "trigger-to-output latency, render time"),
+    ("bench", "voices"): ("robopatient.audio.cli_bench_voices",
+                          "voice banks: pitch, brightness, envelope, pitch modes"),
     ("bench", "ui"): ("robopatient.ui.cli_bench", "frame time and UI-thread blocking"),
+    ("bench", "teach"): ("robopatient.teaching.cli_bench", "frame -> sound call latency, pain model throughput"),
 }
 
 

@@ -53,7 +53,8 @@ def describe_lines(section: Any, prefix: str = "") -> list[str]:
             tables.append((f, value))  # TOML: a table's own keys come before its sub-tables
             continue
         unit = f" [{meta['unit']}]" if meta.get("unit") else ""
-        lines.append(f"{f.name} = {_toml_value(value)}  # {meta.get('help', '?')}{unit} ({allowed_text(hints[f.name], meta)})")
+        allowed = allowed_text(hints[f.name], meta)
+        lines.append(f"{f.name} = {_toml_value(value)}  # {meta.get('help', '?')}{unit} ({allowed})")
     for f, value in tables:
         key = f"{prefix}.{f.name}" if prefix else f.name
         lines += ["", f"[{key}]  # {f.metadata.get('help', '')}", *describe_lines(value, key)]

@@ -321,8 +321,9 @@ class AudioConfig:
     latency: Literal["low", "high"] | float = setting(
         "low", help="output latency: 'low', 'high' or seconds", **_POSITIVE, max=2.0, max_exclusive=True,
         unit="s")
-    pitch_mode: Literal["resample", "preserve-duration"] = setting(
-        "resample", help="how pitch changes: resample (the study; duration changes too) or keep duration")
+    pitch_mode: Literal["resample", "preserve-duration", "preserve-formants"] = setting(
+        "resample", help="how pitch changes: resample (the study; duration changes too), keep the duration, "
+                         "or keep duration and formants")
     bank: str = setting("", help="folder of voices; empty: the default voices shipped with the package")
     retrigger: Literal["cut", "mix"] = setting("cut", help="a trigger while a voice plays: fade it out, or overlay")
     fade_ms: float = setting(5.0, help="fade-out of a cut voice (no click)", min=0.0, max=1000.0, unit="ms")
@@ -429,6 +430,22 @@ class SessionConfig:
 
 
 @dataclass
+class KioskConfig:
+    """`robopatient kiosk`: the mode it opens in, and the teaching screens (robopatient.ui)."""
+
+    mode: Literal["study", "teach"] = setting("study", help="the mode the kiosk opens in: the study protocol "
+                                              "or the teaching kiosk (--mode overrides it)")
+    idle_return_s: float = setting(60.0, help="teaching: back to the start screen after this long without "
+                                   "force or touch", min=5.0, max=3600.0, unit="s")
+    activity_force_n: float = setting(2.0, help="teaching: force above this counts as the trainee being there",
+                                      min=0.0, max=50.0, unit="N")
+    demo_press_max_n: float = setting(55.0, help="teaching demo: the force a press held on the map approaches",
+                                      min=1.0, max=200.0, unit="N")
+    demo_press_rise_s: float = setting(2.0, help="teaching demo: time constant of that approach (harder the "
+                                       "longer it is held)", min=0.05, max=20.0, unit="s")
+
+
+@dataclass
 class UIConfig:
     """The kiosk windows (robopatient.ui)."""
 
@@ -467,6 +484,71 @@ class UIConfig:
     demo_break_s: float = setting(10.0, help="demo: the mid-voice break", min=0.0, max=3600.0, unit="s")
     demo_voice_break_s: float = setting(15.0, help="demo: the break between voices", min=0.0, max=3600.0,
                                         unit="s")
+
+
+# --------------------------------------------------------------------------- teaching
+
+
+@dataclass
+class AbdomenConfig:
+    """Where the phantom lies on the plate and how it is oriented (robopatient.teaching.abdomen).
+
+    Plate coordinates are those of `plate.cell_positions_mm` (mm from the plate centre)."""
+
+    centre_mm: list[float] = setting(default_factory=lambda: [0.0, 0.0], help="phantom centre on the plate (x, y)",
+                                     min=-500.0, max=500.0, unit="mm")
+    width_mm: float = setting(200.0, help="phantom size across the body (patient's right to left)", min=10.0,
+                              max=1000.0, unit="mm")
+    length_mm: float = setting(200.0, help="phantom size along the body (head to feet)", min=10.0, max=1000.0,
+                               unit="mm")
+    head_edge: Literal["+y", "-y", "+x", "-x"] = setting("+y", help="plate edge toward the patient's head")
+    # Supine, head at +y, seen from above: the patient's right is at -x.
+    patient_right: Literal["+y", "-y", "+x", "-x"] = setting("-x", help="plate edge on the patient's right")
+    column_edges: list[float] = setting(default_factory=lambda: [1 / 3, 2 / 3], min=0.0, max=1.0,
+                                        help="the two mid-clavicular lines, as fractions from the patient's right")
+    row_edges: list[float] = setting(default_factory=lambda: [1 / 3, 2 / 3], min=0.0, max=1.0,
+                                     help="subcostal and intertubercular lines, as fractions from the head")
+    umbilicus: list[float] = setting(default_factory=lambda: [0.5, 0.5], min=0.0, max=1.0,
+                                     help="umbilicus (quadrant centre) as fractions (across, along)")
+
+
+@dataclass
+class TeachingConfig:
+    """The teaching mode (robopatient.teaching): force bands, pain levels, debrief score."""
+
+    abdomen: AbdomenConfig = section(AbdomenConfig)
+    case: str = setting("appendicitis", help="default case: a shipped case name or a case file")
+    mode: Literal["practice", "assessment"] = setting("practice", help="assessment: the case is hidden")
+    voice: str = setting("female", help="voice of the patient (a voice of the sound bank)")
+    profiles: dict[str, str] = setting(default_factory=dict,
+                                       help="voice -> voice profile file; a voice not listed uses the preset")
+    data_dir: str = setting("robopatient-exams", help="folder of exam folders")
+    tare_at_start: bool = setting(True, help="no-load tare (signal.tare_s) before each exam (board sources)")
+    touch_min_n: float = setting(3.0, help="below this the hand is not examining (centre of pressure unreliable)",
+                                 min=0.0, max=50.0, unit="N")
+    light_max_n: float = setting(15.0, help="light (superficial) palpation: touch_min_n up to this", min=1.0,
+                                 max=100.0, unit="N")
+    deep_min_n: float = setting(20.0, help="deep palpation: at least this", min=1.0, max=150.0, unit="N")
+    safe_limit_n: float = setting(45.0, help="more force than a trainee should use", min=1.0, max=200.0, unit="N")
+    dwell_s: float = setting(0.3, help="time in a force band over a region for it to count as examined",
+                             min=0.0, max=10.0, unit="s")
+    levels: list[float] = setting(default_factory=lambda: [20.0, 45.0, 70.0], min=0.0, max=100.0,
+                                  help="pain at which the mild, moderate and severe sounds play")
+    rearm_drop: float = setting(10.0, help="a level sounds again only after pain fell this far below it",
+                                min=0.0, max=100.0)
+    refractory_s: float = setting(1.0, help="least time between two level sounds", min=0.0, max=30.0, unit="s")
+    score_light: float = setting(0.2, help="score weight: fraction of regions palpated lightly", min=0.0)
+    score_deep: float = setting(0.2, help="score weight: fraction of regions palpated deeply", min=0.0)
+    score_order: float = setting(0.2, help="score weight: the tender area examined last", min=0.0)
+    score_force: float = setting(0.2, help="score weight: force within the safe limit", min=0.0)
+    score_answer: float = setting(0.2, help="score weight: the tender region named", min=0.0)
+    excess_zero_s: float = setting(2.0, help="time above the safe limit at which the force score reaches 0",
+                                   min=0.0, min_exclusive=True, max=600.0, unit="s")
+    max_duration_s: float = setting(600.0, help="an exam still examining after this ends (kiosk left alone)",
+                                    min=1.0, max=7200.0, unit="s")
+    debrief_points: int = setting(400, help="points of the debrief's path and force curves", min=10, max=100_000)
+    virtual_step_s: float = setting(0.05, help="--fast: virtual-clock step", min=0.001, max=1.0, unit="s")
+    seed: int = setting(0, help="seed of the random trainee")
 
 
 # --------------------------------------------------------------------------- analysis
@@ -527,7 +609,9 @@ class Config:
     face: FaceConfig = section(FaceConfig)
     session: SessionConfig = section(SessionConfig)
     ui: UIConfig = section(UIConfig)
+    kiosk: KioskConfig = section(KioskConfig)
     analysis: AnalysisConfig = section(AnalysisConfig)
+    teaching: TeachingConfig = section(TeachingConfig)
     selftest: SelftestConfig = section(SelftestConfig)
 
 

@@ -9,8 +9,15 @@ import pytest
 import soundfile as sf
 
 from robopatient.audio import bank as bank_mod
-from robopatient.audio.bank import (PEAK_LIMIT, TARGET_RMS, BankError, default_bank_path, load_bank,
-                                    read_wav, sounding_rms)
+from robopatient.audio.bank import (
+    PEAK_LIMIT,
+    TARGET_RMS,
+    BankError,
+    default_bank_path,
+    load_bank,
+    read_wav,
+    sounding_rms,
+)
 
 
 def _tone(rate: int, seconds: float, freq: float = 220.0, amp: float = 0.5) -> np.ndarray:
@@ -23,7 +30,8 @@ def test_default_bank_loads_with_no_arguments():
     assert bank.path == default_bank_path()
     assert set(bank.voices) == {"male", "female"}
     for voice, tracks in bank.voices.items():
-        assert [t.name for t in tracks] == [f"{voice}_moan", f"{voice}_groan", f"{voice}_cry"]
+        assert [t.name for t in tracks] == [f"{voice}_{k}" for k in
+                                            ("moan", "groan", "cry", "mild", "moderate", "severe")]
         for t in tracks:
             assert t.samples.dtype == np.float32 and t.samples.ndim == 1
             assert t.samplerate == 48_000 and 0.5 < t.duration_s <= 1.5
@@ -31,7 +39,7 @@ def test_default_bank_loads_with_no_arguments():
         # and more pain stays louder
         rms = [sounding_rms(t.samples, t.samplerate) for t in tracks]
         assert max(rms) == pytest.approx(TARGET_RMS, rel=1e-3)
-        assert rms[0] < rms[1] < rms[2]
+        assert rms[0] < rms[1] < rms[2] and rms[3] < rms[4] < rms[5]
         assert max(float(np.max(np.abs(t.samples))) for t in tracks) <= PEAK_LIMIT + 1e-6
 
 

@@ -19,7 +19,8 @@ def _run_without_jackd(tmp_path: Path, ci: str | None) -> subprocess.CompletedPr
     env["PATH"] = str(tmp_path)
     if ci is not None:
         env["CI"] = ci
-    return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", JACK_TEST], cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+    return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", JACK_TEST], cwd=REPO,
+                          env=env, capture_output=True, text=True, timeout=300)
 
 
 @pytest.mark.slow

@@ -52,8 +52,10 @@ from robopatient.cli_config import describe_lines  # noqa: E402
 from robopatient.config import check_config, config_to_dict  # noqa: E402
 
 BAD_VALUES = [  # (section, key, value as TOML, the key and range the message must name)
-    ("acquisition.emulator", "rate_hz", "0", "acquisition.emulator.rate_hz: 0.0 is out of range; allowed >= 10.0 and <= 1000.0"),
-    ("acquisition.emulator", "rate_hz", "-80", "acquisition.emulator.rate_hz: -80.0 is out of range; allowed >= 10.0 and <= 1000.0"),
+    ("acquisition.emulator", "rate_hz", "0",
+     "acquisition.emulator.rate_hz: 0.0 is out of range; allowed >= 10.0 and <= 1000.0"),
+    ("acquisition.emulator", "rate_hz", "-80",
+     "acquisition.emulator.rate_hz: -80.0 is out of range; allowed >= 10.0 and <= 1000.0"),
     ("acquisition.emulator", "rate_hz", "nan", "acquisition.emulator.rate_hz: nan is not a finite number"),
     ("signal", "moving_average_s", "-1", "signal.moving_average_s: -1.0 is out of range; allowed >= 0.0 and <= 1.0"),
     ("signal", "dead_band_n", "-5", "signal.dead_band_n: -5.0 is out of range; allowed >= 0.0 and <= 50.0"),
@@ -124,7 +126,8 @@ def test_show_command_prints_the_values_of_a_file(tmp_path):
 
 @pytest.mark.parametrize("values, fragment", [
     ({"session": {"voices": ["male", "male"]}}, "session.voices: ['male', 'male'] repeats an item"),
-    ({"plate": {"cell_positions_mm": [[0.0, 0.0]]}}, "plate.cell_positions_mm: [[0.0, 0.0]] has 1 items; allowed 4 items"),
+    ({"plate": {"cell_positions_mm": [[0.0, 0.0]]}},
+     "plate.cell_positions_mm: [[0.0, 0.0]] has 1 items; allowed 4 items"),
     ({"face": {"crop": [1, 2, 3]}}, "face.crop: [1, 2, 3] has 3 items; allowed 0 or 4 items"),
     ({"learning": {"paper": {"clip": 1.0}}}, "learning.paper.clip: 1.0 is out of range; allowed > 0.0 and < 1.0"),
     ({"learning": {"hidden": [64]}}, "learning.hidden: unknown key"),

@@ -1,4 +1,5 @@
-"""The analysis report: an HTML page with PNG figures and CSV tables from a Summary.
+"""The analysis report: an HTML page with PNG figures and CSV tables from a Summary (and the
+teaching exams' per-trainee table, analysis.teaching).
 
 DIR/report.html      the report (opens in any browser; figures are relative links)
 DIR/figures/*.png    the figures
@@ -18,7 +19,6 @@ from pathlib import Path
 from robopatient import __version__
 from robopatient.analysis import figures, stats
 from robopatient.analysis.summary import Summary
-
 
 # --------------------------------------------------------------------------- CSV
 
@@ -100,7 +100,25 @@ _RATES = [("agree_rate", "Agree", "%"), ("disagree_rate", "Disagree", "%"),
           ("no_answer_rate", "no answer", "%"), ("agree_rate_answered", "Agree | answered", "%")]
 
 
-def render_html(s: Summary, figure_paths: dict[str, Path], inputs: list[str]) -> str:
+def _teaching_html(teaching: dict) -> str:
+    return ("<h2>Teaching exams</h2>"
+            f"<p class='small'>{len(teaching['exams'])} exams; tables "
+            "<a href='tables/trainees.csv'>trainees.csv</a>, <a href='tables/exams.csv'>exams.csv</a>. "
+            "Score 0-100 and coverage (fraction of the nine regions palpated lightly and deeply) "
+            "from each exam's debrief; interrupted exams have none.</p>"
+            + _table(teaching["trainees"], [("trainee", "trainee", "l"), ("exams", "exams", ""),
+                                            ("finished", "finished", ""), ("interrupted", "interrupted", ""),
+                                            ("cases", "cases", "l"), ("mean_score", "mean score", ""),
+                                            ("best_score", "best", ""), ("last_score", "last", ""),
+                                            ("mean_coverage", "mean coverage", "%"),
+                                            ("correct", "tender region named", "")])
+            + _table(teaching["exams"], [("created", "when", "l"), ("trainee", "trainee", "l"),
+                                         ("case", "case", "l"), ("mode", "mode", "l"), ("status", "status", "l"),
+                                         ("score", "score", ""), ("coverage", "coverage", "%"),
+                                         ("correct", "named right", "l"), ("duration_s", "duration (s)", "")]))
+
+
+def render_html(s: Summary, figure_paths: dict[str, Path], inputs: list[str], teaching: dict | None = None) -> str:
     w = s.config.analysis.window_trials
     floor = s.config.signal.floor_n
     warn_level = floor + s.config.analysis.floor_tolerance_n
@@ -189,18 +207,21 @@ def render_html(s: Summary, figure_paths: dict[str, Path], inputs: list[str]) ->
         f"<dt><b>{html.escape(name)}</b></dt><dd>{html.escape(stats.ASSUMPTIONS[name])}</dd>"
         for name in dict.fromkeys(t.test for t in s.tests)) + "</dl>")
 
+    if teaching:
+        p.append(_teaching_html(teaching))
     p.append(f"<h2>Data-quality warnings ({len(s.warnings)})</h2><ul>"
              + "".join(f"<li class='warn'>{html.escape(x.message)}</li>" for x in s.warnings)
              + "</ul></body></html>")
     return "\n".join(p)
 
 
-def write_report(s: Summary, out: Path, inputs: list[str]) -> Path:
+def write_report(s: Summary, out: Path, inputs: list[str], teaching: dict | None = None) -> Path:
     """Figures, CSV tables and report.html under `out`; returns the report's path."""
     (out / "tables").mkdir(parents=True, exist_ok=True)
     figure_paths = figures.write_figures(s, out / "figures")
-    for name, rows in _tables(s).items():
+    tables = _tables(s) | ({"trainees": teaching["trainees"], "exams": teaching["exams"]} if teaching else {})
+    for name, rows in tables.items():
         write_csv(out / "tables" / f"{name}.csv", rows)
     report = out / "report.html"
-    report.write_text(render_html(s, figure_paths, inputs), encoding="utf-8")
+    report.write_text(render_html(s, figure_paths, inputs, teaching), encoding="utf-8")
     return report

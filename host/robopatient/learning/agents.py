@@ -6,9 +6,12 @@ from __future__ import annotations
 import threading
 from typing import Any
 
+import numpy as np
+
 from robopatient.config import ConfigError, LearningConfig
-from robopatient.learning.agent import Agent
+from robopatient.learning.agent import Agent, Decision
 from robopatient.learning.baselines import RandomAgent, ThompsonAgent
+from robopatient.learning.mapping import MappingRow
 
 AGENT_NAMES = ("paper", "interactive", "thompson", "random")
 TORCH_AGENTS = ("paper", "interactive")
@@ -72,6 +75,18 @@ class DeferredAgent:
                 return
         if state is not None:
             self._agent.load_state_dict(state)
+
+    def act(self, obs: np.ndarray) -> Decision:
+        return self._built().act(obs)
+
+    def feedback(self, decision: Decision, reward: float) -> bool:
+        return self._built().feedback(decision, reward)
+
+    def policy_table(self, forces: list[float]) -> np.ndarray:
+        return self._built().policy_table(forces)
+
+    def learned_mapping(self, forces: list[float]) -> list[MappingRow]:
+        return self._built().learned_mapping(forces)
 
     def __getattr__(self, attr: str) -> Any:  # everything else is the real agent's
         return getattr(self._built(), attr)

@@ -26,10 +26,11 @@ from typing import Literal
 
 import numpy as np
 
+from robopatient.answers import Answer
 from robopatient.config import Config, ConfigError, UIConfig
 from robopatient.protocol import CalStatus, Status
-from robopatient.sources import LinkState, SourceStatus, open_source
 from robopatient.signal import make_pipeline
+from robopatient.sources import LinkState, SourceStatus, open_source
 
 Outcome = Literal["PASS", "FAIL", "SKIP"]
 
@@ -505,7 +506,7 @@ def judge_session_log(engine, config: Config, elapsed_s: float) -> CheckResult:
     valid = [r for r in rows if r["valid"] == "1"]
     if left is not None or len(valid) != n:
         return _fail(name, f"{len(valid)} of {n} trials in the log", SESSION_REMEDY)
-    answers = collections.Counter(r["answer"] or "none" for r in valid)
+    answers = collections.Counter(Answer.parse(r["answer"]) for r in valid)
     return CheckResult(name, "PASS", (
         f"{n} autopilot trials ({config.session.voices[0]} voice, agent {config.learning.agent}, emulator, "
         f"silent) in {elapsed_s:.1f} s; answers: " + ", ".join(f"{k} {v}" for k, v in sorted(answers.items()))
@@ -520,6 +521,47 @@ def _run_virtual(engine, autopilot, errors: list[BaseException]) -> None:
 
 
 # --------------------------------------------------------------------------- table and command
+
+
+# --------------------------------------------------------------------------- teaching
+
+
+TEACHING_REMEDY = ("Fix the file or key named above: teaching cases are TOML files (robopatient teach cases "
+                   "lists the shipped ones), voice profiles are written by `robopatient teach profile`; "
+                   "teaching.profiles maps a voice to its profile file.")
+
+
+def check_teaching(config: Config, mode: str) -> CheckResult:
+    """Teaching mode: every shipped case loads, the configured case resolves, and the voice profile
+    of the configured voice resolves against the sound bank (one sound per pain level)."""
+    name = "teaching"
+    if mode != "teach":
+        return CheckResult(name, "SKIP", "study mode (kiosk.mode); --mode teach checks the cases and the voice "
+                                         "profile")
+    from robopatient.audio.player import open_player
+    from robopatient.teaching.cases import resolve_case, shipped_cases
+    from robopatient.teaching.exam import exam_voice
+    from robopatient.teaching.voice_profile import profile_for
+    t = config.teaching
+    try:
+        cases = shipped_cases()
+        case = resolve_case(t.case)
+    except (ConfigError, ValueError, OSError) as exc:
+        return _fail(name, f"cases: {exc}", TEACHING_REMEDY)
+    try:
+        player = open_player(dataclasses.replace(config.audio, backend="none"))
+    except (ConfigError, ValueError, OSError) as exc:
+        return _fail(name, f"sound bank: {exc}", TEACHING_REMEDY)
+    try:
+        profile = profile_for(exam_voice(config, player), t.profiles)
+        sounds = profile.level_sounds(player.bank, t.levels)
+    except (ValueError, OSError, KeyError) as exc:
+        return _fail(name, f"voice profile: {exc}", TEACHING_REMEDY)
+    finally:
+        player.close()
+    return CheckResult(name, "PASS", f"{len(cases)} cases ({', '.join(cases)}); case {case.name!r}; voice "
+                                     f"{t.voice!r} profile {profile.source or 'preset'}: "
+                                     f"{len(sounds)} pain-level sounds")
 
 
 BUG_REMEDY = "An unexpected error in the program: please report it with the whole output of this command."

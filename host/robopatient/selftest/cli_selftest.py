@@ -5,8 +5,9 @@
 
 Checks, in order: the board (link, sample rate and drops, the board's own diagnostics), the audio
 output (a short cue; trigger-to-output latency where the backend reports it), the display (Qt
-opens a window, the configured screens exist), the data folder (writable, enough free space) and a
-short autopilot session run headless through the session engine (see checks.py). The exit code is
+opens a window, the configured screens exist), the data folder (writable, enough free space), a
+short autopilot session run headless through the session engine and, in teaching mode (`--mode
+teach` or kiosk.mode), the clinical cases and the voice profile (see checks.py). The exit code is
 0 only when nothing failed, 1 otherwise, 2 for a bad command line or config.
 """
 
@@ -19,7 +20,15 @@ import sys
 
 from robopatient.config import ConfigError, SelftestConfig, load_config
 from robopatient.selftest.checks import (
-    CheckResult, DisplayProbe, check_audio, check_board, check_data_folder, check_session, guarded, probe_display,
+    CheckResult,
+    DisplayProbe,
+    check_audio,
+    check_board,
+    check_data_folder,
+    check_session,
+    check_teaching,
+    guarded,
+    probe_display,
 )
 from robopatient.sources import SOURCE_NAMES
 
@@ -44,7 +53,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--audio", choices=("sounddevice", "none"), help="default: audio.backend from the config")
     p.add_argument("--display", default="", metavar="PLATFORM",
                    help="Qt platform for the display check (e.g. offscreen); default: Qt's own choice")
-    p.add_argument("--data-dir", help="data folder to check (default: session.data_dir)")
+    p.add_argument("--data-dir", help="data folder to check (default: session.data_dir; teaching: "
+                                      "teaching.data_dir)")
+    p.add_argument("--mode", choices=("study", "teach"), help="kiosk mode to check (default: kiosk.mode)")
     p.add_argument("--config", help="TOML configuration file")
     p.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
     p.add_argument("--probe-display", action="store_true", help=argparse.SUPPRESS)
@@ -65,9 +76,11 @@ def run(args: argparse.Namespace) -> int:
                       port=args.port, path=args.path)
     results += guarded(["audio output"], check_audio, config, args.audio)
     results += guarded(["display"], display.result, config.ui)
-    results += guarded(["data folder"], check_data_folder, args.data_dir or config.session.data_dir,
-                       cfg.min_free_mb)
+    mode = getattr(args, "mode", None) or config.kiosk.mode
+    data_dir = args.data_dir or (config.teaching.data_dir if mode == "teach" else config.session.data_dir)
+    results += guarded(["data folder"], check_data_folder, data_dir, cfg.min_free_mb)
     results += guarded(["session"], check_session, config)
+    results += guarded(["teaching"], check_teaching, config, mode)
     if args.json:
         print(json.dumps([dataclasses.asdict(r) for r in results], indent=1))
     else:

@@ -5,14 +5,16 @@ Layout of `<data_dir>/<participant>_<YYYYmmdd-HHMMSS>/`::
     session.json                 written once at creation: schema, participant, voice order,
                                  seeds, the plan, config, software versions, source/device info,
                                  calibration, audio, autopilot (if any)
-    trials.csv                   one row per attempt (TRIAL_COLUMNS), appended and fsync'd; the
-                                 row is the commit point of its attempt
+    trials.csv                   one row per attempt (LoggedTrial, built by `logged_trial`),
+                                 appended and fsync'd; the row is the commit point of its attempt
     samples/<seq>-<attempt>.csv  the attempt's force samples (SAMPLE_COLUMNS), ready..select
     checkpoints/start.pkl        agents and stop rules before the first trial
     checkpoints/<seq>-<attempt>.pkl   the same after the attempt (after the agent's update)
     events.jsonl                 everything that happened (states, triggers, answers, cues, link,
                                  runs), one JSON object per line
     discarded/<run>/             what a resume found half-written (never deleted)
+    mapping-<voice>.json         the voice's learned force -> sound mapping, replaced (atomically)
+                                 at each commit of that voice (the teaching mode's voice profile)
 
 Commit order of one attempt: samples file and checkpoint (each written to a temporary file,
 fsync'd, renamed, directory fsync'd), then the trials.csv row in one write + fsync. A crash at
@@ -34,12 +36,17 @@ import os
 import pickle
 import re
 import shutil
-from dataclasses import dataclass, field
+from dataclasses import astuple, dataclass, field, fields
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from robopatient.answers import Answer
+
+if TYPE_CHECKING:  # the machine's record is only read here; logs stay light to import
+    from robopatient.session.machine import Attempt
 
 SCHEMA = "robopatient.session/1"
 META = "session.json"
@@ -49,13 +56,62 @@ SAMPLES_DIR = "samples"
 CHECKPOINTS_DIR = "checkpoints"
 DISCARDED_DIR = "discarded"
 START_CHECKPOINT = "start.pkl"
+MAPPING_SCHEMA = "robopatient.mapping/1"
 
-TRIAL_COLUMNS = (
-    "seq", "attempt", "valid", "run", "voice", "phase", "trial", "block", "target_n", "track",
-    "action", "amplitude", "pitch", "probs", "t_ready_s", "t_palpation_s", "trigger_frame",
-    "t_trigger_device_s", "t_trigger_host_s", "t_sound_call_s", "onset_s", "onset_delay_s", "force_at_trigger_n",
-    "peak_n", "answer", "answer_key", "t_answer_s", "latency_s", "reward", "learned", "updated",
-    "stop_met", "other_keys", "flags", "samples", "n_samples", "checkpoint", "wall_time")
+
+
+@dataclass(frozen=True)
+class LoggedTrial:
+    """One row of trials.csv: an attempt as committed. The fields are the columns, in order.
+
+    Times are host-clock seconds (the session's clock); None is an empty cell (e.g. no trigger
+    on an unreached trial, no reward on a familiarisation trial).
+    """
+
+    seq: int  # 1-based position in the plan
+    attempt: int
+    valid: bool  # False: link lost, paused, aborted, or unreached and repeated
+    run: int  # which process wrote it (1, then +1 per resume)
+    voice: str
+    phase: str  # schedule.MAIN or schedule.FAMILIARISATION
+    trial: int  # within the voice's phase
+    block: int
+    target_n: float
+    track: int  # 1-based
+    action: int | None = None  # the agent's discrete action
+    amplitude: float | None = None
+    pitch: float | None = None
+    probs: str = ""  # the policy's probabilities over all actions, ';'-separated
+    t_ready_s: float | None = None
+    t_palpation_s: float | None = None
+    trigger_frame: int | None = None  # device sequence number of the crossing frame
+    t_trigger_device_s: float | None = None
+    t_trigger_host_s: float | None = None
+    t_sound_call_s: float | None = None  # when player.trigger was called
+    onset_s: float | None = None  # sound onset (NaN: the player did not report one)
+    onset_delay_s: float | None = None  # onset - trigger
+    force_at_trigger_n: float | None = None
+    peak_n: float | None = None  # over the palpation window
+    answer: Answer = Answer.NONE  # the counted answer
+    answer_key: str = ""
+    t_answer_s: float | None = None
+    latency_s: float | None = None  # answer - onset
+    reward: float | None = None
+    learned: bool | None = None  # the agent was given the reward
+    updated: bool | None = None  # the agent's policy changed
+    stop_met: bool | None = None  # the voice's stop rule, after this attempt
+    other_keys: str = ""  # early and later key presses, "key@t;..."
+    flags: str = ""  # ';'-separated: unreached, repeated, disconnect, paused, aborted, no_onset, ...
+    samples: str = ""  # the samples file, relative to the folder
+    n_samples: int = 0
+    checkpoint: str = ""  # the checkpoint file, relative to the folder
+    wall_time: str = ""  # ISO local time of the commit
+
+    def values(self) -> tuple[Any, ...]:
+        return astuple(self)
+
+
+TRIAL_COLUMNS = tuple(f.name for f in fields(LoggedTrial))
 SAMPLE_COLUMNS = ("seq", "t_device_s", "t_host_s", "cell1_n", "cell2_n", "cell3_n", "cell4_n",
                   "total_n", "filtered_n", "status", "phase")
 
@@ -116,15 +172,58 @@ def csv_line(values: list[Any]) -> bytes:
     return buf.getvalue().encode("utf-8")
 
 
+def _probs_text(decision: Any) -> str:
+    probs = getattr(decision, "probs", None)
+    return "" if probs is None else ";".join(f"{p:.5f}" for p in np.asarray(probs).ravel())
+
+
+def peak_force(a: Attempt) -> float | None:
+    """The highest filtered force of the attempt's palpation window (None if it has no samples)."""
+    peaks = [float(b.filtered_n[i:j].max()) for b, i, j, ph in a.samples if ph in ("palpate", "trigger") and j > i]
+    return max(peaks) if peaks else None
+
+
+def logged_trial(a: Attempt, *, run: int, t_sound_call_s: float | None, onset_s: float,
+                 reward: float | None, updated: bool, stop_met: bool, n_samples: int,
+                 wall_time: str) -> LoggedTrial:
+    """The trials.csv row of a finished attempt, from the machine's record and what the engine
+    measured (sound call and onset times) and decided (reward, the agent's update)."""
+    trial, c, ans = a.trial, a.crossing, a.answer
+    flags = list(a.flags) + (["no_onset"] if c is not None and not np.isfinite(onset_s) else [])
+    t_answer = ans.t if ans is not None else None
+    return LoggedTrial(
+        seq=trial.seq, attempt=a.attempt, valid=a.valid, run=run, voice=trial.voice, phase=trial.phase,
+        trial=trial.trial, block=trial.block, target_n=trial.target_n, track=trial.track,
+        action=getattr(a.decision, "action", None), amplitude=a.amplitude, pitch=a.pitch,
+        probs=_probs_text(a.decision), t_ready_s=a.t_ready, t_palpation_s=a.t_palpate,
+        trigger_frame=c.seq if c else None, t_trigger_device_s=c.t_device_s if c else None,
+        t_trigger_host_s=c.t_host_s if c else None, t_sound_call_s=t_sound_call_s, onset_s=onset_s,
+        onset_delay_s=onset_s - c.t_host_s if c else None, force_at_trigger_n=c.force_n if c else None,
+        peak_n=peak_force(a), answer=a.counted_answer,
+        answer_key=ans.key if ans else "", t_answer_s=t_answer,
+        latency_s=(t_answer - onset_s) if t_answer is not None and np.isfinite(onset_s) else None,
+        reward=reward, learned=a.learns, updated=updated, stop_met=stop_met,
+        other_keys=";".join(f"{x.key}@{x.t:.3f}" for x in a.early_answers + a.later_answers),
+        flags=";".join(flags), samples=SessionLog.samples_name(trial.seq, a.attempt), n_samples=n_samples,
+        checkpoint=SessionLog.checkpoint_name(trial.seq, a.attempt), wall_time=wall_time)
+
+
 def samples_csv(seq: np.ndarray, t_device: np.ndarray, t_host: np.ndarray, cells: np.ndarray,
-                total: np.ndarray, filtered: np.ndarray, status: np.ndarray, phase: list[str]) -> bytes:
+                total: np.ndarray, filtered: np.ndarray, status: np.ndarray, phase: list[str],
+                extra: dict[str, np.ndarray] | None = None, header: bool = True) -> bytes:
     """The samples file of one attempt. Formatted by hand over Python lists (np.savetxt cannot
-    mix in the text phase column and is slower than this)."""
+    mix in the text phase column and is slower than this). `extra` numeric columns (4 decimals,
+    `nan` where absent) go before `phase`, which stays last."""
     packed = (status.astype(np.int64) << (np.arange(status.shape[1]) * 4)).sum(axis=1)
+    extra = extra or {}
     cols = [np.asarray(seq).tolist(), t_device.tolist(), t_host.tolist(), *cells.T.tolist(), total.tolist(),
-            filtered.tolist(), packed.tolist(), phase]
-    fmt = "{},{:.6f},{:.6f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{},{}".format
-    return ("\n".join([",".join(SAMPLE_COLUMNS)] + [fmt(*r) for r in zip(*cols)]) + "\n").encode("ascii")
+            filtered.tolist(), packed.tolist()]
+    cols += [np.asarray(x, dtype=float).tolist() for x in extra.values()]
+    cols.append(phase)
+    fmt = ("{},{:.6f},{:.6f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{}" + ",{:.4f}" * len(extra) + ",{}").format
+    names = [*SAMPLE_COLUMNS[:-1], *extra, SAMPLE_COLUMNS[-1]]
+    lines = ([",".join(names)] if header else []) + [fmt(*r) for r in zip(*cols)]
+    return ("\n".join(lines) + "\n").encode("ascii") if lines else b""
 
 
 def read_samples(path: Path) -> dict[str, np.ndarray]:
@@ -133,19 +232,22 @@ def read_samples(path: Path) -> dict[str, np.ndarray]:
         lines = Path(path).read_text(encoding="ascii").splitlines()
     except (OSError, UnicodeDecodeError) as exc:
         raise SessionLogError(path, f"cannot read samples: {exc}") from exc
-    if not lines or tuple(lines[0].split(",")) != SAMPLE_COLUMNS:
+    names = tuple(lines[0].split(",")) if lines else ()
+    # The study's columns, optionally more numeric ones before `phase` (teaching exams).
+    if names[:len(SAMPLE_COLUMNS) - 1] != SAMPLE_COLUMNS[:-1] or names[-1:] != SAMPLE_COLUMNS[-1:]:
         raise SessionLogError(path, f"line 1: expected columns {','.join(SAMPLE_COLUMNS)}")
     body = lines[1:]
+    numeric = names[:-1]
     if not body:
-        return {**{name: np.empty(0) for name in SAMPLE_COLUMNS[:-1]}, "phase": np.empty(0, dtype=str)}
+        return {**{name: np.empty(0) for name in numeric}, "phase": np.empty(0, dtype=str)}
     try:
         # numpy's C parser: ~10x faster than the csv module on 3000-line files.
-        numbers = np.loadtxt(body, delimiter=",", usecols=range(len(SAMPLE_COLUMNS) - 1), dtype=np.float64,
-                             ndmin=2).reshape(len(body), len(SAMPLE_COLUMNS) - 1)
+        numbers = np.loadtxt(body, delimiter=",", usecols=range(len(numeric)), dtype=np.float64,
+                             ndmin=2).reshape(len(body), len(numeric))
         phase = np.array([line.rsplit(",", 1)[1] for line in body], dtype=str)
     except (ValueError, IndexError) as exc:
         raise SessionLogError(path, f"samples do not parse: {exc}") from exc
-    out = {name: numbers[:, i] for i, name in enumerate(SAMPLE_COLUMNS[:-1])}
+    out = {name: numbers[:, i] for i, name in enumerate(numeric)}
     out["phase"] = phase
     return out
 
@@ -155,6 +257,33 @@ def read_samples(path: Path) -> dict[str, np.ndarray]:
 
 def safe_name(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_") or "participant"
+
+
+def create_folder(data_dir: str | Path, base: str, files: dict[str, bytes], dirs: tuple[str, ...] = ()) -> Path:
+    """A new folder `<data_dir>/<base>` (or `<base>-2`, ...) holding `files`, all fsync'd.
+
+    Built under a hidden name and renamed when complete: a crash while creating leaves no half
+    folder to resume or list."""
+    data_dir = Path(data_dir)
+    data_dir.mkdir(parents=True, exist_ok=True)
+    staging = data_dir / f".creating-{base}-{os.getpid()}"
+    staging.mkdir()
+    for d in dirs:
+        (staging / d).mkdir()
+    for name, data in files.items():
+        write_atomic(staging / name, data)
+    folder, n = data_dir / base, 1
+    while True:
+        try:
+            os.rename(staging, folder)  # fails if folder exists and is not empty
+            break
+        except OSError:
+            if not folder.exists():
+                raise
+            n += 1  # two folders in one second: never share one
+            folder = data_dir / f"{base}-{n}"
+    _fsync_dir(data_dir)
+    return folder
 
 
 class SessionLog:
@@ -168,29 +297,11 @@ class SessionLog:
     def create(cls, data_dir: str | Path, participant_id: str, meta: dict[str, Any],
                start_state: dict[str, Any], when: datetime | None = None) -> "SessionLog":
         when = when or datetime.now()
-        data_dir = Path(data_dir)
-        data_dir.mkdir(parents=True, exist_ok=True)
-        base = f"{safe_name(participant_id)}_{when:%Y%m%d-%H%M%S}"
-        # Built under a hidden name and renamed when complete: a crash while creating leaves
-        # no half session folder to resume.
-        staging = data_dir / f".creating-{base}-{os.getpid()}"
-        staging.mkdir()
-        (staging / SAMPLES_DIR).mkdir()
-        (staging / CHECKPOINTS_DIR).mkdir()
-        write_atomic(staging / CHECKPOINTS_DIR / START_CHECKPOINT, pickle.dumps(start_state, protocol=4))
-        write_atomic(staging / TRIALS, csv_line(list(TRIAL_COLUMNS)))
-        write_atomic(staging / META, (json.dumps(meta, indent=1, default=_json_default) + "\n").encode("utf-8"))
-        folder, n = data_dir / base, 1
-        while True:
-            try:
-                os.rename(staging, folder)  # fails if folder exists and is not empty
-                break
-            except OSError:
-                if not folder.exists():
-                    raise
-                n += 1  # two sessions in one second: never share a folder
-                folder = data_dir / f"{base}-{n}"
-        _fsync_dir(data_dir)
+        folder = create_folder(data_dir, f"{safe_name(participant_id)}_{when:%Y%m%d-%H%M%S}", {
+            f"{CHECKPOINTS_DIR}/{START_CHECKPOINT}": pickle.dumps(start_state, protocol=4),
+            TRIALS: csv_line(list(TRIAL_COLUMNS)),
+            META: (json.dumps(meta, indent=1, default=_json_default) + "\n").encode("utf-8"),
+        }, dirs=(SAMPLES_DIR, CHECKPOINTS_DIR))
         return cls(folder)
 
     @staticmethod
@@ -201,13 +312,11 @@ class SessionLog:
     def checkpoint_name(seq: int, attempt: int) -> str:
         return f"{CHECKPOINTS_DIR}/{seq:03d}-{attempt}.pkl"
 
-    def commit(self, row: dict[str, Any], samples: bytes, state: dict[str, Any]) -> None:
+    def commit(self, row: LoggedTrial, samples: bytes, state: dict[str, Any]) -> None:
         """Write one attempt durably; the trials.csv row goes last (see the module docstring)."""
-        if set(row) != set(TRIAL_COLUMNS):
-            raise ValueError(f"trial row columns differ from TRIAL_COLUMNS: {sorted(set(row) ^ set(TRIAL_COLUMNS))}")
-        write_atomic(self.folder / row["samples"], samples)
-        write_atomic(self.folder / row["checkpoint"], pickle.dumps(state, protocol=4))
-        append_durable(self.folder / TRIALS, csv_line([row[c] for c in TRIAL_COLUMNS]))
+        write_atomic(self.folder / row.samples, samples)
+        write_atomic(self.folder / row.checkpoint, pickle.dumps(state, protocol=4))
+        append_durable(self.folder / TRIALS, csv_line(list(row.values())))
 
     def append_events(self, events: list[dict[str, Any]]) -> None:
         """Appended without fsync: the event log is informational (a process crash keeps it,
@@ -215,6 +324,32 @@ class SessionLog:
         if events:
             text = "".join(json.dumps(e, default=_json_default) + "\n" for e in events)
             append_durable(self.folder / EVENTS, text.encode("utf-8"), fsync=False)
+
+
+def mapping_name(voice: str) -> str:
+    return f"mapping-{safe_name(voice)}.json"
+
+
+def write_mapping(folder: str | Path, voice: str, rows: Any, **info: Any) -> None:
+    """The voice's learned force -> sound mapping (learning.MappingRow list) as plain JSON,
+    replaced at each commit: what the teaching mode loads as a voice profile (no pickle)."""
+    data = {"schema": MAPPING_SCHEMA, "voice": voice, **info, "rows": [r.to_dict() for r in rows]}
+    write_atomic(Path(folder) / mapping_name(voice), (json.dumps(data, indent=1, default=_json_default) + "\n")
+                 .encode("utf-8"))
+
+
+def read_mapping(folder: str | Path, voice: str) -> dict[str, Any]:
+    path = Path(folder) / mapping_name(voice)
+    if not path.is_file():
+        raise SessionLogError(path, f"missing: the session has no learned mapping for voice {voice!r} "
+                                    "(it has no committed trial of that voice, or older software recorded it)")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise SessionLogError(path, f"cannot read: {exc}") from exc
+    if not isinstance(data, dict) or data.get("schema") != MAPPING_SCHEMA or not isinstance(data.get("rows"), list):
+        raise SessionLogError(path, f"expected a JSON object with schema {MAPPING_SCHEMA!r} and rows")
+    return data
 
 
 def _json_default(o: Any) -> Any:
@@ -227,6 +362,9 @@ def _json_default(o: Any) -> Any:
     if hasattr(o, "value"):  # enums
         return o.value
     raise TypeError(f"cannot write {type(o).__name__} to JSON")
+
+
+json_default = _json_default  # public: other crash-safe writers (teaching.exam_log) use it too
 
 
 # --------------------------------------------------------------------------- reading

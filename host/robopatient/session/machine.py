@@ -28,12 +28,18 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
-from typing import Any, Callable, Protocol
+from typing import TYPE_CHECKING, Any, Callable, Protocol
 
 import numpy as np
 
+from robopatient.answers import Answer
 from robopatient.config import SessionConfig
 from robopatient.session.schedule import MAIN, PlannedTrial
+from robopatient.session.seams import SoundHandle
+
+if TYPE_CHECKING:
+    from robopatient.learning import Decision
+    from robopatient.signal import ForceBlock
 
 
 class State(str, enum.Enum):
@@ -74,7 +80,7 @@ class Input:
     t: float
     kind: str  # "answer", "pause", "resume", "abort", "link_lost", "link_back", "tared"
     key: str = ""  # answer: the key as typed
-    value: str | None = None  # answer: "agree" / "disagree"
+    value: Answer | None = None  # answer: agree or disagree (None for other inputs)
     message: str = ""
 
 
@@ -84,7 +90,7 @@ class Planned:
 
     index: int  # into the plan
     attempt: int
-    decision: Any = None  # learning.Decision; None for familiarisation or acting at the crossing
+    decision: Decision | None = None  # None for familiarisation or acting at the crossing
     amplitude: float | None = None
     pitch: float | None = None
     variant: int | None = None  # player variant id; None: choose at the crossing
@@ -99,7 +105,7 @@ class Crossing:
 
 
 @dataclass
-class TrialRecord:
+class Attempt:
     """One attempt as it runs; handed to the worker when it ends."""
 
     trial: PlannedTrial
@@ -108,11 +114,11 @@ class TrialRecord:
     t_ready: float
     t_palpate: float = float("nan")
     t_end: float = float("nan")
-    samples: list[tuple[Any, int, int, str]] = field(default_factory=list)  # (ForceBlock, i, j, phase)
+    samples: list[tuple[ForceBlock, int, int, str]] = field(default_factory=list)  # (block, i, j, phase)
     crossing: Crossing | None = None
-    sound: Any = None  # the player's Trigger handle
+    sound: SoundHandle | None = None  # the player's handle of the pain sound
     t_sound_call: float = float("nan")
-    decision: Any = None
+    decision: Decision | None = None
     amplitude: float | None = None
     pitch: float | None = None
     variant: int | None = None
@@ -123,6 +129,11 @@ class TrialRecord:
     valid: bool = True
 
     @property
+    def counted_answer(self) -> Answer:
+        """The answer that counts: the first one in the decision window, else NONE."""
+        return self.answer.value if self.answer is not None and self.answer.value else Answer.NONE
+
+    @property
     def learns(self) -> bool:
         """Does this attempt train the agent: a valid main trial whose sound played."""
         return self.valid and self.trial.phase == MAIN and self.crossing is not None
@@ -131,12 +142,12 @@ class TrialRecord:
 class Effects(Protocol):
     """What the machine asks of the engine."""
 
-    def play(self, record: TrialRecord, t: float) -> Any: ...  # the pain sound, now; returns a handle
-    def choose_at_crossing(self, record: TrialRecord, force_n: float) -> None: ...  # sets decision, variant
+    def play(self, record: Attempt, t: float) -> SoundHandle: ...  # the pain sound, now
+    def choose_at_crossing(self, record: Attempt, force_n: float) -> None: ...  # sets decision, variant
     def cue(self, name: str, t: float) -> None: ...
     def tare(self, t: float) -> None: ...
     def prepare(self, index: int, attempt: int) -> None: ...  # async -> Machine.handle("planned")
-    def commit(self, record: TrialRecord, next_pos: tuple[int, int] | None) -> None: ...  # async -> "committed"
+    def commit(self, record: Attempt, next_pos: tuple[int, int] | None) -> None: ...  # async -> "committed"
     def event(self, kind: str, t: float, **data: Any) -> None: ...
 
 
@@ -150,9 +161,9 @@ class Machine:
         self.deadline: float | None = None
         self.entered = 0.0
         self.position = start  # (index into plan, attempt) of the next attempt; None: all done
-        self.record: TrialRecord | None = None
+        self.record: Attempt | None = None
         self.planned: Planned | None = None
-        self.last_answer: str | None = None
+        self.last_answer: Answer | None = None  # of the last judged trial (None before the first)
         self.force_n = float("nan")
         self.link_up = True
         self.hold = ""  # operator pause requested ("" = none)
@@ -161,9 +172,15 @@ class Machine:
         self.error = ""
         self._tared = False
         self._before: list[str] = []  # resting states still due before the next trial
-        self._resume_to: tuple[State, float] | None = None  # paused resting state, time left
+        self._resume_to: tuple[State, float | None] | None = None  # paused resting state, time left
 
     # ---------------------------------------------------------------- driving
+
+    def _running(self) -> Attempt:
+        """The attempt a trial-state handler works on (the table calls them only during one)."""
+        if self.record is None:
+            raise RuntimeError(f"no attempt is running in state {self.state.value}")
+        return self.record
 
     @property
     def current(self) -> PlannedTrial | None:
@@ -193,21 +210,21 @@ class Machine:
             self.deadline = None
             self._dispatch("timeout", d)
 
-    def feed(self, block: Any, inputs: list[Input], now: float) -> None:
+    def feed(self, block: ForceBlock | None, inputs: list[Input], now: float) -> None:
         """Process a ForceBlock (or None) and inputs, merged in time order, then time up to now."""
         i, n = 0, (len(block) if block is not None else 0)
         for inp in sorted(inputs, key=lambda x: x.t):
-            if n:
+            if block is not None and n:
                 j = i + int(np.searchsorted(block.t_host_s[i:], inp.t, side="right"))
                 self._frames(block, i, j)
                 i = j
             self.handle(inp.kind, inp.t, inp=inp)
-        if n:
+        if block is not None and n:
             self._frames(block, i, n)
             self.force_n = float(block.filtered_n[-1])
         self.advance_time(now)
 
-    def _frames(self, block: Any, i: int, j: int) -> None:
+    def _frames(self, block: ForceBlock, i: int, j: int) -> None:
         """Frames i..j-1, split at deadlines so each frame is judged in the state it arrived in."""
         while i < j:
             self.advance_time(float(block.t_host_s[i]))
@@ -258,7 +275,7 @@ class Machine:
             self._rest(self._before.pop(0), t)
             return
         trial = self.plan[self.planned.index]
-        self.record = TrialRecord(trial, self.planned.attempt, self.planned, t)
+        self.record = Attempt(trial, self.planned.attempt, self.planned, t)
         self.planned = None
         self._enter(State.READY, t, self.config.ready_s)
 
@@ -311,12 +328,12 @@ class Machine:
         self._go_next(t)
 
     def _on_palpation_start(self, t: float, **_: Any) -> None:
-        self.record.t_palpate = t
+        self._running().t_palpate = t
         self.fx.cue("palpation_start", t)
         self._enter(State.PALPATE, t, self.config.palpation_s)
 
     def _on_cross(self, t: float, crossing: Crossing, **_: Any) -> None:
-        rec = self.record
+        rec = self._running()
         rec.crossing = crossing
         planned = rec.planned
         if planned.variant is None:
@@ -333,7 +350,7 @@ class Machine:
         self.fx.event("state", t, state=State.TRIGGER.value, seq=rec.trial.seq, attempt=rec.attempt)
 
     def _on_unreached(self, t: float, **_: Any) -> None:
-        rec = self.record
+        rec = self._running()
         rec.flags.append("unreached")
         rec.decision, rec.amplitude, rec.pitch = rec.planned.decision, rec.planned.amplitude, rec.planned.pitch
         if self.config.repeat_unreached:
@@ -345,7 +362,7 @@ class Machine:
         self._enter(State.SELECT, t, self.config.decision_s)
 
     def _on_answer(self, t: float, inp: Input, **_: Any) -> None:
-        rec = self.record
+        rec = self._running()
         if rec.answer is None:
             rec.answer = inp
             self.fx.event("answer", t, seq=rec.trial.seq, key=inp.key, answer=inp.value, counted=True)
@@ -363,14 +380,14 @@ class Machine:
         self._finish(t)
 
     def _finish(self, t: float) -> None:
-        rec = self.record
+        rec = self._running()
         rec.t_end = t
         if rec.early_answers:
             rec.flags.append("early_key")
         if rec.later_answers:
             rec.flags.append("later_keys")
         if rec.valid and rec.crossing is not None:
-            self.last_answer = rec.answer.value if rec.answer else None
+            self.last_answer = rec.counted_answer
         index = rec.trial.seq - 1
         if rec.valid:
             next_pos = (index + 1, 1) if index + 1 < len(self.plan) else None
@@ -388,11 +405,11 @@ class Machine:
     def _on_interrupt(self, t: float, inp: Input | None = None, **_: Any) -> None:
         kind = inp.kind if inp is not None else "abort"
         reason = {"link_lost": "disconnect", "pause": "paused", "abort": "aborted"}[kind]
-        if kind == "pause":
+        if inp is not None and kind == "pause":
             self.hold = inp.message or "paused by the operator"
         if kind == "abort":
             self.aborted = True
-        rec = self.record
+        rec = self._running()
         rec.valid = False
         rec.flags.append(reason)
         rec.decision = rec.decision or rec.planned.decision

@@ -1,7 +1,8 @@
 """The kiosk's Qt windows (PySide6, pyqtgraph). Nothing outside this package imports it.
 
-    robopatient kiosk [--demo] ...      -> kiosk.run (CLI), KioskController (controller)
-    robopatient bench ui [--json]       -> bench.run
+    robopatient kiosk [--demo] ...      -> cli_kiosk.run (CLI), KioskController (controller)
+    robopatient kiosk --mode teach ...  -> teach_kiosk.run_teach, TeachController (teach_controller)
+    robopatient bench ui [--json]       -> cli_bench.run
 
 Modules, one concern each:
 - controller: KioskController(config, source, player, clock=, live_profile=, data_dir=, kiosk=,
@@ -11,10 +12,23 @@ Modules, one concern each:
   `tick_slow()` (console), `quit()`, `dispose()`; VirtualPacer steps a VirtualClock engine.
 - participant: ParticipantWindow (face, force bar, prompts, touch buttons; rotation / mirror /
   scale), content_transform; view: ParticipantView, participant_view(snapshot), MappingLine.
-- operator: OperatorWindow (set-up, controls, live plot, trials, device, policy, mapping), TrialRow.
+- operator: OperatorWindow (set-up, controls, live plot, trials, device, policy, mapping), ConsoleRow.
 - calibration: CalibrationWizard (tare, weights per cell, save to the board); calibration_steps:
   the procedure as steps, no Qt.
 - feed: ForceFeed (ring buffer filled on the acquisition thread), TappedPipeline, IdleReader.
 - face_frames: face levels prepared at screen size in a worker; input: KioskInput (answer keys
-  from any window, demo press key, no lone Esc), add_shortcut; screens: pick_screen, place_window.
+  from any window, demo press key, no lone Esc), add_shortcut; screens: pick_screen, place_window,
+  place_kiosk_windows; painted: PaintedScreen (the hand-painted screens' transform, fonts, close
+  guard), content_transform, FontCache; device_status: DeviceStatusBox (both consoles); kiosk_start:
+  open_player_or_silent, write_pair (--screenshot) for both modes.
+
+Teaching mode:
+- teach_controller: TeachController(config, source, player, clock=, live_profile=, data_dir=, kiosk=,
+  speed=, trainee_factory=, wall=): the trainee screen and the instructor console around one exam
+  engine per exam; `tick()`, `tick_slow()`, `begin_exam(choice)`, `end_exam()`, `abort()`, `quit()`.
+- trainee_flow: Screen, TRANSITIONS, TraineeFlow (start -> exam -> answer -> debrief -> start), IdleTimer.
+- trainee: TraineeWindow (touch targets, the demo's palpation surface), TraineeView.
+- teach_console: InstructorConsole (next exam, live map, today's exams, CSV, past debriefs), ExamRow.
+- abdomen_paint (MapGeometry, MapView, paint_map), gauge_paint (Bands, paint_gauge), debrief_paint
+  (paint_debrief, debrief_lines): painters shared by the trainee screen and the console.
 """

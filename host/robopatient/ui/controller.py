@@ -19,40 +19,51 @@ from PySide6.QtCore import QCoreApplication, QEvent, QObject, QTimer, Signal
 from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import QApplication
 
+from robopatient.answers import Answer
+from robopatient.blocks import LinkState
 from robopatient.config import Config, ConfigError, load_config
 from robopatient.face import load_face
 from robopatient.signal import make_pipeline
-from robopatient.blocks import LinkState
 from robopatient.ui.feed import ForceFeed, IdleReader, TappedPipeline
 from robopatient.ui.input import KioskInput, add_shortcut
-from robopatient.ui.operator import OperatorWindow, TrialRow
+from robopatient.ui.operator import ConsoleRow, OperatorWindow
 from robopatient.ui.participant import ParticipantWindow
-from robopatient.ui.screens import place_window
+from robopatient.ui.screens import place_kiosk_windows
 from robopatient.ui.view import ParticipantView, mapping_lines, participant_view
 
 LINK_BANNER = "Board disconnected - reconnecting..."
 
 
-def trial_row(data: dict) -> TrialRow:
-    """A TrialRow from the engine's "trial" event."""
+def console_row(data: dict) -> ConsoleRow:
+    """A ConsoleRow from the engine's "trial" event (no answer is asked on an unreached trial)."""
     flags = str(data.get("flags") or "").split(";")
     reached = "unreached" not in flags
-    answer = data.get("answer") or ("-" if not reached else "none")
+    answer = Answer.parse(str(data.get("answer") or "")) if reached else None
 
     def num(key: str) -> float:
         v = data.get(key)
         return float(v) if v is not None else math.nan
 
-    return TrialRow(int(data.get("seq", 0)), str(data.get("voice", "")), str(data.get("phase", "")),
+    return ConsoleRow(int(data.get("seq", 0)), str(data.get("voice", "")), str(data.get("phase", "")),
                     int(data.get("trial", 0)), num("target_n"), int(data.get("track") or 0), num("amplitude"),
                     num("pitch"), reached, answer, num("latency_s"), bool(data.get("valid", True)))
 
 
-class VirtualPacer:
-    """Steps an engine on a VirtualClock at `speed` x real time, in a thread (not the UI's)."""
+def face_or_drawn(face_config, voice: str):
+    """(face, error): the configured face pack, or the drawn face and why the pack did not load."""
+    try:
+        return load_face(face_config, voice, 512), ""
+    except ValueError as exc:  # FacePackError: fall back to the drawn face, say why
+        return load_face(dataclasses.replace(face_config, pack=""), voice, 512), str(exc)
 
-    def __init__(self, engine, clock, speed: float = 10.0, autopilot=None):
+
+class VirtualPacer:
+    """Steps an engine on a VirtualClock at `speed` x real time, in a thread (not the UI's), with a
+    simulated participant (study) or a scripted trainee (teaching), until `finished()`."""
+
+    def __init__(self, engine, clock, speed: float = 10.0, autopilot=None, finished=None):
         self.engine, self.clock, self.speed, self.autopilot = engine, clock, speed, autopilot
+        self.finished = finished or (lambda: engine.state.value == "end")
         self.error: BaseException | None = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="virtual-pacer", daemon=True)
@@ -64,7 +75,7 @@ class VirtualPacer:
     def _run(self) -> None:
         real0, virt0 = time.monotonic(), self.clock.now()
         try:
-            while not self._stop.is_set() and self.engine.state.value != "end":
+            while not self._stop.is_set() and not self.finished():
                 self.engine.run_virtual(self.autopilot, max_steps=1)
                 ahead = (self.clock.now() - virt0) / self.speed - (time.monotonic() - real0)
                 if ahead > 0:
@@ -78,7 +89,54 @@ class VirtualPacer:
             self._thread.join(timeout=5.0)
 
 
-class KioskController(QObject):
+class KioskParts:
+    """What both kiosk controllers (study, teaching) do alike with their two windows and the idle
+    force feed. The controller has config, source, feed, virtual, kiosk and _windows()."""
+
+    idle: IdleReader | None = None
+    _pipeline = None  # the idle reader's (the calibration wizard works on it)
+    _windowed = False
+
+    def _windows(self) -> tuple:
+        """(participant or trainee window, operator or instructor window)."""
+        raise NotImplementedError
+
+    def place_windows(self, windowed: bool | None = None) -> None:
+        """(Re)place both windows on their configured screens; called again on screen changes."""
+        if windowed is not None:
+            self._windowed = windowed
+        screen_window, operator_window = self._windows()
+        place_kiosk_windows(screen_window, operator_window, self.config.ui, kiosk=self.kiosk,
+                            windowed=self._windowed)
+
+    def _screens_changed(self, _screen=None) -> None:
+        self.place_windows()
+
+    def _start_idle(self) -> None:
+        """Outside a session or exam: read the source into the feed (operator plot, calibration)."""
+        if self.virtual or self.idle is not None:
+            return
+        self._pipeline = make_pipeline(self.config, self.source)
+        self.idle = IdleReader(self.source, self._pipeline, self.feed).start()
+
+    def _stop_idle(self) -> None:
+        if self.idle is not None:
+            self.idle.stop()
+            self.idle = None
+
+    def _recalibrated(self) -> None:
+        """The board holds new scales: the idle pipeline must convert with them."""
+        self._stop_idle()
+        self._start_idle()
+
+    def raise_operator(self) -> None:
+        operator_window = self._windows()[1]
+        operator_window.show()
+        operator_window.raise_()
+        operator_window.activateWindow()
+
+
+class KioskController(QObject, KioskParts):
     session_started = Signal(object)  # the engine, before its start(): attach listeners here
 
     def __init__(self, config: Config, source, player=None, *, clock=None, live_profile=None,
@@ -159,40 +217,14 @@ class KioskController(QObject):
         self._slow.start()
         self._start_idle()
 
-    def place_windows(self, windowed: bool | None = None) -> None:
-        """(Re)place both windows on their configured screens; called again on screen changes."""
-        if windowed is not None:
-            self._windowed = windowed
-        windowed = self._windowed
-        ui = self.config.ui
-        place_window(self.participant, ui.participant_screen, fullscreen=ui.fullscreen and not windowed,
-                     frameless=self.kiosk and not windowed, size=(1280, 800))
-        op_screen = ui.participant_screen if ui.operator_screen < 0 else ui.operator_screen
-        place_window(self.operator, op_screen, fullscreen=False, frameless=False, size=(1500, 900),
-                     offset=(40, 40) if op_screen == ui.participant_screen else (0, 0))
-
-    def _screens_changed(self, _screen=None) -> None:
-        self.place_windows()
-
-    def _start_idle(self) -> None:
-        if self.virtual or self.idle is not None:
-            return
-        self._pipeline = make_pipeline(self.config, self.source)
-        self.idle = IdleReader(self.source, self._pipeline, self.feed).start()
-
-    def _stop_idle(self) -> None:
-        if self.idle is not None:
-            self.idle.stop()
-            self.idle = None
+    def _windows(self) -> tuple:
+        return self.participant, self.operator
 
     def _face_for(self, voice: str):
         face = self._faces.get(voice)
         if face is None:
-            try:
-                face = load_face(self.config.face, voice, 512)
-            except ValueError as exc:  # FacePackError: fall back to the drawn face, say why
-                self.face_error = str(exc)
-                face = load_face(dataclasses.replace(self.config.face, pack=""), voice, 512)
+            face, error = face_or_drawn(self.config.face, voice)
+            self.face_error = error or self.face_error
             self._faces[voice] = face
         return face
 
@@ -269,28 +301,13 @@ class KioskController(QObject):
             return
         self.quit()
 
-    def raise_operator(self) -> None:
-        self.operator.show()
-        self.operator.raise_()
-        self.operator.activateWindow()
-
     def calibrate(self) -> None:
         if self.engine is not None and self.engine.state.value != "end":
             self.operator.show_message("Calibrate between sessions.", error=True)
             return
-        from robopatient.ui.calibration import CalibrationWizard
         self._start_idle()
-        ui = self.config.ui
-        wizard = CalibrationWizard(self.source, self.feed, self.config.signal, ui.calibration_capture_s,
-                                   pipeline=self._pipeline, min_r2=ui.calibration_min_r2, parent=self.operator)
-        wizard.saved.connect(self._recalibrated)
-        wizard.show()
-        self.wizard = wizard
-
-    def _recalibrated(self) -> None:
-        """The board holds new scales: the idle pipeline must convert with them."""
-        self._stop_idle()
-        self._start_idle()
+        self.wizard = open_calibration(self.config, self.source, self.feed, self._pipeline, self.operator,
+                                       self._recalibrated)
 
     # ------------------------------------------------------------------ display
 
@@ -340,7 +357,7 @@ class KioskController(QObject):
             snap = engine.snapshot()
             for ev in engine.events():
                 if ev.kind == "trial":
-                    op.add_trial(trial_row(ev.data))
+                    op.add_trial(console_row(ev.data))
                 elif ev.kind == "error":
                     op.show_message(str(ev.data.get("message", "")), error=True)
             state = snap.state
@@ -372,7 +389,7 @@ class KioskController(QObject):
             self.pacer = None
         for ev in engine.events():
             if ev.kind == "trial":
-                self.operator.add_trial(trial_row(ev.data))
+                self.operator.add_trial(console_row(ev.data))
         # close() joins the engine's threads and flushes its event log: not on the UI thread.
         self._closing = threading.Thread(target=engine.close, name="session-close", daemon=True)
         self._closing.start()
@@ -405,18 +422,40 @@ class KioskController(QObject):
         if self._closing is not None:
             self._closing.join(timeout=5.0)
         self._stop_idle()
-        app = QApplication.instance()
-        app.removeEventFilter(self.input)
-        app.screenAdded.disconnect(self._screens_changed)
-        app.screenRemoved.disconnect(self._screens_changed)
-        self.participant.allow_close = True
-        self.operator.guard_close = False
-        self.participant.close()
-        self.operator.close()
+        close_kiosk_windows(self.input, self._screens_changed, self.participant, self.operator)
 
     def dispose(self) -> None:
         """Delete the windows now: Qt objects left for interpreter exit can crash it (pyqtgraph)."""
         self.shutdown()
-        for w in (self.participant, self.operator):
-            w.deleteLater()
-        QCoreApplication.sendPostedEvents(None, QEvent.DeferredDelete)
+        delete_windows(self.participant, self.operator)
+
+
+def open_calibration(config: Config, source, feed: ForceFeed, pipeline, parent, on_saved):
+    """The plate calibration wizard over the idle reader's pipeline (both kiosks, between runs)."""
+    from robopatient.ui.calibration import CalibrationWizard
+    ui = config.ui
+    wizard = CalibrationWizard(source, feed, config.signal, ui.calibration_capture_s, pipeline=pipeline,
+                               min_r2=ui.calibration_min_r2, parent=parent)
+    wizard.saved.connect(on_saved)
+    wizard.show()
+    return wizard
+
+
+def close_kiosk_windows(input_filter, on_screens, screen_window, operator_window) -> None:
+    """The end of a kiosk: the application-wide input filter and screen watch removed, the close
+    guards lifted, both windows closed."""
+    app = QApplication.instance()
+    app.removeEventFilter(input_filter)
+    app.screenAdded.disconnect(on_screens)
+    app.screenRemoved.disconnect(on_screens)
+    screen_window.allow_close = True
+    operator_window.guard_close = False
+    screen_window.close()
+    operator_window.close()
+
+
+def delete_windows(*windows) -> None:
+    """Delete windows now: Qt objects left for interpreter exit can crash it (pyqtgraph)."""
+    for w in windows:
+        w.deleteLater()
+    QCoreApplication.sendPostedEvents(None, QEvent.DeferredDelete)

@@ -14,12 +14,30 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import Qt, Signal
 from PySide6.QtGui import QColor, QFont, QFontMetrics
-from PySide6.QtWidgets import (QComboBox, QFileDialog, QFormLayout, QGridLayout, QGroupBox, QHBoxLayout,
-                               QHeaderView, QLabel, QLineEdit, QMainWindow, QPlainTextEdit, QPushButton,
-                               QSplitter, QTableWidget, QTableWidgetItem, QVBoxLayout, QWidget)
+from PySide6.QtWidgets import (
+    QComboBox,
+    QFileDialog,
+    QFormLayout,
+    QGridLayout,
+    QGroupBox,
+    QHBoxLayout,
+    QHeaderView,
+    QLabel,
+    QLineEdit,
+    QMainWindow,
+    QPlainTextEdit,
+    QPushButton,
+    QSplitter,
+    QTableWidget,
+    QTableWidgetItem,
+    QVBoxLayout,
+    QWidget,
+)
 
 from robopatient.analysis.measures import cumulative_agree  # no scipy: fast kiosk start
+from robopatient.answers import Answer
 from robopatient.config import Config
+from robopatient.ui.device_status import DeviceStatusBox
 from robopatient.ui.feed import FeedWindow
 from robopatient.ui.view import MappingLine
 
@@ -32,7 +50,7 @@ TABLE_SAMPLES = ("999", "", "practice", "120", "20", "3", "0.037", "1.30", "yes"
 
 
 @dataclass(frozen=True)
-class TrialRow:
+class ConsoleRow:
     """One finished trial as the console shows it."""
 
     seq: int
@@ -44,15 +62,16 @@ class TrialRow:
     amplitude: float
     pitch: float
     reached: bool
-    answer: str  # "agree" | "disagree" | "none"
+    answer: Answer | None  # None: not asked (the force never reached the target)
     reaction_s: float = math.nan
     valid: bool = True
 
     def cells(self) -> tuple[str, ...]:
+        answer = "-" if self.answer is None else self.answer.value
         return (str(self.seq), self.voice, "practice" if self.phase == "familiarisation" else "main",
                 str(self.trial), f"{self.target_n:g}", str(self.track), f"{self.amplitude:.3f}",
                 f"{self.pitch:.2f}", "yes" if self.reached else "no",
-                self.answer if self.valid else f"{self.answer} (invalid)",
+                answer if self.valid else f"{answer} (invalid)",
                 "" if math.isnan(self.reaction_s) else f"{self.reaction_s:.2f}")
 
 
@@ -165,18 +184,8 @@ class OperatorWindow(QMainWindow):
         sv.addWidget(self.message)
 
         # ---- device status
-        device = QGroupBox("Device")
-        dv = QVBoxLayout(device)
-        dform = QFormLayout()
-        dv.addLayout(dform)
-        self.status_labels: dict[str, QLabel] = {}
-        for key, label in (("link", "Link"), ("rate", "Rate"), ("frames", "Frames"), ("drops", "Drops"),
-                           ("errors", "CRC / framing"), ("reconnects", "Reconnects"), ("faults", "Faults")):
-            self.status_labels[key] = QLabel("-")
-            dform.addRow(label, self.status_labels[key])
-        self.status_labels["message"] = QLabel("")
-        self.status_labels["message"].setWordWrap(True)
-        dv.addWidget(self.status_labels["message"])
+        self.device = device = DeviceStatusBox()
+        self.status_labels = device.labels
 
         left = QWidget()
         lv = QVBoxLayout(left)
@@ -289,19 +298,7 @@ class OperatorWindow(QMainWindow):
 
     def show_status(self, st) -> None:
         """A sources.SourceStatus."""
-        lab = self.status_labels
-        state = getattr(st.state, "value", str(st.state))
-        colour = "#27ae60" if state == "connected" else "#c0392b"
-        lab["link"].setText(f"<span style='color:{colour}'>{state}</span> ({st.name})")
-        lab["rate"].setText(f"{st.rate_hz:.1f} Hz (configured {st.configured_rate_hz:g})")
-        lab["frames"].setText(str(st.frames))
-        lab["drops"].setText(str(st.seq_gaps))
-        lab["errors"].setText(f"{st.crc_errors} / {st.framing_errors}")
-        lab["reconnects"].setText(str(st.reconnects))
-        bad = [f"cell {i + 1} {'fault' if f else 'saturated'}" for i, (f, s) in
-               enumerate(zip(st.faults, st.saturated)) if f or s]
-        lab["faults"].setText(", ".join(bad) or "none")
-        lab["message"].setText(st.message or "")
+        self.device.show_status(st)
 
     def show_plot(self, window: FeedWindow, target_n: float | None) -> None:
         if len(window.t_device_s):
@@ -340,14 +337,14 @@ class OperatorWindow(QMainWindow):
             c.setData([], [])
         self.mapping_text.clear()
 
-    def add_trial(self, row: TrialRow) -> None:
+    def add_trial(self, row: ConsoleRow) -> None:
         r = self.table.rowCount()
         self.table.insertRow(r)
         for col, text in enumerate(row.cells()):
             item = QTableWidgetItem(text)
             if col == 9 and row.valid:
-                item.setForeground(QColor("#27ae60" if row.answer == "agree" else
-                                          "#c0392b" if row.answer == "disagree" else "#7f8c8d"))
+                item.setForeground(QColor("#27ae60" if row.answer == Answer.AGREE else
+                                          "#c0392b" if row.answer == Answer.DISAGREE else "#7f8c8d"))
             self.table.setItem(r, col, item)
         self.table.scrollToBottom()
         if row.phase == "main" and row.valid:
