@@ -73,7 +73,7 @@ def test_all_checks_pass_on_the_emulator_exit_0(cli, quick_toml, tmp_path):
         row = next(ln for ln in lines if ln.startswith(name + " "))
         assert row.split()[len(name.split())] == "PASS", row
     assert "remedy:" not in out.stdout
-    assert "7 of 7 checks passed or skipped; all good." in out.stdout
+    assert "8 of 8 checks passed or skipped; all good." in out.stdout  # teaching: skipped in study mode
 
 
 def test_a_failure_exits_1_and_prints_its_remedy(cli, quick_toml, tmp_path):
@@ -92,7 +92,7 @@ def test_json_output_lists_every_check(selftest_json, quick_toml, tmp_path):
                                    "--config", str(quick_toml))
     assert rc == 0
     assert list(results) == ["board link", "board rate", "board diagnostics", "audio output", "display",
-                             "data folder", "session"]
+                             "data folder", "session", "teaching"]
     assert all(set(r) == {"name", "outcome", "detail", "remedy"} for r in results.values())
 
 
