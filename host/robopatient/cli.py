@@ -19,6 +19,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("emulate",): ("robopatient.sources.emulator.cli_emulate", "board emulator on a pty"),
     ("kiosk",): ("robopatient.ui.cli_kiosk", "participant and operator windows"),
     ("selftest",): ("robopatient.selftest.cli_selftest", "check a set-up: board, audio, display, disk"),
+    ("config",): ("robopatient.cli_config", "every setting: default, range, meaning; check a file"),
     ("analyze",): ("robopatient.analysis.cli_analyze", "figures and statistics from logs"),
     ("session", "run"): ("robopatient.session.cli_run", "run a session (autopilot or live)"),
     ("session", "resume"): ("robopatient.session.cli_resume", "resume a session folder"),

@@ -61,25 +61,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--probe-display", action="store_true", help=argparse.SUPPRESS)
 
 
-def check_selftest_config(cfg: SelftestConfig) -> None:
-    """ConfigError naming the first `[selftest]` value that would make a check meaningless."""
-    positive = ("source_s", "audio_timeout_s", "display_timeout_s", "session_timeout_s", "audio_latency_max_ms")
-    for key in positive:
-        if not getattr(cfg, key) > 0:
-            raise ConfigError(f"selftest.{key}: must be > 0, got {getattr(cfg, key)}")
-    for key in ("rate_tolerance", "min_free_mb"):
-        if not getattr(cfg, key) >= 0:
-            raise ConfigError(f"selftest.{key}: must be >= 0, got {getattr(cfg, key)}")
-    if cfg.session_trials < 1:
-        raise ConfigError(f"selftest.session_trials: must be >= 1, got {cfg.session_trials}")
-
-
 def run(args: argparse.Namespace) -> int:
     if args.probe_display:
         return probe_display()
     try:
         config = load_config(args.config)
-        check_selftest_config(config.selftest)
     except ConfigError as exc:
         print(f"selftest: {exc}", file=sys.stderr)
         return 2

@@ -7,6 +7,7 @@ engine from session.json and the last committed checkpoint (see logs.recover).
 
 from __future__ import annotations
 
+import importlib.metadata
 import platform
 import sys
 import zlib
@@ -18,7 +19,7 @@ import numpy as np
 
 from robopatient import __version__
 from robopatient.clock import Clock
-from robopatient.config import Config, ConfigError, config_from_dict, config_to_dict
+from robopatient.config import Config, ConfigError, check_config, config_from_dict, config_to_dict
 from robopatient.learning import StopRule
 from robopatient.session import logs
 from robopatient.session.engine import SessionEngine, default_agent_factory
@@ -27,7 +28,6 @@ from robopatient.session.schedule import (
     STREAM_AGENT,
     PlannedTrial,
     build_plan,
-    check_config,
     derive_seed,
     participant_number,
     session_entropy,
@@ -44,7 +44,16 @@ def _software() -> dict[str, str]:
         mod = sys.modules.get(name)
         if mod is not None:
             out[name] = getattr(mod, "__version__", "?")
+        elif name == "torch":  # not imported yet (agents are built on first use): its installed version
+            try:
+                out[name] = importlib.metadata.version(name)
+            except importlib.metadata.PackageNotFoundError:
+                pass
     return out
+
+
+def _agent_class(agent: Any) -> str:
+    return getattr(agent, "agent_class", type(agent).__name__)
 
 
 def new_session(config: Config, source: Source, participant_id: str, *, data_dir: str | Path | None = None,
@@ -52,7 +61,7 @@ def new_session(config: Config, source: Source, participant_id: str, *, data_dir
                 pipeline: SessionPipeline | None = None, agent_factory: AgentFactory | None = None,
                 voices: list[str] | None = None, extra_meta: dict[str, Any] | None = None) -> SessionEngine:
     """Create the session folder and an engine ready to `start()` (the source already started)."""
-    check_config(config.session)
+    check_config(config)  # a configuration built or changed in code has not met the loader
     if not participant_id or not participant_id.strip():
         raise ConfigError("a participant id is needed (e.g. P7)")
     plan = build_plan(config.session, participant_id, voices)
@@ -72,7 +81,7 @@ def new_session(config: Config, source: Source, participant_id: str, *, data_dir
         "participant_number": participant_number(participant_id), "voices": order,
         "created": datetime.now().isoformat(timespec="seconds"), "software": _software(),
         "seeds": {"session": config.session.seed, "entropy": entropy, "agents": seeds},
-        "agent": {"name": config.learning.agent, "class": type(next(iter(agents.values()))).__name__},
+        "agent": {"name": config.learning.agent, "class": _agent_class(next(iter(agents.values())))},
         "source": {"name": source.name, "info": status.info, "configured_rate_hz": status.configured_rate_hz,
                    "state": status.state.value},
         "calibration": pipeline.calibration.as_dict(), "audio": _audio_meta(player, config),

@@ -44,9 +44,9 @@ from robopatient.sources.base import Source
 
 
 def default_agent_factory(learning_config: LearningConfig, seed: int, name: str | None = None) -> SessionAgent:
-    """learning.make_agent (it imports torch only for the PPO presets)."""
-    from robopatient.learning import make_agent
-    return make_agent(learning_config, seed, name)
+    """learning.make_agent, a PPO agent built on first use (torch loads off the start-up path)."""
+    from robopatient.learning.agents import deferred_agent
+    return deferred_agent(learning_config, seed, name)
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,9 @@ class SessionEngine:
         for v in self.voices:                      # the last checkpoint (saving costs ~1-5 ms)
             agent = factory(learn, state["seeds"][v])
             blob = state["agents"][v]
-            agent.load_state_dict(checkpoint.loads(blob) if isinstance(blob, bytes) else blob)
+            saved = checkpoint.loads(blob) if isinstance(blob, bytes) else blob
+            if saved is not None:  # None: a deferred agent never built, still fresh from its seed
+                agent.load_state_dict(saved)
             self._agent_bytes[v] = blob if isinstance(blob, bytes) else checkpoint.dumps(blob)
             self.agents[v] = agent
             rule = StopRule.from_config(learn)

@@ -118,6 +118,12 @@ def run(args: argparse.Namespace) -> int:
     if args.demo and not args.fullscreen:
         config = dataclasses.replace(config, ui=dataclasses.replace(config.ui, fullscreen=False, hide_cursor=False))
 
+    from robopatient.ui.display import NO_DISPLAY_HINT, display_problem
+    no_display = display_problem()
+    if no_display:
+        print(f"robopatient kiosk: {no_display}; {NO_DISPLAY_HINT}", file=sys.stderr)
+        return 2
+
     from PySide6.QtCore import QTimer
     from PySide6.QtWidgets import QApplication
 
@@ -179,7 +185,12 @@ def run(args: argparse.Namespace) -> int:
             return 2
         controller.operator.first_voice.setCurrentIndex(i)
     if demo or args.start:
-        QTimer.singleShot(0, lambda: controller.start_session(participant, args.voice))
+        # Once the participant window has drawn its first frame: creating the session, and the
+        # agents' torch import that follows on its worker thread, then never delay that frame.
+        def start_after_first_frame(_t: float) -> None:
+            controller.participant.painted.disconnect(start_after_first_frame)
+            QTimer.singleShot(0, lambda: controller.start_session(participant, args.voice))
+        controller.participant.painted.connect(start_after_first_frame)
     if data_dir and demo:
         print(f"robopatient kiosk: session logs in {data_dir}")
     result = {"code": None}
