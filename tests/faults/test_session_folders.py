@@ -10,6 +10,7 @@ import pickle
 import signal
 import subprocess
 import sys
+import zipfile
 
 import pytest
 
@@ -35,20 +36,43 @@ def _last_checkpoint(folder):
     return folder / logs.read_trials(folder).rows[-1]["checkpoint"]
 
 
-@pytest.mark.parametrize("plant", ["pickle", "torch-zip"])
-def test_planted_code_in_a_checkpoint_is_refused_and_never_runs(faults, session_copy, tmp_path, plant):
+def _object_array_checkpoint(real: bytes, payload) -> bytes:
+    """`real` (a checkpoint archive) with its structure member replaced by a pickled object array."""
+    import numpy as np
+    with zipfile.ZipFile(io.BytesIO(real)) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    buf = io.BytesIO()
+    np.save(buf, np.array([payload], dtype=object), allow_pickle=True)
+    members["structure.npy"] = buf.getvalue()
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w") as z:
+        for name, data in members.items():
+            z.writestr(name, data)
+    return out.getvalue()
+
+
+@pytest.mark.parametrize("plant, message", [
+    ("pickle", "refused: a pickle stream"),
+    ("object-array", "refused: it holds an array of Python objects"),
+    ("torch-zip", "refused: not a checkpoint of this program (a zip archive holding"),
+])
+def test_planted_code_in_a_checkpoint_is_refused_and_never_runs(faults, session_copy, tmp_path, plant, message):
     marker = tmp_path / "payload-ran"
+    path = _last_checkpoint(session_copy)
     if plant == "pickle":
         data = pickle.dumps({"agents": Payload(marker)})
+    elif plant == "object-array":
+        data = _object_array_checkpoint(path.read_bytes(), Payload(marker))
     else:
         import torch
         buf = io.BytesIO()
-        torch.save({"agents": {"male": Payload(marker)}}, buf)
+        torch.save({"agents": {"male": Payload(marker)}}, buf)  # torch's zip, a pickle inside
         data = buf.getvalue()
-    _last_checkpoint(session_copy).write_bytes(data)
+    path.write_bytes(data)
     before = faults.tree(session_copy)
     res = faults.robopatient("session", "resume", session_copy)
-    assert res.returncode == 2 and "refused" in res.stderr and "Traceback" not in res.stderr, res.stderr
+    assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr, res.stderr
+    assert path.name in res.stderr
     assert not marker.exists()
     assert faults.tree(session_copy) == before
 
