@@ -24,6 +24,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("session", "resume"): ("robopatient.session.cli_resume", "resume a session folder"),
     ("session", "export"): ("robopatient.session.cli_export", "export a session to another format"),
     ("session", "import"): ("robopatient.session.cli_import", "import reference-format logs as a session"),
+    ("learn", "prior"): ("robopatient.session.cli_prior", "a population prior from study data"),
     ("bench", "ingest"): ("robopatient.sources.bench_ingest", "decode + pipeline throughput, latency"),
     ("bench", "learn"): ("robopatient.learning.bench", "agents on simulated participants"),
     ("bench", "audio"): ("robopatient.audio.bench", "trigger-to-output latency, render time"),

@@ -183,6 +183,9 @@ class PPOConfig:
     normalize_advantage: bool = False
     max_grad_norm: float = 0.5  # 0: no clipping
     log_std_init: float = -0.5  # continuous actions: initial log std (normalised action units)
+    prior_logit_scale: float = setting(
+        4.0, help="with a population prior: the policy's starting logits are this x the centred "
+        "population P(Agree) per amplitude and per pitch (0: the prior only sets the critic)", min=0.0, max=100.0)
 
 
 @dataclass
@@ -225,6 +228,11 @@ class LearningConfig:
     stop_window: int = 10
     stop_min_agree: int = 8
     thompson_prior: list[float] = field(default_factory=lambda: [1.0, 1.0])  # Beta(a, b)
+    thompson_prior_strength: float = setting(
+        4.0, help="with a population prior: pseudo-answers per sound added to Thompson's Beta, "
+        "split as the population's P(Agree)", min=0.0, max=1000.0)
+    prior: str = setting("", help="population prior file (robopatient.prior/1, written by "
+                         "`robopatient learn prior`) the agents start from; empty: none")
     torch_threads: int = 1  # tiny nets run fastest on one thread; 0 leaves torch's default
     paper: PPOConfig = field(default_factory=PPOConfig)
     interactive: InteractivePPOConfig = field(default_factory=InteractivePPOConfig)

@@ -62,6 +62,12 @@ class Agent(ABC):
         self.seed = int(seed)
         self.name = name
         self.obs_size = observation_size(config)
+        # Set when the agent started from a population prior: Prior.source() (path, sha256,
+        # persons, label); recorded in a session's metadata and shown to the operator.
+        self.prior_source: dict[str, Any] | None = None
+        # PPO: diagnostics of the latest update (approx_kl, clip_fraction, entropy, policy_loss,
+        # value_loss, as CleanRL logs them); None before the first update and for the baselines.
+        self.last_update: dict[str, float] | None = None
 
     # ----------------------------------------------------------------- public interface
 

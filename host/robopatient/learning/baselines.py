@@ -17,6 +17,7 @@ import numpy as np
 
 from robopatient.config import ConfigError, LearningConfig
 from robopatient.learning.agent import Agent, Decision
+from robopatient.learning.prior import Prior
 
 _PROB_DRAWS = 512  # Monte-Carlo draws for Thompson's action probabilities (tables, heatmaps)
 
@@ -76,10 +77,17 @@ class _TallyAgent(Agent):
 class ThompsonAgent(_TallyAgent):
     kind = "thompson"
 
-    def __init__(self, config: LearningConfig, seed: int, name: str = "thompson"):
+    def __init__(self, config: LearningConfig, seed: int, name: str = "thompson", prior: Prior | None = None):
         if config.action_space != "discrete":
             raise ConfigError("agent 'thompson' needs learning.action_space = 'discrete'")
         super().__init__(config, seed, name)
+        if prior is not None:
+            # The population's P(Agree) per sound as pseudo-answers (pooled over forces, like the tallies).
+            table = prior.grid_table(None, list(self.space.amplitudes), list(self.space.pitches)).reshape(-1)
+            k = config.thompson_prior_strength
+            self.alpha += k * table
+            self.beta += k * (1.0 - table)
+            self.prior_source = prior.source()
 
     def _action_probs(self) -> np.ndarray:
         # Pure function of the posterior (its own fixed generator), so reading the policy never

@@ -6,7 +6,20 @@ agent and participant: the mean model P(Agree) of the chosen sounds, the normali
 over the last 20 trials, P(stop rule met within the trials), median trials to the stop rule;
 per agent the mean over participants with a 95 % interval (over repetitions, each repetition
 averaged over participants), the participants' range, and median wall times of `act` and of
-the `feedback` calls that ran an update.
+the `feedback` calls that ran an update. Sample efficiency: the normalised score over the first
+and over the last `WINDOW_TRIALS` trials (each normalised by the oracle and random P(Agree) of
+those trials), and the median trials until the agent has settled near the best sound (at
+least 8 of the last 10 chosen sounds within `NEAR_BEST` of the best P(Agree) at their force;
+sessions that never do count as not reached, so the median can be "never"). PPO agents add
+their update diagnostics (approximate KL, clip fraction, entropy, policy and value loss) to
+the JSON.
+
+Population prior: `--prior PATH...` (a `robopatient.prior/1` file, or participant files and
+folders to build one from) adds `<name>+prior` for every agent that can start from one.
+`--cv lopo` (leave one participant out) is the number every learning choice is judged by: each
+participant file is scored by agents whose prior holds nobody of that person (neither voice,
+neither model variant); without `--prior` the prior of a fold is built from the other
+participants' files.
 
 Seeds: repetition r of participant P uses SeedSequence([seed, crc32(P.id + model), r]) for both the
 agent and the participant's answers, the same for every agent (common random numbers), so
@@ -16,6 +29,7 @@ results do not depend on --workers or on which other participants or agents are 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -30,12 +44,18 @@ import torch
 
 from robopatient.config import ConfigError, LearningConfig, load_config
 from robopatient.learning.actions import action_space
-from robopatient.learning.agents import AGENT_NAMES, make_agent
+from robopatient.learning.agents import AGENT_NAMES, PRIOR_AGENTS, make_agent
 from robopatient.learning.participants import (FileParticipant, ParticipantFileError, load_participant,
                                                participant_files)
-from robopatient.learning.simulate import normalisers, run_episode, trial_schedule
+from robopatient.learning.prior import (SCHEMA as PRIOR_SCHEMA, Prior, PriorFileError, build_prior,
+                                        load_prior, member_from_participant, person_of)
+from robopatient.learning.simulate import per_trial_normalisers, run_episode, trial_schedule
 
 LATE_TRIALS = 20
+WINDOW_TRIALS = 30  # sample efficiency: first and last 30 trials
+NEAR_BEST = 0.02  # P(Agree) within this of the best sound counts as "found it"
+PRIOR_SUFFIX = "+prior"
+DIAGNOSTICS = ("approx_kl", "clip_fraction", "entropy", "policy_loss", "value_loss")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,6 +68,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     parser.add_argument("--config", help="TOML file overriding the [learning] defaults")
+    parser.add_argument("--prior", nargs="+", metavar="PATH",
+                        help="a population prior file, or participant files/folders to build one from; "
+                             f"adds <agent>{PRIOR_SUFFIX} for {', '.join(PRIOR_AGENTS)}")
+    parser.add_argument("--cv", choices=("none", "lopo"), default="none",
+                        help="lopo: leave one participant out - each participant is scored with a prior "
+                             "built without them (default prior: the other --participants)")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
     parser.add_argument("--plot", metavar="DIR", help="write learning curves (PNG) into DIR")
 
@@ -57,12 +83,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 @dataclass
 class Job:
-    agent: str
+    agent: str  # an agent name, or <name>+prior
     path: str
     reps: range
     trials: int
     seed: int
     config: LearningConfig
+    prior: Prior | None = None  # the prior this participant may be scored with
+
+
+def near_best_at(p_agree: np.ndarray, best: np.ndarray, window: int = 10, need: int = 8) -> int | None:
+    """1-based trial at which >= `need` of the last `window` choices were within NEAR_BEST of the best."""
+    near = np.convolve((best - p_agree <= NEAR_BEST).astype(int), np.ones(window, int))[:len(p_agree)]
+    hits = np.flatnonzero(near >= need)
+    return int(hits[0]) + 1 if hits.size else None
 
 
 def participant_key(p: FileParticipant) -> str:
@@ -75,23 +109,27 @@ def run_job(job: Job) -> dict[str, Any]:
     participant = load_participant(job.path)
     space = action_space(job.config)
     salt = zlib.crc32(participant_key(participant).encode())
-    p_agree, stop_at, act_s, update_s, oracle, rand = [], [], [], [], [], []
+    name = job.agent.removesuffix(PRIOR_SUFFIX)
+    prior = job.prior if job.agent.endswith(PRIOR_SUFFIX) else None
+    p_agree, best, mean, stop_at, near_at, act_s, update_s, diag = [], [], [], [], [], [], [], []
     for r in job.reps:
         agent_seed, answer_seed = np.random.SeedSequence([job.seed, salt, r]).generate_state(2)
         rng = np.random.default_rng(answer_seed)
         schedule = trial_schedule(participant, job.trials, rng)
-        o, rp = normalisers(participant, schedule, space)
-        agent = make_agent(job.config, int(agent_seed), job.agent)
+        b, m = per_trial_normalisers(participant, schedule, space)
+        agent = make_agent(job.config, int(agent_seed), name, prior)
         result = run_episode(agent, participant, schedule, job.config, rng, timed=True)
         p_agree.append(result.p_agree)
+        best.append(b)
+        mean.append(m)
         stop_at.append(result.stop_at)
+        near_at.append(near_best_at(result.p_agree, b))
         act_s.extend(result.act_s)
         update_s.extend(result.update_s)
-        oracle.append(o)
-        rand.append(rp)
+        diag.append([[d[k] for k in DIAGNOSTICS] for d in result.diagnostics])
     return {"agent": job.agent, "key": participant_key(participant), "p_agree": np.array(p_agree),
-            "stop_at": stop_at, "act_s": act_s, "update_s": update_s, "oracle": np.array(oracle),
-            "random": np.array(rand)}
+            "best": np.array(best), "mean": np.array(mean), "stop_at": stop_at, "near_at": near_at,
+            "act_s": act_s, "update_s": update_s, "diagnostics": diag}
 
 
 # --------------------------------------------------------------------------- summaries
@@ -103,22 +141,51 @@ def _ci95(values: np.ndarray) -> list[float]:
     return [m - half, m + half]
 
 
-def summarise_participant(parts: list[dict[str, Any]]) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
-    p_agree = np.concatenate([p["p_agree"] for p in parts])
-    oracle = np.concatenate([p["oracle"] for p in parts])
-    rand = np.concatenate([p["random"] for p in parts])
+def _window_score(p_agree: np.ndarray, best: np.ndarray, mean: np.ndarray, sl: slice) -> np.ndarray:
+    """Per repetition: normalised score over the trials `sl` (their own oracle and random)."""
+    return (p_agree[:, sl].mean(1) - mean[:, sl].mean(1)) / (best[:, sl].mean(1) - mean[:, sl].mean(1))
+
+
+def _median_trials(values: list[int | None], trials: int) -> float | None:
+    """Median with "never" above every trial; None if the median itself is never."""
+    m = float(np.median([trials + 1 if v is None else v for v in values]))
+    return None if m > trials else m
+
+
+def summarise_participant(parts: list[dict[str, Any]]) -> tuple[dict[str, Any], dict[str, np.ndarray], np.ndarray]:
+    p_agree, best, mean = (np.concatenate([p[k] for p in parts]) for k in ("p_agree", "best", "mean"))
     stop_at = [s for p in parts for s in p["stop_at"]]
-    span = oracle - rand
-    scores = (p_agree.mean(1) - rand) / span
-    late = (p_agree[:, -LATE_TRIALS:].mean(1) - rand) / span
-    curves = (p_agree - rand[:, None]) / span[:, None]  # per-trial normalised score
+    near_at = [s for p in parts for s in p["near_at"]]
+    n = p_agree.shape[1]
+    oracle, rand = best.mean(1), mean.mean(1)
+    scores = {"whole": _window_score(p_agree, best, mean, slice(None)),
+              "first": _window_score(p_agree, best, mean, slice(0, WINDOW_TRIALS)),
+              "last": _window_score(p_agree, best, mean, slice(n - WINDOW_TRIALS, None)),
+              "late": _window_score(p_agree, best, mean, slice(n - LATE_TRIALS, None))}
+    curves = (p_agree - rand[:, None]) / (oracle - rand)[:, None]  # per-trial normalised score
     stopped = [s for s in stop_at if s is not None]
     return ({"mean_p_agree": float(p_agree.mean()), "oracle_p": float(oracle.mean()),
-             "random_p": float(rand.mean()), "normalized_score": float(scores.mean()),
-             "ci95": _ci95(scores), "late_normalized_score": float(late.mean()),
+             "random_p": float(rand.mean()), "normalized_score": float(scores["whole"].mean()),
+             "ci95": _ci95(scores["whole"]), "late_normalized_score": float(scores["late"].mean()),
+             "first30_normalized_score": float(scores["first"].mean()),
+             "last30_normalized_score": float(scores["last"].mean()),
+             "median_trials_to_near_best": _median_trials(near_at, n),
+             "p_near_best": sum(v is not None for v in near_at) / len(near_at),
              "p_stop": len(stopped) / len(stop_at),
              "median_trials_to_stop": float(np.median(stopped)) if stopped else None,
              "reps": len(stop_at)}, scores, curves.mean(0))
+
+
+def summarise_diagnostics(mine: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """Mean of each update diagnostic over all updates, and per update number (1, 2, ...)."""
+    runs = [np.array(run, float) for r in mine for run in r["diagnostics"] if len(run)]
+    if not runs:
+        return None
+    every = np.concatenate(runs)
+    longest = max(len(run) for run in runs)
+    by_update = [np.mean([run[i] for run in runs if len(run) > i], axis=0) for i in range(longest)]
+    return {"mean": {k: float(v) for k, v in zip(DIAGNOSTICS, every.mean(0))},
+            "by_update": {k: [round(float(u[j]), 6) for u in by_update] for j, k in enumerate(DIAGNOSTICS)}}
 
 
 def summarise(results: list[dict[str, Any]], agents: list[str], keys: list[str]) -> tuple[dict, dict]:
@@ -132,45 +199,60 @@ def summarise(results: list[dict[str, Any]], agents: list[str], keys: list[str])
             per[key] = summary
             per_scores.append(scores)
             curves[agent][key] = curve
-        by_rep = np.mean(per_scores, axis=0)  # each repetition averaged over participants
+        # each repetition averaged over participants: the intervals are over repetitions
+        by_rep = {w: np.mean([s[w] for s in per_scores], axis=0) for w in ("whole", "first", "last")}
         means = [per[k]["normalized_score"] for k in keys]
         stopped = [s for r in mine for s in r["stop_at"] if s is not None]
+        near = [s for r in mine for s in r["near_at"]]
         act = [t for r in mine for t in r["act_s"]]
         upd = [t for r in mine for t in r["update_s"]]
         out["agents"][agent] = {
-            "mean_normalized_score": float(np.mean(means)), "ci95": _ci95(by_rep),
+            "mean_normalized_score": float(np.mean(means)), "ci95": _ci95(by_rep["whole"]),
             "participant_range": [float(min(means)), float(max(means))],
+            "first30_normalized_score": float(by_rep["first"].mean()), "first30_ci95": _ci95(by_rep["first"]),
+            "last30_normalized_score": float(by_rep["last"].mean()), "last30_ci95": _ci95(by_rep["last"]),
             "late_normalized_score": float(np.mean([per[k]["late_normalized_score"] for k in keys])),
+            "median_trials_to_near_best": _median_trials(near, len(curves[agent][keys[0]])),
+            "p_near_best": float(np.mean([v is not None for v in near])),
             "p_stop": float(np.mean([per[k]["p_stop"] for k in keys])),
             "median_trials_to_stop": float(np.median(stopped)) if stopped else None,
             "act_ms_median": float(np.median(act) * 1e3) if act else None,
             "update_ms_median": float(np.median(upd) * 1e3) if upd else None,
-            "updates": len(upd), "per_participant": per}
+            "updates": len(upd), "ppo_diagnostics": summarise_diagnostics(mine), "per_participant": per}
     return out, curves
 
 
 def format_table(summary: dict[str, Any], keys: list[str]) -> str:
-    def num(v: float | None, fmt: str) -> str:
-        return "-" if v is None else format(v, fmt)
+    def num(v: float | None, fmt: str, none: str = "-") -> str:
+        return none if v is None else format(v, fmt)
+
+    def ci(v: list[float]) -> str:
+        return f"[{v[0]:6.3f},{v[1]:6.3f}]"
     agents = summary["agents"]
-    lines = [f"{'agent':<12} {'score':>6} {'95% CI':>15} {'min..max particip.':>19} {'last20':>6} "
-             f"{'P(stop)':>7} {'med stop':>8} {'act ms':>7} {'update ms':>9}"]
+    w = max(12, *(len(n) for n in agents))
+    lines = [f"{'agent':<{w}} {'score':>6} {'95% CI':>15} {'min..max particip.':>19} {'first30':>7} "
+             f"{'95% CI':>15} {'last30':>6} {'95% CI':>15} {'near best':>9} {'P(stop)':>7} {'med stop':>8} "
+             f"{'act ms':>7} {'update ms':>9}"]
     for name, a in agents.items():
-        lo, hi = a["ci95"]
         pmin, pmax = a["participant_range"]
-        lines.append(f"{name:<12} {a['mean_normalized_score']:6.3f} [{lo:6.3f},{hi:6.3f}] "
-                     f"{pmin:9.3f}..{pmax:<8.3f} {a['late_normalized_score']:6.3f} {a['p_stop']:7.2f} "
+        lines.append(f"{name:<{w}} {a['mean_normalized_score']:6.3f} {ci(a['ci95'])} "
+                     f"{pmin:9.3f}..{pmax:<8.3f} {a['first30_normalized_score']:7.3f} {ci(a['first30_ci95'])} "
+                     f"{a['last30_normalized_score']:6.3f} {ci(a['last30_ci95'])} "
+                     f"{num(a['median_trials_to_near_best'], '9.0f', '    never')} {a['p_stop']:7.2f} "
                      f"{num(a['median_trials_to_stop'], '8.0f')} {num(a['act_ms_median'], '7.3f')} "
                      f"{num(a['update_ms_median'], '9.3f')}")
     lines.append("")
-    lines.append("per participant: normalised score (P(stop), median trials to stop)")
-    lines.append(f"{'participant':<26} " + " ".join(f"{n:>20}" for n in agents))
+    lines.append("near best: median trials until 8 of the last 10 sounds are within "
+                 f"{NEAR_BEST} of the best P(Agree)")
+    lines.append("per participant: normalised score (first 30, last 30 trials)")
+    lines.append(f"{'participant':<26} " + " ".join(f"{n:>22}" for n in agents))
     for key in keys:
         cells = []
         for a in agents.values():
             p = a["per_participant"][key]
-            cells.append(f"{p['normalized_score']:6.3f} ({p['p_stop']:.2f}, {num(p['median_trials_to_stop'], '3.0f')})")
-        lines.append(f"{key:<26} " + " ".join(f"{c:>20}" for c in cells))
+            cells.append(f"{p['normalized_score']:6.3f} ({p['first30_normalized_score']:6.3f},"
+                         f"{p['last30_normalized_score']:6.3f})")
+        lines.append(f"{key:<26} " + " ".join(f"{c:>22}" for c in cells))
     return "\n".join(lines)
 
 
@@ -221,36 +303,73 @@ def write_plots(curves: dict[str, dict[str, np.ndarray]], keys: list[str], folde
 # --------------------------------------------------------------------------- command
 
 
-def run(args: argparse.Namespace) -> int:
-    agents = [a.strip() for a in args.agents.split(",") if a.strip()]
-    unknown = [a for a in agents if a not in AGENT_NAMES]
-    if unknown or not agents:
-        print(f"robopatient bench learn: unknown agent(s) {unknown}; expected from {', '.join(AGENT_NAMES)}",
-              file=sys.stderr)
-        return 2
-    if args.trials < 1 or args.reps < 1 or args.workers < 1:
-        print("robopatient bench learn: --trials, --reps and --workers must be >= 1", file=sys.stderr)
-        return 2
+def prior_from_paths(paths: list[str]) -> Prior:
+    """A prior file, or a prior built from participant files and folders."""
+    files = participant_files(paths)
+    if len(files) == 1 and _is_prior_file(files[0]):
+        return load_prior(files[0])
+    models = [load_participant(f) for f in files]
+    if not models:
+        raise ParticipantFileError(paths[0], "<file>", "no participant or prior files found")
+    grid = (models[0].forces_n, models[0].amplitudes, models[0].pitches)
     try:
-        config = load_config(args.config).learning
+        return build_prior([member_from_participant(m) for m in models], grid)
+    except ValueError as exc:
+        raise PriorFileError(paths[0], "<file>", str(exc)) from exc
+
+
+def _is_prior_file(path: Path) -> bool:
+    try:
+        return json.loads(path.read_text(encoding="utf-8")).get("schema") == PRIOR_SCHEMA
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def run(args: argparse.Namespace) -> int:
+    def fail(message: str) -> int:
+        print(f"robopatient bench learn: {message}", file=sys.stderr)
+        return 2
+    agents = [a.strip() for a in args.agents.split(",") if a.strip()]
+    unknown = [a for a in agents if a.removesuffix(PRIOR_SUFFIX) not in AGENT_NAMES
+               or (a.endswith(PRIOR_SUFFIX) and a.removesuffix(PRIOR_SUFFIX) not in PRIOR_AGENTS)]
+    if unknown or not agents:
+        return fail(f"unknown agent(s) {unknown}; expected from {', '.join(AGENT_NAMES)} "
+                    f"(or <agent>{PRIOR_SUFFIX} for {', '.join(PRIOR_AGENTS)})")
+    if args.trials < 1 or args.reps < 1 or args.workers < 1:
+        return fail("--trials, --reps and --workers must be >= 1")
+    if args.trials < WINDOW_TRIALS:
+        return fail(f"--trials must be >= {WINDOW_TRIALS} (first and last {WINDOW_TRIALS} trials are scored)")
+    try:
+        # The bench hands each agent its prior itself: a learning.prior in --config would leak the
+        # held-out participant into the plain agents.
+        config = dataclasses.replace(load_config(args.config).learning, prior="")
         files = participant_files(args.participants)
         if not files:
             raise ParticipantFileError(args.participants[0], "<file>", "no participant files found")
         participants = [load_participant(f) for f in files]  # validate all before running any
-        for agent in agents:
-            make_agent(config, 0, agent)  # a bad preset fails here, not in a worker
-    except (ConfigError, ParticipantFileError) as exc:
-        print(f"robopatient bench learn: {exc}", file=sys.stderr)
-        return 2
+        prior = None
+        if args.prior or args.cv == "lopo":
+            prior = prior_from_paths(args.prior or [str(f) for f in files])
+            agents += [a + PRIOR_SUFFIX for a in agents if a in PRIOR_AGENTS and a + PRIOR_SUFFIX not in agents]
+        elif any(a.endswith(PRIOR_SUFFIX) for a in agents):
+            return fail(f"agents named <agent>{PRIOR_SUFFIX} need --prior or --cv lopo")
+        for agent in agents:  # a bad preset or a prior of another grid fails here, not in a worker
+            make_agent(config, 0, agent.removesuffix(PRIOR_SUFFIX), prior if agent.endswith(PRIOR_SUFFIX) else None)
+    except (ConfigError, ParticipantFileError, PriorFileError) as exc:
+        return fail(str(exc))
     keys = [participant_key(p) for p in participants]
     if len(set(keys)) != len(keys):
-        print(f"robopatient bench learn: participants named twice: {sorted(k for k in keys if keys.count(k) > 1)}",
-              file=sys.stderr)
-        return 2
+        return fail(f"participants named twice: {sorted(k for k in keys if keys.count(k) > 1)}")
+    priors: dict[str, Prior | None] = {}
+    for f, p in zip(files, participants):
+        person = person_of(p.id, p.voice)
+        priors[str(f)] = prior.without(person) if (prior is not None and args.cv == "lopo") else prior
+        if prior is not None and priors[str(f)] is None:
+            return fail(f"--cv lopo: the prior has nobody but {person}; give more participants")
     # Chunks of repetitions keep both workers busy to the end without many tiny jobs.
     chunk = max(1, min(args.reps, -(-args.reps // (4 * args.workers))))
-    jobs = [Job(agent, str(f), range(start, min(start + chunk, args.reps)), args.trials, args.seed, config)
-            for agent in agents for f in files for start in range(0, args.reps, chunk)]
+    jobs = [Job(agent, str(f), range(start, min(start + chunk, args.reps)), args.trials, args.seed, config,
+                priors[str(f)]) for agent in agents for f in files for start in range(0, args.reps, chunk)]
     t0 = time.perf_counter()
     if args.workers == 1:
         results = [run_job(j) for j in jobs]
@@ -260,14 +379,17 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     summary, curves = summarise(results, agents, keys)
     summary["run"] = {"participants": [str(f) for f in files], "trials": args.trials, "reps": args.reps,
-                      "seed": args.seed, "workers": args.workers, "wall_s": round(wall, 1)}
+                      "seed": args.seed, "workers": args.workers, "cv": args.cv, "wall_s": round(wall, 1),
+                      "prior": None if prior is None else {"path": prior.path, "sha256": prior.sha256,
+                                                           "persons": prior.persons}}
     if args.plot:
         summary["run"]["plots"] = [str(p) for p in write_plots(curves, keys, Path(args.plot))]
     if args.json:
         print(json.dumps(summary, indent=1))
     else:
+        cv = ", leave one participant out" if args.cv == "lopo" else ""
         print(f"{len(files)} participants x {args.reps} reps x {args.trials} trials, seed {args.seed}, "
-              f"{args.workers} worker(s), {wall:.0f} s\n")
+              f"{args.workers} worker(s){cv}, {wall:.0f} s\n")
         print(format_table(summary, keys))
         if args.plot:
             print("\nplots: " + ", ".join(summary["run"]["plots"]))

@@ -30,6 +30,7 @@ from torch.distributions import Normal
 
 from robopatient.config import ConfigError, LearningConfig, PPOConfig
 from robopatient.learning.agent import Agent, Decision
+from robopatient.learning.prior import Prior, mean_reward, prior_logits
 
 
 def clipped_surrogate_loss(log_prob: torch.Tensor, old_log_prob: torch.Tensor,
@@ -88,7 +89,8 @@ def check_preset(preset: PPOConfig, where: str) -> None:
 class PPOAgent(Agent):
     kind = "ppo"
 
-    def __init__(self, config: LearningConfig, seed: int, name: str, preset: PPOConfig):
+    def __init__(self, config: LearningConfig, seed: int, name: str, preset: PPOConfig,
+                 prior: Prior | None = None):
         super().__init__(config, seed, name)
         check_preset(preset, f"learning.{name}")
         self.preset = preset
@@ -101,6 +103,8 @@ class PPOAgent(Agent):
             self.actor = mlp([self.obs_size, *preset.hidden, n_out], preset.activation, preset.init,
                              preset.policy_init_gain)
             self.critic = mlp([self.obs_size, *preset.hidden, 1], preset.activation, preset.init, 1.0)
+        if prior is not None:
+            self._start_from(prior)
         # The actor's output bias is the part every force shares; the rest is force-dependent.
         shared = [self.actor[-1].bias]
         per_force = [q for q in self.actor.parameters() if q is not self.actor[-1].bias]
@@ -117,6 +121,25 @@ class PPOAgent(Agent):
         self.pending = 0  # transitions since the last update
         self.learned = 0  # transitions learned from in total (drives the entropy schedule)
         self.updates = 0
+
+    def _start_from(self, prior: Prior) -> None:
+        """Output biases from the population: the policy starts leaning towards what most
+        people agreed with, the critic at their mean reward (learning/README.md)."""
+        if not self.discrete:
+            raise ConfigError(f"agent {self.name!r}: a population prior needs the discrete action space")
+        table = prior.grid_table(None, list(self.space.amplitudes), list(self.space.pitches))
+        scale = self.preset.prior_logit_scale
+        if self.factored:
+            bias = np.concatenate([prior_logits(table.mean(1), scale), prior_logits(table.mean(0), scale)])
+        else:
+            bias = prior_logits(table.reshape(-1), scale)
+        c = self.config
+        with torch.no_grad():
+            self.actor[-1].bias.copy_(torch.as_tensor(bias, dtype=torch.float32))
+            # the critic starts at the population's mean reward at every force
+            self.critic[-1].weight.zero_()
+            self.critic[-1].bias.fill_(mean_reward(float(table.mean()), c.reward_agree, c.reward_disagree))
+        self.prior_source = prior.source()
 
     # ----------------------------------------------------------------- policy
 
@@ -218,19 +241,31 @@ class PPOAgent(Agent):
         entropy_coef = entropy_coefficient(p, self.learned)
         params = [q for g in self.optimizer.param_groups for q in g["params"]]
         n = len(self.buffer)
+        sums = torch.zeros(4)  # policy loss, value loss, entropy, clip fraction (summed over minibatches)
+        batches = 0
         for _ in range(p.epochs):
             order = torch.randperm(n, generator=self.generator)
             for start in range(0, n, p.minibatch):
                 idx = order[start:start + p.minibatch]
                 log_prob, entropy = self._log_prob_entropy(obs[idx], actions[idx])
                 value_loss = (self.critic(obs[idx])[:, 0] - rewards[idx]).pow(2).mean()
-                loss = (clipped_surrogate_loss(log_prob, old_log_prob[idx], advantage[idx], p.clip)
-                        + p.value_coef * value_loss - entropy_coef * entropy.mean())
+                policy_loss = clipped_surrogate_loss(log_prob, old_log_prob[idx], advantage[idx], p.clip)
+                loss = policy_loss + p.value_coef * value_loss - entropy_coef * entropy.mean()
                 self.optimizer.zero_grad()
                 loss.backward()
                 if p.max_grad_norm > 0:
                     nn.utils.clip_grad_norm_(params, p.max_grad_norm)
                 self.optimizer.step()
+                with torch.no_grad():
+                    clipped = ((log_prob - old_log_prob[idx]).exp() - 1.0).abs() > p.clip
+                    sums += torch.stack([policy_loss, value_loss, entropy.mean(), clipped.float().mean()])
+                batches += 1
+        with torch.no_grad():  # CleanRL's approximate KL (k3 estimator) of the whole update
+            log_ratio = self._log_prob_entropy(obs, actions)[0] - old_log_prob
+            approx_kl = float(((log_ratio.exp() - 1.0) - log_ratio).mean())
+        policy_loss_m, value_loss_m, entropy_m, clip_m = (sums / batches).tolist()
+        self.last_update = {"update": self.updates + 1, "approx_kl": approx_kl, "clip_fraction": clip_m,
+                            "entropy": entropy_m, "policy_loss": policy_loss_m, "value_loss": value_loss_m}
         if not p.window:
             self.buffer.clear()
         self.pending = 0

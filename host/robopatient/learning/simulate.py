@@ -34,6 +34,7 @@ class EpisodeResult:
     stop_at: int | None  # trial at which the stop rule was first met
     act_s: list[float] = field(default_factory=list)
     update_s: list[float] = field(default_factory=list)  # feedback calls that ran an update
+    diagnostics: list[dict[str, float]] = field(default_factory=list)  # agent.last_update per update
 
 
 def trial_schedule(participant: SimulatedParticipant, n_trials: int, rng: np.random.Generator,
@@ -45,14 +46,21 @@ def trial_schedule(participant: SimulatedParticipant, n_trials: int, rng: np.ran
     return (list(base) * reps)[:n_trials]
 
 
-def normalisers(participant: SimulatedParticipant, schedule: list[float],
-                space: ActionSpace) -> tuple[float, float]:
-    """(oracle_p, random_p): mean over the schedule of the best and of the mean grid P(Agree)."""
+def per_trial_normalisers(participant: SimulatedParticipant, schedule: list[float],
+                          space: ActionSpace) -> tuple[np.ndarray, np.ndarray]:
+    """Per trial of the schedule: the best and the mean grid P(Agree) at its force."""
     best, mean = {}, {}
     for f in set(schedule):
         p = [participant.p_agree(f, *space.values(a)) for a in range(space.n)]
         best[f], mean[f] = max(p), float(np.mean(p))
-    return float(np.mean([best[f] for f in schedule])), float(np.mean([mean[f] for f in schedule]))
+    return np.array([best[f] for f in schedule]), np.array([mean[f] for f in schedule])
+
+
+def normalisers(participant: SimulatedParticipant, schedule: list[float],
+                space: ActionSpace) -> tuple[float, float]:
+    """(oracle_p, random_p): mean over the schedule of the best and of the mean grid P(Agree)."""
+    best, mean = per_trial_normalisers(participant, schedule, space)
+    return float(best.mean()), float(mean.mean())
 
 
 def normalised_score(p_agree: float, oracle_p: float, random_p: float) -> float:
@@ -64,7 +72,7 @@ def run_episode(agent: Agent, participant: SimulatedParticipant, schedule: list[
     stop = StopRule.from_config(config)
     n = len(schedule)
     actions, p_agree, answers = np.zeros(n, int), np.zeros(n), []
-    act_s, update_s = [], []
+    act_s, update_s, diagnostics = [], [], []
     clock = time.perf_counter
     for t, force in enumerate(schedule):
         obs = build_observation(force, force, config)  # the sound fires when force = target
@@ -79,9 +87,11 @@ def run_episode(agent: Agent, participant: SimulatedParticipant, schedule: list[
             act_s.append(t1 - t0)
             if updated:
                 update_s.append(t3 - t2)
+        if updated and agent.last_update is not None:
+            diagnostics.append(agent.last_update)
         actions[t] = decision.action
         p_agree[t] = participant.p_agree(force, decision.amplitude, decision.pitch)
         answers.append(answer)
         stop.record(answer)
     return EpisodeResult(np.asarray(schedule, float), actions, p_agree, answers, stop.met_at,
-                         act_s, update_s)
+                         act_s, update_s, diagnostics)

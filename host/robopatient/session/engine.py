@@ -57,7 +57,7 @@ def default_agent_factory(learning_config, seed: int, name: str | None = None):
 @dataclass(frozen=True)
 class SessionEvent:
     t: float  # host clock
-    kind: str  # state, trigger, answer, cue, link, trial, run, error, key
+    kind: str  # state, trigger, answer, cue, link, trial, update (PPO diagnostics), run, error, key
     data: dict[str, Any] = field(default_factory=dict)
 
 
@@ -249,6 +249,12 @@ class SessionEngine:
             except IndexError:
                 break
         return out
+
+    @property
+    def prior_label(self) -> str:
+        """'' or the population prior the agents started from (Prior.label), for the operator."""
+        sources = [a.prior_source for a in self.agents.values() if getattr(a, "prior_source", None)]
+        return sources[0]["label"] if sources else ""
 
     def add_listener(self, fn: Callable[[SessionEvent], None]) -> None:
         self._listeners.append(fn)
@@ -477,6 +483,8 @@ class SessionEngine:
         if rec.learns:
             reward = reward_for(answer, self.config.learning)
             updated = bool(agent.feedback(rec.decision, reward))
+            if updated and agent.last_update is not None:  # PPO diagnostics (KL, clip fraction, ...)
+                self.event("update", self.clock.now(), voice=trial.voice, seq=trial.seq, **agent.last_update)
             self._agent_bytes.pop(trial.voice, None)
             rule.record(answer)
         if rec.valid:
@@ -640,7 +648,8 @@ def new_session(config: Config, source: Source, participant_id: str, *, data_dir
         "participant_number": participant_number(participant_id), "voices": order,
         "created": datetime.now().isoformat(timespec="seconds"), "software": _software(),
         "seeds": {"session": config.session.seed, "entropy": entropy, "agents": seeds},
-        "agent": {"name": config.learning.agent, "class": type(next(iter(agents.values()))).__name__},
+        "agent": {"name": config.learning.agent, "class": type(next(iter(agents.values()))).__name__,
+                  "prior": next(iter(agents.values())).prior_source},  # to reproduce its start
         "source": {"name": source.name, "info": status.info, "configured_rate_hz": status.configured_rate_hz,
                    "state": status.state.value},
         "calibration": _calibration(pipeline), "audio": _audio_meta(player, config),

@@ -354,6 +354,8 @@ class KioskController(QObject):
             ended = state == "end"
             if snap.mapping and (snap.stop_rule_met or ended):
                 title = "End of session" if ended else f"Stop rule met ({snap.agrees_in_window} Agree in the window)"
+                if engine.prior_label:  # the mapping is not this participant's alone
+                    title += f"; the agent started from a {engine.prior_label}"
                 op.show_mapping(self._all_mappings() if ended else mapping_lines(snap.mapping), title)
             op.set_running(not ended, paused=state == "paused")
             if snap.error:

@@ -1,0 +1,281 @@
+"""A population prior: how earlier participants answered, as a start for a new participant.
+
+File format `robopatient.prior/1` (JSON, plain numbers and strings; nothing in it is code)::
+
+    {"schema": "robopatient.prior/1",
+     "forces_n": [5, 10, 15, 20], "amplitudes": [1, 0.333333, 0.111111, 0.037037],
+     "pitches": [0.7, 0.9, 1.1, 1.3],
+     "members": [                       one per person and voice
+       {"person": "S5", "voice": "male",
+        "sources": ["S5_Male.additive.json", "S5_Male.interaction.json"],
+        "n_answers": 120 | null,         answers it was fitted from (null: a model file)
+        "p_agree": [[[...]]]}],          [force][amplitude][pitch] P(Agree | answered)
+     "p_agree": [[[...]]]}               the population: mean over members, each person weighing
+                                         the same (each of a person's voices half)
+
+`p_agree` at the top level is what agents use; `members` let `without(person)` rebuild it with a
+person left out (the benchmark's leave-one-participant-out holds out the person being scored).
+A member comes from participant model files (their table; a person's model variants averaged)
+or from study sessions (an additive logistic model fitted to the answers; `fit_additive`).
+
+How agents use it (make_agent, `<name>+prior` in the benchmark; why: learning/README.md):
+PPO sets its policy's output biases to `prior_logit_scale` x the population's centred P(Agree)
+marginals per amplitude and per pitch (factored policy) or per sound (joint), and the critic's
+bias to the population's mean reward; Thompson adds `thompson_prior_strength` pseudo-answers
+split as the population's P(Agree) per sound.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize
+
+from robopatient.learning.participants import FileParticipant, _level
+
+SCHEMA = "robopatient.prior/1"
+
+
+class PriorFileError(ValueError):
+    """A prior file that cannot be used; the message names the file and the field."""
+
+    def __init__(self, path: str | Path, field_name: str, message: str):
+        self.path = Path(path)
+        self.field = field_name
+        super().__init__(f"{path}: field '{field_name}': {message}")
+
+
+def person_of(participant_id: str, voice: str) -> str:
+    """The person behind a participant id: 'S5_Male' with voice 'male' -> 'S5'."""
+    return re.sub(rf"[_ -]{re.escape(voice)}$", "", participant_id, flags=re.IGNORECASE) or participant_id
+
+
+@dataclass(frozen=True)
+class Member:
+    person: str
+    voice: str
+    sources: tuple[str, ...]
+    n_answers: int | None
+    p_agree: np.ndarray  # [force][amplitude][pitch]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"person": self.person, "voice": self.voice, "sources": list(self.sources),
+                "n_answers": self.n_answers, "p_agree": np.round(self.p_agree, 6).tolist()}
+
+
+@dataclass(frozen=True)
+class Prior:
+    forces_n: tuple[float, ...]
+    amplitudes: tuple[float, ...]
+    pitches: tuple[float, ...]
+    members: tuple[Member, ...]
+    p_agree: np.ndarray = field(init=False)  # the population table
+    path: str = ""  # where it was loaded from ("" if built in memory)
+    sha256: str = ""  # of the file's bytes
+
+    def __post_init__(self) -> None:
+        if not self.members:
+            raise ValueError("a prior needs at least one member")
+        persons: dict[str, list[np.ndarray]] = {}
+        for m in self.members:
+            persons.setdefault(m.person, []).append(m.p_agree)
+        table = np.mean([np.mean(tables, axis=0) for tables in persons.values()], axis=0)
+        object.__setattr__(self, "p_agree", table)
+
+    @property
+    def persons(self) -> list[str]:
+        return sorted({m.person for m in self.members})
+
+    def without(self, person: str) -> "Prior | None":
+        """The same prior with every member of `person` left out (None if nobody is left)."""
+        kept = tuple(m for m in self.members if m.person != person)
+        return Prior(self.forces_n, self.amplitudes, self.pitches, kept) if kept else None
+
+    def label(self) -> str:
+        """One line for the operator: where the prior came from."""
+        where = Path(self.path).name if self.path else "built in memory"
+        digest = f", sha256 {self.sha256[:12]}" if self.sha256 else ""
+        return f"population prior {where} ({len(self.persons)} persons{digest})"
+
+    def source(self) -> dict[str, Any]:
+        """Which prior this is, for a session's metadata and the operator: path, content hash."""
+        return {"path": self.path, "sha256": self.sha256, "persons": self.persons, "label": self.label()}
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"schema": SCHEMA, "forces_n": list(self.forces_n), "amplitudes": list(self.amplitudes),
+                "pitches": list(self.pitches), "members": [m.to_dict() for m in self.members],
+                "p_agree": np.round(self.p_agree, 6).tolist()}
+
+    def grid_table(self, forces: list[float] | None, amplitudes: list[float],
+                   pitches: list[float]) -> np.ndarray:
+        """The population table on an agent's grid: [amplitude][pitch] pooled over forces (or
+        [force][amplitude][pitch] for `forces`). Refuses a grid the prior does not cover."""
+        ia = [_level(self.amplitudes, a) for a in amplitudes]
+        ip = [_level(self.pitches, p) for p in pitches]
+        if None in ia or None in ip:
+            raise ValueError(f"the prior covers amplitudes {list(self.amplitudes)} and pitches "
+                             f"{list(self.pitches)}; the agent's grid is {amplitudes} x {pitches}")
+        table = self.p_agree[:, ia][:, :, ip]
+        if forces is None:
+            return table.mean(axis=0)
+        fi = [_level(self.forces_n, f) for f in forces]
+        if None in fi:
+            raise ValueError(f"the prior covers forces {list(self.forces_n)}, asked for {forces}")
+        return table[fi]
+
+
+# --------------------------------------------------------------------------- building
+
+
+def member_from_participant(model: FileParticipant) -> Member:
+    """One member from a participant model file (build_prior averages a person's variants)."""
+    return Member(person_of(model.id, model.voice), model.voice.lower(),
+                  (model.path.name if model.path else model.id,), None, np.asarray(model.table, float))
+
+
+def fit_additive(forces: np.ndarray, amps: np.ndarray, pitches: np.ndarray, agree: np.ndarray,
+                 grid: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]],
+                 ridge: float = 1.0) -> np.ndarray:
+    """P(Agree) on the grid from answered trials: logistic, one effect per level of force,
+    amplitude and pitch (the participant files' additive model), ridge-penalised so that ~110
+    answers over 64 cells give a smooth table. Hand-written (13 parameters, scipy's L-BFGS):
+    no library here fits a penalised logistic model, and adding one for this is not worth it."""
+    idx = []
+    for values, axis in zip((forces, amps, pitches), grid):
+        levels = [_level(axis, float(v)) for v in values]
+        if None in levels:
+            raise ValueError(f"answer at a level {values[levels.index(None)]} outside the grid {list(axis)}")
+        idx.append(np.asarray(levels))
+    sizes = [len(a) for a in grid]
+    offsets = np.cumsum([1, *sizes[:-1]])
+    y = np.asarray(agree, float)
+
+    def loss(w: np.ndarray) -> tuple[float, np.ndarray]:
+        z = w[0] + sum(w[o + i] for o, i in zip(offsets, idx))
+        p = 1.0 / (1.0 + np.exp(-z))
+        nll = -np.sum(y * np.log(p + 1e-12) + (1 - y) * np.log(1 - p + 1e-12))
+        g_z = p - y
+        grad = np.zeros_like(w)
+        grad[0] = g_z.sum()
+        for o, i, n in zip(offsets, idx, sizes):
+            grad[o:o + n] = np.bincount(i, g_z, minlength=n)
+        grad[1:] += 2 * ridge * w[1:]
+        return float(nll + ridge * np.sum(w[1:] ** 2)), grad
+
+    w = minimize(loss, np.zeros(1 + sum(sizes)), jac=True, method="L-BFGS-B").x
+    z = (w[0] + w[offsets[0]:offsets[0] + sizes[0]][:, None, None]
+         + w[offsets[1]:offsets[1] + sizes[1]][None, :, None] + w[offsets[2]:offsets[2] + sizes[2]][None, None, :])
+    return 1.0 / (1.0 + np.exp(-z))
+
+
+def member_from_answers(person: str, voice: str, sources: list[str], rows: list[tuple[float, float, float, str]],
+                        grid: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]) -> Member:
+    """One member from a session's answered trials: (target N, amplitude, pitch, 'agree'|'disagree')."""
+    answered = [r for r in rows if r[3] in ("agree", "disagree")]
+    if len(answered) < 10:
+        raise ValueError(f"{', '.join(sources)}: only {len(answered)} answered trials (need >= 10)")
+    f, a, p, ans = zip(*answered)
+    table = fit_additive(np.array(f), np.array(a), np.array(p), np.array([x == "agree" for x in ans]), grid)
+    return Member(person, voice.lower(), tuple(sources), len(answered), table)
+
+
+def build_prior(members: list[Member], grid: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]) -> Prior:
+    """Members of one grid -> a prior; a person's repeated (person, voice) members are averaged."""
+    by_key: dict[tuple[str, str], list[Member]] = {}
+    for m in members:
+        if m.p_agree.shape != tuple(len(a) for a in grid):
+            raise ValueError(f"{', '.join(m.sources)}: table shape {m.p_agree.shape} differs from the grid")
+        by_key.setdefault((m.person, m.voice), []).append(m)
+    merged = []
+    for (person, voice), ms in by_key.items():
+        counts = [m.n_answers for m in ms]
+        merged.append(Member(person, voice, tuple(s for m in ms for s in m.sources),
+                             None if None in counts else sum(c for c in counts if c is not None),
+                             np.mean([m.p_agree for m in ms], axis=0)))
+    return Prior(*grid, tuple(merged))
+
+
+# --------------------------------------------------------------------------- file
+
+
+def save_prior(prior: Prior, path: str | Path) -> str:
+    """Write the prior as JSON; returns the sha256 of the bytes written."""
+    data = (json.dumps(prior.to_dict(), indent=1) + "\n").encode()
+    Path(path).write_bytes(data)
+    return hashlib.sha256(data).hexdigest()
+
+
+def _numbers(value: Any, path: Path, name: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise PriorFileError(path, name, "expected numbers") from None
+    if shape is not None and arr.shape != shape:
+        raise PriorFileError(path, name, f"expected shape {list(shape)}, got {list(arr.shape)}")
+    if arr.size == 0 or not np.all(np.isfinite(arr)):
+        raise PriorFileError(path, name, "expected a non-empty array of finite numbers")
+    return arr
+
+
+def parse_prior(data: Any, path: str | Path = "<data>", sha256: str = "") -> Prior:
+    path = Path(path)
+    if not isinstance(data, dict):
+        raise PriorFileError(path, "<top level>", f"expected a JSON object, got {type(data).__name__}")
+    if data.get("schema") != SCHEMA:
+        raise PriorFileError(path, "schema", f"expected {SCHEMA!r}, got {data.get('schema')!r}")
+    axes = []
+    for name in ("forces_n", "amplitudes", "pitches"):
+        axis = _numbers(data.get(name), path, name)
+        if axis.ndim != 1 or np.any(axis <= 0) or len(set(axis.tolist())) != len(axis):
+            raise PriorFileError(path, name, "expected a list of distinct numbers > 0")
+        axes.append(tuple(float(v) for v in axis))
+    shape = tuple(len(a) for a in axes)
+    members = data.get("members")
+    if not isinstance(members, list) or not members:
+        raise PriorFileError(path, "members", "expected a non-empty list")
+    out = []
+    for i, m in enumerate(members):
+        where = f"members[{i}]"
+        if not isinstance(m, dict) or not isinstance(m.get("person"), str) or not isinstance(m.get("voice"), str):
+            raise PriorFileError(path, where, "expected an object with 'person' and 'voice' strings")
+        table = _numbers(m.get("p_agree"), path, f"{where}.p_agree", shape)
+        if np.any((table < 0) | (table > 1)):
+            raise PriorFileError(path, f"{where}.p_agree", "every entry must be a probability in [0, 1]")
+        n = m.get("n_answers")
+        if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 0):
+            raise PriorFileError(path, f"{where}.n_answers", f"expected a count or null, got {n!r}")
+        sources = m.get("sources", [])
+        if not isinstance(sources, list) or not all(isinstance(s, str) for s in sources):
+            raise PriorFileError(path, f"{where}.sources", "expected a list of strings")
+        out.append(Member(m["person"], m["voice"], tuple(sources), n, table))
+    return Prior(*axes, tuple(out), path=str(path), sha256=sha256)
+
+
+def load_prior(path: str | Path) -> Prior:
+    """Read and validate a prior file (JSON only: nothing in it is executed)."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise PriorFileError(path, "<file>", f"cannot read: {exc.strerror or exc}") from exc
+    try:
+        data = json.loads(raw)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise PriorFileError(path, "<file>", f"not valid JSON: {exc}") from exc
+    return parse_prior(data, path, hashlib.sha256(raw).hexdigest())
+
+
+def prior_logits(p: np.ndarray, scale: float) -> np.ndarray:
+    """Centred logits scale x (p - mean p): the start a policy head takes from population P(Agree)."""
+    return scale * (p - p.mean())
+
+
+def mean_reward(p_agree: float, reward_agree: float, reward_disagree: float) -> float:
+    return reward_disagree + p_agree * (reward_agree - reward_disagree) if math.isfinite(p_agree) else 0.0
