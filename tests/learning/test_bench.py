@@ -71,3 +71,51 @@ def test_bench_bad_participant_file_names_it(tmp_path, capsys):
     assert "broken.json" in err and "'id': missing" in err
     assert main(["bench", "learn", "--participants", str(tmp_path / "none"), "--reps", "1"]) == 2
     assert "cannot read" in capsys.readouterr().err
+
+
+def test_lopo_scores_each_participant_with_a_prior_that_holds_nobody_of_that_person(participants_dir):
+    from robopatient.learning import load_participant
+    from robopatient.learning.bench import fold_priors, prior_from_paths
+    from robopatient.learning.participants import participant_files
+    prior = prior_from_paths([str(participants_dir)])
+    participants = [load_participant(f) for f in participant_files([participants_dir])]
+    assert prior.persons == ["S4", "S5", "S6"]
+    for p, fold in zip(participants, fold_priors(prior, participants, "lopo")):
+        person = p.id.split("_")[0]
+        assert fold.persons == sorted({"S4", "S5", "S6"} - {person})
+        assert all(m.person != person for m in fold.members)
+    assert all(f is prior for f in fold_priors(prior, participants, "none"))
+    with pytest.raises(ValueError, match="nobody but S4"):
+        fold_priors(prior_from_paths([str(participants_dir / "S4_Male.additive.json")]), participants[:1], "lopo")
+
+
+def test_bench_lopo_json_has_prior_agents_sample_efficiency_and_ppo_diagnostics(participants_dir, capsys):
+    files = [str(participants_dir / "S4_Male.additive.json"), str(participants_dir / "S5_Male.additive.json")]
+    assert main(["bench", "learn", "--participants", *files, "--agents", "interactive,thompson,random",
+                 "--cv", "lopo", "--trials", "40", "--reps", "2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert list(out["agents"]) == ["interactive", "thompson", "random", "interactive+prior", "thompson+prior"]
+    assert out["run"]["cv"] == "lopo" and out["run"]["prior"]["persons"] == ["S4", "S5"]
+    for a in out["agents"].values():
+        for key in ("first30", "last30"):
+            lo, hi = a[f"{key}_ci95"]
+            assert lo <= a[f"{key}_normalized_score"] <= hi
+        assert 0.0 <= a["p_near_best"] <= 1.0
+    for name in ("interactive", "interactive+prior"):
+        diag = out["agents"][name]["ppo_diagnostics"]
+        assert set(diag["mean"]) == {"approx_kl", "clip_fraction", "entropy", "policy_loss", "value_loss"}
+        assert diag["mean"]["approx_kl"] >= 0 and 0 <= diag["mean"]["clip_fraction"] <= 1
+        assert 0 < diag["mean"]["entropy"] <= 2 * 1.3863 + 1e-6  # two heads of 4 levels
+        assert len(diag["by_update"]["approx_kl"]) == 40  # one update per answer
+    assert out["agents"]["thompson"]["ppo_diagnostics"] is None
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--agents", "interactive+prior"], "need --prior or --cv lopo"),
+    (["--agents", "random+prior", "--cv", "lopo"], "unknown agent(s) ['random+prior']"),
+    (["--agents", "interactive", "--cv", "lopo"], "nobody but S4"),
+])
+def test_bench_prior_arguments(participants_dir, capsys, argv, fragment):
+    assert main(["bench", "learn", "--participants", str(participants_dir / "S4_Male.additive.json"),
+                 "--reps", "1", *argv]) == 2
+    assert fragment in capsys.readouterr().err

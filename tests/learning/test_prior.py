@@ -129,8 +129,14 @@ def test_learn_prior_from_participants_reference_logs_and_sessions(participants_
     assert cli.main(["session", "import", str(study_data / "S8"), "--out", str(folder)]) == 0
     out2 = tmp_path / "prior2.json"
     assert cli.main(["learn", "prior", "--from", str(folder), "--out", str(out2)]) == 0
-    s8 = load_prior(out2).members
-    assert len(s8) == 2 and all(m.n_answers and m.n_answers > 80 for m in s8)
+    out3 = tmp_path / "prior3.json"
+    assert cli.main(["learn", "prior", "--from", str(study_data / "S8"), "--out", str(out3)]) == 0
+    from_session = {m.voice: m for m in load_prior(out2).members}
+    from_reference = {m.voice: m for m in load_prior(out3).members}
+    assert set(from_session) == set(from_reference) == {"male", "female"}
+    for voice, m in from_session.items():
+        assert m.person == "S8" and m.n_answers == from_reference[voice].n_answers > 60
+        assert np.allclose(m.p_agree, from_reference[voice].p_agree, atol=1e-4)
 
 
 def test_learn_prior_bad_input(tmp_path, capsys):

@@ -157,11 +157,12 @@ def summarise_participant(parts: list[dict[str, Any]]) -> tuple[dict[str, Any], 
     stop_at = [s for p in parts for s in p["stop_at"]]
     near_at = [s for p in parts for s in p["near_at"]]
     n = p_agree.shape[1]
+    w, late = min(WINDOW_TRIALS, n), min(LATE_TRIALS, n)
     oracle, rand = best.mean(1), mean.mean(1)
     scores = {"whole": _window_score(p_agree, best, mean, slice(None)),
-              "first": _window_score(p_agree, best, mean, slice(0, WINDOW_TRIALS)),
-              "last": _window_score(p_agree, best, mean, slice(n - WINDOW_TRIALS, None)),
-              "late": _window_score(p_agree, best, mean, slice(n - LATE_TRIALS, None))}
+              "first": _window_score(p_agree, best, mean, slice(0, w)),
+              "last": _window_score(p_agree, best, mean, slice(n - w, None)),
+              "late": _window_score(p_agree, best, mean, slice(n - late, None))}
     curves = (p_agree - rand[:, None]) / (oracle - rand)[:, None]  # per-trial normalised score
     stopped = [s for s in stop_at if s is not None]
     return ({"mean_p_agree": float(p_agree.mean()), "oracle_p": float(oracle.mean()),
@@ -318,6 +319,21 @@ def prior_from_paths(paths: list[str]) -> Prior:
         raise PriorFileError(paths[0], "<file>", str(exc)) from exc
 
 
+def fold_priors(prior: Prior | None, participants: list[FileParticipant], cv: str) -> list[Prior | None]:
+    """The prior each participant is scored with: with cv = "lopo" it holds nobody of that
+    person (neither voice, neither model variant); otherwise the same prior for all."""
+    if prior is None or cv != "lopo":
+        return [prior for _ in participants]
+    out = []
+    for p in participants:
+        person = person_of(p.id, p.voice)
+        held_out = prior.without(person)
+        if held_out is None:
+            raise ValueError(f"--cv lopo: the prior has nobody but {person}; give more participants")
+        out.append(held_out)
+    return out
+
+
 def _is_prior_file(path: Path) -> bool:
     try:
         return json.loads(path.read_text(encoding="utf-8")).get("schema") == PRIOR_SCHEMA
@@ -337,8 +353,6 @@ def run(args: argparse.Namespace) -> int:
                     f"(or <agent>{PRIOR_SUFFIX} for {', '.join(PRIOR_AGENTS)})")
     if args.trials < 1 or args.reps < 1 or args.workers < 1:
         return fail("--trials, --reps and --workers must be >= 1")
-    if args.trials < WINDOW_TRIALS:
-        return fail(f"--trials must be >= {WINDOW_TRIALS} (first and last {WINDOW_TRIALS} trials are scored)")
     try:
         # The bench hands each agent its prior itself: a learning.prior in --config would leak the
         # held-out participant into the plain agents.
@@ -360,12 +374,10 @@ def run(args: argparse.Namespace) -> int:
     keys = [participant_key(p) for p in participants]
     if len(set(keys)) != len(keys):
         return fail(f"participants named twice: {sorted(k for k in keys if keys.count(k) > 1)}")
-    priors: dict[str, Prior | None] = {}
-    for f, p in zip(files, participants):
-        person = person_of(p.id, p.voice)
-        priors[str(f)] = prior.without(person) if (prior is not None and args.cv == "lopo") else prior
-        if prior is not None and priors[str(f)] is None:
-            return fail(f"--cv lopo: the prior has nobody but {person}; give more participants")
+    try:
+        priors = dict(zip(map(str, files), fold_priors(prior, participants, args.cv)))
+    except ValueError as exc:
+        return fail(str(exc))
     # Chunks of repetitions keep both workers busy to the end without many tiny jobs.
     chunk = max(1, min(args.reps, -(-args.reps // (4 * args.workers))))
     jobs = [Job(agent, str(f), range(start, min(start + chunk, args.reps)), args.trials, args.seed, config,

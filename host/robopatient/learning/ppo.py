@@ -127,12 +127,14 @@ class PPOAgent(Agent):
         people agreed with, the critic at their mean reward (learning/README.md)."""
         if not self.discrete:
             raise ConfigError(f"agent {self.name!r}: a population prior needs the discrete action space")
-        table = prior.grid_table(None, list(self.space.amplitudes), list(self.space.pitches))
+        amps, pitches = list(self.space.amplitudes), list(self.space.pitches)
+        table = prior.grid_table(None, amps, pitches)
+        safe = prior.safe_scores(amps, pitches)
         scale = self.preset.prior_logit_scale
         if self.factored:
-            bias = np.concatenate([prior_logits(table.mean(1), scale), prior_logits(table.mean(0), scale)])
+            bias = np.concatenate([prior_logits(safe.mean(1), scale), prior_logits(safe.mean(0), scale)])
         else:
-            bias = prior_logits(table.reshape(-1), scale)
+            bias = prior_logits(safe.reshape(-1), scale)
         c = self.config
         with torch.no_grad():
             self.actor[-1].bias.copy_(torch.as_tensor(bias, dtype=torch.float32))

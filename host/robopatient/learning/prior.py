@@ -113,15 +113,19 @@ class Prior:
                 "pitches": list(self.pitches), "members": [m.to_dict() for m in self.members],
                 "p_agree": np.round(self.p_agree, 6).tolist()}
 
-    def grid_table(self, forces: list[float] | None, amplitudes: list[float],
-                   pitches: list[float]) -> np.ndarray:
-        """The population table on an agent's grid: [amplitude][pitch] pooled over forces (or
-        [force][amplitude][pitch] for `forces`). Refuses a grid the prior does not cover."""
+    def _grid_index(self, amplitudes: list[float], pitches: list[float]) -> tuple[list[int], list[int]]:
         ia = [_level(self.amplitudes, a) for a in amplitudes]
         ip = [_level(self.pitches, p) for p in pitches]
         if None in ia or None in ip:
             raise ValueError(f"the prior covers amplitudes {list(self.amplitudes)} and pitches "
                              f"{list(self.pitches)}; the agent's grid is {amplitudes} x {pitches}")
+        return ia, ip  # type: ignore[return-value]
+
+    def grid_table(self, forces: list[float] | None, amplitudes: list[float],
+                   pitches: list[float]) -> np.ndarray:
+        """The population table on an agent's grid: [amplitude][pitch] pooled over forces (or
+        [force][amplitude][pitch] for `forces`). Refuses a grid the prior does not cover."""
+        ia, ip = self._grid_index(amplitudes, pitches)
         table = self.p_agree[:, ia][:, :, ip]
         if forces is None:
             return table.mean(axis=0)
@@ -129,6 +133,21 @@ class Prior:
         if None in fi:
             raise ValueError(f"the prior covers forces {list(self.forces_n)}, asked for {forces}")
         return table[fi]
+
+
+    def safe_scores(self, amplitudes: list[float], pitches: list[float]) -> np.ndarray:
+        """[amplitude][pitch]: each sound's worst normalised value over the members, pooled over
+        forces. A member's value of a sound is (P - its mean P) / (its best P - its mean P): 1 =
+        that person's best, 0 = random. Earlier participants disagree about the direction (some
+        like loud, some quiet): the mean preference then points a new person the wrong way half
+        the time, while the worst case over members favours the sounds nobody disliked."""
+        ia, ip = self._grid_index(amplitudes, pitches)
+        scores = []
+        for m in self.members:
+            t = m.p_agree[:, ia][:, :, ip].mean(axis=0)
+            span = t.max() - t.mean()
+            scores.append((t - t.mean()) / span if span > 0 else np.zeros_like(t))
+        return np.min(scores, axis=0)
 
 
 # --------------------------------------------------------------------------- building
