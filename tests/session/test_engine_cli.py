@@ -127,3 +127,42 @@ def test_autopilot_needs_the_emulator_and_one_participant_per_voice(tmp_path, he
     with pytest.raises(ValueError, match="one participant per voice"):
         Autopilot(engine, source, load_participants(["parametric"] * 3))
     source.close()
+
+
+def test_a_session_records_its_prior_and_logs_ppo_update_diagnostics(tmp_path, helpers):
+    import dataclasses
+    import hashlib
+    from robopatient.learning.prior import Member, build_prior, save_prior
+    table = np.full((4, 4, 4), 0.4)
+    table[:, 1, :] = 0.8
+    grid = ((5.0, 10.0, 15.0, 20.0), (1.0, 1 / 3, 1 / 9, 1 / 27), (0.7, 0.9, 1.1, 1.3))
+    prior_path = tmp_path / "prior.json"
+    save_prior(build_prior([Member("A", "male", ("a",), None, table)], grid), prior_path)
+    config = helpers.short_config(agent="interactive", voices=["male"], familiarisation_trials=1,
+                                  trials_per_voice=4, break_after_trial=0)
+    config = dataclasses.replace(config, learning=dataclasses.replace(config.learning, prior=str(prior_path)))
+    engine, source, pilot = helpers.virtual_session(config, tmp_path / "data")
+    assert "population prior prior.json" in engine.prior_label
+    while engine.step():
+        engine.clock.advance(0.1)
+        pilot.poll(engine.clock.now())
+    engine.close()
+    source.close()
+    meta = logs.read_meta(engine.folder)
+    recorded = meta["agent"]["prior"]
+    assert recorded["path"] == str(prior_path)
+    assert recorded["sha256"] == hashlib.sha256(prior_path.read_bytes()).hexdigest()
+    events = [json.loads(x) for x in (engine.folder / logs.EVENTS).read_text().splitlines()]
+    updates = [e for e in events if e["kind"] == "update"]
+    assert len(updates) == 4 and [e["update"] for e in updates] == [1, 2, 3, 4]  # main trials only
+    for e in updates:
+        assert e["voice"] == "male" and e["approx_kl"] >= 0 and 0 <= e["clip_fraction"] <= 1
+        assert all(np.isfinite(e[k]) for k in ("entropy", "policy_loss", "value_loss"))
+
+
+def test_a_session_without_prior_records_none(tmp_path, helpers):
+    config = helpers.short_config(voices=["male"], familiarisation_trials=0, trials_per_voice=1)
+    engine, source, _ = helpers.virtual_session(config, tmp_path, participants=())
+    engine.close()
+    source.close()
+    assert logs.read_meta(engine.folder)["agent"]["prior"] is None and engine.prior_label == ""
