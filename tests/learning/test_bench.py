@@ -75,18 +75,17 @@ def test_bench_bad_participant_file_names_it(tmp_path, capsys):
 
 def test_lopo_scores_each_participant_with_a_prior_that_holds_nobody_of_that_person(participants_dir):
     from robopatient.learning import load_participant
-    from robopatient.learning.bench import fold_priors, prior_from_paths
+    from robopatient.learning.prior import held_out_priors, prior_from_paths
     from robopatient.learning.participants import participant_files
     prior = prior_from_paths([str(participants_dir)])
     participants = [load_participant(f) for f in participant_files([participants_dir])]
     assert prior.persons == ["S4", "S5", "S6"]
-    for p, fold in zip(participants, fold_priors(prior, participants, "lopo")):
+    for p, fold in zip(participants, held_out_priors(prior, participants)):
         person = p.id.split("_")[0]
         assert fold.persons == sorted({"S4", "S5", "S6"} - {person})
         assert all(m.person != person for m in fold.members)
-    assert all(f is prior for f in fold_priors(prior, participants, "none"))
     with pytest.raises(ValueError, match="nobody but S4"):
-        fold_priors(prior_from_paths([str(participants_dir / "S4_Male.additive.json")]), participants[:1], "lopo")
+        held_out_priors(prior_from_paths([str(participants_dir / "S4_Male.additive.json")]), participants[:1])
 
 
 def test_bench_lopo_json_has_prior_agents_sample_efficiency_and_ppo_diagnostics(participants_dir, capsys):

@@ -149,7 +149,7 @@ def test_learn_prior_bad_input(tmp_path, capsys):
 
 
 def _population_prior(participants_dir):
-    from robopatient.learning.bench import prior_from_paths
+    from robopatient.learning.prior import prior_from_paths
     return prior_from_paths([str(participants_dir)])
 
 

@@ -47,8 +47,7 @@ from robopatient.learning.actions import action_space
 from robopatient.learning.agents import AGENT_NAMES, PRIOR_AGENTS, make_agent
 from robopatient.learning.participants import (FileParticipant, ParticipantFileError, load_participant,
                                                participant_files)
-from robopatient.learning.prior import (SCHEMA as PRIOR_SCHEMA, Prior, PriorFileError, build_prior,
-                                        load_prior, member_from_participant, person_of)
+from robopatient.learning.prior import Prior, PriorFileError, held_out_priors, prior_from_paths
 from robopatient.learning.simulate import per_trial_normalisers, run_episode, trial_schedule
 
 LATE_TRIALS = 20
@@ -304,43 +303,6 @@ def write_plots(curves: dict[str, dict[str, np.ndarray]], keys: list[str], folde
 # --------------------------------------------------------------------------- command
 
 
-def prior_from_paths(paths: list[str]) -> Prior:
-    """A prior file, or a prior built from participant files and folders."""
-    files = participant_files(paths)
-    if len(files) == 1 and _is_prior_file(files[0]):
-        return load_prior(files[0])
-    models = [load_participant(f) for f in files]
-    if not models:
-        raise ParticipantFileError(paths[0], "<file>", "no participant or prior files found")
-    grid = (models[0].forces_n, models[0].amplitudes, models[0].pitches)
-    try:
-        return build_prior([member_from_participant(m) for m in models], grid)
-    except ValueError as exc:
-        raise PriorFileError(paths[0], "<file>", str(exc)) from exc
-
-
-def fold_priors(prior: Prior | None, participants: list[FileParticipant], cv: str) -> list[Prior | None]:
-    """The prior each participant is scored with: with cv = "lopo" it holds nobody of that
-    person (neither voice, neither model variant); otherwise the same prior for all."""
-    if prior is None or cv != "lopo":
-        return [prior for _ in participants]
-    out = []
-    for p in participants:
-        person = person_of(p.id, p.voice)
-        held_out = prior.without(person)
-        if held_out is None:
-            raise ValueError(f"--cv lopo: the prior has nobody but {person}; give more participants")
-        out.append(held_out)
-    return out
-
-
-def _is_prior_file(path: Path) -> bool:
-    try:
-        return json.loads(path.read_text(encoding="utf-8")).get("schema") == PRIOR_SCHEMA
-    except (OSError, ValueError, AttributeError):
-        return False
-
-
 def run(args: argparse.Namespace) -> int:
     def fail(message: str) -> int:
         print(f"robopatient bench learn: {message}", file=sys.stderr)
@@ -375,7 +337,8 @@ def run(args: argparse.Namespace) -> int:
     if len(set(keys)) != len(keys):
         return fail(f"participants named twice: {sorted(k for k in keys if keys.count(k) > 1)}")
     try:
-        priors = dict(zip(map(str, files), fold_priors(prior, participants, args.cv)))
+        scored_with = held_out_priors(prior, participants) if args.cv == "lopo" else [prior] * len(files)
+        priors = dict(zip(map(str, files), scored_with))
     except ValueError as exc:
         return fail(str(exc))
     # Chunks of repetitions keep both workers busy to the end without many tiny jobs.

@@ -38,7 +38,8 @@ from typing import Any
 import numpy as np
 from scipy.optimize import minimize
 
-from robopatient.learning.participants import FileParticipant, _level
+from robopatient.learning.participants import (FileParticipant, ParticipantFileError, _level, load_participant,
+                                               participant_files)
 
 SCHEMA = "robopatient.prior/1"
 
@@ -289,6 +290,43 @@ def load_prior(path: str | Path) -> Prior:
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise PriorFileError(path, "<file>", f"not valid JSON: {exc}") from exc
     return parse_prior(data, path, hashlib.sha256(raw).hexdigest())
+
+
+def prior_from_paths(paths: list[str]) -> Prior:
+    """A prior file, or a prior built from participant files and folders."""
+    files = participant_files(paths)
+    if len(files) == 1 and _is_prior_file(files[0]):
+        return load_prior(files[0])
+    models = [load_participant(f) for f in files]
+    if not models:
+        raise ParticipantFileError(paths[0], "<file>", "no participant or prior files found")
+    grid = (models[0].forces_n, models[0].amplitudes, models[0].pitches)
+    try:
+        return build_prior([member_from_participant(m) for m in models], grid)
+    except ValueError as exc:
+        raise PriorFileError(paths[0], "<file>", str(exc)) from exc
+
+
+def held_out_priors(prior: Prior | None, participants: list[FileParticipant]) -> list[Prior | None]:
+    """Leave one participant out: per participant the prior without anybody of that person
+    (neither voice, neither model variant). ValueError if that leaves nobody."""
+    if prior is None:
+        return [None for _ in participants]
+    out = []
+    for p in participants:
+        person = person_of(p.id, p.voice)
+        held_out = prior.without(person)
+        if held_out is None:
+            raise ValueError(f"--cv lopo: the prior has nobody but {person}; give more participants")
+        out.append(held_out)
+    return out
+
+
+def _is_prior_file(path: Path) -> bool:
+    try:
+        return json.loads(path.read_text(encoding="utf-8")).get("schema") == SCHEMA
+    except (OSError, ValueError, AttributeError):
+        return False
 
 
 def prior_logits(p: np.ndarray, scale: float) -> np.ndarray:
