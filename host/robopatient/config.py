@@ -184,8 +184,9 @@ class PPOConfig:
     max_grad_norm: float = 0.5  # 0: no clipping
     log_std_init: float = -0.5  # continuous actions: initial log std (normalised action units)
     prior_logit_scale: float = setting(
-        4.0, help="with a population prior: the policy's starting logits are this x the centred "
-        "population P(Agree) per amplitude and per pitch (0: the prior only sets the critic)", min=0.0, max=100.0)
+        0.0, help="with a population prior: the policy starts from logits this x each sound's worst "
+        "normalised value over earlier participants (0, measured best: only the critic starts from "
+        "the prior; learning/README.md)", min=0.0, max=100.0)
 
 
 @dataclass
@@ -229,8 +230,8 @@ class LearningConfig:
     stop_min_agree: int = 8
     thompson_prior: list[float] = field(default_factory=lambda: [1.0, 1.0])  # Beta(a, b)
     thompson_prior_strength: float = setting(
-        4.0, help="with a population prior: pseudo-answers per sound added to Thompson's Beta, "
-        "split as the population's P(Agree)", min=0.0, max=1000.0)
+        0.0, help="with a population prior: pseudo-answers per sound added to Thompson's Beta, split "
+        "as the population's P(Agree) (0, measured best: none; learning/README.md)", min=0.0, max=1000.0)
     prior: str = setting("", help="population prior file (robopatient.prior/1, written by "
                          "`robopatient learn prior`) the agents start from; empty: none")
     torch_threads: int = 1  # tiny nets run fastest on one thread; 0 leaves torch's default

@@ -90,16 +90,19 @@ def test_fit_additive_recovers_a_clear_amplitude_effect():
 
 def test_agents_start_from_the_prior():
     prior = build_prior([_member("A", "male", 2), _member("B", "male", 2)], GRID)
-    obs = make_agent(C, 0, "interactive").observations([10.0])
+    obs = make_agent(C, 0, "interactive").observations([12.5])  # normalised force 0: V = the bias
+    c = dataclasses.replace(C, thompson_prior_strength=4.0,
+                            interactive=dataclasses.replace(C.interactive, prior_logit_scale=2.0),
+                            paper=dataclasses.replace(C.paper, prior_logit_scale=2.0))
     for name in ("interactive", "paper", "thompson"):
-        plain, primed = make_agent(C, 0, name), make_agent(C, 0, name, prior)
+        plain, primed = make_agent(c, 0, name), make_agent(c, 0, name, prior)
         assert plain.prior_source is None and "2 persons" in primed.prior_source["label"]
         # the prior's favourite amplitude level is more likely than under the plain agent
         p_plain = plain.policy_table([10.0])[0].sum(axis=1)[2]
         p_primed = primed.policy_table([10.0])[0].sum(axis=1)[2]
         assert p_primed > p_plain + 0.05, (name, p_plain, p_primed)
     import torch
-    critic = make_agent(C, 0, "interactive", prior).critic
+    critic = make_agent(C, 0, "interactive", prior).critic  # the default: only the critic starts from it
     with torch.no_grad():
         v = float(critic(torch.from_numpy(obs))[0, 0])
     assert v == pytest.approx(prior.p_agree.mean(), abs=0.05)  # the population's mean reward

@@ -326,7 +326,8 @@ def run(args: argparse.Namespace) -> int:
         prior = None
         if args.prior or args.cv == "lopo":
             prior = prior_from_paths(args.prior or [str(f) for f in files])
-            agents += [a + PRIOR_SUFFIX for a in agents if a in PRIOR_AGENTS and a + PRIOR_SUFFIX not in agents]
+            if not any(a.endswith(PRIOR_SUFFIX) for a in agents):  # else: just the ones asked for
+                agents += [a + PRIOR_SUFFIX for a in agents if a in PRIOR_AGENTS]
         elif any(a.endswith(PRIOR_SUFFIX) for a in agents):
             return fail(f"agents named <agent>{PRIOR_SUFFIX} need --prior or --cv lopo")
         for agent in agents:  # a bad preset or a prior of another grid fails here, not in a worker

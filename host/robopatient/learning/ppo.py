@@ -138,8 +138,6 @@ class PPOAgent(Agent):
         c = self.config
         with torch.no_grad():
             self.actor[-1].bias.copy_(torch.as_tensor(bias, dtype=torch.float32))
-            # the critic starts at the population's mean reward at every force
-            self.critic[-1].weight.zero_()
             self.critic[-1].bias.fill_(mean_reward(float(table.mean()), c.reward_agree, c.reward_disagree))
         self.prior_source = prior.source()
 
