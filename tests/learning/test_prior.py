@@ -157,11 +157,14 @@ def _population_prior(participants_dir):
 
 
 @pytest.mark.slow
-def test_the_prior_never_makes_the_agent_ignore_a_participant_unlike_the_population(participants_dir):
+@pytest.mark.parametrize("logit_scale", [C.interactive.prior_logit_scale, 2.0])  # the default; a policy start
+def test_the_prior_never_makes_the_agent_ignore_a_participant_unlike_the_population(participants_dir, logit_scale):
+    c = dataclasses.replace(C, interactive=dataclasses.replace(C.interactive, prior_logit_scale=logit_scale))
     prior = _population_prior(participants_dir)
     space = action_space(C)
     table = prior.grid_table(None, list(C.amplitudes), list(C.pitches))
     worst = int(np.argmin(table))  # the population's worst sound
+    assert worst == int(np.argmin(prior.safe_scores(list(C.amplitudes), list(C.pitches))))  # the policy's too
     amp, pitch = space.values(worst)
     unlike = ParametricParticipant(id="unlike", pitch_at=(pitch, pitch),
                                    amplitude_db_at=(20 * np.log10(amp),) * 2, slope=6.0, lapse=0.05)
@@ -171,6 +174,6 @@ def test_the_prior_never_makes_the_agent_ignore_a_participant_unlike_the_populat
         rng = np.random.default_rng(20_000 + seed)
         schedule = trial_schedule(unlike, 120, rng)
         oracle = np.mean([unlike.p_agree(f, amp, pitch) for f in schedule[-20:]])
-        res = run_episode(make_agent(C, seed, "interactive", prior), unlike, schedule, C, rng)
+        res = run_episode(make_agent(c, seed, "interactive", prior), unlike, schedule, c, rng)
         ok.append(res.p_agree[-20:].mean() >= 0.8 * oracle)
     assert np.mean(ok) >= 0.8, ok

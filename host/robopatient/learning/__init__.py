@@ -6,9 +6,11 @@ Public API (what the session engine and the autopilot call)::
                                       StopRule, load_participant, ParametricParticipant)
 
 Agents (one per participant and voice)
-    make_agent(config: LearningConfig, seed: int, name: str | None = None) -> Agent
+    make_agent(config: LearningConfig, seed: int, name: str | None = None, prior: Prior | None = None) -> Agent
         name in AGENT_NAMES = ("paper", "interactive", "thompson", "random"); default
-        config.agent. PPO presets take their hyper-parameters from config.paper /
+        config.agent. `prior` (else the file config.prior, if set): a population prior the
+        agent starts from (PRIOR_AGENTS; agent.prior_source then says which, for the session's
+        metadata and the operator). PPO presets take their hyper-parameters from config.paper /
         config.interactive. Thompson needs the discrete action space (ConfigError otherwise).
     agent.act(obs: np.ndarray) -> Decision
         fast (median ~0.2 ms), learns nothing. Decision: obs, amplitude (linear factor),
@@ -46,23 +48,29 @@ p_agree(force, amplitude, pitch) -> float, answer(force, amplitude, pitch, rng) 
     study_schedule(targets, rng) -> 120 targets in blocks of 10.
 
 Simulation and benchmark: simulate.run_episode(agent, participant, schedule, config, rng) and
-`robopatient bench learn` (bench.py). Why the interactive preset looks as it does: README.md.
+`robopatient bench learn` (cli_bench.py; `--cv lopo` is the number learning choices are judged by).
+Population prior (prior.py, format `robopatient.prior/1`): load_prior(path), build_prior(members,
+grid), Prior.without(person); `robopatient learn prior` writes one from study data.
+PPO agents keep the diagnostics of their latest update in agent.last_update (approx_kl,
+clip_fraction, entropy, policy_loss, value_loss); the session logs them as "update" events.
+Why the interactive preset and the prior's use look as they do: README.md.
 """
 
 from __future__ import annotations
 
 from robopatient.learning.actions import ActionSpace, action_space
 from robopatient.learning.agent import Agent, Decision
-from robopatient.learning.agents import AGENT_NAMES, make_agent  # torch loads only with a PPO agent
+from robopatient.learning.agents import AGENT_NAMES, PRIOR_AGENTS, make_agent  # torch loads only with a PPO agent
 from robopatient.learning.mapping import MappingRow, format_mapping, heatmap_data
 from robopatient.learning.observation import build_observation, observation_size
 from robopatient.learning.participants import (FileParticipant, ParametricParticipant,
                                                ParticipantFileError, SimulatedParticipant,
                                                load_participant, study_schedule)
+from robopatient.learning.prior import Prior, PriorFileError, load_prior
 from robopatient.learning.rewards import reward_for
 from robopatient.learning.stop_rule import StopRule
 
-__all__ = ["AGENT_NAMES", "ActionSpace", "Agent", "Decision", "FileParticipant", "MappingRow",
+__all__ = ["AGENT_NAMES", "PRIOR_AGENTS", "Prior", "PriorFileError", "load_prior", "ActionSpace", "Agent", "Decision", "FileParticipant", "MappingRow",
            "ParametricParticipant", "ParticipantFileError", "SimulatedParticipant", "StopRule",
            "action_space", "build_observation", "format_mapping", "heatmap_data", "load_participant",
            "make_agent", "observation_size", "reward_for", "study_schedule"]

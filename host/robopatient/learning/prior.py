@@ -36,7 +36,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize
 
 from robopatient.learning.participants import (FileParticipant, ParticipantFileError, _level, load_participant,
                                                participant_files)
@@ -167,6 +166,8 @@ def fit_additive(forces: np.ndarray, amps: np.ndarray, pitches: np.ndarray, agre
     amplitude and pitch (the participant files' additive model), ridge-penalised so that ~110
     answers over 64 cells give a smooth table. Hand-written (13 parameters, scipy's L-BFGS):
     no library here fits a penalised logistic model, and adding one for this is not worth it."""
+    from scipy.optimize import minimize  # only when fitting (an import the session start need not pay)
+
     idx = []
     for values, axis in zip((forces, amps, pitches), grid):
         levels = [_level(axis, float(v)) for v in values]
