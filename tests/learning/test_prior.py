@@ -177,3 +177,11 @@ def test_the_prior_never_makes_the_agent_ignore_a_participant_unlike_the_populat
         res = run_episode(make_agent(c, seed, "interactive", prior), unlike, schedule, c, rng)
         ok.append(res.p_agree[-20:].mean() >= 0.8 * oracle)
     assert np.mean(ok) >= 0.8, ok
+
+
+def test_by_default_the_prior_starts_the_critic_and_leaves_the_policy_and_thompson_alone():
+    prior = build_prior([_member("A", "male", 2)], GRID)
+    for name in ("interactive", "thompson"):
+        plain, primed = make_agent(C, 3, name), make_agent(C, 3, name, prior)
+        assert np.allclose(plain.policy_table([5.0, 20.0]), primed.policy_table([5.0, 20.0]))
+        assert primed.prior_source is not None  # still recorded: the session says where it started

@@ -195,3 +195,11 @@ def test_input_filter_answers_press_and_escape(qtbot):
     qtbot.addWidget(field)
     assert not f.eventFilter(field, _key(QEvent.KeyPress, Qt.Key_0, "0"))  # typing into a field
     assert answers == [("1", 12.5)]
+
+
+def test_mapping_title_says_when_the_agent_started_from_a_prior():
+    from robopatient.ui.view import mapping_title
+    assert mapping_title(True, 0) == "End of session"
+    assert mapping_title(False, 8) == "Stop rule met (8 Agree in the window)"
+    label = "population prior p.json (4 persons, sha256 0123456789ab)"
+    assert mapping_title(True, 0, label) == f"End of session; the agent started from a {label}"

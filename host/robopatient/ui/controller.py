@@ -28,7 +28,7 @@ from robopatient.ui.input import KioskInput, add_shortcut
 from robopatient.ui.operator import OperatorWindow, TrialRow
 from robopatient.ui.participant import ParticipantWindow
 from robopatient.ui.screens import place_window
-from robopatient.ui.view import ParticipantView, mapping_lines, participant_view
+from robopatient.ui.view import ParticipantView, mapping_lines, mapping_title, participant_view
 
 LINK_BANNER = "Board disconnected - reconnecting..."
 
@@ -353,9 +353,7 @@ class KioskController(QObject):
             op.show_policy(snap.policy)
             ended = state == "end"
             if snap.mapping and (snap.stop_rule_met or ended):
-                title = "End of session" if ended else f"Stop rule met ({snap.agrees_in_window} Agree in the window)"
-                if engine.prior_label:  # the mapping is not this participant's alone
-                    title += f"; the agent started from a {engine.prior_label}"
+                title = mapping_title(ended, snap.agrees_in_window, engine.prior_label)
                 op.show_mapping(self._all_mappings() if ended else mapping_lines(snap.mapping), title)
             op.set_running(not ended, paused=state == "paused")
             if snap.error:

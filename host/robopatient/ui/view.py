@@ -79,6 +79,13 @@ def mapping_lines(rows: Any, voice: str = "") -> tuple[MappingLine, ...]:
                              float(getattr(r, "p_agree_est", math.nan)), voice) for r in (rows or ()))
 
 
+def mapping_title(ended: bool, agrees_in_window: int, prior_label: str = "") -> str:
+    """The operator's heading over the learned mapping; it says when the agent did not start
+    from scratch (the mapping then carries earlier participants' answers too)."""
+    title = "End of session" if ended else f"Stop rule met ({agrees_in_window} Agree in the window)"
+    return f"{title}; the agent started from a {prior_label}" if prior_label else title
+
+
 def participant_view(snap: Any, banner: str = "") -> ParticipantView:
     """The participant's view of an engine `SessionSnapshot` (robopatient.session.snapshot)."""
     state = snap.state
