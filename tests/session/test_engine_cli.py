@@ -158,6 +158,18 @@ def test_a_session_records_its_prior_and_logs_ppo_update_diagnostics(tmp_path, h
     for e in updates:
         assert e["voice"] == "male" and e["approx_kl"] >= 0 and 0 <= e["clip_fraction"] <= 1
         assert all(np.isfinite(e[k]) for k in ("entropy", "policy_loss", "value_loss"))
+    # a resume continues from the checkpoints: the prior file need not exist any more
+    from robopatient.clock import VirtualClock
+    from robopatient.session.create import resume_session
+    from robopatient.sources import open_source
+    prior_path.unlink()
+    clock = VirtualClock()
+    source = open_source(config, "emulator", clock=clock)
+    source.start()
+    resumed = resume_session(engine.folder, source, clock=clock)
+    assert "population prior prior.json" in resumed.prior_label
+    resumed.close()
+    source.close()
 
 
 def test_a_session_without_prior_records_none(tmp_path, helpers):

@@ -62,7 +62,8 @@ class _TallyAgent(Agent):
 
     def state_dict(self) -> dict[str, Any]:
         return {"kind": self.kind, "name": self.name, "seed": self.seed, "alpha": self.alpha.tolist(),
-                "beta": self.beta.tolist(), "rng": self.rng.bit_generator.state, "learned": self.learned}
+                "beta": self.beta.tolist(), "rng": self.rng.bit_generator.state, "learned": self.learned,
+                "prior_source": self.prior_source}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self._check_state(state, self.kind)
@@ -72,6 +73,7 @@ class _TallyAgent(Agent):
         self.alpha, self.beta = alpha, beta
         self.rng.bit_generator.state = state["rng"]
         self.learned = int(state["learned"])
+        self.prior_source = state.get("prior_source")
 
 
 class ThompsonAgent(_TallyAgent):

@@ -29,13 +29,18 @@ from robopatient.learning.rewards import Answer
 SCHEMA = "robopatient.participant/1"
 
 
-class ParticipantFileError(ValueError):
-    """A participant file that cannot be used; the message names the file and the field."""
+class DataFileError(ValueError):
+    """A data file (participant model, population prior) that cannot be used; the message names
+    the file and the field."""
 
     def __init__(self, path: str | Path, field_name: str, message: str):
         self.path = Path(path)
         self.field = field_name
         super().__init__(f"{path}: field '{field_name}': {message}")
+
+
+class ParticipantFileError(DataFileError):
+    """A participant file that cannot be used."""
 
 
 @runtime_checkable

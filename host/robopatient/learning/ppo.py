@@ -280,7 +280,7 @@ class PPOAgent(Agent):
                 "log_std": None if self.discrete else self.log_std.detach().clone(),
                 "optimizer": self.optimizer.state_dict(), "generator": self.generator.get_state(),
                 "buffer": [list(t) for t in self.buffer], "pending": self.pending,
-                "learned": self.learned, "updates": self.updates}
+                "learned": self.learned, "updates": self.updates, "prior_source": self.prior_source}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self._check_state(state, self.kind)
@@ -296,3 +296,4 @@ class PPOAgent(Agent):
         self.generator.set_state(state["generator"])
         self.buffer = [tuple(t) for t in state["buffer"]]
         self.pending, self.learned, self.updates = int(state["pending"]), int(state["learned"]), int(state["updates"])
+        self.prior_source = state.get("prior_source")  # (states saved before priors existed: None)

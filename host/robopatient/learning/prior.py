@@ -37,19 +37,14 @@ from typing import Any
 
 import numpy as np
 
-from robopatient.learning.participants import (FileParticipant, ParticipantFileError, _level, load_participant,
-                                               participant_files)
+from robopatient.learning.participants import (DataFileError, FileParticipant, ParticipantFileError, _level,
+                                               load_participant, participant_files)
 
 SCHEMA = "robopatient.prior/1"
 
 
-class PriorFileError(ValueError):
-    """A prior file that cannot be used; the message names the file and the field."""
-
-    def __init__(self, path: str | Path, field_name: str, message: str):
-        self.path = Path(path)
-        self.field = field_name
-        super().__init__(f"{path}: field '{field_name}': {message}")
+class PriorFileError(DataFileError):
+    """A prior file that cannot be used."""
 
 
 def person_of(participant_id: str, voice: str) -> str:

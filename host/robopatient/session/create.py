@@ -7,6 +7,8 @@ engine from session.json and the last committed checkpoint (see logs.recover).
 
 from __future__ import annotations
 
+import dataclasses
+
 import platform
 import sys
 import zlib
@@ -101,6 +103,9 @@ def resume_session(folder: str | Path, source: Source, *, player=None, clock: Cl
     point = point or recover(folder)
     meta = point.meta
     config = load_session_config(meta)
+    # The agents continue from their checkpoints (which name their prior): the prior file the
+    # session started from need not exist any more.
+    config = dataclasses.replace(config, learning=dataclasses.replace(config.learning, prior=""))
     plan = [PlannedTrial.from_dict(d) for d in meta["plan"]]
     participant = meta["participant"]
     log = SessionLog(folder, run=point.run)
