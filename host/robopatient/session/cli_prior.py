@@ -22,10 +22,10 @@ from robopatient.learning.prior import (Member, PriorFileError, build_prior, mem
 from robopatient.learning.simulate import STUDY_TARGETS_N
 from robopatient.reference_format import ReferenceFormatError, read_table
 from robopatient.session import logs
+from robopatient.session.export import ANSWER_OF
 from robopatient.session.schedule import MAIN
 
 Grid = tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
-_CHOICE = {"1": "agree", "0": "disagree"}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -62,7 +62,7 @@ def reference_member(table: Path, grid: Grid) -> Member:
     rows = read_table(table)
     person, voice = table.parent.parent.name, table.parent.name
     return member_from_answers(person, voice, [f"{person}/{voice}/{table.name}"],
-                               [(r.target_n, r.amplitude, r.pitch, _CHOICE.get(r.choice, "")) for r in rows], grid)
+                               [(r.target_n, r.amplitude, r.pitch, ANSWER_OF.get(r.choice, "")) for r in rows], grid)
 
 
 def session_members(folder: Path, grid: Grid) -> list[Member]:
