@@ -13,16 +13,18 @@ File format `robopatient.prior/1` (JSON, plain numbers and strings; nothing in i
      "p_agree": [[[...]]]}               the population: mean over members, each person weighing
                                          the same (each of a person's voices half)
 
-`p_agree` at the top level is what agents use; `members` let `without(person)` rebuild it with a
-person left out (the benchmark's leave-one-participant-out holds out the person being scored).
+The top-level `p_agree` is written for readers; on loading it is recomputed from `members`, which
+also let `without(person)` leave a person out (the benchmark's leave-one-participant-out holds out
+the person being scored). The file's sha256 names it in a session's metadata.
 A member comes from participant model files (their table; a person's model variants averaged)
 or from study sessions (an additive logistic model fitted to the answers; `fit_additive`).
 
 How agents use it (make_agent, `<name>+prior` in the benchmark; why: learning/README.md):
-PPO sets its policy's output biases to `prior_logit_scale` x the population's centred P(Agree)
-marginals per amplitude and per pitch (factored policy) or per sound (joint), and the critic's
-bias to the population's mean reward; Thompson adds `thompson_prior_strength` pseudo-answers
-split as the population's P(Agree) per sound.
+PPO sets its critic's output bias to the population's mean reward and its policy's output biases
+to `prior_logit_scale` x the centred `safe_scores` (each sound's worst value over the members)
+per amplitude and per pitch (factored policy) or per sound (joint); Thompson adds
+`thompson_prior_strength` pseudo-answers split as the population's P(Agree) per sound. Both
+strengths default to 0, the measured best: only the critic starts from the prior.
 """
 
 from __future__ import annotations
