@@ -123,8 +123,9 @@ class PPOAgent(Agent):
         self.updates = 0
 
     def _start_from(self, prior: Prior) -> None:
-        """Output biases from the population: the policy starts leaning towards what most
-        people agreed with, the critic at their mean reward (learning/README.md)."""
+        """Output biases from the population: the critic starts at its mean reward, the policy
+        leans by prior_logit_scale (default 0) towards the sounds no earlier participant
+        disliked (learning/README.md)."""
         if not self.discrete:
             raise ConfigError(f"agent {self.name!r}: a population prior needs the discrete action space")
         amps, pitches = list(self.space.amplitudes), list(self.space.pitches)

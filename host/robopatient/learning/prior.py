@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -333,4 +332,5 @@ def prior_logits(p: np.ndarray, scale: float) -> np.ndarray:
 
 
 def mean_reward(p_agree: float, reward_agree: float, reward_disagree: float) -> float:
-    return reward_disagree + p_agree * (reward_agree - reward_disagree) if math.isfinite(p_agree) else 0.0
+    """The expected reward of answers agreeing with probability p_agree."""
+    return reward_disagree + p_agree * (reward_agree - reward_disagree)
