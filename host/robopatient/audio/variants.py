@@ -19,6 +19,19 @@ Pitch modes:
   missed the pitch of a 105 Hz voice by up to 10 % at factor 0.7 and lost 15-35 % of the level;
   librosa (phase vocoder) pulls numba, llvmlite and scikit-learn into the bundle; audiotsm has
   had no release since 2017.
+- ``"preserve-formants"``: the pitch changes by `pitch`, the duration and the formants stay (a
+  pitch change does not make the voice sound like a smaller or larger person): the
+  preserve-duration shift (exact pitch and duration), then its spectral envelope replaced by
+  the original's, frame by frame (20 ms STFT frames, a quarter hop): both envelopes are "true
+  envelopes" (Roebel & Rodet 2005) liftered at 3/4 of the frame's period (the shifted one's
+  pass starts from the original's stretched by the factor, so one pass does), the gain their
+  difference, limited to +-20 dB. The harmonics stay where the shift put them; their levels
+  follow the original formants. Hand-written because the libraries do not fit: WORLD through
+  pyworld measured 0.17 s to analyse a 1 s track and 0.04 s per synthesis (about 4 s for 12
+  tracks x 4 pitches against the player's 2 s render budget) and had no Linux wheel on this
+  index; `psola` has had one release (0.0.1, 2021). Tried here first and dropped: TD-PSOLA
+  (its pitch marks slip on a 400-900 Hz gliding voice: F0 up to 11 % off, F1 7 %) and an LPC
+  residual shift (a high voice's envelope cannot be told from its harmonics by LPC).
 Every variant ends with a 2 ms raised-cosine fade-in and fade-out, so a variant starting or
 ending never clicks, and the player plays exactly what was rendered.
 """
@@ -30,12 +43,22 @@ from dataclasses import dataclass
 from typing import Literal, NamedTuple, Sequence
 
 import numpy as np
+from scipy import fft as sfft
 
-PitchMode = Literal["resample", "preserve-duration"]
+PitchMode = Literal["resample", "preserve-duration", "preserve-formants"]
+PITCH_MODES: tuple[str, ...] = ("resample", "preserve-duration", "preserve-formants")
 DECLICK_S = 0.002
 PITCH_RANGE = (0.25, 4.0)  # outside this a voice is no longer a voice; reject early
 WSOLA_FRAME_S = 0.03  # segments of >= 2 periods of a 70 Hz voice (a male voice at pitch 0.7)
 WSOLA_TOLERANCE_S = 0.01  # search +-10 ms: more than half the longest period
+WSOLA_COARSE = 4  # the search's first pass at a quarter of the rate (12 kHz: the voice's band)
+ENVELOPE_FRAME_S = 0.02  # STFT frames of the formant correction
+ENVELOPE_OVERLAP = 4  # frames overlapping any one sample (2 moved F2 of a 120 Hz vowel at x0.7 by 5 %)
+ENVELOPE_UNVOICED_S = 0.001  # the lifter where there is no pitch: ~1 kHz detail
+ENVELOPE_F0_RATE = 8_000  # the lifter needs the pitch roughly: found at 1/20 of the cost
+ENVELOPE_LIFTER = 0.75  # the lifter, in periods of the frame
+ENVELOPE_ITERATIONS = 3  # true-envelope passes: more moved no measure here (tried 1, 3, 4, 8)
+ENVELOPE_MAX_GAIN = 2.3  # nepers (20 dB): a deep valley is not amplified into noise
 
 
 class VariantKey(NamedTuple):
@@ -126,14 +149,19 @@ def wsola(x: np.ndarray, stretch: float, frame: int, tolerance: int) -> np.ndarr
     hs = frame // 2  # synthesis hop: Hann windows at 50 % overlap sum to 1
     ha = hs / stretch  # analysis hop
     out_len = int(round(len(x) * stretch))
-    win = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(frame) / frame)
+    win = (0.5 - 0.5 * np.cos(2 * np.pi * np.arange(frame) / frame)).astype(np.float32)
     n_frames = out_len // hs + 2
     t = tolerance
     # Padding: `pos` may reach -t at the start and the search runs past the end.
-    xp = np.concatenate([np.zeros(t), x.astype(np.float64), np.zeros(frame + 2 * t + hs + int(ha) + 2)])
-    y = np.zeros(n_frames * hs + frame)
+    xp = np.concatenate([np.zeros(t), x.astype(np.float32), np.zeros(frame + 2 * t + hs + int(ha) + 2, np.float32)])
+    y = np.zeros(n_frames * hs + frame, np.float32)
     wsum = np.zeros_like(y)
-    nfft = 1 << (frame + 2 * tolerance - 1).bit_length()  # cross-correlation by FFT
+    # The search runs on a copy at 1 / WSOLA_COARSE of the rate, then +-2 coarse samples around
+    # its best lag at the full rate: a twentieth of the work of a full-rate search (np.correlate:
+    # at these lengths faster than an FFT, whose call costs more than the sums).
+    d = WSOLA_COARSE
+    xd = resample(xp, d, 1)
+    fd, td = frame // d, t // d
     prev = 0
     for k in range(n_frames):
         nominal = int(round(k * ha))
@@ -141,11 +169,12 @@ def wsola(x: np.ndarray, stretch: float, frame: int, tolerance: int) -> np.ndarr
             pos = 0
         else:
             # The natural continuation of the previous segment, searched for near `nominal`.
-            target = xp[prev + hs + t:prev + hs + t + frame]
-            region = xp[nominal:nominal + frame + 2 * t]
-            c = np.fft.irfft(np.fft.rfft(region, nfft) * np.conj(np.fft.rfft(target, nfft)), nfft)
-            c = c[:2 * t + 1]  # lags 0..2t of target inside region
-            pos = min(max(nominal + int(np.argmax(c)) - t, -t), len(x))
+            start = prev + hs + t
+            c = np.correlate(xd[nominal // d:nominal // d + fd + 2 * td], xd[start // d:start // d + fd], "valid")
+            guess = (nominal // d + int(np.argmax(c))) * d + start % d
+            lo, hi = max(nominal, guess - 2 * d), min(nominal + 2 * t, guess + 2 * d)
+            fine = np.correlate(xp[lo:hi + frame], xp[start:start + frame], "valid")
+            pos = min(max(lo + int(np.argmax(fine)) - t, -t), len(x))
         y[k * hs:k * hs + frame] += xp[pos + t:pos + t + frame] * win
         wsum[k * hs:k * hs + frame] += win
         prev = pos
@@ -165,6 +194,102 @@ def pitch_preserve_duration(x: np.ndarray, rate: float, pitch: float, out_rate: 
     return out
 
 
+def _stft(x: np.ndarray, n: int) -> np.ndarray:
+    """Hann frames of `n` every n / ENVELOPE_OVERLAP (x padded by n at both ends), one rfft per frame (rows)."""
+    hop = n // ENVELOPE_OVERLAP
+    xp = np.concatenate([np.zeros(n, np.float32), x.astype(np.float32), np.zeros(n + hop, np.float32)])
+    count = (len(x) + n) // hop + 1
+    frames = np.lib.stride_tricks.sliding_window_view(xp, n)[::hop][:count]
+    return sfft.rfft(frames * _window(n), axis=1, workers=1)
+
+
+def _window(n: int) -> np.ndarray:
+    return np.hanning(n + 2)[1:-1].astype(np.float32)
+
+
+def _istft(spec: np.ndarray, n: int, length: int) -> np.ndarray:
+    """Weighted overlap-add inverse of `_stft` (the same window again, divided by its square sum)."""
+    hop = n // ENVELOPE_OVERLAP
+    win = _window(n)
+    frames = sfft.irfft(spec, n, axis=1, workers=1) * win
+    # overlap-add in hop-long blocks: frame k's j-th block lands on block k + j
+    blocks = np.zeros((len(spec) + ENVELOPE_OVERLAP - 1, hop), np.float32)
+    shaped = frames.reshape(len(spec), ENVELOPE_OVERLAP, hop)
+    norm = np.zeros_like(blocks)
+    for j in range(ENVELOPE_OVERLAP):
+        blocks[j:j + len(spec)] += shaped[:, j]
+        norm[j:j + len(spec)] += (win**2).reshape(ENVELOPE_OVERLAP, hop)[j]
+    out, norm = blocks.ravel(), norm.ravel()
+    return (out / np.maximum(norm, 1e-9))[n:n + length]
+
+
+class Envelope(NamedTuple):
+    """A track's formant analysis, shared by its pitches: `_stft` frames' log envelopes and the
+    lifter (quefrency, samples) each frame was smoothed at."""
+
+    log: np.ndarray
+    cut: np.ndarray
+
+
+def analyse_envelope(xs: np.ndarray, rate: float) -> Envelope:
+    """Per `_stft` frame of `xs`: the lifter at ENVELOPE_LIFTER periods of the frame (below
+    the harmonics' ripple: the finest envelope detail the pitch allows; ENVELOPE_UNVOICED_S
+    where there is no pitch), and the log envelope smoothed at it."""
+    from robopatient.audio.measures import f0_track
+
+    n = int(ENVELOPE_FRAME_S * rate)
+    spec = _stft(xs, n)
+    times, f0, _ = f0_track(resample(xs, rate, ENVELOPE_F0_RATE).astype(np.float64), ENVELOPE_F0_RATE)
+    centres = (np.arange(len(spec)) * (n // ENVELOPE_OVERLAP) - n / 2) / rate
+    f0_at = np.interp(centres, times, np.where(np.isfinite(f0), f0, 0.0))
+    cut = np.where(f0_at > 0, ENVELOPE_LIFTER * rate / np.maximum(f0_at, 1.0), ENVELOPE_UNVOICED_S * rate)
+    return Envelope(log_envelope(spec, cut), cut)
+
+
+def warp(log_env: np.ndarray, pitch: float) -> np.ndarray:
+    """Each frame's envelope with its frequencies multiplied by `pitch` (what resampling does to
+    it), at the same bins: linear interpolation between bins."""
+    src = np.arange(log_env.shape[1]) / pitch
+    i = np.minimum(src.astype(int), log_env.shape[1] - 2)
+    frac = np.minimum(src - i, 1.0).astype(np.float32)
+    return log_env[:, i] * (1 - frac) + log_env[:, i + 1] * frac
+
+
+def log_envelope(spec: np.ndarray, cut: np.ndarray, start: np.ndarray | None = None,
+                 iterations: int = ENVELOPE_ITERATIONS) -> np.ndarray:
+    """The "true envelope" of each frame (Roebel & Rodet 2005): the log spectrum liftered at
+    `cut`, raised to the spectrum where it lies below and liftered again, so it rests on the
+    harmonics' peaks rather than running between peaks and valleys. `start`: an envelope close
+    to the answer (then fewer `iterations` do)."""
+    n = 2 * (spec.shape[1] - 1)
+    log_mag = np.log(np.maximum(np.abs(spec), np.float32(1e-9)))
+    lifter = np.minimum(np.arange(n), n - np.arange(n))[None, :] < cut[:, None]
+    env = np.full_like(log_mag, -np.inf) if start is None else start
+    for _ in range(iterations):
+        env = sfft.rfft(sfft.irfft(np.maximum(log_mag, env), n, axis=1, workers=1) * lifter, n, axis=1,
+                        workers=1).real
+    return env
+
+
+def pitch_preserve_formants(x: np.ndarray, rate: float, pitch: float, out_rate: float,
+                            envelope: Envelope | None = None) -> np.ndarray:
+    """Shift pitch by `pitch`, keep the duration and the formants (see the module doc).
+    `envelope`: `analyse_envelope` of the track at `out_rate`, when several pitches share it."""
+    check_pitch(pitch)
+    xs = resample(x, rate, out_rate).astype(np.float64)
+    if pitch == 1.0:
+        return xs.astype(np.float32)
+    env = analyse_envelope(xs, out_rate) if envelope is None else envelope
+    n = int(ENVELOPE_FRAME_S * out_rate)
+    spec = _stft(pitch_preserve_duration(x, rate, pitch, out_rate).astype(np.float64), n)
+    # The shifted sound's envelope (its periods are 1 / pitch as long: so is its lifter) is
+    # replaced by the original's, frame by frame; its harmonics stay where the shift put them.
+    gain = np.exp(np.clip(env.log - log_envelope(spec, env.cut / pitch, warp(env.log, pitch), 1), -ENVELOPE_MAX_GAIN, ENVELOPE_MAX_GAIN))
+    out = _istft(spec * gain, n, len(xs))
+    # One gain per track restores the original level, as the other modes keep it.
+    return (out * (np.sqrt(np.mean(xs**2)) / max(np.sqrt(np.mean(out**2)), 1e-12))).astype(np.float32)
+
+
 def declick(y: np.ndarray, rate: float) -> np.ndarray:
     """Raised-cosine fade-in and fade-out of DECLICK_S, in place; returns y."""
     n = min(len(y) // 2, max(1, int(DECLICK_S * rate)))
@@ -174,23 +299,27 @@ def declick(y: np.ndarray, rate: float) -> np.ndarray:
     return y
 
 
-def render_pitch(x: np.ndarray, rate: float, pitch: float, out_rate: float,
-                 mode: PitchMode) -> np.ndarray:
-    """The track at `pitch`, at `out_rate`, amplitude 1, declicked."""
+def render_pitches(x: np.ndarray, rate: float, pitches: Sequence[float], out_rate: float,
+                   mode: PitchMode) -> list[np.ndarray]:
+    """The track at each of `pitches`, at `out_rate`, amplitude 1, declicked (the formant
+    envelope, for preserve-formants, is analysed once for all of them)."""
     if mode == "resample":
-        y = pitch_resample(x, rate, pitch, out_rate)
+        ys = [pitch_resample(x, rate, p, out_rate) for p in pitches]
     elif mode == "preserve-duration":
-        y = pitch_preserve_duration(x, rate, pitch, out_rate)
+        ys = [pitch_preserve_duration(x, rate, p, out_rate) for p in pitches]
+    elif mode == "preserve-formants":
+        env = analyse_envelope(resample(x, rate, out_rate).astype(np.float64), out_rate)
+        ys = [pitch_preserve_formants(x, rate, p, out_rate, env) for p in pitches]
     else:
-        raise ValueError(f"pitch mode {mode!r} is not 'resample' or 'preserve-duration'")
-    return declick(np.ascontiguousarray(y, dtype=np.float32), out_rate)
+        raise ValueError(f"pitch mode {mode!r} is not one of {', '.join(PITCH_MODES)}")
+    return [declick(np.ascontiguousarray(y, dtype=np.float32), out_rate) for y in ys]
 
 
 def render_variant(x: np.ndarray, rate: float, amplitude: float, pitch: float, out_rate: float,
                    mode: PitchMode = "resample") -> np.ndarray:
     """One variant (also for continuous actions): float32 at `out_rate`."""
     check_amplitude(amplitude)
-    y = render_pitch(x, rate, pitch, out_rate, mode)
+    y = render_pitches(x, rate, [pitch], out_rate, mode)[0]
     y *= np.float32(amplitude)
     return y
 
@@ -206,8 +335,7 @@ def render_grid(tracks: Sequence[tuple[np.ndarray, float]], grid: VariantGrid, o
         check_amplitude(a)
     out: list[np.ndarray] = [np.empty(0, np.float32)] * grid.size
     for t, (x, rate) in enumerate(tracks):
-        for p, pitch in enumerate(grid.pitches):
-            base = render_pitch(x, rate, pitch, out_rate, mode)
+        for p, base in enumerate(render_pitches(x, rate, grid.pitches, out_rate, mode)):
             for a, amplitude in enumerate(grid.amplitudes):
                 out[grid.index(t, a, p)] = base * np.float32(amplitude)
     return out
