@@ -19,6 +19,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("emulate",): ("robopatient.sources.emulator.cli_emulate", "board emulator on a pty"),
     ("kiosk",): ("robopatient.ui.cli_kiosk", "participant and operator windows"),
     ("selftest",): ("robopatient.selftest.cli_selftest", "check a set-up: board, audio, display, disk"),
+    ("config",): ("robopatient.cli_config", "every setting: default, range, meaning; check a file"),
     ("analyze",): ("robopatient.analysis.cli_analyze", "figures and statistics from logs"),
     ("session", "run"): ("robopatient.session.cli_run", "run a session (autopilot or live)"),
     ("session", "resume"): ("robopatient.session.cli_resume", "resume a session folder"),
@@ -31,7 +32,8 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("bench", "ingest"): ("robopatient.sources.cli_bench", "decode + pipeline throughput, latency"),
     ("bench", "learn"): ("robopatient.learning.cli_bench", "agents on simulated participants"),
     ("bench", "audio"): ("robopatient.audio.cli_bench", "trigger-to-output latency, render time"),
-    ("bench", "voices"): ("robopatient.audio.cli_bench_voices", "voice banks: pitch, brightness, envelope, pitch modes"),
+    ("bench", "voices"): ("robopatient.audio.cli_bench_voices",
+                          "voice banks: pitch, brightness, envelope, pitch modes"),
     ("bench", "ui"): ("robopatient.ui.cli_bench", "frame time and UI-thread blocking"),
     ("bench", "teach"): ("robopatient.teaching.cli_bench", "frame -> sound call latency, pain model throughput"),
 }

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from robopatient.selftest import checks
 from robopatient.protocol import CalStatus, Diag, Info, fields_of
+from robopatient.selftest import checks
 from robopatient.sources import LinkState, SourceStatus
 from robopatient.sources.emulator.source import EmulatorSource
 
@@ -24,7 +24,18 @@ def test_healthy_emulator_passes_all_three(quick_config):
     assert [r.outcome for r in results.values()] == ["PASS"] * 3, results
     assert "80.0 Hz" in results["board rate"].detail
     assert "calibration loaded" in results["board diagnostics"].detail
+    assert "board total = sum of cells within" in results["board diagnostics"].detail
     assert all(not r.remedy for r in results.values())
+
+
+def test_a_board_total_that_is_not_the_sum_of_its_cells_fails_diagnostics(quick_config):
+    source = _emulator(quick_config)
+    own_total = source.model._total_mn
+    source.model._total_mn = lambda counts, status: own_total(counts, status) + 50  # 50 mN off
+    diag = _by_name(checks.check_board(quick_config, "emulator", source=source))["board diagnostics"]
+    assert diag.outcome == "FAIL"
+    assert "the board's total differs from the sum of its cells by up to 0.050 N" in diag.detail
+    assert diag.remedy == checks.TOTAL_REMEDY
 
 
 def test_missing_serial_port_fails_link_with_remedy_and_skips_the_rest(quick_config):
@@ -73,6 +84,16 @@ def test_saturated_cell_fails_diagnostics(quick_config):
     assert diag.outcome == "FAIL"
     assert "cell 4 saturated" in diag.detail
     assert diag.remedy == checks.SATURATION_REMEDY
+
+
+def test_a_cell_out_of_step_fails_diagnostics(quick_config):
+    source = _emulator(quick_config)
+    source.model.faults.desync_channels.add(2)
+    diag = _by_name(checks.check_board(quick_config, "emulator", source=source))["board diagnostics"]
+    assert diag.outcome == "FAIL"
+    assert "cell 3 out of step in" in diag.detail and "gain pulses" in diag.detail
+    assert "cell 1" not in diag.detail
+    assert diag.remedy == checks.CELL_REMEDY
 
 
 def test_uncalibrated_board_fails_diagnostics(quick_config):

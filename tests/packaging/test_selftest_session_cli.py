@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from robopatient.selftest import checks
 from robopatient.config import Config
+from robopatient.selftest import checks
 
 
 def test_short_autopilot_session_passes_and_its_log_reads_back():
@@ -73,7 +73,7 @@ def test_all_checks_pass_on_the_emulator_exit_0(cli, quick_toml, tmp_path):
         row = next(ln for ln in lines if ln.startswith(name + " "))
         assert row.split()[len(name.split())] == "PASS", row
     assert "remedy:" not in out.stdout
-    assert "7 of 7 checks passed or skipped; all good." in out.stdout
+    assert "8 of 8 checks passed or skipped; all good." in out.stdout  # teaching: skipped in study mode
 
 
 def test_a_failure_exits_1_and_prints_its_remedy(cli, quick_toml, tmp_path):
@@ -92,7 +92,7 @@ def test_json_output_lists_every_check(selftest_json, quick_toml, tmp_path):
                                    "--config", str(quick_toml))
     assert rc == 0
     assert list(results) == ["board link", "board rate", "board diagnostics", "audio output", "display",
-                             "data folder", "session"]
+                             "data folder", "session", "teaching"]
     assert all(set(r) == {"name", "outcome", "detail", "remedy"} for r in results.values())
 
 
@@ -105,9 +105,10 @@ def test_bad_config_exits_2_naming_the_key(cli, tmp_path):
     assert out.stdout == ""
 
 
-@pytest.mark.parametrize("line, key", [("source_s = 0", "selftest.source_s: must be > 0"),
-                                       ("session_trials = 0", "selftest.session_trials: must be >= 1"),
-                                       ("min_free_mb = -1", "selftest.min_free_mb: must be >= 0")])
+@pytest.mark.parametrize("line, key", [
+    ("source_s = 0", "selftest.source_s: 0.0 is out of range; allowed > 0.0"),
+    ("session_trials = 0", "selftest.session_trials: 0 is out of range; allowed >= 1"),
+    ("min_free_mb = -1", "selftest.min_free_mb: -1.0 is out of range; allowed >= 0.0")])
 def test_meaningless_selftest_settings_exit_2(cli, tmp_path, line, key):
     bad = tmp_path / "bad.toml"
     bad.write_text(f"[selftest]\n{line}\n", encoding="utf-8")

@@ -16,8 +16,13 @@ from robopatient.signal import make_pipeline
 from robopatient.sources import open_source
 from robopatient.sources.emulator.profiles import LiveProfile, Presses, press_at
 from robopatient.teaching.reactions import Follower, LevelTracker
-from robopatient.teaching.voice_profile import (ProfileError, load_profile, preset, profile_from_study_session,
-                                                write_profile)
+from robopatient.teaching.voice_profile import (
+    ProfileError,
+    load_profile,
+    preset,
+    profile_from_study_session,
+    write_profile,
+)
 
 from .conftest import teach
 
@@ -189,6 +194,7 @@ def test_command_line_press_profile_takes_a_position():
 def test_emulate_command_press_at_a_position(emulator, tmp_path: Path):
     """`robopatient emulate --profile live` on a pty: the control line `press X Y` presses there."""
     import time
+
     from robopatient.config import SerialConfig
     from robopatient.signal import make_pipeline
     from robopatient.sources.serial_source import SerialSource

@@ -6,7 +6,7 @@ Two kinds behind one interface (`SimulatedParticipant`):
 - `ParametricParticipant`: a preferred pitch and amplitude that move linearly with force, a slope
   (how fast agreement falls with distance from the preference) and a lapse rate; for tests.
 
-Answers: with probability `p_no_answer` no answer (None); otherwise Agree with
+Answers: with probability `p_no_answer` no answer (Answer.NONE); otherwise Agree with
 `p_agree(force, amplitude, pitch)` (the probability of Agree given an answer). `answer()` always
 draws two uniforms from the caller's generator, so every agent facing the same participant and
 seed sees the same pattern of no-answers (common random numbers make comparisons sharper).
@@ -21,10 +21,9 @@ from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-from scipy.interpolate import RegularGridInterpolator
 
+from robopatient.answers import Answer
 from robopatient.learning.actions import amplitude_to_db
-from robopatient.learning.rewards import Answer
 
 SCHEMA = "robopatient.participant/1"
 
@@ -59,8 +58,8 @@ class SimulatedParticipant(Protocol):
 def _draw_answer(p_agree: float, p_no_answer: float, rng: np.random.Generator) -> Answer:
     u_no, u_agree = rng.random(2)
     if u_no < p_no_answer:
-        return None
-    return "agree" if u_agree < p_agree else "disagree"
+        return Answer.NONE
+    return Answer.AGREE if u_agree < p_agree else Answer.DISAGREE
 
 
 def _level(axis: tuple[float, ...], value: float) -> int | None:
@@ -95,7 +94,7 @@ class FileParticipant:
     oracle_p: float | None = None
     random_p: float | None = None
     path: Path | None = None
-    _interp: RegularGridInterpolator = field(init=False, repr=False)
+    _interp: Any = field(init=False, repr=False)  # scipy's RegularGridInterpolator
 
     def __post_init__(self) -> None:
         # RegularGridInterpolator needs ascending axes; amplitudes are usually given loudest first.
@@ -103,6 +102,8 @@ class FileParticipant:
                 np.array(self.pitches, float)]
         orders = [np.argsort(a) for a in axes]
         table = self.table[np.ix_(*orders)]
+        # scipy here, not at module level: the kiosk imports this package on its start-up path.
+        from scipy.interpolate import RegularGridInterpolator
         self._interp = RegularGridInterpolator([a[o] for a, o in zip(axes, orders)], table)
         self._bounds = [(a.min(), a.max()) for a in axes]
 

@@ -15,6 +15,7 @@ import json
 import sys
 from pathlib import Path
 
+from robopatient.answers import Answer
 from robopatient.config import ConfigError, load_config
 from robopatient.learning.participants import ParticipantFileError, load_participant
 from robopatient.learning.prior import (Member, PriorFileError, build_prior, member_from_answers,
@@ -22,7 +23,6 @@ from robopatient.learning.prior import (Member, PriorFileError, build_prior, mem
 from robopatient.learning.simulate import STUDY_TARGETS_N
 from robopatient.reference_format import ReferenceFormatError, read_table
 from robopatient.session import logs
-from robopatient.session.export import ANSWER_OF
 from robopatient.session.schedule import MAIN
 
 Grid = tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
@@ -62,7 +62,7 @@ def reference_member(table: Path, grid: Grid) -> Member:
     rows = read_table(table)
     person, voice = table.parent.parent.name, table.parent.name
     return member_from_answers(person, voice, [f"{person}/{voice}/{table.name}"],
-                               [(r.target_n, r.amplitude, r.pitch, ANSWER_OF.get(r.choice, "")) for r in rows], grid)
+                               [(r.target_n, r.amplitude, r.pitch, r.choice) for r in rows], grid)
 
 
 def session_members(folder: Path, grid: Grid) -> list[Member]:
@@ -70,7 +70,7 @@ def session_members(folder: Path, grid: Grid) -> list[Member]:
     rows = [r for r in logs.committed_rows(folder) if r["phase"] == MAIN and r["amplitude"] and r["pitch"]]
     members = []
     for voice in dict.fromkeys(r["voice"] for r in rows):
-        mine = [(float(r["target_n"]), float(r["amplitude"]), float(r["pitch"]), r["answer"])
+        mine = [(float(r["target_n"]), float(r["amplitude"]), float(r["pitch"]), Answer.parse(r["answer"]))
                 for r in rows if r["voice"] == voice]
         members.append(member_from_answers(str(meta["participant"]), voice, [f"{folder.name}:{voice}"], mine, grid))
     return members

@@ -8,7 +8,7 @@ engine from session.json and the last committed checkpoint (see logs.recover).
 from __future__ import annotations
 
 import dataclasses
-
+import importlib.metadata
 import platform
 import sys
 import zlib
@@ -20,13 +20,20 @@ import numpy as np
 
 from robopatient import __version__
 from robopatient.clock import Clock
-from robopatient.config import Config, ConfigError, config_from_dict, config_to_dict
+from robopatient.config import Config, ConfigError, check_config, config_from_dict, config_to_dict
 from robopatient.learning import StopRule
 from robopatient.session import logs
-from robopatient.session.engine import AgentFactory, SessionEngine, default_agent_factory
+from robopatient.session.engine import SessionEngine, default_agent_factory
 from robopatient.session.logs import ResumePoint, SessionLog, recover
-from robopatient.session.schedule import (STREAM_AGENT, PlannedTrial, build_plan, check_config, derive_seed,
-                                          participant_number, session_entropy)
+from robopatient.session.schedule import (
+    STREAM_AGENT,
+    PlannedTrial,
+    build_plan,
+    derive_seed,
+    participant_number,
+    session_entropy,
+)
+from robopatient.session.seams import AgentFactory, SessionPipeline, SessionPlayer
 from robopatient.signal import make_pipeline
 from robopatient.sources.base import Source
 
@@ -38,15 +45,24 @@ def _software() -> dict[str, str]:
         mod = sys.modules.get(name)
         if mod is not None:
             out[name] = getattr(mod, "__version__", "?")
+        elif name == "torch":  # not imported yet (agents are built on first use): its installed version
+            try:
+                out[name] = importlib.metadata.version(name)
+            except importlib.metadata.PackageNotFoundError:
+                pass
     return out
 
 
+def _agent_class(agent: Any) -> str:
+    return getattr(agent, "agent_class", type(agent).__name__)
+
+
 def new_session(config: Config, source: Source, participant_id: str, *, data_dir: str | Path | None = None,
-                player=None, clock: Clock | None = None, pipeline=None,
-                agent_factory: AgentFactory | None = None, voices: list[str] | None = None,
-                extra_meta: dict[str, Any] | None = None) -> SessionEngine:
+                player: SessionPlayer | None = None, clock: Clock | None = None,
+                pipeline: SessionPipeline | None = None, agent_factory: AgentFactory | None = None,
+                voices: list[str] | None = None, extra_meta: dict[str, Any] | None = None) -> SessionEngine:
     """Create the session folder and an engine ready to `start()` (the source already started)."""
-    check_config(config.session)
+    check_config(config)  # a configuration built or changed in code has not met the loader
     if not participant_id or not participant_id.strip():
         raise ConfigError("a participant id is needed (e.g. P7)")
     plan = build_plan(config.session, participant_id, voices)
@@ -66,7 +82,7 @@ def new_session(config: Config, source: Source, participant_id: str, *, data_dir
         "participant_number": participant_number(participant_id), "voices": order,
         "created": datetime.now().isoformat(timespec="seconds"), "software": _software(),
         "seeds": {"session": config.session.seed, "entropy": entropy, "agents": seeds},
-        "agent": {"name": config.learning.agent, "class": type(next(iter(agents.values()))).__name__,
+        "agent": {"name": config.learning.agent, "class": _agent_class(next(iter(agents.values()))),
                   "prior": next(iter(agents.values())).prior_source},  # to reproduce its start
         "source": {"name": source.name, "info": status.info, "configured_rate_hz": status.configured_rate_hz,
                    "state": status.state.value},
@@ -96,8 +112,9 @@ def load_session_config(meta: dict[str, Any]) -> Config:
         raise logs.SessionLogError("session.json", f"config: {exc}") from exc
 
 
-def resume_session(folder: str | Path, source: Source, *, player=None, clock: Clock | None = None,
-                   pipeline=None, agent_factory: AgentFactory | None = None,
+def resume_session(folder: str | Path, source: Source, *, player: SessionPlayer | None = None,
+                   clock: Clock | None = None, pipeline: SessionPipeline | None = None,
+                   agent_factory: AgentFactory | None = None,
                    point: ResumePoint | None = None) -> SessionEngine:
     """An engine that continues the session in `folder` at its next trial (see logs.recover)."""
     point = point or recover(folder)

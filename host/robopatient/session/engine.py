@@ -30,25 +30,24 @@ from typing import Any, Callable
 
 import numpy as np
 
+from robopatient.answers import Answer
 from robopatient.blocks import LinkState
-from robopatient.clock import Clock, RealClock
-from robopatient.config import Config, ConfigError
+from robopatient.clock import Clock, RealClock, VirtualClock
+from robopatient.config import Config, ConfigError, LearningConfig
 from robopatient.learning import StopRule, build_observation, reward_for
 from robopatient.session import logs
-from robopatient.session.logs import SessionLog
-from robopatient.session.machine import Input, Machine, Planned, State, TrialRecord
+from robopatient.session.machine import Attempt, Input, Machine, Planned, State
 from robopatient.session.schedule import MAIN, PlannedTrial
+from robopatient.session.seams import AgentFactory, SessionAgent, SessionPipeline, SessionPlayer, SoundHandle
 from robopatient.session.snapshot import LearningView, SessionSnapshot, build_snapshot
 from robopatient.signal import make_pipeline
 from robopatient.sources.base import Source
 
-AgentFactory = Callable[..., Any]  # (LearningConfig, seed, name) -> learning.Agent
 
-
-def default_agent_factory(learning_config, seed: int, name: str | None = None):
-    """learning.make_agent (it imports torch only for the PPO presets)."""
-    from robopatient.learning import make_agent
-    return make_agent(learning_config, seed, name)
+def default_agent_factory(learning_config: LearningConfig, seed: int, name: str | None = None) -> SessionAgent:
+    """learning.make_agent, a PPO agent built on first use (torch loads off the start-up path)."""
+    from robopatient.learning.agents import deferred_agent
+    return deferred_agent(learning_config, seed, name)
 
 
 @dataclass(frozen=True)
@@ -59,10 +58,11 @@ class SessionEvent:
 
 
 class SessionEngine:
-    def __init__(self, config: Config, source: Source, log: SessionLog, plan: list[PlannedTrial],
+    def __init__(self, config: Config, source: Source, log: logs.SessionLog, plan: list[PlannedTrial],
                  start: tuple[int, int] | None, state: dict[str, Any], *, participant_id: str,
-                 entropy: list[int], player=None, clock: Clock | None = None, pipeline=None,
-                 agent_factory: AgentFactory | None = None, completed: int = 0):
+                 entropy: list[int], player: SessionPlayer | None = None, clock: Clock | None = None,
+                 pipeline: SessionPipeline | None = None, agent_factory: AgentFactory | None = None,
+                 completed: int = 0):
         self.config = config
         self.source = source
         self.log = log
@@ -85,15 +85,17 @@ class SessionEngine:
         if self._act_at_crossing and learn.action_space == "continuous":
             raise ConfigError("learning.observation needs the trigger force, but continuous actions "
                               "must be rendered before the trial: use observation = 'target'")
-        factory = agent_factory or default_agent_factory
+        factory: AgentFactory = agent_factory or default_agent_factory
         self.voices = list(dict.fromkeys(t.voice for t in plan))
-        self.agents = {}
+        self.agents: dict[str, SessionAgent] = {}
         self.stop_rules = {}
         self._agent_bytes: dict[str, bytes] = {}  # pickled state of agents unchanged since
         for v in self.voices:                      # the last checkpoint (pickling costs ~5 ms)
             agent = factory(learn, state["seeds"][v])
             blob = state["agents"][v]
-            agent.load_state_dict(pickle.loads(blob) if isinstance(blob, bytes) else blob)
+            saved = pickle.loads(blob) if isinstance(blob, bytes) else blob
+            if saved is not None:  # None: a deferred agent never built, still fresh from its seed
+                agent.load_state_dict(saved)
             self._agent_bytes[v] = blob if isinstance(blob, bytes) else pickle.dumps(blob, protocol=4)
             self.agents[v] = agent
             rule = StopRule.from_config(learn)
@@ -146,7 +148,8 @@ class SessionEngine:
 
     def run_virtual(self, autopilot=None, max_steps: int | None = None) -> None:
         """Advance the virtual clock and step until the session ends."""
-        if not self.virtual:
+        clock = self.clock
+        if not isinstance(clock, VirtualClock):
             raise RuntimeError("run_virtual needs a VirtualClock; call start() on the real clock")
         step_s = self.config.session.virtual_step_s
         steps = 0
@@ -159,7 +162,7 @@ class SessionEngine:
                 due = autopilot.next_due()
                 if due is not None:
                     wake = min(wake, due)
-            self.clock.advance(max(wake - now, 1e-4))
+            clock.advance(max(wake - now, 1e-4))
             if autopilot is not None:
                 autopilot.poll(self.clock.now())
             steps += 1
@@ -173,7 +176,7 @@ class SessionEngine:
         if value is None:
             self._inputs.put(Input(t, "key", key=str(key)))
             return
-        self._inputs.put(Input(t, "answer", key=str(key), value=value))
+        self._inputs.put(Input(t, "answer", key=str(key), value=Answer(value)))
 
     def pause(self, message: str = "") -> None:
         self._inputs.put(Input(self.clock.now(), "pause", message=message))
@@ -185,11 +188,7 @@ class SessionEngine:
         self._inputs.put(Input(self.clock.now(), "abort"))
 
     def snapshot(self) -> SessionSnapshot:
-        snap = self._snapshot
-        if snap is None:
-            self._publish(self.clock.now())
-            snap = self._snapshot
-        return snap
+        return self._snapshot or self._publish(self.clock.now())
 
     def events(self) -> list[SessionEvent]:
         out = []
@@ -323,10 +322,12 @@ class SessionEngine:
 
     # ================================================================ Effects (called by the machine)
 
-    def play(self, record: TrialRecord, t: float):
+    def play(self, record: Attempt, t: float) -> SoundHandle:
+        if record.variant is None:  # the machine sets it at the crossing, before it plays
+            raise RuntimeError(f"trial {record.trial.seq}: no sound was prepared")
         return self.player.trigger(record.variant)
 
-    def choose_at_crossing(self, record: TrialRecord, force_n: float) -> None:
+    def choose_at_crossing(self, record: Attempt, force_n: float) -> None:
         trial = record.trial
         agent = self.agents[trial.voice]
         decision = agent.act(build_observation(trial.target_n, force_n, self.config.learning))
@@ -350,7 +351,7 @@ class SessionEngine:
     def prepare(self, index: int, attempt: int) -> None:
         self._submit("planned", lambda: self._job_plan(index, attempt))
 
-    def commit(self, record: TrialRecord, next_pos: tuple[int, int] | None) -> None:
+    def commit(self, record: Attempt, next_pos: tuple[int, int] | None) -> None:
         with self._lock:
             batch, self._log_batch = self._log_batch, []
         self._submit("committed", lambda: self._job_commit(record, next_pos, batch))
@@ -419,18 +420,17 @@ class SessionEngine:
         policy.setflags(write=False)
         self._view = LearningView(voice, policy, tuple(agent.learned_mapping(forces)))
 
-    def _job_commit(self, rec: TrialRecord, next_pos: tuple[int, int] | None,
+    def _job_commit(self, rec: Attempt, next_pos: tuple[int, int] | None,
                     events: list[dict[str, Any]]) -> tuple[Planned | None, dict[str, Any]]:
         """Reward and learn, write the attempt durably, prepare the next one."""
         self.log.append_events(events)
         trial = rec.trial
         agent, rule = self.agents[trial.voice], self.stop_rules[trial.voice]
-        onset = self._onset(rec)
-        if rec.crossing is not None and not np.isfinite(onset):
-            rec.flags.append("no_onset")
-        answer = rec.answer.value if rec.answer is not None else None
+        answer = rec.counted_answer
         reward, updated = None, False
         if rec.learns:
+            if rec.decision is None:  # a main trial whose sound played was chosen by the agent
+                raise RuntimeError(f"trial {trial.seq}: the agent's decision is missing")
             reward = reward_for(answer, self.config.learning)
             updated = bool(agent.feedback(rec.decision, reward))
             if updated and agent.last_update is not None:  # PPO diagnostics (KL, clip fraction, ...)
@@ -440,42 +440,22 @@ class SessionEngine:
         if rec.valid:
             self.completed += 1
         samples, n = _samples_bytes(rec)
-        seq, attempt = trial.seq, rec.attempt
-        d = rec.decision
-        t_answer = rec.answer.t if rec.answer is not None else None
-        row = {
-            "seq": seq, "attempt": attempt, "valid": rec.valid, "run": self.log.run, "voice": trial.voice,
-            "phase": trial.phase, "trial": trial.trial, "block": trial.block, "target_n": trial.target_n,
-            "track": trial.track, "action": getattr(d, "action", None), "amplitude": rec.amplitude,
-            "pitch": rec.pitch, "probs": _probs(d), "t_ready_s": rec.t_ready, "t_palpation_s": rec.t_palpate,
-            "trigger_frame": rec.crossing.seq if rec.crossing else None,
-            "t_trigger_device_s": rec.crossing.t_device_s if rec.crossing else None,
-            "t_trigger_host_s": rec.crossing.t_host_s if rec.crossing else None,
-            "t_sound_call_s": self._call_time(rec), "onset_s": onset,
-            "onset_delay_s": onset - rec.crossing.t_host_s if rec.crossing else None,
-            "force_at_trigger_n": rec.crossing.force_n if rec.crossing else None,
-            "peak_n": _peak(rec), "answer": answer or "", "answer_key": rec.answer.key if rec.answer else "",
-            "t_answer_s": t_answer,
-            "latency_s": (t_answer - onset) if t_answer is not None and np.isfinite(onset) else None,
-            "reward": reward, "learned": rec.learns, "updated": updated, "stop_met": rule.met,
-            "other_keys": ";".join(f"{a.key}@{a.t:.3f}" for a in rec.early_answers + rec.later_answers),
-            "flags": ";".join(rec.flags), "samples": SessionLog.samples_name(seq, attempt), "n_samples": n,
-            "checkpoint": SessionLog.checkpoint_name(seq, attempt),
-            "wall_time": datetime.now().isoformat(timespec="milliseconds"),
-        }
+        row = logs.logged_trial(rec, run=self.log.run, t_sound_call_s=self._call_time(rec), onset_s=self._onset(rec),
+                                reward=reward, updated=updated, stop_met=rule.met, n_samples=n,
+                                wall_time=datetime.now().isoformat(timespec="milliseconds"))
         self.log.commit(row, samples, self._state(next_pos))
         self._update_view(trial.voice)
-        logs.write_mapping(self.folder, trial.voice, self._view.mapping, seq=seq, stop_met=rule.met)
+        logs.write_mapping(self.folder, trial.voice, self._view.mapping, seq=trial.seq, stop_met=rule.met)
         planned = self._job_plan(*next_pos) if next_pos is not None else None
-        return planned, {k: v for k, v in row.items() if k in _TRIAL_EVENT_KEYS}
+        return planned, {k: getattr(row, k) for k in _TRIAL_EVENT_KEYS}
 
-    def _call_time(self, rec: TrialRecord) -> float | None:
+    def _call_time(self, rec: Attempt) -> float | None:
         """When player.trigger was called (real clock: the Trigger's own monotonic stamp)."""
         if rec.sound is None:
             return None
         return rec.t_sound_call if self.virtual else float(rec.sound.t_trigger)
 
-    def _onset(self, rec: TrialRecord) -> float:
+    def _onset(self, rec: Attempt) -> float:
         """Sound onset on the session's clock (virtual: the call time plus the player's delay)."""
         tr = rec.sound
         if tr is None:
@@ -497,26 +477,18 @@ class SessionEngine:
 
     # ================================================================ snapshots
 
-    def _publish(self, now: float) -> None:
-        self._snapshot = build_snapshot(now, self.machine, self._view, self.stop_rules, self.source.status(),
-                                        self.config.session, len(self.voices), self.completed, str(self.folder))
+    def _publish(self, now: float) -> SessionSnapshot:
+        snap = build_snapshot(now, self.machine, self._view, self.stop_rules, self.source.status(),
+                              self.config.session, len(self.voices), self.completed, str(self.folder))
+        self._snapshot = snap
+        return snap
 
 
 _TRIAL_EVENT_KEYS = ("seq", "attempt", "valid", "voice", "phase", "trial", "target_n", "track", "amplitude",
                      "pitch", "answer", "reward", "flags", "onset_delay_s", "latency_s")
 
 
-def _probs(decision: Any) -> str:
-    probs = getattr(decision, "probs", None)
-    return "" if probs is None else ";".join(f"{p:.5f}" for p in np.asarray(probs).ravel())
-
-
-def _peak(rec: TrialRecord) -> float | None:
-    peaks = [float(b.filtered_n[i:j].max()) for b, i, j, ph in rec.samples if ph in ("palpate", "trigger") and j > i]
-    return max(peaks) if peaks else None
-
-
-def _samples_bytes(rec: TrialRecord) -> tuple[bytes, int]:
+def _samples_bytes(rec: Attempt) -> tuple[bytes, int]:
     parts = [(b, i, j, ph) for b, i, j, ph in rec.samples if j > i]
     if not parts:
         return (",".join(logs.SAMPLE_COLUMNS) + "\n").encode("ascii"), 0

@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 
+from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
 from robopatient.clock import VirtualClock
 from robopatient.config import Config
-from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
 from robopatient.sources.base import Source
 
 

@@ -46,7 +46,7 @@ def frame_durations(t: np.ndarray, t_before: float | None = None) -> np.ndarray:
 
 
 def first_examined(t: np.ndarray, region: np.ndarray, in_band: np.ndarray, dwell_s: float) -> dict[int, float]:
-    """region index -> time at which its dwell in the band reached dwell_s."""
+    """Region index -> time at which its dwell in the band reached dwell_s."""
     dt = frame_durations(t)
     out = {}
     for r in range(len(REGIONS)):
@@ -141,8 +141,8 @@ def compute_debrief(case: Case, frames: ExamFrames, pain_events: list[dict[str, 
                     named: str | None, config: TeachingConfig, duration_s: float | None = None) -> Debrief:
     c = config
     light, deep = bands(frames, c)
-    light_names = [REGIONS[r] for r in sorted(light, key=light.get)]
-    deep_names = [REGIONS[r] for r in sorted(deep, key=deep.get)]
+    light_names = [REGIONS[r] for r in sorted(light, key=lambda r: light[r])]
+    deep_names = [REGIONS[r] for r in sorted(deep, key=lambda r: deep[r])]
     fraction = (len(light) + len(deep)) / (2 * len(REGIONS))
     tender = case.tender_regions
     order = tender_last(tender, light, deep)

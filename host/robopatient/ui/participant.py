@@ -14,11 +14,13 @@ from collections.abc import Callable
 from PySide6.QtCore import QPointF, QRectF, Qt, Signal
 from PySide6.QtGui import QColor, QImage, QPainter, QPen
 
+from robopatient.answers import Answer
 from robopatient.config import FaceConfig, UIConfig
 from robopatient.face import Face, follow, intensity_from_force
 from robopatient.ui.face_frames import FaceFrames
 from robopatient.ui.painted import BACKGROUND, DIM, GREEN, RED, TEXT, PaintedScreen
 from robopatient.ui.view import ParticipantView
+
 
 class ParticipantWindow(PaintedScreen):
     """Shows a ParticipantView; `answered(key)` when a touch button is pressed."""
@@ -154,7 +156,7 @@ class ParticipantWindow(PaintedScreen):
     def _paint_texts(self, p: QPainter, box: dict[str, QRectF], lh: float) -> None:
         v = self.view
         prompt, detail = v.texts()
-        p.setPen(RED if v.answer == "disagree" else GREEN if v.answer == "agree" else TEXT)
+        p.setPen(RED if v.answer == Answer.DISAGREE else GREEN if v.answer == Answer.AGREE else TEXT)
         p.setFont(self._font("prompt", lh * 0.075, True))
         p.drawText(box["prompt"], Qt.AlignCenter, prompt)
         p.setPen(DIM)

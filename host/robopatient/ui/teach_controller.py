@@ -21,16 +21,23 @@ from PySide6.QtCore import QObject, QTimer, Signal
 from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import QApplication
 
-from robopatient.config import Config
 from robopatient.blocks import LinkState
+from robopatient.config import Config
 from robopatient.signal import make_pipeline
 from robopatient.teaching.abdomen import AbdomenMap
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.exam import TERMINAL, ExamState, new_exam
 from robopatient.teaching.exam_log import list_exams, load_debrief, recover_exams
 from robopatient.ui.abdomen_paint import MapView
-from robopatient.ui.controller import (LINK_BANNER, KioskParts, VirtualPacer, close_kiosk_windows, delete_windows,
-                                       face_or_drawn, open_calibration)
+from robopatient.ui.controller import (
+    LINK_BANNER,
+    KioskParts,
+    VirtualPacer,
+    close_kiosk_windows,
+    delete_windows,
+    face_or_drawn,
+    open_calibration,
+)
 from robopatient.ui.feed import ForceFeed, TappedPipeline
 from robopatient.ui.gauge_paint import Bands
 from robopatient.ui.input import KioskInput, add_shortcut
@@ -118,7 +125,8 @@ class TeachController(QObject, KioskParts):
         self.console.abort_requested.connect(self.abort)
         self.console.calibrate_requested.connect(self.calibrate)
         self.shortcuts = [add_shortcut(self.console, seq, fn) for seq, fn in (
-            (ui.shortcut_abort, self.abort), (ui.shortcut_quit, self.quit), (ui.shortcut_operator, self.raise_operator))]
+            (ui.shortcut_abort, self.abort), (ui.shortcut_quit, self.quit),
+            (ui.shortcut_operator, self.raise_operator))]
         app = QGuiApplication.instance()
         app.screenAdded.connect(self._screens_changed)
         app.screenRemoved.connect(self._screens_changed)
