@@ -35,6 +35,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("bench", "voices"): ("robopatient.audio.cli_bench_voices",
                           "voice banks: pitch, brightness, envelope, pitch modes"),
     ("bench", "ui"): ("robopatient.ui.cli_bench", "frame time and UI-thread blocking"),
+    ("bench", "soak"): ("robopatient.session.cli_soak", "the kiosk engine for N minutes under injected faults"),
     ("bench", "teach"): ("robopatient.teaching.cli_bench", "frame -> sound call latency, pain model throughput"),
 }
 

@@ -54,7 +54,7 @@ def test_installer_writes_unit_and_entry_and_removes_them(tmp_path):
     text = unit.read_text()
     assert f'ExecStart="{bundle}/robopatient" kiosk --config "{bundle}/robopatient.toml"' in text
     assert "@BUNDLE@" not in text and "@CONFIG@" not in text
-    assert "Restart=on-failure" in text and "journalctl" in out.stdout
+    assert "Restart=always" in text and "journalctl" in out.stdout
     assert entry.read_text() == (LINUX / "robopatient-kiosk.desktop").read_text()
     out = _install(bundle, home, "--remove", "--no-systemctl")
     assert out.returncode == 0 and not unit.exists() and not entry.exists()

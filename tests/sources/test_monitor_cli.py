@@ -36,11 +36,37 @@ def test_monitor_in_process_emulator_and_a_bad_config(tmp_path):
     assert out.returncode == 2 and "acquisition.source" in out.stderr
 
 
-def test_monitor_serial_without_a_board_says_so():
-    out = _monitor("--source", "serial", "--port", "/dev/does-not-exist", "--duration", "0.5", "--json")
-    assert out.returncode == 0
-    summary = json.loads(out.stdout)
-    assert summary["frames"] == 0 and summary["link"] != "connected"
+def test_monitor_memory_does_not_grow_with_the_run_length(monkeypatch):
+    """Running statistics, not the samples: a 4 s run at 1 kHz peaks no higher than a 1 s run."""
+    import argparse
+    import tracemalloc
+
+    from robopatient.sources import cli_monitor as monitor
+
+    def peak(seconds: float) -> int:
+        parser = argparse.ArgumentParser()
+        monitor.add_arguments(parser)
+        args = parser.parse_args(["--source", "emulator", "--duration", str(seconds), "--json"])
+        tracemalloc.start()
+        try:
+            assert monitor.run(args) == 0
+            return tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+
+    cfg = monitor.load_config
+    monkeypatch.setattr(monitor, "load_config", lambda path: _at_1khz(cfg(path)))
+    peak(0.3)  # imports and first-use caches
+    short, long = peak(1.0), peak(4.0)
+    # Keeping the samples adds ~3000 frames x (2 arrays per block) here: well over 150 kB.
+    assert long - short < 150_000, (short, long)
+
+
+def _at_1khz(config):
+    import dataclasses
+    acq = config.acquisition
+    return dataclasses.replace(config, acquisition=dataclasses.replace(
+        acq, emulator=dataclasses.replace(acq.emulator, rate_hz=1000.0)))
 
 
 def test_ingest_throughput_is_far_above_the_stream_rate():

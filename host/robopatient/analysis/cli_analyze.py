@@ -39,11 +39,14 @@ def run(args: argparse.Namespace) -> int:
         exams = find_exams(args.paths)
         # a folder of exams only has no study sessions to load
         study_paths = [p for p in args.paths if not exams or has_study_data(p)]
-        sessions = load_paths(study_paths, strict=not args.lenient) if study_paths else []
+        skipped: list[str] = []
+        sessions = load_paths(study_paths, strict=not args.lenient, skipped=skipped) if study_paths else []
     except (ConfigError, LoadError, ReferenceFormatError) as exc:
         print(f"robopatient analyze: error: {exc}", file=sys.stderr)
         return 2
-    summary = summarise(sessions, config)
+    for text in skipped:
+        print(f"robopatient analyze: {text}", file=sys.stderr)
+    summary = summarise(sessions, config, skipped)
     teaching = {"exams": exams, "trainees": trainee_rows(exams)} if exams else None
     out = Path(args.out)
     try:
@@ -62,5 +65,6 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"{report}: {head['n_sessions']} sessions, {head['n_main_trials']} main trials, "
               + (f"{len(exams)} teaching exams, " if exams else "")
-              + f"{len(summary.warnings)} data-quality warnings, {head['elapsed_s']:.1f} s")
+              + f"{head['n_excluded_trials']} trials excluded, {len(summary.warnings)} data-quality "
+              f"warnings, {head['elapsed_s']:.1f} s")
     return 0

@@ -11,6 +11,10 @@ simulated participant do the pressing and answering on an accelerated (virtual) 
 
 `--mode teach` (or `kiosk.mode = "teach"` in the configuration) opens the teaching kiosk instead:
 the trainee screen and the instructor console (robopatient.ui.teach_kiosk).
+
+Operator chords (ui.shortcut_*) act only in the operator window; abort and quit need a second
+press. Exit status 3 is the operator's deliberate stop (quit chord, or the operator window closed
+between sessions): the autostart units restart the kiosk after any other exit.
 """
 
 from __future__ import annotations
@@ -189,7 +193,7 @@ def run(args: argparse.Namespace) -> int:
         controller.participant.painted.connect(start_after_first_frame)
     if data_dir and demo:
         print(f"robopatient kiosk: session logs in {data_dir}")
-    result = {"code": 0}
+    result = {"code": None}
     if args.exit_after is not None:
         def finish() -> None:
             if args.screenshot:
@@ -202,7 +206,7 @@ def run(args: argparse.Namespace) -> int:
         controller.dispose()
         source.close()
         player.close()
-    return result["code"]
+    return controller.exit_code if result["code"] is None else result["code"]
 
 
 def save_screenshots(controller, path: str | Path) -> bool:
