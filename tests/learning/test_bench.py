@@ -75,8 +75,8 @@ def test_bench_bad_participant_file_names_it(tmp_path, capsys):
 
 def test_lopo_scores_each_participant_with_a_prior_that_holds_nobody_of_that_person(participants_dir):
     from robopatient.learning import load_participant
-    from robopatient.learning.prior import held_out_priors, prior_from_paths
     from robopatient.learning.participants import participant_files
+    from robopatient.learning.prior import held_out_priors, prior_from_paths
     prior = prior_from_paths([str(participants_dir)])
     participants = [load_participant(f) for f in participant_files([participants_dir])]
     assert prior.persons == ["S4", "S5", "S6"]

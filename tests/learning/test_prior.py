@@ -12,8 +12,15 @@ import pytest
 from robopatient import cli
 from robopatient.config import ConfigError, LearningConfig
 from robopatient.learning import ParametricParticipant, action_space, make_agent
-from robopatient.learning.prior import (Member, PriorFileError, build_prior, fit_additive, load_prior,
-                                        person_of, save_prior)
+from robopatient.learning.prior import (
+    Member,
+    PriorFileError,
+    build_prior,
+    fit_additive,
+    load_prior,
+    person_of,
+    save_prior,
+)
 from robopatient.learning.simulate import run_episode, trial_schedule
 
 C = LearningConfig()

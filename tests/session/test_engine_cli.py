@@ -133,6 +133,7 @@ def test_autopilot_needs_the_emulator_and_one_participant_per_voice(tmp_path, he
 def test_a_session_records_its_prior_and_logs_ppo_update_diagnostics(tmp_path, helpers):
     import dataclasses
     import hashlib
+
     from robopatient.learning.prior import Member, build_prior, save_prior
     table = np.full((4, 4, 4), 0.4)
     table[:, 1, :] = 0.8

@@ -75,7 +75,8 @@ from robopatient.learning.prior import Prior, PriorFileError, load_prior
 from robopatient.learning.rewards import reward_for
 from robopatient.learning.stop_rule import StopRule
 
-__all__ = ["AGENT_NAMES", "PRIOR_AGENTS", "Prior", "PriorFileError", "load_prior", "ActionSpace", "Agent", "Decision", "FileParticipant", "MappingRow",
+__all__ = ["AGENT_NAMES", "PRIOR_AGENTS", "Prior", "PriorFileError", "load_prior", "ActionSpace", "Agent",
+           "Decision", "FileParticipant", "MappingRow",
            "ParametricParticipant", "ParticipantFileError", "SimulatedParticipant", "StopRule",
            "action_space", "build_observation", "format_mapping", "heatmap_data", "load_participant",
            "make_agent", "observation_size", "reward_for", "study_schedule"]

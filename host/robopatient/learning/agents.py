@@ -95,6 +95,12 @@ class DeferredAgent:
                 return self._pending.get("prior_source")
             return self._prior_source
 
+    @property
+    def last_update(self) -> dict[str, float] | None:
+        """Agent.last_update (PPO diagnostics); None until the agent is built and has learned."""
+        with self._lock:
+            return None if self._agent is None else self._agent.last_update
+
     def state_dict(self) -> dict[str, Any] | None:
         with self._lock:
             if self._agent is None:

@@ -34,12 +34,19 @@ import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
-from robopatient.learning.participants import (DataFileError, FileParticipant, ParticipantFileError, _level,
-                                               load_participant, participant_files)
+from robopatient.answers import Answer
+from robopatient.learning.participants import (
+    DataFileError,
+    FileParticipant,
+    ParticipantFileError,
+    _level,
+    load_participant,
+    participant_files,
+)
 
 SCHEMA = "robopatient.prior/1"
 
@@ -192,14 +199,15 @@ def fit_additive(forces: np.ndarray, amps: np.ndarray, pitches: np.ndarray, agre
     return 1.0 / (1.0 + np.exp(-z))
 
 
-def member_from_answers(person: str, voice: str, sources: list[str], rows: list[tuple[float, float, float, str]],
+def member_from_answers(person: str, voice: str, sources: list[str],
+                        rows: Sequence[tuple[float, float, float, Answer]],
                         grid: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]) -> Member:
     """One member from a session's answered trials: (target N, amplitude, pitch, 'agree'|'disagree')."""
-    answered = [r for r in rows if r[3] in ("agree", "disagree")]
+    answered = [r for r in rows if r[3] in (Answer.AGREE, Answer.DISAGREE)]
     if len(answered) < 10:
         raise ValueError(f"{', '.join(sources)}: only {len(answered)} answered trials (need >= 10)")
     f, a, p, ans = zip(*answered)
-    table = fit_additive(np.array(f), np.array(a), np.array(p), np.array([x == "agree" for x in ans]), grid)
+    table = fit_additive(np.array(f), np.array(a), np.array(p), np.array([x == Answer.AGREE for x in ans]), grid)
     return Member(person, voice.lower(), tuple(sources), len(answered), table)
 
 

@@ -18,8 +18,14 @@ from pathlib import Path
 from robopatient.answers import Answer
 from robopatient.config import ConfigError, load_config
 from robopatient.learning.participants import ParticipantFileError, load_participant
-from robopatient.learning.prior import (Member, PriorFileError, build_prior, member_from_answers,
-                                        member_from_participant, save_prior)
+from robopatient.learning.prior import (
+    Member,
+    PriorFileError,
+    build_prior,
+    member_from_answers,
+    member_from_participant,
+    save_prior,
+)
 from robopatient.learning.simulate import STUDY_TARGETS_N
 from robopatient.reference_format import ReferenceFormatError, read_table
 from robopatient.session import logs
@@ -45,7 +51,9 @@ def _is_participant_file(path: Path) -> bool:
 
 def find_sources(paths: list[str]) -> tuple[list[Path], list[Path], list[Path]]:
     """(participant files, reference-format experiment tables, session folders) under `paths`."""
-    files, tables, sessions = [], [], []
+    files: list[Path] = []
+    tables: list[Path] = []
+    sessions: list[Path] = []
     for p in map(Path, paths):
         if not p.exists():
             raise FileNotFoundError(f"{p}: no such file or folder")

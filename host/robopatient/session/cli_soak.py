@@ -68,8 +68,10 @@ def run(args: argparse.Namespace) -> int:
     from robopatient.config import ConfigError, load_config
     from robopatient.session.autopilot import Autopilot, load_participants
     from robopatient.session.create import new_session
+    from robopatient.session.engine import SessionEvent
     from robopatient.sources import open_source
     from robopatient.sources.emulator.faults import FaultyWire
+    from robopatient.sources.emulator.source import EmulatorSource
 
     try:
         config = load_config(args.config)
@@ -82,14 +84,19 @@ def run(args: argparse.Namespace) -> int:
         audio=dataclasses.replace(config.audio, backend="none"))
     clock = RealClock()
     source = open_source(config, "emulator", clock=clock)
+    assert isinstance(source, EmulatorSource)  # the soak injects its faults into the emulator's wire
     wire = FaultyWire(source.transport, p_drop=args.drop, p_corrupt=args.corrupt, seed=args.seed)
     source.transport = wire
     source.start()
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="robopatient-soak-"))
     engine = new_session(config, source, "P1", data_dir=out, clock=clock)
     reported: list[tuple[int, int]] = []
-    engine.add_listener(lambda ev: ev.kind == "trial" and reported.append((int(ev.data["seq"]),
-                                                                           int(ev.data["attempt"]))))
+
+    def on_event(ev: SessionEvent) -> None:
+        if ev.kind == "trial":
+            reported.append((int(ev.data["seq"]), int(ev.data["attempt"])))
+
+    engine.add_listener(on_event)
     pilot = Autopilot(engine, source, load_participants(["parametric"]))
     rss_start = rss_mb()
     t0 = time.monotonic()

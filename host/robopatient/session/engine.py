@@ -201,8 +201,8 @@ class SessionEngine:
     @property
     def prior_label(self) -> str:
         """'' or the population prior the agents started from (Prior.label), for the operator."""
-        sources = [a.prior_source for a in self.agents.values() if getattr(a, "prior_source", None)]
-        return sources[0]["label"] if sources else ""
+        sources = [a.prior_source for a in self.agents.values() if a.prior_source]
+        return sources[0]["label"] if sources and sources[0] else ""
 
     def add_listener(self, fn: Callable[[SessionEvent], None]) -> None:
         self._listeners.append(fn)

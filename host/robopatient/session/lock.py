@@ -45,7 +45,7 @@ def _try_lock(f: IO[bytes]) -> bool:
         if os.name == "nt":
             import msvcrt
             f.seek(_WINDOWS_OFFSET)
-            msvcrt.locking(f.fileno(), msvcrt.LK_NBLCK, 1)
+            msvcrt.locking(f.fileno(), msvcrt.LK_NBLCK, 1)  # type: ignore[attr-defined]  # Windows only
         else:
             import fcntl
             fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)

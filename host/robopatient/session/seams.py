@@ -69,6 +69,12 @@ class SessionAgent(Protocol):
 
     seed: int
 
+    @property
+    def prior_source(self) -> dict[str, Any] | None: ...  # the population prior it started from
+
+    @property
+    def last_update(self) -> dict[str, float] | None: ...  # PPO diagnostics of its latest update
+
     def act(self, obs: np.ndarray) -> Decision: ...
 
     def feedback(self, decision: Decision, reward: float) -> bool: ...  # True: the policy changed

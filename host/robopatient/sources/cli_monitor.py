@@ -63,7 +63,8 @@ class RunningStats:
 
     def rate_hz(self) -> float:
         """Measured on the device clock: frames queued while connecting do not inflate it."""
-        span = (self.t_last - self.t_first) if self.frames > 1 else 0.0
+        span = (self.t_last - self.t_first) if self.frames > 1 and self.t_first is not None \
+            and self.t_last is not None else 0.0
         return (self.frames - 1) / span if span > 0 else 0.0
 
     def mean(self) -> float | None:
