@@ -69,5 +69,6 @@ class SourceStatus:
     faults: list[bool] = field(default_factory=lambda: [False] * 4)  # per cell, latest sample
     saturated: list[bool] = field(default_factory=lambda: [False] * 4)
     message: str = ""  # last error, for the operator
+    board_protocol: int | None = None  # set when the board speaks another protocol version
     info: dict | None = None  # board INFO fields
     diag: dict | None = None  # latest board DIAG fields

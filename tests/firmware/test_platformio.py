@@ -98,4 +98,4 @@ def test_custom_runner_reads_the_harness_output():
     assert runner.parse_line("  vector diag: crc") is None
     # The generator it calls is the one make uses.
     gen = runner._generator()
-    assert "kValidVectors" in gen.render({"protocol_version": 1, "valid": [], "malformed": []})
+    assert "kValidVectors" in gen.render({"protocol_version": 2, "valid": [], "malformed": []})

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from robopatient.protocol import CalStatus, Diag, Info, fields_of
+from robopatient.protocol import PROTOCOL_VERSION, CalStatus, Diag, Info, fields_of
 from robopatient.selftest import checks
 from robopatient.sources import LinkState, SourceStatus
 from robopatient.sources.emulator.source import EmulatorSource
@@ -63,6 +63,20 @@ def test_nidaq_without_driver_fails_link_with_its_own_remedy(quick_config):
     assert link.outcome == "FAIL"
     assert "NI-DAQmx" in link.detail
     assert link.remedy == checks.LINK_REMEDY["nidaq"]
+
+
+@pytest.mark.parametrize("board_version, fix", [(PROTOCOL_VERSION - 1, "update the board's firmware"),
+                                                 (PROTOCOL_VERSION + 1, "update this program")])
+def test_a_board_of_another_protocol_fails_link_naming_both_versions(quick_config, board_version, fix):
+    source = _emulator(quick_config)
+    source.model.protocol_version = board_version  # e.g. firmware from before the last protocol change
+    results = _by_name(checks.check_board(quick_config, "emulator", source=source))
+    link = results["board link"]
+    assert link.outcome == "FAIL"
+    assert (f"the board's firmware speaks protocol {board_version}, this program protocol "
+            f"{PROTOCOL_VERSION}: {fix}") in link.detail
+    assert link.remedy == checks.FIRMWARE_REMEDY
+    assert results["board rate"].outcome == "SKIP"
 
 
 def test_dead_cell_fails_diagnostics(quick_config):

@@ -1,10 +1,10 @@
-// Constants of the board protocol, version 1 (firmware/PROTOCOL.md is the specification).
+// Constants of the board protocol, version 2 (firmware/PROTOCOL.md is the specification).
 #pragma once
 #include <stdint.h>
 
 namespace rp {
 
-const uint8_t kProtocolVersion = 1;
+const uint8_t kProtocolVersion = 2;
 const uint8_t kChannels = 4;
 const uint8_t kHeaderSize = 8;  // type, version, seq u16, t_us u32
 const uint8_t kCrcSize = 2;

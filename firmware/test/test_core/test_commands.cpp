@@ -16,7 +16,7 @@ bool known_reason(uint8_t r) { return r <= rp::reason::kCalInvalid; }
 
 rp::Command parse(const uint8_t* wire, size_t n) { return rp::parse_command(wire, n); }
 
-rp::Command cmd(uint8_t type, uint16_t seq, const uint8_t* payload = 0, size_t n = 0, uint8_t version = 1) {
+rp::Command cmd(uint8_t type, uint16_t seq, const uint8_t* payload = 0, size_t n = 0, uint8_t version = rp::kProtocolVersion) {
   uint8_t pkt[400];
   size_t len = tu::command_packet(pkt, type, seq, payload, n, version);
   return rp::parse_command(pkt, len);
@@ -132,7 +132,7 @@ TEST(argument_boundaries) {
 }
 
 TEST(header_errors_echo_trusted_fields) {
-  rp::Command c = cmd(rp::type::kPing, 77, 0, 0, 2);
+  rp::Command c = cmd(rp::type::kPing, 77, 0, 0, rp::kProtocolVersion - 1);  // a host of the old protocol
   CHECK_EQ(c.reason, rp::reason::kBadVersion);
   CHECK_EQ(c.seq, 77);
   CHECK_EQ(c.type, rp::type::kPing);

@@ -1,4 +1,4 @@
-"""Frame codec for the board protocol, version 1 (firmware/PROTOCOL.md is the specification).
+"""Frame codec for the board protocol, version 2 (firmware/PROTOCOL.md is the specification).
 
 A frame before framing: header (type u8, version u8, seq u16, t_us u32), payload, CRC-16/CCITT-FALSE
 (LE) over header and payload. On the wire each frame is COBS-encoded and followed by one 0x00.
@@ -16,7 +16,7 @@ from typing import Any, ClassVar
 
 from cobs import cobs  # maintained C implementation of COBS
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 HEADER = struct.Struct("<BBHI")
 CRC = struct.Struct("<H")
 MAX_FRAME = 254  # decoded bytes; every frame fits one COBS block
@@ -81,11 +81,13 @@ class FrameError(ValueError):
     """One undecodable frame. `kind` is one of ERROR_KINDS.
 
     When the CRC was good (kinds version, type, length) the header can be trusted, and
-    `ftype` and `seq` carry it so a board can address its NACK.
+    `ftype` and `seq` carry it so a board can address its NACK; `version` is the sender's
+    protocol version for kind version (an old or newer board).
     """
 
-    def __init__(self, kind: str, message: str, ftype: int | None = None, seq: int | None = None):
-        self.kind, self.ftype, self.seq = kind, ftype, seq
+    def __init__(self, kind: str, message: str, ftype: int | None = None, seq: int | None = None,
+                 version: int | None = None):
+        self.kind, self.ftype, self.seq, self.version = kind, ftype, seq, version
         super().__init__(f"{kind}: {message}")
 
 
@@ -273,19 +275,20 @@ def payload_bytes(frame: Frame) -> bytes:
     return layout.pack(*values)
 
 
-def frame_bytes(frame: Frame) -> bytes:
-    """The decoded frame (header, payload, CRC), before COBS."""
-    body = HEADER.pack(frame.TYPE, PROTOCOL_VERSION, frame.seq & 0xFFFF, frame.t_us & 0xFFFFFFFF)
+def frame_bytes(frame: Frame, version: int = PROTOCOL_VERSION) -> bytes:
+    """The decoded frame (header, payload, CRC), before COBS. `version`: another protocol
+    version only to play a board with other firmware (the emulator)."""
+    body = HEADER.pack(frame.TYPE, version, frame.seq & 0xFFFF, frame.t_us & 0xFFFFFFFF)
     body += payload_bytes(frame)
     return body + CRC.pack(crc16(body))
 
 
-def encode(frame: Frame) -> bytes:
+def encode(frame: Frame, version: int = PROTOCOL_VERSION) -> bytes:
     """Wire bytes of one frame: COBS(frame) followed by the 0x00 delimiter."""
-    return cobs.encode(frame_bytes(frame)) + b"\x00"
+    return cobs.encode(frame_bytes(frame, version)) + b"\x00"
 
 
-def decode_body(body: bytes) -> Frame:
+def decode_body(body: bytes, expected_version: int = PROTOCOL_VERSION) -> Frame:
     """Parse a COBS-decoded frame; raise FrameError(kind) if it is malformed."""
     if len(body) < HEADER.size + CRC.size:
         raise FrameError("short", f"{len(body)} bytes, a frame has at least {HEADER.size + CRC.size}")
@@ -293,8 +296,9 @@ def decode_body(body: bytes) -> Frame:
     if crc16(body[:-CRC.size]) != crc:
         raise FrameError("crc", "CRC-16 mismatch")
     ftype, version, seq, t_us = HEADER.unpack_from(body)
-    if version != PROTOCOL_VERSION:
-        raise FrameError("version", f"protocol version {version}, expected {PROTOCOL_VERSION}", ftype, seq)
+    if version != expected_version:
+        raise FrameError("version", f"protocol version {version}, expected {expected_version}", ftype, seq,
+                         version)
     try:
         cls, layout, fields = _LAYOUTS[FrameType(ftype)]
     except ValueError:
@@ -319,7 +323,7 @@ def decode_body(body: bytes) -> Frame:
     return cls(seq=seq, t_us=t_us, **kwargs)
 
 
-def decode(packet: bytes) -> Frame:
+def decode(packet: bytes, expected_version: int = PROTOCOL_VERSION) -> Frame:
     """Decode one COBS packet (without its 0x00 delimiter); raise FrameError if malformed."""
     if len(packet) > MAX_FRAME + 2:
         raise FrameError("cobs", f"{len(packet)} bytes between delimiters, at most {MAX_FRAME + 2}")
@@ -327,7 +331,7 @@ def decode(packet: bytes) -> Frame:
         body = cobs.decode(packet)
     except cobs.DecodeError as exc:
         raise FrameError("cobs", str(exc)) from None
-    return decode_body(body)
+    return decode_body(body, expected_version)
 
 
 def fields_of(frame: Frame) -> dict:

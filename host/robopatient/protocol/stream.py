@@ -27,6 +27,7 @@ class StreamStats:
     bytes_total: int = 0
     bytes_ok: int = 0
     bytes_discarded: int = 0
+    peer_version: int | None = None  # protocol version of the last frame refused for its version
     errors_by_kind: dict[str, int] = field(default_factory=lambda: {k: 0 for k in ERROR_KINDS + ("overlong",)})
 
 
@@ -73,6 +74,8 @@ class StreamDecoder:
             try:
                 frame = decode(packet)
             except FrameError as exc:
+                if exc.kind == "version":
+                    stats.peer_version = exc.version
                 if syncing:  # the tail of a frame sent before we opened the port: not an error
                     stats.bytes_discarded += len(packet) + 1
                 else:

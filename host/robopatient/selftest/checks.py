@@ -76,6 +76,8 @@ CALIBRATION_REMEDY = ("Calibrate the plate: kiosk operator window -> Calibration
                       "per cell, save to the board); hardware/README.md describes the procedure.")
 TOTAL_REMEDY = ("The board and this program disagree on the calibration or the arithmetic: reconnect the "
                 "board (it re-reads the calibration), and flash the current firmware (firmware/README.md).")
+FIRMWARE_REMEDY = ("Flash the firmware that comes with this program (hardware/README.md, Flashing); if the board "
+                   "speaks a newer protocol than this program, install the matching program instead.")
 POWER_REMEDY = "Power the board from a good USB port or powered hub; a watchdog reset means a firmware fault."
 # DIAG reset_cause bits (MCUSR, firmware/PROTOCOL.md) that mean trouble.
 RESET_BROWN_OUT, RESET_WATCHDOG = 0x04, 0x08
@@ -162,6 +164,8 @@ def judge_link(r: BoardReading) -> CheckResult:
     if s.state != LinkState.CONNECTED:
         return _fail(name, f"{s.name}: not connected after {r.duration_s:.1f} s"
                      + (f" ({s.message})" if s.message else ""), remedy)
+    if r.samples == 0 and s.board_protocol is not None:
+        return _fail(name, s.message, FIRMWARE_REMEDY)
     if r.samples == 0:
         return _fail(name, f"{s.name}: connected, but no samples in {r.duration_s:.1f} s", remedy)
     about = ""

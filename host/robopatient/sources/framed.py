@@ -17,6 +17,7 @@ import numpy as np
 from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
 from robopatient.clock import Clock, RealClock, VirtualClock
 from robopatient.protocol import (
+    PROTOCOL_VERSION,
     Ack,
     Diag,
     Frame,
@@ -73,6 +74,14 @@ class Transport(Protocol):
     def read(self, timeout: float) -> bytes: ...  # raises OSError when the device is lost
     def write(self, data: bytes) -> None: ...
     def close(self) -> None: ...
+
+
+def protocol_mismatch(name: str, board_version: int) -> str:
+    """What the operator must do when the board speaks another protocol version (all its frames are refused)."""
+    fix = ("update the board's firmware (hardware/README.md, Flashing)" if board_version < PROTOCOL_VERSION
+           else "update this program")
+    return (f"{name}: the board's firmware speaks protocol {board_version}, this program protocol "
+            f"{PROTOCOL_VERSION}: {fix}")
 
 
 class CommandError(RuntimeError):
@@ -218,6 +227,9 @@ class FramedSource(Source):
             s.frames, s.seq_gaps, s.restarts = stats.frames, stats.seq_gaps, stats.restarts
             s.crc_errors, s.framing_errors = stats.crc_errors, stats.framing_errors
             s.bytes_discarded = stats.bytes_discarded
+            if stats.peer_version is not None and s.board_protocol != stats.peer_version:
+                s.board_protocol = stats.peer_version
+                s.message = protocol_mismatch(self.name, stats.peer_version)
             if samples:
                 s.faults = (last_status & 0x4).astype(bool).tolist()
                 s.saturated = (last_status & 0x2).astype(bool).tolist()

@@ -34,7 +34,7 @@ from robopatient.protocol import (
     encode,
     pack_status,
 )
-from robopatient.protocol.frames import COMMAND_TYPES, MAX_FRAME, decode
+from robopatient.protocol.frames import COMMAND_TYPES, MAX_FRAME, PROTOCOL_VERSION, decode
 from robopatient.sources.emulator.profiles import Profile, Rest
 
 FW_VERSION = (1, 0, 0)
@@ -68,6 +68,7 @@ class BoardModel:
         # The board's stored calibration: as if a lab calibrated it against the true values.
         self.eeprom: dict | None = {"offsets": [int(o) for o in self._offsets], "scales": list(self._cpn)}
         self.native_rate_hz = float(self.config.rate_hz)
+        self.protocol_version = PROTOCOL_VERSION  # an older number plays a board with old firmware
         self.boot(0.0)
 
     # ------------------------------------------------------------------ lifecycle
@@ -107,7 +108,7 @@ class BoardModel:
         return int(round((t_s - self.t0) * 1e6)) & 0xFFFFFFFF
 
     def _send(self, frame_cls, t_s: float, **fields) -> None:
-        self._out += encode(frame_cls(seq=self.seq, t_us=self._t_us(t_s), **fields))
+        self._out += encode(frame_cls(seq=self.seq, t_us=self._t_us(t_s), **fields), self.protocol_version)
         self.seq = (self.seq + 1) & 0xFFFF
         self.frames_sent += 1
 
@@ -226,7 +227,8 @@ class BoardModel:
 
     def _command(self, packet: bytes, t_s: float) -> None:
         try:
-            cmd: Any = decode(packet)  # each command type has its own fields: dispatched on TYPE below
+            # each command type has its own fields: dispatched on TYPE below
+            cmd: Any = decode(packet, self.protocol_version)
         except FrameError as exc:
             self.diag["rx_errors"] += 1
             reason = {"crc": Reason.BAD_CRC, "version": Reason.BAD_VERSION, "type": Reason.UNKNOWN_TYPE,
@@ -244,7 +246,7 @@ class BoardModel:
         if t == FrameType.PING:
             ack()
         elif t == FrameType.GET_INFO:
-            self._send(Info, t_s, fw_version=FW_VERSION, protocol=1, board_id=BOARD_ID, channels=4,
+            self._send(Info, t_s, fw_version=FW_VERSION, protocol=self.protocol_version, board_id=BOARD_ID, channels=4,
                        rate_hz=int(round(self.rate_hz)), streaming=int(self.streaming),
                        cal_status=self.cal_status, offsets=tuple(self.cal_offsets),
                        scales=tuple(float(s) for s in self.cal_scales))
