@@ -259,6 +259,10 @@ class PPOConfig:
     max_grad_norm: float = setting(0.5, help="gradient norm clip; 0: no clipping", min=0.0, max=1000.0)
     log_std_init: float = setting(-0.5, help="continuous actions: initial log std (normalised units)",
                                   min=-10.0, max=2.0)
+    prior_logit_scale: float = setting(
+        0.0, help="with a population prior: the policy starts from logits this x each sound's worst "
+        "normalised value over earlier participants (0, measured best: only the critic starts from "
+        "the prior; learning/README.md)", min=0.0, max=100.0)
 
 
 def interactive_preset() -> PPOConfig:
@@ -300,6 +304,11 @@ class LearningConfig:
                                   max=10_000)
     thompson_prior: list[float] = setting(help="Thompson sampling prior Beta(a, b)", **_POSITIVE, max=1e6,
                                           length=2, default_factory=lambda: [1.0, 1.0])
+    thompson_prior_strength: float = setting(
+        0.0, help="with a population prior: pseudo-answers per sound added to Thompson's Beta, split "
+        "as the population's P(Agree) (0, measured best: none; learning/README.md)", min=0.0, max=1000.0)
+    prior: str = setting("", help="population prior file (robopatient.prior/1, written by "
+                         "`robopatient learn prior`) the agents start from; empty: none")
     torch_threads: int = setting(1, help="torch threads (tiny nets run fastest on one); 0: torch's default",
                                  min=0, max=256)
     paper: PPOConfig = section(PPOConfig, "PPO preset `paper`: the study's hyper-parameters")

@@ -12,14 +12,37 @@ from robopatient.config import ConfigError, LearningConfig
 from robopatient.learning.agent import Agent, Decision
 from robopatient.learning.baselines import RandomAgent, ThompsonAgent
 from robopatient.learning.mapping import MappingRow
+from robopatient.learning.prior import Prior, PriorFileError, load_prior
 
 AGENT_NAMES = ("paper", "interactive", "thompson", "random")
 TORCH_AGENTS = ("paper", "interactive")
+PRIOR_AGENTS = ("paper", "interactive", "thompson")  # the agents that can start from a prior
 
 
-def make_agent(config: LearningConfig, seed: int, name: str | None = None) -> Agent:
-    """A fresh agent `name` (default: config.agent) for one voice of one participant."""
+def _load_configured_prior(config: LearningConfig) -> Prior:
+    try:
+        return load_prior(config.prior)
+    except PriorFileError as exc:
+        raise ConfigError(f"learning.prior: {exc}") from exc
+
+
+def make_agent(config: LearningConfig, seed: int, name: str | None = None,
+               prior: Prior | None = None) -> Agent:
+    """A fresh agent `name` (default: config.agent) for one voice of one participant, started
+    from `prior`, or else from the prior file `config.prior` if one is set."""
     name = config.agent if name is None else name
+    if name not in AGENT_NAMES:
+        raise ConfigError(f"unknown agent {name!r}; expected one of {', '.join(AGENT_NAMES)}")
+    if prior is None and config.prior:
+        prior = _load_configured_prior(config)
+    if prior is not None:
+        if name not in PRIOR_AGENTS:
+            raise ConfigError(f"agent {name!r} cannot start from a population prior "
+                              f"(learning.prior); agents that can: {', '.join(PRIOR_AGENTS)}")
+        try:
+            prior.grid_table(None, list(config.amplitudes), list(config.pitches))
+        except ValueError as exc:
+            raise ConfigError(f"learning.prior: {exc}") from exc
     if name in TORCH_AGENTS:
         import torch  # here, not at module level: the baselines need no torch (seconds to load)
 
@@ -27,12 +50,10 @@ def make_agent(config: LearningConfig, seed: int, name: str | None = None) -> Ag
         if config.torch_threads > 0:
             # Tiny networks: thread hand-offs cost more than they save (see learning/README.md).
             torch.set_num_threads(config.torch_threads)
-        return PPOAgent(config, seed, name, getattr(config, name))
+        return PPOAgent(config, seed, name, getattr(config, name), prior)
     if name == "thompson":
-        return ThompsonAgent(config, seed)
-    if name == "random":
-        return RandomAgent(config, seed)
-    raise ConfigError(f"unknown agent {name!r}; expected one of {', '.join(AGENT_NAMES)}")
+        return ThompsonAgent(config, seed, prior=prior)
+    return RandomAgent(config, seed)
 
 
 class DeferredAgent:
@@ -49,6 +70,8 @@ class DeferredAgent:
     def __init__(self, config: LearningConfig, seed: int, name: str):
         self.seed, self.name = seed, name
         self._args = (config, seed, name)
+        # which prior it will start from, known without building it (the file is plain JSON)
+        self._prior_source = _load_configured_prior(config).source() if config.prior else None
         self._agent: Agent | None = None
         self._pending: dict[str, Any] | None = None
         self._lock = threading.Lock()
@@ -61,6 +84,16 @@ class DeferredAgent:
                     agent.load_state_dict(self._pending)
                 self._agent, self._pending = agent, None
             return self._agent
+
+    @property
+    def prior_source(self) -> dict[str, Any] | None:
+        """Agent.prior_source, without building the agent (a resumed one: from its state)."""
+        with self._lock:
+            if self._agent is not None:
+                return self._agent.prior_source
+            if self._pending is not None:
+                return self._pending.get("prior_source")
+            return self._prior_source
 
     def state_dict(self) -> dict[str, Any] | None:
         with self._lock:

@@ -17,6 +17,7 @@ import numpy as np
 
 from robopatient.config import ConfigError, LearningConfig
 from robopatient.learning.agent import Agent, Decision
+from robopatient.learning.prior import Prior
 
 _PROB_DRAWS = 512  # Monte-Carlo draws for Thompson's action probabilities (tables, heatmaps)
 
@@ -61,7 +62,8 @@ class _TallyAgent(Agent):
 
     def state_dict(self) -> dict[str, Any]:
         return {"kind": self.kind, "name": self.name, "seed": self.seed, "alpha": self.alpha.tolist(),
-                "beta": self.beta.tolist(), "rng": self.rng.bit_generator.state, "learned": self.learned}
+                "beta": self.beta.tolist(), "rng": self.rng.bit_generator.state, "learned": self.learned,
+                "prior_source": self.prior_source}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self._check_state(state, self.kind)
@@ -71,15 +73,23 @@ class _TallyAgent(Agent):
         self.alpha, self.beta = alpha, beta
         self.rng.bit_generator.state = state["rng"]
         self.learned = int(state["learned"])
+        self.prior_source = state.get("prior_source")
 
 
 class ThompsonAgent(_TallyAgent):
     kind = "thompson"
 
-    def __init__(self, config: LearningConfig, seed: int, name: str = "thompson"):
+    def __init__(self, config: LearningConfig, seed: int, name: str = "thompson", prior: Prior | None = None):
         if config.action_space != "discrete":
             raise ConfigError("agent 'thompson' needs learning.action_space = 'discrete'")
         super().__init__(config, seed, name)
+        if prior is not None:
+            # The population's P(Agree) per sound as pseudo-answers (pooled over forces, like the tallies).
+            table = prior.grid_table(None, list(self.space.amplitudes), list(self.space.pitches)).reshape(-1)
+            k = config.thompson_prior_strength
+            self.alpha += k * table
+            self.beta += k * (1.0 - table)
+            self.prior_source = prior.source()
 
     def _action_probs(self) -> np.ndarray:
         # Pure function of the posterior (its own fixed generator), so reading the policy never
