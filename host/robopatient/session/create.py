@@ -7,6 +7,7 @@ engine from session.json and the last committed checkpoint (see logs.recover).
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.metadata
 import platform
 import sys
@@ -81,7 +82,8 @@ def new_session(config: Config, source: Source, participant_id: str, *, data_dir
         "participant_number": participant_number(participant_id), "voices": order,
         "created": datetime.now().isoformat(timespec="seconds"), "software": _software(),
         "seeds": {"session": config.session.seed, "entropy": entropy, "agents": seeds},
-        "agent": {"name": config.learning.agent, "class": _agent_class(next(iter(agents.values())))},
+        "agent": {"name": config.learning.agent, "class": _agent_class(next(iter(agents.values()))),
+                  "prior": next(iter(agents.values())).prior_source},  # to reproduce its start
         "source": {"name": source.name, "info": status.info, "configured_rate_hz": status.configured_rate_hz,
                    "state": status.state.value},
         "calibration": pipeline.calibration.as_dict(), "audio": _audio_meta(player, config),
@@ -118,6 +120,9 @@ def resume_session(folder: str | Path, source: Source, *, player: SessionPlayer 
     point = point or recover(folder)
     meta = point.meta
     config = load_session_config(meta)
+    # The agents continue from their checkpoints (which name their prior): the prior file the
+    # session started from need not exist any more.
+    config = dataclasses.replace(config, learning=dataclasses.replace(config.learning, prior=""))
     plan = [PlannedTrial.from_dict(d) for d in meta["plan"]]
     participant = meta["participant"]
     log = SessionLog(folder, run=point.run)

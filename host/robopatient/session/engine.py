@@ -52,7 +52,7 @@ def default_agent_factory(learning_config: LearningConfig, seed: int, name: str 
 @dataclass(frozen=True)
 class SessionEvent:
     t: float  # host clock
-    kind: str  # state, trigger, answer, cue, link, trial, run, error, key
+    kind: str  # state, trigger, answer, cue, link, trial, update (PPO diagnostics), run, error, key
     data: dict[str, Any] = field(default_factory=dict)
 
 
@@ -197,6 +197,12 @@ class SessionEngine:
             except IndexError:
                 break
         return out
+
+    @property
+    def prior_label(self) -> str:
+        """'' or the population prior the agents started from (Prior.label), for the operator."""
+        sources = [a.prior_source for a in self.agents.values() if a.prior_source]
+        return sources[0]["label"] if sources and sources[0] else ""
 
     def add_listener(self, fn: Callable[[SessionEvent], None]) -> None:
         self._listeners.append(fn)
@@ -427,6 +433,8 @@ class SessionEngine:
                 raise RuntimeError(f"trial {trial.seq}: the agent's decision is missing")
             reward = reward_for(answer, self.config.learning)
             updated = bool(agent.feedback(rec.decision, reward))
+            if updated and agent.last_update is not None:  # PPO diagnostics (KL, clip fraction, ...)
+                self.event("update", self.clock.now(), voice=trial.voice, seq=trial.seq, **agent.last_update)
             self._agent_bytes.pop(trial.voice, None)
             rule.record(answer)
         if rec.valid:
