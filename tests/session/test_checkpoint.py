@@ -138,6 +138,7 @@ def _object_array_npz():
 
 def _foreign_structure(doc):
     import json
+
     import numpy as np
     return _npz(structure=np.frombuffer(json.dumps(doc).encode(), np.uint8))
 
@@ -167,6 +168,7 @@ def test_bad_checkpoint_bytes_are_classified_with_a_clear_message(data, kind, me
 def test_a_ppo_agents_state_round_trips_to_identical_decisions():
     import numpy as np
     import torch
+
     from robopatient.config import LearningConfig
     from robopatient.learning import build_observation, make_agent
     config = LearningConfig()

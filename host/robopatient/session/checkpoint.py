@@ -51,7 +51,7 @@ class CheckpointError(ValueError):
 
 # ---------------------------------------------------------------- writing
 
-def _tensor_type() -> type | None:
+def _tensor_type() -> Any:
     torch = sys.modules.get("torch")  # a tensor can only exist once torch is imported
     return getattr(torch, "Tensor", None)
 
