@@ -21,7 +21,6 @@ from __future__ import annotations
 import dataclasses
 import queue
 import threading
-from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from datetime import datetime
@@ -35,6 +34,7 @@ from robopatient.clock import Clock, RealClock, VirtualClock
 from robopatient.config import Config, ConfigError, LearningConfig
 from robopatient.learning import StopRule, build_observation, reward_for
 from robopatient.session import checkpoint, logs
+from robopatient.session.events import EventFeed
 from robopatient.session.machine import Attempt, Input, Machine, Planned, State
 from robopatient.session.schedule import MAIN, PlannedTrial
 from robopatient.session.seams import AgentFactory, SessionAgent, SessionPipeline, SessionPlayer, SoundHandle
@@ -104,8 +104,7 @@ class SessionEngine:
         self.machine = Machine(config.session, plan, self, start)
         self._inputs: queue.SimpleQueue[Input] = queue.SimpleQueue()
         self._results: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
-        self._events_out: deque[SessionEvent] = deque(maxlen=10_000)
-        self._listeners: list[Callable[[SessionEvent], None]] = []
+        self._feed: EventFeed[SessionEvent] = EventFeed()
         self._log_batch: list[dict[str, Any]] = []
         self._last_flush = self.clock.now()
         self._taring = False
@@ -190,13 +189,7 @@ class SessionEngine:
         return self._snapshot or self._publish(self.clock.now())
 
     def events(self) -> list[SessionEvent]:
-        out = []
-        while self._events_out:
-            try:
-                out.append(self._events_out.popleft())
-            except IndexError:
-                break
-        return out
+        return self._feed.drain()
 
     @property
     def prior_label(self) -> str:
@@ -205,7 +198,7 @@ class SessionEngine:
         return sources[0]["label"] if sources and sources[0] else ""
 
     def add_listener(self, fn: Callable[[SessionEvent], None]) -> None:
-        self._listeners.append(fn)
+        self._feed.add_listener(fn)
 
     @property
     def state(self) -> State:
@@ -358,11 +351,9 @@ class SessionEngine:
 
     def event(self, kind: str, t: float, **data: Any) -> None:
         ev = SessionEvent(t, kind, data)
-        self._events_out.append(ev)
         with self._lock:
             self._log_batch.append({"t": t, "run": self.log.run, "kind": kind, **data})
-        for fn in self._listeners:
-            fn(ev)
+        self._feed.publish(ev)
 
     # ================================================================ worker jobs
 

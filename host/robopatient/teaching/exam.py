@@ -23,7 +23,6 @@ import platform
 import queue
 import sys
 import threading
-from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from datetime import datetime
@@ -37,6 +36,7 @@ from robopatient.blocks import LinkState, Units
 from robopatient.clock import Clock, RealClock, VirtualClock
 from robopatient.config import Config, ConfigError, config_to_dict
 from robopatient.session import logs
+from robopatient.session.events import EventFeed
 from robopatient.sources.base import Source
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import Case
@@ -136,8 +136,7 @@ class ExamEngine:
         self.debrief: Debrief | None = None
         self._inputs: queue.SimpleQueue[_Input] = queue.SimpleQueue()
         self._held: list[_Input] = []  # inputs that wait for the tare
-        self._events_out: deque[ExamEvent] = deque(maxlen=10_000)
-        self._listeners: list[Callable[[ExamEvent], None]] = []
+        self._feed: EventFeed[ExamEvent] = EventFeed(on_error=self._listener_failed)
         self._event_batch: list[dict[str, Any]] = []
         self._sample_batch: list[bytes] = []
         self._last_flush = 0.0
@@ -243,16 +242,10 @@ class ExamEngine:
         return self._snapshot or self._publish()
 
     def events(self) -> list[ExamEvent]:
-        out = []
-        while self._events_out:
-            try:
-                out.append(self._events_out.popleft())
-            except IndexError:
-                break
-        return out
+        return self._feed.drain()
 
     def add_listener(self, fn: Callable[[ExamEvent], None]) -> None:
-        self._listeners.append(fn)
+        self._feed.add_listener(fn)
 
     @property
     def t_s(self) -> float:
@@ -443,15 +436,13 @@ class ExamEngine:
 
     def event(self, kind: str, **data: Any) -> None:
         ev = ExamEvent(self._t_last, kind, data)
-        self._events_out.append(ev)
         with self._lock:
             self._event_batch.append({"t_s": round(self._t_last, 4), "kind": kind, **data})
-        for fn in self._listeners:
-            try:
-                fn(ev)
-            except Exception as exc:  # a listener's bug must not stop the exam
-                with self._lock:
-                    self._event_batch.append({"t_s": self._t_last, "kind": "error", "message": f"listener: {exc!r}"})
+        self._feed.publish(ev)
+
+    def _listener_failed(self, exc: Exception) -> None:  # a listener's bug must not stop the exam
+        with self._lock:
+            self._event_batch.append({"t_s": self._t_last, "kind": "error", "message": f"listener: {exc!r}"})
 
     def _flush_job(self) -> Callable[[], None]:
         with self._lock:
