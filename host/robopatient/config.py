@@ -263,6 +263,13 @@ class PPOConfig:
         0.0, help="with a population prior: the policy starts from logits this x each sound's worst "
         "normalised value over earlier participants (0, measured best: only the critic starts from "
         "the prior; learning/README.md)", min=0.0, max=100.0)
+    prior_shape_gain: float = setting(
+        0.0, help="with a population prior (factored policy): each head's logits are learned along the "
+        "principal directions of earlier participants' preferences, each at this x the square root of "
+        "its share of their variation (at least 1) times the learning rate; 0: off (learning/README.md)",
+        min=0.0, max=100.0)
+    prior_lr: float = setting(0.0, help="with a population prior: the learning rate (actor and critic) "
+                              "in place of lr; 0: lr", min=0.0, max=1.0)
 
 
 def interactive_preset() -> PPOConfig:
@@ -271,7 +278,7 @@ def interactive_preset() -> PPOConfig:
     return PPOConfig(policy="factored", hidden=[], init="orthogonal", lr=0.03, force_lr_scale=0.3,
                      adam_betas=[0.5, 0.999], epochs=4, update_every=1, window=16,
                      ratio_reference="previous", entropy_start=0.15, entropy_end=0.0,
-                     entropy_decay_trials=60)
+                     entropy_decay_trials=60, prior_shape_gain=3.0, prior_lr=0.02)
 
 
 @dataclass

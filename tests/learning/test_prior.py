@@ -186,9 +186,66 @@ def test_the_prior_never_makes_the_agent_ignore_a_participant_unlike_the_populat
     assert np.mean(ok) >= 0.8, ok
 
 
-def test_by_default_the_prior_starts_the_critic_and_leaves_the_policy_and_thompson_alone():
+def test_by_default_the_prior_gives_the_policy_no_direction_and_leaves_thompson_alone():
     prior = build_prior([_member("A", "male", 2)], GRID)
-    for name in ("interactive", "thompson"):
-        plain, primed = make_agent(C, 3, name), make_agent(C, 3, name, prior)
-        assert np.allclose(plain.policy_table([5.0, 20.0]), primed.policy_table([5.0, 20.0]))
-        assert primed.prior_source is not None  # still recorded: the session says where it started
+    plain, primed = make_agent(C, 3, "thompson"), make_agent(C, 3, "thompson", prior)
+    assert np.allclose(plain.policy_table([5.0, 20.0]), primed.policy_table([5.0, 20.0]))
+    primed = make_agent(C, 3, "interactive", prior)
+    # it learns along the population's directions, but starts (near) uniform, favouring nothing
+    assert np.allclose(primed.policy_table([5.0, 20.0]), 1 / 16, rtol=0.1)
+    assert primed.prior_source is not None  # recorded: the session says where it started
+
+
+def test_effect_bases_put_the_populations_split_first_and_slow_nothing():
+    # half the persons like the loudest sound best, half the quietest: opposite preferences, one shape
+    loud, quiet = _member("A", "male", 0), _member("B", "male", 3)
+    bases = build_prior([loud, quiet], GRID).effect_bases(list(C.amplitudes), list(C.pitches), 3.0)
+    amp, pitch = bases
+    norms = np.linalg.norm(amp, axis=0)
+    lead = amp[:, np.argmax(norms)] / norms.max()
+    assert norms.max() == pytest.approx(3.0) and np.all(norms >= 1.0 - 1e-9)
+    assert abs(lead @ np.array([1.0, -1 / 3, -1 / 3, -1 / 3]) / np.linalg.norm([1, -1 / 3, -1 / 3, -1 / 3])) > 0.6
+    assert abs(lead @ np.array([-1 / 3, -1 / 3, -1 / 3, 1.0]) / np.linalg.norm([1, -1 / 3, -1 / 3, -1 / 3])) > 0.6
+    assert np.linalg.matrix_rank(amp) == 4  # every preference stays reachable
+    assert np.allclose(np.linalg.norm(pitch, axis=0), 1.0)  # nobody differed in pitch: no direction is favoured
+
+
+def test_a_resumed_agent_keeps_the_basis_it_learned_in():
+    first = build_prior([_member("A", "male", 0), _member("B", "male", 3)], GRID)
+    other = build_prior([_member("A", "male", 1), _member("B", "male", 2)], GRID)
+    agent = make_agent(C, 5, "interactive", first)
+    for _ in range(5):
+        d = agent.act(agent.observations([10.0])[0])
+        agent.feedback(d, 1.0 if d.amplitude == 1.0 else 0.0)
+    resumed = make_agent(C, 5, "interactive", other)
+    resumed.load_state_dict(agent.state_dict())
+    assert np.allclose(resumed.policy_table([5.0, 20.0]), agent.policy_table([5.0, 20.0]))
+
+
+def test_a_state_saved_before_the_prior_settings_existed_still_resumes():
+    agent = make_agent(C, 5, "interactive")
+    state = agent.state_dict()
+    state["preset"] = {k: v for k, v in state["preset"].items() if not k.startswith("prior_shape") and k != "prior_lr"}
+    del state["head_basis"]
+    make_agent(C, 5, "interactive").load_state_dict(state)
+    changed = dict(state, preset=dict(state["preset"], lr=0.5))
+    with pytest.raises(ValueError, match="other hyper-parameters"):
+        make_agent(C, 5, "interactive").load_state_dict(changed)
+
+
+@pytest.mark.slow
+def test_learning_along_the_populations_split_finds_the_best_loudness_sooner():
+    # earlier persons split on loud vs quiet; the new one likes quiet: the shaped agent leans the
+    # right way within the first 30 answers more often than the same agent with no prior
+    prior = build_prior([_member("A", "male", 0), _member("B", "male", 3)], GRID)
+    quiet = ParametricParticipant(id="quiet", pitch_at=(1.0, 1.0), amplitude_db_at=(20 * np.log10(1 / 27),) * 2,
+                                  slope=3.0, lapse=0.05)
+    first30 = {}
+    for label, p in (("plain", None), ("shaped", prior)):
+        scores = []
+        for seed in range(24):
+            rng = np.random.default_rng(30_000 + seed)
+            schedule = trial_schedule(quiet, 30, rng)
+            scores.append(run_episode(make_agent(C, seed, "interactive", p), quiet, schedule, C, rng).p_agree.mean())
+        first30[label] = float(np.mean(scores))
+    assert first30["shaped"] > first30["plain"] + 0.02, first30

@@ -87,6 +87,8 @@ class PPOAgent(Agent):
             self.actor = mlp([self.obs_size, *preset.hidden, n_out], preset.activation, preset.init,
                              preset.policy_init_gain)
             self.critic = mlp([self.obs_size, *preset.hidden, 1], preset.activation, preset.init, 1.0)
+        # Factored policy: logits = actor output x head_basis^T (identity unless a prior sets it).
+        self.head_basis = torch.eye(n_out)
         if prior is not None:
             self._start_from(prior)
         # The actor's output bias is the part every force shares; the rest is force-dependent.
@@ -95,10 +97,11 @@ class PPOAgent(Agent):
         if not self.discrete:
             self.log_std = nn.Parameter(torch.full((2,), float(preset.log_std_init)))
             shared.append(self.log_std)
+        lr = preset.prior_lr if prior is not None and preset.prior_lr else preset.lr
         self.optimizer = torch.optim.Adam([
-            {"params": shared, "lr": preset.lr},
-            {"params": per_force, "lr": preset.lr * preset.force_lr_scale},
-            {"params": list(self.critic.parameters()), "lr": preset.critic_lr or preset.lr}],
+            {"params": shared, "lr": lr},
+            {"params": per_force, "lr": lr * preset.force_lr_scale},
+            {"params": list(self.critic.parameters()), "lr": preset.critic_lr or lr}],
             betas=(preset.adam_betas[0], preset.adam_betas[1]))
         self.generator = torch.Generator().manual_seed(self.seed)
         self.buffer: list[tuple[list[float], Any, float, float]] = []  # (obs, action, log-prob, reward)
@@ -107,9 +110,10 @@ class PPOAgent(Agent):
         self.updates = 0
 
     def _start_from(self, prior: Prior) -> None:
-        """Output biases from the population: the critic starts at its mean reward, the policy
-        leans by prior_logit_scale (default 0) towards the sounds no earlier participant
-        disliked (learning/README.md)."""
+        """From the population: the critic starts at its mean reward; a factored policy learns
+        along the directions in which earlier participants' preferences differ (prior_shape_gain,
+        Prior.effect_bases); the policy leans by prior_logit_scale (default 0) towards the sounds
+        no earlier participant disliked (learning/README.md)."""
         if not self.discrete:
             raise ConfigError(f"agent {self.name!r}: a population prior needs the discrete action space")
         amps, pitches = list(self.space.amplitudes), list(self.space.pitches)
@@ -120,6 +124,10 @@ class PPOAgent(Agent):
             bias = np.concatenate([prior_logits(safe.mean(1), scale), prior_logits(safe.mean(0), scale)])
         else:
             bias = prior_logits(safe.reshape(-1), scale)
+        if self.factored and self.preset.prior_shape_gain > 0:
+            blocks = [torch.as_tensor(b, dtype=torch.float32)
+                      for b in prior.effect_bases(amps, pitches, self.preset.prior_shape_gain)]
+            self.head_basis = torch.block_diag(*blocks)
         c = self.config
         with torch.no_grad():
             self.actor[-1].bias.copy_(torch.as_tensor(bias, dtype=torch.float32))
@@ -134,6 +142,7 @@ class PPOAgent(Agent):
         if not self.factored:
             return torch.log_softmax(out, dim=-1)
         n_amp, n_pitch = self.space.shape
+        out = out @ self.head_basis.T
         la = torch.log_softmax(out[:, :n_amp], dim=-1)
         lp = torch.log_softmax(out[:, n_amp:], dim=-1)
         return (la[:, :, None] + lp[:, None, :]).reshape(obs.shape[0], -1)
@@ -265,11 +274,14 @@ class PPOAgent(Agent):
                 "log_std": None if self.discrete else self.log_std.detach().clone(),
                 "optimizer": self.optimizer.state_dict(), "generator": self.generator.get_state(),
                 "buffer": [list(t) for t in self.buffer], "pending": self.pending,
-                "learned": self.learned, "updates": self.updates, "prior_source": self.prior_source}
+                "learned": self.learned, "updates": self.updates, "prior_source": self.prior_source,
+                "head_basis": self.head_basis.clone()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self._check_state(state, self.kind)
-        if state["preset"] != dataclasses.asdict(self.preset) or state["action_space"] != self.space.kind:
+        if (_behaviour(state["preset"], state.get("prior_source")) != _behaviour(dataclasses.asdict(self.preset),
+                                                                                self.prior_source)
+                or state["action_space"] != self.space.kind):
             raise ValueError(f"state of agent {self.name!r} was saved with other hyper-parameters or "
                              f"action space; make the agent from the same configuration")
         self.actor.load_state_dict(state["actor"])
@@ -282,3 +294,11 @@ class PPOAgent(Agent):
         self.buffer = [tuple(t) for t in state["buffer"]]
         self.pending, self.learned, self.updates = int(state["pending"]), int(state["learned"]), int(state["updates"])
         self.prior_source = state.get("prior_source")  # (states saved before priors existed: None)
+        if state.get("head_basis") is not None:  # the basis the agent learned in, not today's prior's
+            self.head_basis = state["head_basis"].clone()
+
+
+def _behaviour(preset: dict[str, Any], prior_source: dict[str, Any] | None) -> dict[str, Any]:
+    """The hyper-parameters that shape an agent's behaviour: the prior_* ones only matter for an
+    agent that started from a prior (so states saved before they existed still resume)."""
+    return {k: v for k, v in preset.items() if prior_source is not None or not k.startswith("prior_")}

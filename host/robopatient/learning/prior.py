@@ -152,6 +152,36 @@ class Prior:
             scores.append((t - t.mean()) / span if span > 0 else np.zeros_like(t))
         return np.min(scores, axis=0)
 
+    def effect_bases(self, amplitudes: list[float], pitches: list[float], gain: float) -> list[np.ndarray]:
+        """Per policy head (amplitude, pitch): a basis for its logits, columns = the principal
+        directions of the members' preferences scaled by max(gain x sqrt(share), 1).
+
+        A member's preference over a head's levels is the centred logit of its P(Agree) per level
+        (pooled over forces and the other head). The second moment over members (each person
+        weighing the same) says which shapes preferences take - not which way they point: the
+        study's persons split on whether loud or quiet is best, but all of them vary along one
+        loud-to-quiet trend. Learning that direction faster pools each answer's evidence over
+        all levels; no direction is slower than without a prior, so a participant unlike the
+        population is still learned."""
+        ia, ip = self._grid_index(amplitudes, pitches)
+        persons: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+        for m in self.members:
+            t = m.p_agree[:, ia][:, :, ip].mean(axis=0)
+            persons.setdefault(m.person, []).append((_centred_logit(t.mean(1)), _centred_logit(t.mean(0))))
+        bases = []
+        for head in (0, 1):
+            moments = [np.mean([np.outer(e[head], e[head]) for e in effects], axis=0)
+                       for effects in persons.values()]
+            eigvals, eigvecs = np.linalg.eigh(np.mean(moments, axis=0))
+            share = np.sqrt(np.maximum(eigvals, 0.0) / max(eigvals.max(), 1e-12))
+            bases.append(eigvecs * np.maximum(gain * share, 1.0))
+        return bases
+
+
+def _centred_logit(p: np.ndarray) -> np.ndarray:
+    z = np.log(np.clip(p, 1e-3, 1 - 1e-3) / np.clip(1 - p, 1e-3, 1 - 1e-3))
+    return z - z.mean()
+
 
 # --------------------------------------------------------------------------- building
 
