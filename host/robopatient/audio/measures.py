@@ -26,6 +26,7 @@ definitions below are the textbook ones, short in numpy:
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import NamedTuple, Sequence
 
 import numpy as np
 from scipy import linalg
@@ -286,29 +287,138 @@ def times_sounding(x: np.ndarray, fs: float) -> int:
     return int(np.sum(10 * np.log10(np.maximum(e, 1e-20) / max(e.max(), 1e-20)) > SOUNDING_DB))
 
 
-def formants(x: np.ndarray, fs: float, order: int = 14) -> tuple[float, float]:
-    """F1, F2 (Hz) of the whole sound: LPC of the long-term average power spectrum at 12 kHz."""
+FORMANT_RATE = 8_000  # the fit covers 0-4 kHz: F1, F2 and F3, so F3 does not pull F2
+FORMANT_ORDER = 8  # four pole pairs in 0-4 kHz (10 or more overfit the sparse harmonics of a high voice)
+FORMANT_PERIODS = 3.0  # the harmonic analysis window, in periods along the F0 contour
+FORMANT_WINDOW_S, FORMANT_HOP_S = 0.2, 0.05  # pooled frames per fit: a glide samples the envelope densely
+FORMANT_ITERATIONS = 40  # all-pole fit passes (the fit changes by < 0.1 % after ~20)
+FORMANT_LOUD_DB = 25.0  # frames within this of the loudest
+FORMANT_MAX_BW = 400.0  # Hz: a wider pole is spectral tilt or a gap in the harmonics, not a formant
+
+
+class Harmonics(NamedTuple):
+    """Per voiced frame: its time (s), F0 (Hz) and the power of its harmonics 1..K (K F0 < 4 kHz)."""
+
+    times: np.ndarray
+    f0: np.ndarray
+    power: list[np.ndarray]
+
+
+def harmonics(x: np.ndarray, fs: float) -> Harmonics:
+    """Harmonic powers of every loud voiced 10 ms frame, read along the F0 contour: the sound's
+    phase is the integral of its F0 track; a Hann window of FORMANT_PERIODS periods of that phase
+    around the frame; harmonic k is the windowed sum against exp(-2 pi i k phase). In the phase
+    domain the window spans a whole number of periods, so its transform is zero at every other
+    harmonic: no leakage between them, and a gliding F0 does not smear the upper harmonics."""
     from robopatient.audio.variants import resample
 
-    rate = 12_000
+    rate = 2 * FORMANT_RATE  # twice the fit's band: F0 and the harmonics up to 4 kHz
     y = resample(np.asarray(x, np.float32), fs, rate).astype(np.float64)
-    y = np.append(y[0], y[1:] - 0.63 * y[:-1])  # pre-emphasis: the glottal tilt off
-    n = int(0.03 * rate)
-    frames = _frames(y, n, n // 2)
-    e = np.mean(frames**2, axis=1)
-    frames = frames[e > e.max() * 1e-3] * np.hamming(n)
-    nfft = 4096
-    power = np.mean(np.abs(np.fft.rfft(frames, nfft, axis=1)) ** 2, axis=0)
-    r = np.fft.irfft(power, nfft)[:order + 1]
-    a = linalg.solve_toeplitz(r[:order], -r[1:order + 1])
-    roots = np.roots(np.concatenate([[1.0], a]))
+    times, f0, _ = f0_track(y, rate)
+    ok = np.isfinite(f0)
+    if ok.sum() < 2:
+        return Harmonics(np.zeros(0), np.zeros(0), [])
+    f0_n = np.interp(np.arange(len(y)) / rate, times[ok], f0[ok])
+    phase = np.cumsum(f0_n) / rate
+    half = FORMANT_PERIODS / 2
+    out_t, out_f, out_p, energy = [], [], [], []
+    for t, f in zip(times[ok], f0[ok]):
+        c = phase[min(int(t * rate), len(y) - 1)]
+        lo, hi = np.searchsorted(phase, c - half), np.searchsorted(phase, c + half)
+        if lo == 0 or hi >= len(y):
+            continue  # the window would run off the sound
+        u = phase[lo:hi] - c
+        w = (0.5 + 0.5 * np.cos(np.pi * u / half)) * f0_n[lo:hi] / rate  # d(phase) per sample
+        k = np.arange(1, int(FORMANT_RATE / 2 / f) + 1)
+        spec = np.exp(-2j * np.pi * k[:, None] * u[None, :]) @ (w * y[lo:hi])
+        out_t.append(t)
+        out_f.append(f)
+        out_p.append(np.abs(spec) ** 2)
+        energy.append(np.sum(w * y[lo:hi] ** 2))
+    e = np.array(energy)
+    loud = 10 * np.log10(np.maximum(e, 1e-30) / max(e.max(initial=0.0), 1e-30)) > -FORMANT_LOUD_DB
+    return Harmonics(np.array(out_t)[loud], np.array(out_f)[loud], [p for p, k in zip(out_p, loud) if k])
+
+
+def all_pole_fit(f0: np.ndarray, power: Sequence[np.ndarray], order: int = FORMANT_ORDER) -> np.ndarray:
+    """The all-pole model (a_0..a_order at FORMANT_RATE) that best fits the harmonic powers of
+    several frames: discrete all-pole modelling (El-Jaroudi & Makhoul 1991), which minimises the
+    Itakura-Saito distance at the harmonics' frequencies only, so the model runs through the
+    harmonics rather than between them as LPC of the spectrum does (LPC of a 400 Hz voice
+    follows its harmonics, not its formants); each frame has its own gain (the loudness moves),
+    each harmonic weighs its spacing F0 (each frame weighs the same). The fixed point
+    R a = h(a) of the paper, started from LPC of the same samples."""
+    omega = np.concatenate([2 * np.pi * f * np.arange(1, len(p) + 1) / FORMANT_RATE for f, p in zip(f0, power)])
+    p = np.concatenate(list(power))
+    frame = np.repeat(np.arange(len(power)), [len(q) for q in power])
+    w = np.repeat(np.asarray(f0, np.float64), [len(q) for q in power])
+    w = w / w.sum()
+    lags = np.arange(order + 1)
+    cos, phasor = np.cos(omega[:, None] * lags), np.exp(-1j * omega[:, None] * lags)
+    gain = np.bincount(frame, w * p) / np.bincount(frame, w)
+    rhs = np.zeros(order + 1)
+    rhs[0] = 1.0
+    a = rhs
+    for _ in range(FORMANT_ITERATIONS):
+        a = linalg.solve_toeplitz((w * p / gain[frame]) @ cos, rhs)
+        model = phasor @ a
+        gain = np.bincount(frame, w * p * np.abs(model) ** 2) / np.bincount(frame, w)
+        rhs = (w / model @ phasor).real  # h(-i): the model's impulse response seen at the harmonics
+    return a / a[0]
+
+
+def pole_formants(a: np.ndarray) -> tuple[float, float]:
+    """F1, F2 (Hz): the two lowest poles of `a` narrower than FORMANT_MAX_BW above 150 Hz."""
+    roots = np.roots(a)
     roots = roots[np.imag(roots) > 0]
-    freqs = np.angle(roots) * rate / (2 * np.pi)
-    bws = -np.log(np.abs(roots)) * rate / np.pi
-    found = np.sort(freqs[(bws < 600) & (freqs > 150)])
-    if len(found) < 2:
-        return float("nan"), float("nan")
-    return float(found[0]), float(found[1])
+    freqs = np.angle(roots) * FORMANT_RATE / (2 * np.pi)
+    bws = -np.log(np.abs(roots)) * FORMANT_RATE / np.pi
+    found = np.sort(freqs[(bws < FORMANT_MAX_BW) & (freqs > 150.0)])
+    return (float(found[0]), float(found[1])) if len(found) >= 2 else (float("nan"), float("nan"))
+
+
+def all_pole_track(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """(times s, all-pole models a_0..a_order per row at FORMANT_RATE, NaN rows where too little
+    is voiced): one `all_pole_fit` of the harmonics of the frames within FORMANT_WINDOW_S / 2
+    of every FORMANT_HOP_S."""
+    h = harmonics(x, fs)
+    times = np.arange(0.0, len(x) / fs + 1e-9, FORMANT_HOP_S)
+    out = np.full((len(times), FORMANT_ORDER + 1), np.nan)
+    for i, t in enumerate(times):
+        near = np.flatnonzero(np.abs(h.times - t) <= FORMANT_WINDOW_S / 2)
+        if len(near) >= 3:
+            out[i] = all_pole_fit(h.f0[near], [h.power[j] for j in near])
+    return times, out
+
+
+def formant_track(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """(times s, F1 and F2 Hz per row, NaN where too little is voiced): the poles of `all_pole_track`."""
+    times, models = all_pole_track(x, fs)
+    out = np.full((len(times), 2), np.nan)
+    for i, a in enumerate(models):
+        if np.isfinite(a[0]):
+            out[i] = pole_formants(a)
+    return times, out
+
+
+def formants(x: np.ndarray, fs: float) -> tuple[float, float]:
+    """F1, F2 (Hz) of the whole sound: the median of its `formant_track`."""
+    f = formant_track(x, fs)[1]
+    f = f[np.isfinite(f[:, 0])]
+    return (float(np.median(f[:, 0])), float(np.median(f[:, 1]))) if len(f) else (float("nan"), float("nan"))
+
+
+def formant_ratio(reference: np.ndarray, rendered: np.ndarray, fs: float) -> tuple[float, float]:
+    """F1 and F2 of `rendered` over those of `reference` at the same point of the sound (time
+    scaled by the length ratio), median over the windows measured in both: a call's formants
+    move, and the whole sound's F1 is then a blend that an all-pole fit splits differently at
+    another F0."""
+    tx, fx = formant_track(reference, fs)
+    ty, fy = formant_track(rendered, fs)
+    at = ty * len(reference) / len(rendered)
+    ratio = fy / np.stack([np.interp(at, tx, fx[:, j], left=np.nan, right=np.nan) for j in range(2)], axis=1)
+    ratio = ratio[np.all(np.isfinite(ratio), axis=1)]
+    return (float(np.median(ratio[:, 0])), float(np.median(ratio[:, 1]))) if len(ratio) else (float("nan"),) * 2
 
 
 def envelope_shift(reference: np.ndarray, shifted: np.ndarray, fs: float) -> float:

@@ -54,11 +54,7 @@ WSOLA_TOLERANCE_S = 0.01  # search +-10 ms: more than half the longest period
 WSOLA_COARSE = 4  # the search's first pass at a quarter of the rate (12 kHz: the voice's band)
 ENVELOPE_FRAME_S = 0.02  # STFT frames of the formant correction
 ENVELOPE_OVERLAP = 4  # frames overlapping any one sample (2 moved F2 of a 120 Hz vowel at x0.7 by 5 %)
-ENVELOPE_UNVOICED_S = 0.001  # the lifter where there is no pitch: ~1 kHz detail
-ENVELOPE_F0_RATE = 8_000  # the lifter needs the pitch roughly: found at 1/20 of the cost
-ENVELOPE_LIFTER = 0.75  # the lifter, in periods of the frame
-ENVELOPE_ITERATIONS = 3  # true-envelope passes: more moved no measure here (tried 1, 3, 4, 8)
-ENVELOPE_MAX_GAIN = 2.3  # nepers (20 dB): a deep valley is not amplified into noise
+ENVELOPE_MAX_GAIN = 4.6  # nepers (40 dB): a deep valley is not amplified into noise
 
 
 class VariantKey(NamedTuple):
@@ -224,51 +220,43 @@ def _istft(spec: np.ndarray, n: int, length: int) -> np.ndarray:
 
 
 class Envelope(NamedTuple):
-    """A track's formant analysis, shared by its pitches: `_stft` frames' log envelopes and the
-    lifter (quefrency, samples) each frame was smoothed at."""
+    """A track's formant analysis, shared by its pitches: `measures.all_pole_track` (window
+    times s, all-pole models per row, NaN where unvoiced)."""
 
-    log: np.ndarray
-    cut: np.ndarray
+    times: np.ndarray
+    models: np.ndarray
 
 
 def analyse_envelope(xs: np.ndarray, rate: float) -> Envelope:
-    """Per `_stft` frame of `xs`: the lifter at ENVELOPE_LIFTER periods of the frame (below
-    the harmonics' ripple: the finest envelope detail the pitch allows; ENVELOPE_UNVOICED_S
-    where there is no pitch), and the log envelope smoothed at it."""
-    from robopatient.audio.measures import f0_track
+    from robopatient.audio.measures import all_pole_track
 
-    n = int(ENVELOPE_FRAME_S * rate)
-    spec = _stft(xs, n)
-    times, f0, _ = f0_track(resample(xs, rate, ENVELOPE_F0_RATE).astype(np.float64), ENVELOPE_F0_RATE)
-    centres = (np.arange(len(spec)) * (n // ENVELOPE_OVERLAP) - n / 2) / rate
-    f0_at = np.interp(centres, times, np.where(np.isfinite(f0), f0, 0.0))
-    cut = np.where(f0_at > 0, ENVELOPE_LIFTER * rate / np.maximum(f0_at, 1.0), ENVELOPE_UNVOICED_S * rate)
-    return Envelope(log_envelope(spec, cut), cut)
+    return Envelope(*all_pole_track(xs, rate))
 
 
-def warp(log_env: np.ndarray, pitch: float) -> np.ndarray:
-    """Each frame's envelope with its frequencies multiplied by `pitch` (what resampling does to
-    it), at the same bins: linear interpolation between bins."""
-    src = np.arange(log_env.shape[1]) / pitch
-    i = np.minimum(src.astype(int), log_env.shape[1] - 2)
-    frac = np.minimum(src - i, 1.0).astype(np.float32)
-    return log_env[:, i] * (1 - frac) + log_env[:, i + 1] * frac
+def envelope_gain(env: Envelope, pitch: float, n: int, rate: float, frames: int) -> np.ndarray:
+    """Per `_stft` frame (rows) and bin: the log amplitude gain that moves a harmonic at f, put
+    there by the shift from f / pitch, from the envelope's level at f / pitch to its level at f:
+    log |A(f / pitch)| - log |A(f)| of the all-pole model around the frame (interpolated between
+    the analysis windows; 0 where unvoiced). The model covers 0..FORMANT_RATE / 2 (F1-F3);
+    above, the gain stays at its value there."""
+    from robopatient.audio.measures import FORMANT_RATE
 
+    nyq = FORMANT_RATE / 2
+    f = np.arange(n // 2 + 1) * rate / n
+    lags = np.arange(env.models.shape[1])
 
-def log_envelope(spec: np.ndarray, cut: np.ndarray, start: np.ndarray | None = None,
-                 iterations: int = ENVELOPE_ITERATIONS) -> np.ndarray:
-    """The "true envelope" of each frame (Roebel & Rodet 2005): the log spectrum liftered at
-    `cut`, raised to the spectrum where it lies below and liftered again, so it rests on the
-    harmonics' peaks rather than running between peaks and valleys. `start`: an envelope close
-    to the answer (then fewer `iterations` do)."""
-    n = 2 * (spec.shape[1] - 1)
-    log_mag = np.log(np.maximum(np.abs(spec), np.float32(1e-9)))
-    lifter = np.minimum(np.arange(n), n - np.arange(n))[None, :] < cut[:, None]
-    env = np.full_like(log_mag, -np.inf) if start is None else start
-    for _ in range(iterations):
-        env = sfft.rfft(sfft.irfft(np.maximum(log_mag, env), n, axis=1, workers=1) * lifter, n, axis=1,
-                        workers=1).real
-    return env
+    def log_abs_a(freqs: np.ndarray) -> np.ndarray:
+        phasor = np.exp(-2j * np.pi * np.minimum(freqs, nyq)[:, None] / FORMANT_RATE * lags)
+        return np.log(np.maximum(np.abs(np.nan_to_num(env.models) @ phasor.T), 1e-9))
+
+    voiced = np.isfinite(env.models[:, 0])[:, None]
+    per_window = np.where(voiced, log_abs_a(f / pitch) - log_abs_a(f), 0.0)
+    centres = (np.arange(frames) * (n // ENVELOPE_OVERLAP) - n / 2) / rate
+    pos = np.clip(np.interp(centres, env.times, np.arange(len(env.times))), 0, len(env.times) - 1)
+    i = np.minimum(pos.astype(int), len(env.times) - 2) if len(env.times) > 1 else np.zeros(frames, int)
+    frac = (pos - i)[:, None] if len(env.times) > 1 else np.zeros((frames, 1))
+    j = np.minimum(i + 1, len(env.times) - 1)
+    return (per_window[i] * (1 - frac) + per_window[j] * frac).astype(np.float32)
 
 
 def pitch_preserve_formants(x: np.ndarray, rate: float, pitch: float, out_rate: float,
@@ -282,10 +270,7 @@ def pitch_preserve_formants(x: np.ndarray, rate: float, pitch: float, out_rate: 
     env = analyse_envelope(xs, out_rate) if envelope is None else envelope
     n = int(ENVELOPE_FRAME_S * out_rate)
     spec = _stft(pitch_preserve_duration(x, rate, pitch, out_rate).astype(np.float64), n)
-    # The shifted sound's envelope (its periods are 1 / pitch as long: so is its lifter) is
-    # replaced by the original's, frame by frame; its harmonics stay where the shift put them.
-    shifted = log_envelope(spec, env.cut / pitch, warp(env.log, pitch), 1)
-    gain = np.exp(np.clip(env.log - shifted, -ENVELOPE_MAX_GAIN, ENVELOPE_MAX_GAIN))
+    gain = np.exp(np.clip(envelope_gain(env, pitch, n, out_rate, len(spec)), -ENVELOPE_MAX_GAIN, ENVELOPE_MAX_GAIN))
     out = _istft(spec * gain, n, len(xs))
     # One gain per track restores the original level, as the other modes keep it.
     return (out * (np.sqrt(np.mean(xs**2)) / max(np.sqrt(np.mean(out**2)), 1e-12))).astype(np.float32)
