@@ -101,6 +101,64 @@ def test_hnr_follows_the_noise_level():
     assert hnr[1] == pytest.approx(10.0, abs=3.0)
 
 
+def _vowel(f0: float, formants, bws, move: float) -> np.ndarray:
+    """Equal harmonics of an F0 contour (f0 x (1 + move sin), 1.5 cycles in 1 s) through a source
+    tilt and fixed Klatt resonators: a vowel whose spectral envelope does not depend on F0."""
+    from scipy import signal
+
+    from robopatient.audio.synth import _resonator
+
+    n = FS
+    f0t = f0 * (1 + move * np.sin(2 * np.pi * 1.5 * np.arange(n) / n))
+    phase = np.cumsum(f0t) / FS
+    x = sum(np.where(k * f0t < 0.45 * FS, np.cos(2 * np.pi * k * phase), 0.0)
+            for k in range(1, int(0.45 * FS / f0t.min()) + 1))
+    x = signal.lfilter([1.0], [1.0, -0.9], x)
+    blocks = -(-n // int(0.005 * FS))
+    for f, b in zip(formants, bws):
+        x = _resonator(x, np.full(blocks, f), np.full(blocks, b), FS)
+    return 0.1 * x / np.std(x)
+
+
+VOWELS = [("male", "a"), ("male", "@"), ("female", "a"), ("female", "ae")]
+
+
+@pytest.mark.parametrize("f0", [100.0, 200.0, 300.0, 400.0, 500.0])
+def test_formants_of_a_moving_voice(f0):
+    """F0 moving +-25 % (a call's contour): F1 and F2 within 3.5 % at every F0 up to 500 Hz.
+    LPC of the long-term spectrum (the former measure) read these 400-500 Hz vowels up to 9.5 %
+    (F1) and 50 % (F2) off: a 500 Hz voice's harmonics are 500 Hz apart, LPC follows them."""
+    from robopatient.audio.synth import FORMANTS
+
+    for voice, vowel in VOWELS:
+        nominal, bws = FORMANTS[(voice, vowel)]
+        f1, f2 = M.formants(_vowel(f0, nominal, bws, 0.25), FS)
+        assert f1 == pytest.approx(nominal[0], rel=0.035), (voice, vowel)
+        assert f2 == pytest.approx(nominal[1], rel=0.035), (voice, vowel)
+
+
+@pytest.mark.parametrize("f0", [100.0, 200.0])
+def test_formants_of_a_steady_low_voice(f0):
+    """A steady F0 samples the envelope only at its harmonics: within 2 % up to 200 Hz (at 300 Hz
+    up to 6.4 %, at 400-500 Hz an F1 between two harmonics is not determined: up to 30 %)."""
+    from robopatient.audio.synth import FORMANTS
+
+    for voice, vowel in VOWELS:
+        nominal, bws = FORMANTS[(voice, vowel)]
+        f1, f2 = M.formants(_vowel(f0, nominal, bws, 0.0), FS)
+        assert f1 == pytest.approx(nominal[0], rel=0.02) and f2 == pytest.approx(nominal[1], rel=0.02)
+
+
+@pytest.mark.parametrize("pitch", [0.7, 1.3])
+def test_formant_ratio_ignores_the_pitch(pitch):
+    """The same vowel (female /ae/, F0 400 Hz +-25 %) at another F0: F1 and F2 ratios within 2.5 %."""
+    from robopatient.audio.synth import FORMANTS
+
+    nominal, bws = FORMANTS[("female", "ae")]
+    r1, r2 = M.formant_ratio(_vowel(400.0, nominal, bws, 0.25), _vowel(400.0 * pitch, nominal, bws, 0.25), FS)
+    assert r1 == pytest.approx(1.0, abs=0.025) and r2 == pytest.approx(1.0, abs=0.025)
+
+
 def test_formants_and_envelope_shift_of_a_known_filter():
     from scipy import signal
 
@@ -112,6 +170,8 @@ def test_formants_and_envelope_shift_of_a_known_filter():
     stretched = signal.resample_poly(x, 10, 13)  # read at 48 kHz: every frequency x 1.3
     assert M.envelope_shift(x, stretched, FS) == pytest.approx(1.3, rel=0.02)
     assert M.envelope_shift(x, x, FS) == pytest.approx(1.0, abs=0.005)
+    r1, r2 = M.formant_ratio(x, stretched, FS)
+    assert r1 == pytest.approx(1.3, rel=0.03) and r2 == pytest.approx(1.3, rel=0.03)  # the ratio can fail
 
 
 def test_measure_of_a_whole_track():

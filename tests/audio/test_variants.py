@@ -187,19 +187,21 @@ def test_preserve_formants_on_the_voices(voice):
 
 @pytest.mark.parametrize("pitch", PITCHES)
 def test_preserve_formants_keeps_the_voices_formants(pitch):
-    """Over the default tracks (medians): F1 and F2 (LPC) and the envelope's stretch stay within
-    6 % of the original where resampling moves them by the factor. Looser than the target of
-    5 %, which the mode misses: x1.1 reads F1 1.059 and a stretch of 1.060, and against the call
-    synthesised again at the shifted F0 x0.9 reads F2 0.932 (`bench voices`); on these high,
-    gliding voices the LPC measure itself reads up to 13 % off on such a re-synthesis."""
-    from robopatient.audio.measures import envelope_shift, formants
+    """Over the default tracks, F1 and F2 at the same moment (`formant_ratio`) within 5 % of the
+    original (bank median; measured 0.975-1.015), where resampling moves them by the factor;
+    every track within 14 % (measured: male_moan x0.7 F1 0.90, female_cry x1.3 F2 0.87, whose F0
+    reaches 800 Hz, above its F1, where the harmonics sample the envelope too sparsely)."""
+    from robopatient.audio.measures import formant_ratio
 
     bank = load_bank()
     rows = []
     for track in bank.tracks("male") + bank.tracks("female"):
         x = track.samples
-        y = render_variant(x, 48_000, 1.0, pitch, 48_000, "preserve-formants")
-        (f1, f2), (g1, g2) = formants(x, 48_000), formants(y, 48_000)
-        rows.append((g1 / f1, g2 / f2, envelope_shift(x, y, 48_000)))
-    for median in np.median(rows, axis=0):
-        assert median == pytest.approx(1.0, abs=0.06), (pitch, np.median(rows, axis=0))
+        rows.append(formant_ratio(x, render_variant(x, 48_000, 1.0, pitch, 48_000, "preserve-formants"), 48_000))
+    median = np.median(rows, axis=0)
+    assert np.all(np.abs(median - 1.0) <= 0.05), (pitch, median)
+    assert np.all(np.abs(np.array(rows) - 1.0) <= 0.14), (pitch, rows)
+    if pitch in (0.7, 1.3):  # the measure can fail: resampling moves the formants by the factor
+        x = bank.tracks("male")[1].samples
+        moved = formant_ratio(x, render_variant(x, 48_000, 1.0, pitch, 48_000, "resample"), 48_000)
+        assert np.all(np.abs(np.array(moved) - 1.0) > 0.2), moved  # measured: F1 0.70, F2 0.77 at x0.7

@@ -5,11 +5,11 @@ For every track of every bank (default: the default voices, and the study's reco
 voice, and each measure's range per bank. Then, on the first bank, each pitch mode against the
 requested factor: the F0 ratio error (frame by frame, `measures.f0_ratio`), the duration ratio
 and the formant shift (the spectral envelope's stretch factor, `measures.envelope_shift`, and
-F1/F2 by LPC, against the original and, for a default call, against the call synthesised again
-at the shifted F0 - a perfect formant-keeping shift, read by LPC with the same F0 bias): the
-median over the tracks and the track farthest from it; and the same on a
-steady 120 Hz vowel whose formants are known (LPC is reliable there); and the time to render
-every variant of the bank (the player's grid) in each mode, side by side.
+F1/F2 against the original at the same moment, `measures.formant_ratio`): the median over the
+tracks and the track farthest from it; and the same on a steady 120 Hz vowel; and the time to
+render every variant of the bank (the player's grid) in each mode, side by side. (A call
+synthesised again at the shifted F0 is no reference for the formants: the synthesis's glottal
+pulse scales with the period, so its source spectrum moves with F0.)
 `--plot DIR` writes one spectrogram sheet per bank with the F0 contour over each track.
 """
 
@@ -74,30 +74,13 @@ def steady_vowel(f0: float = 120.0) -> np.ndarray:
     return synth.synthesise(call).astype(np.float32)
 
 
-def resynthesis(name: str, pitch: float) -> np.ndarray | None:
-    """The default call `name` synthesised again with its F0 contour x `pitch`, the same filter:
-    what a perfect formant-keeping shift gives (None for a track that is no default call)."""
-    if name == "steady vowel":
-        return steady_vowel(120.0 * pitch)
-    call = next((c for c in synth.DEFAULT_CALLS if c.name == name), None)
-    if call is None:
-        return None
-    return synth.synthesise(dataclasses.replace(call, f0_start_hz=call.f0_start_hz * pitch,
-                                                f0_peak_hz=call.f0_peak_hz * pitch,
-                                                f0_end_hz=call.f0_end_hz * pitch)).astype(np.float32)
-
-
-def mode_errors(x: np.ndarray, fs: int, pitch: float, mode: str,
-                resynthesised: tuple[float, float] = (np.nan, np.nan)) -> dict[str, float]:
-    """One track at one factor: F0 ratio / factor - 1, duration ratio, envelope shift, F1/F2
-    ratio to the original and to `resynthesised` (F1, F2 of its `resynthesis`: the LPC's
-    dependence on F0 is the same in both, so it cancels)."""
+def mode_errors(x: np.ndarray, fs: int, pitch: float, mode: str) -> dict[str, float]:
+    """One track at one factor: F0 ratio / factor - 1, duration ratio, envelope shift, F1/F2 ratio
+    to the original."""
     y = render_variant(x, fs, 1.0, pitch, fs, mode)  # type: ignore[arg-type]
-    fx, fy = measures.formants(x, fs), measures.formants(y, fs)
+    r1, r2 = measures.formant_ratio(x, y, fs)
     return {"f0_ratio_error": measures.f0_ratio(x, y, fs) / pitch - 1.0, "duration_ratio": len(y) / len(x),
-            "envelope_shift": measures.envelope_shift(x, y, fs),
-            "f1_ratio": fy[0] / fx[0], "f2_ratio": fy[1] / fx[1],
-            "f1_vs_resynth": fy[0] / resynthesised[0], "f2_vs_resynth": fy[1] / resynthesised[1]}
+            "envelope_shift": measures.envelope_shift(x, y, fs), "f1_ratio": r1, "f2_ratio": r2}
 
 
 def pitch_modes(bank: VoiceBank) -> dict[str, Any]:
@@ -107,17 +90,13 @@ def pitch_modes(bank: VoiceBank) -> dict[str, Any]:
     vowel = steady_vowel()
     out: dict[str, Any] = {}
     for pitch in PITCHES:
-        refs = {}
-        for name, _ in named + [("steady vowel", vowel)]:
-            r = resynthesis(name, pitch)
-            refs[name] = measures.formants(r, fs) if r is not None else (np.nan, np.nan)
         for mode in PITCH_MODES:
-            rows = [mode_errors(x, fs, pitch, mode, refs[name]) for name, x in named]
+            rows = [mode_errors(x, fs, pitch, mode) for _, x in named]
             med = {k: round(float(np.median([r[k] for r in rows])), 4) for k in rows[0]}
             # the track farthest from the median, per measure
             worst = {k: round(float(max((r[k] for r in rows), key=lambda v: abs(v - med[k]))), 4)
                      for k in rows[0]}
-            ref = {k: round(v, 4) for k, v in mode_errors(vowel, fs, pitch, mode, refs["steady vowel"]).items()}
+            ref = {k: round(v, 4) for k, v in mode_errors(vowel, fs, pitch, mode).items()}
             out[f"{mode} x{pitch}"] = {"bank_median": med, "bank_worst": worst, "steady_vowel": ref}
     return dict(sorted(out.items(), key=lambda kv: PITCH_MODES.index(kv[0].split(" ")[0])))
 
@@ -211,8 +190,7 @@ def run(args: argparse.Namespace) -> int:
     if "pitch_modes" in result:
         print(f"\n== pitch modes on {result['pitch_modes_bank']}: median over its tracks "
               "[the track farthest from it] (steady 120 Hz vowel)")
-        keys = ("f0_ratio_error", "duration_ratio", "envelope_shift", "f1_ratio", "f2_ratio",
-                "f1_vs_resynth", "f2_vs_resynth")
+        keys = ("f0_ratio_error", "duration_ratio", "envelope_shift", "f1_ratio", "f2_ratio")
         print(f"{'':24s}" + "".join(f"{k:>24s}" for k in keys))
         for name, r in result["pitch_modes"].items():
             m, w, v = r["bank_median"], r["bank_worst"], r["steady_vowel"]

@@ -18,9 +18,14 @@ definitions below are the textbook ones, short in numpy:
   over their mean; periods found cycle by cycle as the lag that best correlates one cycle with
   the next (sub-sample), amplitudes as the cycle's RMS;
 - HNR: 10 log10(r / (1 - r)) from the periodicity r, median over voiced frames;
-- formants F1, F2: LPC (order 14 at 12 kHz) of the long-term average power spectrum, so the
-  harmonics of a moving F0 are smeared into the envelope and a pitch change alone does not move
-  the estimate.
+- formants F1, F2: the poles of an all-pole model fitted to the harmonics only (discrete
+  all-pole modelling, El-Jaroudi & Makhoul 1991), the harmonics read along the F0 contour and
+  pooled over 0.2 s windows, so a moving F0 samples the envelope densely (`formant_track`;
+  `formant_ratio` compares two renderings window by window). LPC of the long-term spectrum,
+  used before, follows the harmonics of a high voice: it read 400-500 Hz vowels up to 50 % off.
+  Measured on vowels of known formants (tests/audio/test_measures.py): F0 moving +-25 %, within
+  3.5 % at 100-500 Hz; steady F0, within 2 % up to 200 Hz, 6.4 % at 300 Hz, and not determined
+  at 400-500 Hz (an F1 between two harmonics 500 Hz apart); nor where F0 rises above F1.
 """
 
 from __future__ import annotations
@@ -291,9 +296,9 @@ FORMANT_RATE = 8_000  # the fit covers 0-4 kHz: F1, F2 and F3, so F3 does not pu
 FORMANT_ORDER = 8  # four pole pairs in 0-4 kHz (10 or more overfit the sparse harmonics of a high voice)
 FORMANT_PERIODS = 3.0  # the harmonic analysis window, in periods along the F0 contour
 FORMANT_WINDOW_S, FORMANT_HOP_S = 0.2, 0.05  # pooled frames per fit: a glide samples the envelope densely
-FORMANT_ITERATIONS = 40  # all-pole fit passes (the fit changes by < 0.1 % after ~20)
+FORMANT_ITERATIONS = 40  # all-pole fit passes: slow to settle on a few windows (20 left some 8 % off)
 FORMANT_LOUD_DB = 25.0  # frames within this of the loudest
-FORMANT_MAX_BW = 400.0  # Hz: a wider pole is spectral tilt or a gap in the harmonics, not a formant
+FORMANT_MAX_BW = 600.0  # Hz: a wider pole is spectral tilt, not a formant (a breathy F2 fits 500 Hz wide)
 
 
 class Harmonics(NamedTuple):

@@ -21,12 +21,14 @@ Pitch modes:
   had no release since 2017.
 - ``"preserve-formants"``: the pitch changes by `pitch`, the duration and the formants stay (a
   pitch change does not make the voice sound like a smaller or larger person): the
-  preserve-duration shift (exact pitch and duration), then its spectral envelope replaced by
-  the original's, frame by frame (20 ms STFT frames, a quarter hop): both envelopes are "true
-  envelopes" (Roebel & Rodet 2005) liftered at 3/4 of the frame's period (the shifted one's
-  pass starts from the original's stretched by the factor, so one pass does), the gain their
-  difference, limited to +-20 dB. The harmonics stay where the shift put them; their levels
-  follow the original formants. Hand-written because the libraries do not fit: WORLD through
+  preserve-duration shift (exact pitch and duration), then, frame by frame (20 ms STFT frames,
+  a quarter hop), each harmonic moved by the shift from f / pitch to f is given the original's
+  envelope level at f instead of that at f / pitch: the gain |A(f / pitch)| / |A(f)| of the
+  original's all-pole envelope (`measures.all_pole_track`: fitted to its harmonics, pooled over
+  0.2 s, so it holds at a high F0), limited to +-40 dB. An earlier version replaced the shifted
+  sound's "true envelope" (cepstral, liftered at 3/4 period) by the original's: on a 300-650 Hz
+  voice that envelope is too coarse, and F1 moved 4-7 % with the pitch. Hand-written because
+  the libraries do not fit: WORLD through
   pyworld measured 0.17 s to analyse a 1 s track and 0.04 s per synthesis (about 4 s for 12
   tracks x 4 pitches against the player's 2 s render budget) and had no Linux wheel on this
   index; `psola` has had one release (0.0.1, 2021). Tried here first and dropped: TD-PSOLA
