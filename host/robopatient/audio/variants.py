@@ -25,7 +25,7 @@ Pitch modes:
   a quarter hop), each harmonic moved by the shift from f / pitch to f is given the original's
   envelope level at f instead of that at f / pitch: the gain |A(f / pitch)| / |A(f)| of the
   original's all-pole envelope (`measures.all_pole_track`: fitted to its harmonics, pooled over
-  0.2 s, so it holds at a high F0), limited to +-40 dB. An earlier version replaced the shifted
+  0.2 s, so it holds at a high F0), limited to +-20 dB. An earlier version replaced the shifted
   sound's "true envelope" (cepstral, liftered at 3/4 period) by the original's: on a 300-650 Hz
   voice that envelope is too coarse, and F1 moved 4-7 % with the pitch. Hand-written because
   the libraries do not fit: WORLD through
@@ -56,7 +56,7 @@ WSOLA_TOLERANCE_S = 0.01  # search +-10 ms: more than half the longest period
 WSOLA_COARSE = 4  # the search's first pass at a quarter of the rate (12 kHz: the voice's band)
 ENVELOPE_FRAME_S = 0.02  # STFT frames of the formant correction
 ENVELOPE_OVERLAP = 4  # frames overlapping any one sample (2 moved F2 of a 120 Hz vowel at x0.7 by 5 %)
-ENVELOPE_MAX_GAIN = 4.6  # nepers (40 dB): a deep valley is not amplified into noise
+ENVELOPE_MAX_GAIN = 2.3  # nepers (20 dB): a valley is not amplified into noise (40 dB: a 1.6 peak in a 0.4 call)
 
 
 class VariantKey(NamedTuple):
@@ -239,12 +239,14 @@ def envelope_gain(env: Envelope, pitch: float, n: int, rate: float, frames: int)
     """Per `_stft` frame (rows) and bin: the log amplitude gain that moves a harmonic at f, put
     there by the shift from f / pitch, from the envelope's level at f / pitch to its level at f:
     log |A(f / pitch)| - log |A(f)| of the all-pole model around the frame (interpolated between
-    the analysis windows; 0 where unvoiced). The model covers 0..FORMANT_RATE / 2 (F1-F3);
-    above, the gain stays at its value there."""
+    the analysis windows; 0 where unvoiced). The model covers 0..FORMANT_RATE / 2 (F1-F3):
+    above, the gain there fades to 0 over a quarter of that (a model's edge is no envelope:
+    held, it lifted a call's 4-5 kHz by 24 dB)."""
     from robopatient.audio.measures import FORMANT_RATE
 
     nyq = FORMANT_RATE / 2
-    f = np.arange(n // 2 + 1) * rate / n
+    f = np.minimum(np.arange(n // 2 + 1) * rate / n, nyq)
+    fade = np.clip(5.0 - 4.0 * np.arange(n // 2 + 1) * rate / n / nyq, 0.0, 1.0)
     lags = np.arange(env.models.shape[1])
 
     def log_abs_a(freqs: np.ndarray) -> np.ndarray:
@@ -252,7 +254,7 @@ def envelope_gain(env: Envelope, pitch: float, n: int, rate: float, frames: int)
         return np.log(np.maximum(np.abs(np.nan_to_num(env.models) @ phasor.T), 1e-9))
 
     voiced = np.isfinite(env.models[:, 0])[:, None]
-    per_window = np.where(voiced, log_abs_a(f / pitch) - log_abs_a(f), 0.0)
+    per_window = np.where(voiced, (log_abs_a(f / pitch) - log_abs_a(f)) * fade, 0.0)
     centres = (np.arange(frames) * (n // ENVELOPE_OVERLAP) - n / 2) / rate
     pos = np.clip(np.interp(centres, env.times, np.arange(len(env.times))), 0, len(env.times) - 1)
     i = np.minimum(pos.astype(int), len(env.times) - 2) if len(env.times) > 1 else np.zeros(frames, int)
