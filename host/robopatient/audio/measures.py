@@ -382,12 +382,12 @@ def pole_formants(a: np.ndarray) -> tuple[float, float]:
     return (float(found[0]), float(found[1])) if len(found) >= 2 else (float("nan"), float("nan"))
 
 
-def all_pole_track(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+def all_pole_track(x: np.ndarray, fs: float, hop_s: float = FORMANT_HOP_S) -> tuple[np.ndarray, np.ndarray]:
     """(times s, all-pole models a_0..a_order per row at FORMANT_RATE, NaN rows where too little
     is voiced): one `all_pole_fit` of the harmonics of the frames within FORMANT_WINDOW_S / 2
-    of every FORMANT_HOP_S."""
+    of every `hop_s`."""
     h = harmonics(x, fs)
-    times = np.arange(0.0, len(x) / fs + 1e-9, FORMANT_HOP_S)
+    times = np.arange(0.0, len(x) / fs + 1e-9, hop_s)
     out = np.full((len(times), FORMANT_ORDER + 1), np.nan)
     for i, t in enumerate(times):
         near = np.flatnonzero(np.abs(h.times - t) <= FORMANT_WINDOW_S / 2)

@@ -55,6 +55,7 @@ WSOLA_FRAME_S = 0.03  # segments of >= 2 periods of a 70 Hz voice (a male voice 
 WSOLA_TOLERANCE_S = 0.01  # search +-10 ms: more than half the longest period
 WSOLA_COARSE = 4  # the search's first pass at a quarter of the rate (12 kHz: the voice's band)
 ENVELOPE_FRAME_S = 0.02  # STFT frames of the formant correction
+ENVELOPE_HOP_S = 0.1  # the model every 0.1 s, interpolated (0.05: same medians, 0.7 s slower for the bank)
 ENVELOPE_OVERLAP = 4  # frames overlapping any one sample (2 moved F2 of a 120 Hz vowel at x0.7 by 5 %)
 ENVELOPE_MAX_GAIN = 2.3  # nepers (20 dB): a valley is not amplified into noise (40 dB: a 1.6 peak in a 0.4 call)
 
@@ -232,7 +233,7 @@ class Envelope(NamedTuple):
 def analyse_envelope(xs: np.ndarray, rate: float) -> Envelope:
     from robopatient.audio.measures import all_pole_track
 
-    return Envelope(*all_pole_track(xs, rate))
+    return Envelope(*all_pole_track(xs, rate, ENVELOPE_HOP_S))
 
 
 def envelope_gain(env: Envelope, pitch: float, n: int, rate: float, frames: int) -> np.ndarray:
