@@ -20,11 +20,14 @@ A member comes from participant model files (their table; a person's model varia
 or from study sessions (an additive logistic model fitted to the answers; `fit_additive`).
 
 How agents use it (make_agent, `<name>+prior` in the benchmark; why: learning/README.md):
-PPO sets its critic's output bias to the population's mean reward and its policy's output biases
-to `prior_logit_scale` x the centred `safe_scores` (each sound's worst value over the members)
-per amplitude and per pitch (factored policy) or per sound (joint); Thompson adds
-`thompson_prior_strength` pseudo-answers split as the population's P(Agree) per sound. Both
-strengths default to 0, the measured best: only the critic starts from the prior.
+PPO sets its critic's output bias to the population's mean reward; a factored policy learns its
+logits along the principal directions of the members' preferences (`effect_bases`: the loud-quiet
+split the study's persons share, whichever way each of them leans, learns `prior_shape_gain` x
+faster) at `prior_lr`; the policy's output biases lean by `prior_logit_scale` x the centred
+`safe_scores` (each sound's worst value over the members) per amplitude and per pitch (factored)
+or per sound (joint); Thompson adds `thompson_prior_strength` pseudo-answers split as the
+population's P(Agree) per sound. The two leaning strengths default to 0, the measured best: the
+prior gives the start no direction.
 """
 
 from __future__ import annotations
