@@ -261,8 +261,8 @@ class PPOConfig:
                                   min=-10.0, max=2.0)
     prior_logit_scale: float = setting(
         0.0, help="with a population prior: the policy starts from logits this x each sound's worst "
-        "normalised value over earlier participants (0, measured best: only the critic starts from "
-        "the prior; learning/README.md)", min=0.0, max=100.0)
+        "normalised value over earlier participants (0, measured best: the start leans nowhere; "
+        "learning/README.md)", min=0.0, max=100.0)
     prior_shape_gain: float = setting(
         0.0, help="with a population prior (factored policy): each head's logits are learned along the "
         "principal directions of earlier participants' preferences, each at this x the square root of "

@@ -109,7 +109,7 @@ def test_agents_start_from_the_prior():
         p_primed = primed.policy_table([10.0])[0].sum(axis=1)[2]
         assert p_primed > p_plain + 0.05, (name, p_plain, p_primed)
     import torch
-    critic = make_agent(C, 0, "interactive", prior).critic  # the default: only the critic starts from it
+    critic = make_agent(C, 0, "interactive", prior).critic  # by default the critic starts from it
     with torch.no_grad():
         v = float(critic(torch.from_numpy(obs))[0, 0])
     assert v == pytest.approx(prior.p_agree.mean(), abs=0.05)  # the population's mean reward
