@@ -182,7 +182,8 @@ class Prior:
 
 
 def _centred_logit(p: np.ndarray) -> np.ndarray:
-    z = np.log(np.clip(p, 1e-3, 1 - 1e-3) / np.clip(1 - p, 1e-3, 1 - 1e-3))
+    p = np.clip(p, 1e-3, 1 - 1e-3)
+    z = np.log(p / (1 - p))
     return z - z.mean()
 
 
