@@ -10,6 +10,10 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
+from robopatient.config import LearningConfig
+from robopatient.learning.prior import Member, build_prior, save_prior
 from robopatient.session import logs
 
 CONFIG = """[session]
@@ -22,6 +26,8 @@ break_after_trial = 0
 agent = "interactive"
 """
 KILLS = 8
+_C = LearningConfig()
+GRID = ((5.0, 10.0, 15.0, 20.0), tuple(_C.amplitudes), tuple(_C.pitches))
 COMPARED = ("seq", "voice", "trial", "target_n", "track", "action", "amplitude", "pitch", "answer")
 
 
@@ -38,9 +44,28 @@ def _n_rows(folder) -> int:
 
 
 def test_sigkill_at_random_moments_loses_and_changes_nothing(faults, tmp_path):
-    rng = random.Random(7)
     config = tmp_path / "c.toml"
     config.write_text(CONFIG)
+    _kill_and_resume(faults, tmp_path, config, KILLS)
+
+
+def test_a_session_started_from_a_population_prior_resumes_with_the_same_decisions(faults, tmp_path):
+    """The resumed agents are built without the prior file; their checkpoints carry what it gave."""
+    prior = build_prior([_member("A", 1), _member("B", 2)], GRID)
+    save_prior(prior, tmp_path / "prior.json")
+    config = tmp_path / "c.toml"
+    config.write_text(CONFIG + f'prior = "{tmp_path / "prior.json"}"\n')
+    _kill_and_resume(faults, tmp_path, config, 3)
+
+
+def _member(person: str, best_amp: int) -> Member:
+    table = np.full((4, 4, 4), 0.3)
+    table[:, best_amp, :] = 0.8
+    return Member(person, "male", (f"{person}_male",), None, table)
+
+
+def _kill_and_resume(faults, tmp_path: Path, config: Path, n_kills: int) -> None:
+    rng = random.Random(7)
     ref, ref_folder = faults.run_fast(config, tmp_path / "reference")
     assert ref.returncode == 0, ref.stderr
     common = [sys.executable, "-m", "robopatient", "session"]
@@ -50,7 +75,7 @@ def test_sigkill_at_random_moments_loses_and_changes_nothing(faults, tmp_path):
     folder = None
     seen = b""
     kills = 0
-    while kills < KILLS:
+    while kills < n_kills:
         if folder is None:
             line = proc.stdout.readline()
             assert line.startswith("SESSION "), (line, proc.stderr.read())
@@ -75,7 +100,7 @@ def test_sigkill_at_random_moments_loses_and_changes_nothing(faults, tmp_path):
                                 stderr=subprocess.PIPE, text=True)
     out, err = proc.communicate(timeout=180)
     assert proc.returncode == 0, err
-    assert kills >= 4, f"the session ended after {kills} kills"
+    assert kills >= min(4, n_kills), f"the session ended after {kills} kills"
     rows = logs.read_trials(folder).rows
     meta = logs.read_meta(folder)
     assert logs.check_rows(folder, rows, meta["plan"]) is None  # complete, every file intact

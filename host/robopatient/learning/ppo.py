@@ -279,8 +279,10 @@ class PPOAgent(Agent):
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self._check_state(state, self.kind)
-        if (_behaviour(state["preset"], state.get("prior_source")) != _behaviour(dataclasses.asdict(self.preset),
-                                                                                self.prior_source)
+        # Both sides judged by the saved state's prior: an agent resumed from its checkpoint is
+        # built without the prior file (its state carries what the prior gave it).
+        started_from = state.get("prior_source")
+        if (_behaviour(state["preset"], started_from) != _behaviour(dataclasses.asdict(self.preset), started_from)
                 or state["action_space"] != self.space.kind):
             raise ValueError(f"state of agent {self.name!r} was saved with other hyper-parameters or "
                              f"action space; make the agent from the same configuration")

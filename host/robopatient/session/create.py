@@ -112,6 +112,27 @@ def load_session_config(meta: dict[str, Any]) -> Config:
         raise logs.SessionLogError("session.json", f"config: {exc}") from exc
 
 
+def _resume_prior(config: Config, meta: dict[str, Any], state: dict[str, Any]) -> Config:
+    """The agents continue from their checkpoints (which carry what the prior gave them), so the
+    prior file is needed only for an agent not yet built when the session stopped (its state is
+    None: it starts where a fresh one would), and then it must be the file the session started from."""
+    if not config.learning.prior or all(s is not None for s in (state.get("agents") or {}).values()):
+        return dataclasses.replace(config, learning=dataclasses.replace(config.learning, prior=""))
+    from robopatient.learning.prior import PriorFileError, load_prior
+
+    started = (meta.get("agent") or {}).get("prior") or {}
+    try:
+        digest = load_prior(config.learning.prior).sha256
+    except PriorFileError as exc:
+        raise ConfigError(f"learning.prior: the session started from this prior, needed to start "
+                          f"its remaining agents: {exc}") from exc
+    if started.get("sha256") and digest != started["sha256"]:
+        raise ConfigError(f"learning.prior: {config.learning.prior} changed since the session started "
+                          f"(sha256 {digest[:12]}, was {str(started['sha256'])[:12]}); its remaining "
+                          f"agents must start from the same prior")
+    return config
+
+
 def resume_session(folder: str | Path, source: Source, *, player: SessionPlayer | None = None,
                    clock: Clock | None = None, pipeline: SessionPipeline | None = None,
                    agent_factory: AgentFactory | None = None,
@@ -120,9 +141,7 @@ def resume_session(folder: str | Path, source: Source, *, player: SessionPlayer 
     point = point or recover(folder)
     meta = point.meta
     config = load_session_config(meta)
-    # The agents continue from their checkpoints (which name their prior): the prior file the
-    # session started from need not exist any more.
-    config = dataclasses.replace(config, learning=dataclasses.replace(config.learning, prior=""))
+    config = _resume_prior(config, meta, point.state)
     plan = [PlannedTrial.from_dict(d) for d in meta["plan"]]
     participant = meta["participant"]
     log = SessionLog(folder, run=point.run)
