@@ -1,15 +1,25 @@
-"""The `robopatient` command.
+"""The `robopatient` command: one argparse tree of groups and commands.
 
-Each sub-command lives in the package that owns its concern, as a module with
-`add_arguments(parser)` and `run(args) -> int`. Modules are imported only for the
-command being run, so `robopatient --help` and light commands start fast (no torch, no Qt).
+Each command lives in the package that owns its concern, as a module with
+`add_arguments(parser)` and `run(args) -> int`. Only the module of the command being run is
+imported (the tree's other leaves carry their one-line help only), so `robopatient --help`,
+`robopatient bench --help` and light commands start fast (no torch, no Qt).
+
+Conventions every command follows (docs/commands.md):
+- one name per concept: options are singular (`--agent`, `--voice`), a list is comma-separated;
+  the folder a command creates its session or exam folders in is `--data-dir`; older spellings
+  stay accepted as aliases and are marked as such in `--help`;
+- an error is one line, `robopatient <command>: <what is wrong and what to do>`, on stderr;
+- exit status: see EXIT_STATUS below.
 """
 
 from __future__ import annotations
 
 import argparse
+import difflib
 import importlib
 import sys
+from typing import Any, NoReturn
 
 from robopatient import __version__
 
@@ -39,42 +49,137 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("bench", "teach"): ("robopatient.teaching.cli_bench", "frame -> sound call latency, pain model throughput"),
 }
 
+GROUPS: dict[str, str] = {
+    "session": "study sessions: run, resume, export, import",
+    "learn": "learning from study data",
+    "teach": "teaching exams: run one, list the cases, voice profiles",
+    "bench": "benchmarks; each target is judged PASS/FAIL (--check: a miss exits 1)",
+}
 
-def _overview() -> str:
-    lines = ["commands:"]
-    for words, (_, summary) in COMMANDS.items():
-        lines.append(f"  {' '.join(words):<16} {summary}")
-    return "\n".join(lines)
+EXIT_STATUS = """exit status:
+  0    done
+  1    internal error (a bug: the message says where the traceback was written)
+  2    usage error or bad input: a wrong option, a bad file, missing hardware (one line says what to do)
+  3    the kiosk was stopped on purpose by the operator (quit chord); autostart does not restart it
+  130  interrupted by Ctrl+C (SIGINT) or SIGTERM, after saving what was running"""
 
 
-def _match(argv: list[str]) -> tuple[tuple[str, ...], list[str]] | None:
+def _words(words: tuple[str, ...]) -> str:
+    return " ".join(words)
+
+
+class Formatter(argparse.RawDescriptionHelpFormatter):
+    """Shows each option's default in its help, unless the help already speaks of it."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if (text == argparse.SUPPRESS or "default" in text.lower() or default in (None, False, "", [])
+                or default is argparse.SUPPRESS or isinstance(action, argparse._HelpAction)):
+            return text
+        shown = ",".join(map(str, default)) if isinstance(default, (list, tuple)) else "%(default)s"
+        return f"{text} (default: {shown})" if text else f"default: {shown}"
+
+
+class Parser(argparse.ArgumentParser):
+    """One error form for every command: `robopatient <command>: <message>`, exit 2; the usage
+    line before it, and a suggestion for a mistyped option."""
+
+    def error(self, message: str) -> NoReturn:
+        if message.startswith("unrecognized arguments:"):
+            known = [s for a in self._actions for s in a.option_strings]
+            for word in message.split(":", 1)[1].split():
+                close = difflib.get_close_matches(word.split("=")[0], known, n=1, cutoff=0.6)
+                if close:
+                    message += f" (did you mean {close[0]}?)"
+                    break
+        self.print_usage(sys.stderr)
+        self.exit(2, f"{self.prog}: {message}\n")
+
+
+def _parser(prog: str, description: str, **kw: Any) -> Parser:
+    return Parser(prog=prog, description=description, epilog=EXIT_STATUS, formatter_class=Formatter, **kw)
+
+
+def _group_overview(group: str) -> str:
+    rows = [(w[1], s) for w, (_, s) in COMMANDS.items() if len(w) == 2 and w[0] == group]
+    return "\n".join([f"{group} commands:"] + [f"  {w:<10} {s}" for w, s in rows])
+
+
+def unknown_command(argv: list[str]) -> str | None:
+    """The one-line complaint about a mistyped command (with the closest ones), or None."""
+    groups = {w[0] for w in COMMANDS}
+    top = sorted(groups)
+    if not argv or argv[0].startswith("-"):
+        return None
+    first = argv[0]
+    if first not in groups:
+        close = difflib.get_close_matches(first, top, n=2, cutoff=0.6)
+        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+        return f"robopatient: unknown command {first!r}{hint} (robopatient --help lists them)"
+    subs = sorted(w[1] for w in COMMANDS if len(w) == 2 and w[0] == first)
+    if not subs or len(argv) < 2 or argv[1].startswith("-") or argv[1] in subs:
+        return None
+    close = difflib.get_close_matches(argv[1], subs, n=2, cutoff=0.5)
+    hint = f"; did you mean {' or '.join(repr(f'{first} {c}') for c in close)}?" if close else ""
+    return (f"robopatient {first}: unknown command {f'{first} {argv[1]}'!r}{hint} "
+            f"(choose from {', '.join(subs)})")
+
+
+def build_parser(selected: tuple[str, ...] | None = None) -> tuple[Parser, Parser | None, Any]:
+    """The command tree; only `selected`'s module is imported and given its options.
+
+    Returns (the root parser, the selected command's parser and module, or None, None)."""
+    root = _parser("robopatient", f"Robopatient {__version__}: palpation-training kiosk, study and teaching "
+                                  "tools.\n`robopatient GROUP --help` lists a group's commands, "
+                                  "`robopatient COMMAND --help` a command's options.")
+    root.add_argument("--version", action="version", version=f"robopatient {__version__}")
+    top = root.add_subparsers(dest="command", metavar="COMMAND", title="commands", parser_class=Parser)
+    groups: dict[str, Any] = {}
+    chosen, module = None, None
+    for words, (module_name, summary) in COMMANDS.items():
+        if len(words) == 2 and words[0] not in groups:
+            group = top.add_parser(words[0], help=GROUPS.get(words[0], ""), description=GROUPS.get(words[0]),
+                                   epilog=EXIT_STATUS, formatter_class=Formatter)
+            groups[words[0]] = group.add_subparsers(dest="subcommand", metavar="COMMAND", title="commands",
+                                                    parser_class=Parser)
+        where = groups[words[0]] if len(words) == 2 else top
+        leaf = where.add_parser(words[-1], help=summary, description=summary, epilog=EXIT_STATUS,
+                                formatter_class=Formatter)
+        leaf.set_defaults(_words=words)
+        if words == selected:
+            chosen, module = leaf, importlib.import_module(module_name)
+            module.add_arguments(leaf)
+    return root, chosen, module
+
+
+def _match(argv: list[str]) -> tuple[str, ...] | None:
     for n in (2, 1):
-        key = tuple(argv[:n])
-        if key in COMMANDS:
-            return key, argv[n:]
+        if tuple(argv[:n]) in COMMANDS:
+            return tuple(argv[:n])
     return None
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] == ["--version"]:
-        print(f"robopatient {__version__}")
+    problem = unknown_command(argv)
+    if problem:
+        print(problem, file=sys.stderr)
+        return 2
+    selected = _match(argv)
+    parser, leaf, module = build_parser(selected)
+    if not argv:
+        parser.print_help()
         return 0
-    found = _match(argv)
-    if found is None:
-        if argv and argv[0] not in ("-h", "--help"):
-            groups = {w[0] for w in COMMANDS}
-            what = " ".join(argv[:2]) if argv[0] in groups else argv[0]
-            print(f"robopatient: unknown command '{what}'\n\n{_overview()}", file=sys.stderr)
-            return 2
-        print(f"usage: robopatient COMMAND [options]   (robopatient {__version__})\n\n{_overview()}")
-        return 0
-    words, rest = found
-    module = importlib.import_module(COMMANDS[words][0])
-    parser = argparse.ArgumentParser(prog="robopatient " + " ".join(words),
-                                     description=COMMANDS[words][1])
-    module.add_arguments(parser)
-    args = parser.parse_args(rest)
+    try:
+        args, extra = parser.parse_known_args(argv)
+        if extra:  # complained about by the command's own parser: its usage, its options' names
+            (leaf or parser).error(f"unrecognized arguments: {' '.join(extra)}")
+    except SystemExit as exc:  # --help, --version (0) and usage errors (2)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    if module is None:  # a group without its command, e.g. `robopatient bench`
+        print(f"robopatient {argv[0]}: which command?\n{_group_overview(argv[0])}", file=sys.stderr)
+        return 2
     try:
         return int(module.run(args) or 0)
     except KeyboardInterrupt:

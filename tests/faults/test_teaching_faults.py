@@ -27,7 +27,7 @@ def teach(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
 
 def assert_refused(proc: subprocess.CompletedProcess, *words: str) -> None:
     assert proc.returncode == 2, (proc.stdout, proc.stderr)
-    assert "Traceback" not in proc.stderr and proc.stderr.startswith("robopatient teach: ")
+    assert "Traceback" not in proc.stderr and proc.stderr.startswith("robopatient teach run: ")
     for w in words:
         assert w in proc.stderr, proc.stderr
 

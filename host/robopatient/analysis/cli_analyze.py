@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
         skipped: list[str] = []
         sessions = load_paths(study_paths, strict=not args.lenient, skipped=skipped) if study_paths else []
     except (ConfigError, LoadError, ReferenceFormatError) as exc:
-        print(f"robopatient analyze: error: {exc}", file=sys.stderr)
+        print(f"robopatient analyze: {exc}", file=sys.stderr)
         return 2
     for text in skipped:
         print(f"robopatient analyze: {text}", file=sys.stderr)
@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         report = write_report(summary, out, [str(p) for p in args.paths], teaching)
     except OSError as exc:
-        print(f"robopatient analyze: error: cannot write the report to {out}: {exc}",
+        print(f"robopatient analyze: cannot write the report to {out}: {exc}",
               file=sys.stderr)
         return 2
     head = headline(summary) | {"report": str(report),

@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import random
+import sys
 import time
 from typing import Any
 
@@ -54,8 +55,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="start jackd in synchronous mode (-S: one period less output latency)")
     parser.add_argument("--bank", default="", help="voice bank folder (default: the default voices)")
     parser.add_argument("--pitch-mode", choices=("resample", "preserve-duration", "preserve-formants"),
-                        default="resample")
-    parser.add_argument("--seed", type=int, default=0)
+                        default="resample", help="how pitch factors are rendered")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the variants triggered")
 
 
 def measure(server: str, config: AudioConfig, bank_path: str, triggers: int, seed: int) -> dict[str, Any]:
@@ -137,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
             name = server.name
         result = measure(name, config, args.bank, args.triggers, args.seed)
     except JackUnavailable as exc:
-        print(f"robopatient bench audio: {exc}")
+        print(f"robopatient bench audio: {exc}", file=sys.stderr)
         return 2
     finally:
         if server is not None:  # ours: PortAudio lets go of it first

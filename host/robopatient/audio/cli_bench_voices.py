@@ -19,6 +19,7 @@ import argparse
 import dataclasses
 import json
 import os
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -174,7 +175,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         banks = [load_bank(p) for p in paths]
     except BankError as exc:
-        print(f"robopatient bench voices: {exc}")
+        print(f"robopatient bench voices: {exc}", file=sys.stderr)
         return 2
     result: dict[str, Any] = {"banks": [bank_measures(b) for b in banks]}
     if not args.no_modes:

@@ -59,11 +59,12 @@ DIAGNOSTICS = ("approx_kl", "clip_fraction", "entropy", "policy_loss", "value_lo
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--participants", nargs="+", required=True, metavar="PATH",
                         help="robopatient.participant/1 files, or folders of them")
-    parser.add_argument("--agents", default=",".join(AGENT_NAMES),
-                        help=f"comma-separated, from {','.join(AGENT_NAMES)} (default: all)")
-    parser.add_argument("--trials", type=int, default=120)
-    parser.add_argument("--reps", type=int, default=200)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--agent", "--agents", dest="agents", default=",".join(AGENT_NAMES), metavar="AGENTS",
+                        help=f"comma-separated, from {','.join(AGENT_NAMES)} (default: all; --agents: the old "
+                             "spelling)")
+    parser.add_argument("--trials", type=int, default=120, help="trials per simulated session")
+    parser.add_argument("--reps", type=int, default=200, help="repetitions per agent and participant")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first repetition")
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     parser.add_argument("--config", help="TOML file overriding the [learning] defaults")
     parser.add_argument("--prior", nargs="+", metavar="PATH",

@@ -67,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         config = load_config(args.config)
     except ConfigError as exc:
-        print(f"selftest: {exc}", file=sys.stderr)
+        print(f"robopatient selftest: {exc}", file=sys.stderr)
         return 2
     cfg: SelftestConfig = config.selftest
     source_name = args.source or config.acquisition.source

@@ -21,6 +21,7 @@ from typing import Any
 
 from robopatient.clock import RealClock, VirtualClock
 from robopatient.config import Config, ConfigError, load_config
+from robopatient.sources import SOURCE_NAMES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,17 +31,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="simulated participant(s): robopatient.participant/1 files, one per voice "
                              "in session order (one serves all), or 'parametric'")
     parser.add_argument("--fast", action="store_true", help="virtual clock (emulator only, silent)")
-    parser.add_argument("--out", help="data folder for the session folder (default: session.data_dir)")
-    parser.add_argument("--source", choices=("serial", "nidaq", "emulator"), help="force source")
+    parser.add_argument("--data-dir", "--out", dest="out", metavar="DIR",
+                        help="data folder the session folder is created in (default: session.data_dir; "
+                             "--out: the old spelling)")
+    parser.add_argument("--source", choices=SOURCE_NAMES, help="force source (default: acquisition.source; "
+                                                               "replay cannot answer, so it is refused)")
     parser.add_argument("--port", help="serial port")
     parser.add_argument("--audio", choices=("sounddevice", "none"), help="audio backend")
-    parser.add_argument("--agent", help="learning agent (paper, interactive, thompson, random)")
-    parser.add_argument("--voices", help="voice order, comma-separated (overrides counterbalancing)")
+    parser.add_argument("--agent", help="learning agent: paper, interactive, thompson, random "
+                                        "(default: learning.agent)")
+    parser.add_argument("--voice", "--voices", dest="voices", metavar="VOICES",
+                        help="voice order, comma-separated (default: counterbalanced by participant number; "
+                             "--voices: the old spelling)")
     parser.add_argument("--quiet", action="store_true", help="no line per trial")
 
 
 def _fail(message: str) -> int:
-    print(f"robopatient session: {message}", file=sys.stderr)
+    print(f"robopatient session run: {message}", file=sys.stderr)
     return 2
 
 
@@ -60,6 +67,9 @@ def open_parts(config: Config, options: dict[str, Any]):
 
     fast = bool(options.get("fast"))
     source_name = options.get("source") or config.acquisition.source
+    if source_name == "replay":
+        raise ConfigError("a session needs a plate someone presses: the replay source only plays a recording "
+                          "back (use it with monitor, teach run or the kiosk)")
     if fast and source_name != "emulator":
         raise ConfigError("--fast runs on a virtual clock, which only the emulator source follows")
     if fast and not options.get("autopilot"):

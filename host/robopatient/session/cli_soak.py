@@ -29,7 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--corrupt", type=float, default=3e-4, help="probability a sample frame is corrupted")
     parser.add_argument("--unplug-every", type=float, default=60.0, metavar="S", help="unplug period, s")
     parser.add_argument("--unplug-s", type=float, default=2.0, metavar="S", help="how long each unplug lasts")
-    parser.add_argument("--out", help="data folder for the session (default: a temporary folder)")
+    parser.add_argument("--data-dir", "--out", dest="out", metavar="DIR",
+                        help="data folder the session folder is created in (default: a temporary folder; "
+                             "--out: the old spelling)")
     parser.add_argument("--config", help="TOML config file (defaults: the study's numbers)")
     parser.add_argument("--seed", type=int, default=1, help="seed of the injected faults")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")

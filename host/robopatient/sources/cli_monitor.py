@@ -84,13 +84,13 @@ def run(args: argparse.Namespace) -> int:
         source = open_source(config, args.source, port=args.port, path=args.path, profile=profile)
         source.start()
     except (ConfigError, OSError, ValueError, RuntimeError) as exc:
-        print(f"monitor: {exc}", file=sys.stderr)
+        print(f"robopatient monitor: {exc}", file=sys.stderr)
         return 2
     try:
         ensure_open(source)
     except SourceUnavailable as exc:
         source.close()
-        print(f"monitor: {exc}", file=sys.stderr)
+        print(f"robopatient monitor: {exc}", file=sys.stderr)
         return 2
     pipeline = make_pipeline(config, source)
     if args.tare:
@@ -136,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         print("\n" + " ".join(f"{k}={v}" for k, v in summary.items()))
     if stats.frames == 0:
-        print(f"monitor: {_silent_line(status, elapsed)}", file=sys.stderr)
+        print(f"robopatient monitor: {_silent_line(status, elapsed)}", file=sys.stderr)
         return 2
     return 0
 

@@ -285,13 +285,14 @@ def shipped_cases() -> dict[str, Case]:
 
 
 def resolve_case(name_or_path: str, rng: random.Random | None = None) -> Case:
-    """A shipped case by name, `random` (a shipped case drawn at random), or a case file."""
+    """A shipped case by name, `surprise` (a shipped case drawn at random; `random` is its old name), or a
+    case file."""
     cases = shipped_cases()
     if name_or_path in cases:
         return cases[name_or_path]
-    if name_or_path == "random":
+    if name_or_path in ("surprise", "random"):
         return cases[(rng or random.Random()).choice(sorted(cases))]
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
         return load_case(path)
-    raise CaseError(path, "", f"no such case; shipped cases: {', '.join(sorted(cases))}, random, or a .toml file")
+    raise CaseError(path, "", f"no such case; shipped cases: {', '.join(sorted(cases))}, surprise, or a .toml file")

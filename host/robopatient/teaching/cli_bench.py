@@ -32,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--presses", type=int, default=30, help="presses through the levels (default 30)")
     parser.add_argument("--block", type=int, default=100_000, help="frames per block for the throughput")
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--repeats", type=int, default=7, help="throughput runs; the median is reported")
 
 
 class FrameSource(Source):

@@ -17,7 +17,8 @@ from pathlib import Path
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--from", dest="session", required=True, help="a study session folder")
     parser.add_argument("--out", required=True, help="folder for the profile files")
-    parser.add_argument("--voices", help="comma-separated (default: every voice of the session)")
+    parser.add_argument("--voice", "--voices", dest="voices", metavar="VOICES",
+                        help="comma-separated (default: every voice of the session; --voices: the old spelling)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -28,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
         voices = args.voices.split(",") if args.voices else list(meta.get("voices", []))
         profiles = [profile_from_study_session(args.session, v) for v in voices]
     except (logs.SessionLogError, ProfileError, ValueError) as exc:
-        print(f"robopatient teach: {exc}", file=sys.stderr)
+        print(f"robopatient teach profile: {exc}", file=sys.stderr)
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

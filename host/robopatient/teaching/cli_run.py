@@ -20,18 +20,22 @@ import threading
 
 from robopatient.clock import RealClock, VirtualClock
 from robopatient.config import ConfigError, load_config
+from robopatient.sources import SOURCE_NAMES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--case", help="a shipped case name (see `teach cases`), 'random', or a case file")
+    parser.add_argument("--case", help="a shipped case name (see `teach cases`), 'surprise' (one drawn at random; "
+                                       "old name: random), or a case file")
     parser.add_argument("--trainee", help="scripted trainee: systematic, careless, random or a presses file "
                                           "(default: systematic on the emulator; none on other sources)")
-    parser.add_argument("--source", choices=("emulator", "replay", "serial", "nidaq"), help="force source")
+    parser.add_argument("--source", choices=SOURCE_NAMES, help="force source (default: acquisition.source)")
     parser.add_argument("--path", help="replay: a trace file (per-cell or total) or a session/exam samples file")
     parser.add_argument("--port", help="serial port")
     parser.add_argument("--config", help="TOML config file")
     parser.add_argument("--fast", action="store_true", help="virtual clock (emulator) / full speed (replay)")
-    parser.add_argument("--out", help="data folder for the exam folder (default: teaching.data_dir)")
+    parser.add_argument("--data-dir", "--out", dest="out", metavar="DIR",
+                        help="data folder the exam folder is created in (default: teaching.data_dir; "
+                             "--out: the old spelling)")
     parser.add_argument("--trainee-id", default="", help="who is examined (for the instructor's table)")
     parser.add_argument("--mode", choices=("practice", "assessment"), help="default: teaching.mode")
     parser.add_argument("--audio", choices=("sounddevice", "none"), help="audio backend")
@@ -39,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _fail(message: str) -> int:
-    print(f"robopatient teach: {message}", file=sys.stderr)
+    print(f"robopatient teach run: {message}", file=sys.stderr)
     return 2
 
 
@@ -150,5 +154,5 @@ def _inputs_from_stdin(engine) -> None:
                 elif word:
                     engine.answer(None if word == "none" else word)
             except ValueError as exc:
-                print(f"robopatient teach: {exc}", file=sys.stderr, flush=True)
+                print(f"robopatient teach run: {exc}", file=sys.stderr, flush=True)
     threading.Thread(target=read, name="stdin-inputs", daemon=True).start()

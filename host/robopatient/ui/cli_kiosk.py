@@ -26,6 +26,7 @@ import tempfile
 from pathlib import Path
 
 from robopatient.config import ConfigError, load_config
+from robopatient.sources import SOURCE_NAMES
 from robopatient.ui.kiosk_start import open_player_or_silent, operator_path, write_pair  # noqa: F401 (operator_path: API)
 
 STUDY_ONLY = ("full", "participant", "voice", "start", "autopilot")
@@ -39,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--demo", action="store_true",
                         help="emulated plate driven by the mouse button / space bar; starts a session at once")
     parser.add_argument("--full", action="store_true", help="demo: the full study protocol instead of the short one")
-    parser.add_argument("--source", choices=("serial", "nidaq", "emulator", "replay"),
+    parser.add_argument("--source", choices=SOURCE_NAMES,
                         help="force source (default: acquisition.source; emulator with --demo)")
     parser.add_argument("--port", help="serial port of the board (default: found by USB id)")
     parser.add_argument("--path", help="replay: a trace file or folder")
@@ -59,7 +60,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--exit-after", type=float, metavar="S", help="quit after S seconds")
     teach = parser.add_argument_group("teaching mode (--mode teach)")
     teach.add_argument("--case", help="the next exams' case: a shipped case name, or 'surprise' for a hidden "
-                                      "random one (default: the trainee chooses on the screen)")
+                                      "random one (old name: random; default: the trainee chooses on the screen)")
     teach.add_argument("--assessment", action="store_true", help="assessment exams: the map is hidden")
     teach.add_argument("--trainee-id", help="trainee id recorded with the next exam")
     teach.add_argument("--trainee", metavar="SPEC",

@@ -25,7 +25,7 @@ def _resolve_case_option(controller, name: str) -> str | None:
     """The console's value for --case (a shipped name, 'surprise', or a case file), or None (printed why)."""
     from robopatient.teaching.cases import CaseError, resolve_case
     from robopatient.ui.teach_console import SURPRISE
-    if name == "surprise":
+    if name in ("surprise", "random"):  # random: the name `teach run` used to give it
         return SURPRISE
     if name in controller.cases:
         return name

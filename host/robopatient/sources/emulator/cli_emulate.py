@@ -142,11 +142,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         config = load_config(args.config).acquisition.emulator
     except ConfigError as exc:
-        print(f"emulate: {exc}", file=sys.stderr)
+        print(f"robopatient emulate: {exc}", file=sys.stderr)
         return 2
     if args.rate is not None:
         if not 10 <= args.rate <= 1000:
-            print("emulate: --rate must be between 10 and 1000 Hz", file=sys.stderr)
+            print("robopatient emulate: --rate must be between 10 and 1000 Hz", file=sys.stderr)
             return 2
         config.rate_hz = args.rate
     if args.noise is not None:
@@ -156,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         profile = parse_profile(args.profile)
     except (ValueError, OSError) as exc:
-        print(f"emulate: {exc}", file=sys.stderr)
+        print(f"robopatient emulate: {exc}", file=sys.stderr)
         return 2
     board = PtyBoard(BoardModel(config, profile), args.link)
     print(f"PTY {board.open()}", flush=True)
