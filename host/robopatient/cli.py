@@ -18,10 +18,12 @@ from __future__ import annotations
 import argparse
 import difflib
 import importlib
+import os
 import sys
 from typing import Any, NoReturn
 
 from robopatient import __version__
+from robopatient.errors import RobopatientError
 
 # (command words) -> (module, one-line help). Add a command by adding a row here.
 COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
@@ -180,10 +182,40 @@ def main(argv: list[str] | None = None) -> int:
     if module is None:  # a group without its command, e.g. `robopatient bench`
         print(f"robopatient {argv[0]}: which command?\n{_group_overview(argv[0])}", file=sys.stderr)
         return 2
+    prog = f"robopatient {_words(selected or ())}"
     try:
         return int(module.run(args) or 0)
     except KeyboardInterrupt:
         return 130
+    except RobopatientError as exc:  # bad input: one line naming the file (and key or line)
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # anything else is a bug
+        where = write_traceback(exc)
+        print(f"{prog}: internal error ({type(exc).__name__}: {str(exc)[:200]}); this is a bug in the program, "
+              f"the traceback was written to {where}", file=sys.stderr)
+        return 1
+
+
+def write_traceback(exc: BaseException) -> str:
+    """The traceback of an internal error, in a file of its own (the user sees one line)."""
+    import tempfile
+    import time
+    import traceback
+    from pathlib import Path
+
+    text = f"robopatient {__version__}\n{' '.join(sys.argv)}\n" + "".join(traceback.format_exception(exc))
+    state = Path(os.environ.get("XDG_STATE_HOME") or Path.home() / ".local" / "state")
+    for folder in (state / "robopatient" / "internal-errors", Path(tempfile.gettempdir())):
+        path = folder / f"robopatient-internal-error-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.txt"
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            path.write_text(text, encoding="utf-8")
+            return str(path)
+        except OSError:
+            continue
+    sys.stderr.write(text)
+    return "standard error (no folder was writable)"
 
 
 if __name__ == "__main__":

@@ -19,15 +19,16 @@ else defines configuration.
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from robopatient.errors import RobopatientError
 
-class ConfigError(ValueError):
+
+class ConfigError(RobopatientError):
     """An invalid configuration file or value; the message names the key."""
 
 
@@ -734,15 +735,17 @@ def load_config(path: str | Path | None = None) -> Config:
     """The defaults, overridden by the TOML file at `path` if given."""
     if path is None:
         return Config()
+    from robopatient import files
+    from robopatient.errors import InputError
     path = Path(path)
+    try:  # a regular file within the size limit, UTF-8, nesting bounded
+        text = files.read_text(path, "config")
+    except InputError as exc:
+        raise ConfigError(f"cannot read config file {path}: {exc.detail()}") from exc
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read config file {path}: {exc.strerror or exc}") from exc
-    try:
-        values = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
+        values = files.loads_toml(text, path)
+    except InputError as exc:
+        raise ConfigError(str(exc)) from exc
     try:
         return config_from_dict(values)
     except ConfigError as exc:

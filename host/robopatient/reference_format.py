@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from robopatient.answers import Answer
+from robopatient.errors import RobopatientError
 
 TABLE_COLUMNS = ("Trial_No", "F_Thresh", "Pain_Sound", "Amp", "Pitch", "Choice")
 TRACE_COLUMNS = ("Time", "Palpation Force")
@@ -31,7 +32,7 @@ _ANSWER_OF = {v: k for k, v in _CHOICE_OF.items()}
 TRACE_RATE_HZ = 1000.0
 
 
-class ReferenceFormatError(ValueError):
+class ReferenceFormatError(RobopatientError):
     """A reference-format file that cannot be read; the message names the file and line."""
 
     def __init__(self, path: str | Path, message: str):

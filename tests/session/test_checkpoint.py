@@ -165,6 +165,81 @@ def test_bad_checkpoint_bytes_are_classified_with_a_clear_message(data, kind, me
     assert err.value.kind == kind and str(err.value).startswith("x.ckpt: ")
 
 
+def _bomb(uncompressed: int) -> bytes:
+    """A deflated .npy member of `uncompressed` zero bytes (a zip bomb: ~1 MB on disk)."""
+    import zipfile
+
+    import numpy as np
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(header, {"descr": "|u1", "fortran_order": False,
+                                                  "shape": (uncompressed,)})
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+        with z.open("a0.npy", "w", force_zip64=True) as f:
+            f.write(header.getvalue())
+            block = bytes(1 << 24)
+            for _ in range(uncompressed >> 24):
+                f.write(block)
+    return buf.getvalue()
+
+
+def _claims(shape) -> bytes:
+    """A well-formed checkpoint whose one array's .npy header claims `shape` (bytes it lacks)."""
+    import zipfile
+
+    import numpy as np
+    good = checkpoint.dumps({"m": np.zeros(2)})
+    with zipfile.ZipFile(io.BytesIO(good)) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False, "shape": shape})
+    members["a0.npy"] = header.getvalue() + bytes(16)
+    return _zip(members)
+
+
+@pytest.mark.parametrize("data, message", [
+    (lambda: _bomb(300 << 20), "bytes uncompressed"),
+    (lambda: _claims((10 ** 12,)), "its header claims"),
+], ids=["zip-bomb", "npy-header-claims-1e12"])
+def test_checkpoint_sizes_are_bounded_before_anything_is_decompressed(data, message):
+    import tracemalloc
+    blob = data()
+    tracemalloc.start()
+    try:
+        with pytest.raises(checkpoint.CheckpointError, match=message) as err:
+            checkpoint.loads(blob, "x.ckpt")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert err.value.kind == checkpoint.REFUSED and str(err.value).startswith("x.ckpt: ")
+    assert peak < 64 << 20  # refused from the directory and headers, not after decompressing
+
+
+@pytest.mark.parametrize("data, message", [
+    (lambda: _tensor_on_strings(), "wrong type"),
+    (lambda: _deep_structure(), "nested too deep"),
+], ids=["tensor-tag-on-strings", "deep-structure"])
+def test_checkpoint_structure_errors_are_refused_naming_the_file(data, message):
+    with pytest.raises(checkpoint.CheckpointError, match=message) as err:
+        checkpoint.loads(data(), "x.ckpt")
+    assert err.value.kind == checkpoint.REFUSED and str(err.value).startswith("x.ckpt: ")
+
+
+def _tensor_on_strings() -> bytes:
+    import json
+
+    import numpy as np
+    doc = {"format": "robopatient-checkpoint", "version": 1,
+           "root": {"~": "tensor", "member": "a0", "dtype": "torch.float32"}}
+    return _npz(structure=np.frombuffer(json.dumps(doc).encode(), np.uint8), a0=np.array(["abc"]))
+
+
+def _deep_structure() -> bytes:
+    import numpy as np
+    text = '{"format": "robopatient-checkpoint", "version": 1, "root": ' + "[" * 100_000 + "]" * 100_000 + "}"
+    return _npz(structure=np.frombuffer(text.encode(), np.uint8))
+
+
 def test_a_ppo_agents_state_round_trips_to_identical_decisions():
     import numpy as np
     import torch

@@ -36,10 +36,10 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     try:
         config = load_config(args.config)
-        exams = find_exams(args.paths)
+        skipped: list[str] = []
+        exams = find_exams(args.paths, skipped)  # a malformed exam folder is skipped and named
         # a folder of exams only has no study sessions to load
         study_paths = [p for p in args.paths if not exams or has_study_data(p)]
-        skipped: list[str] = []
         sessions = load_paths(study_paths, strict=not args.lenient, skipped=skipped) if study_paths else []
     except (ConfigError, LoadError, ReferenceFormatError) as exc:
         print(f"robopatient analyze: {exc}", file=sys.stderr)

@@ -31,6 +31,7 @@ import numpy as np
 
 from robopatient import reference_format as rf
 from robopatient.answers import Answer
+from robopatient.errors import RobopatientError
 
 # Short names of the answers for the analysis' tables and counts (the members of Answer).
 AGREE, DISAGREE, NO_ANSWER = Answer.AGREE, Answer.DISAGREE, Answer.NONE
@@ -40,7 +41,7 @@ SESSION_TRIALS = "trials.csv"
 SESSION_PILOT_BLOCKS = {"familiarisation", "familiarization", "pilot", "practice"}
 
 
-class LoadError(ValueError):
+class LoadError(RobopatientError):
     """Input that cannot be analysed; the message names the file or folder."""
 
     def __init__(self, path: str | Path, message: str):

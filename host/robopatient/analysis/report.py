@@ -12,11 +12,12 @@ from __future__ import annotations
 import csv
 import dataclasses
 import html
+import io
 import math
 from datetime import datetime
 from pathlib import Path
 
-from robopatient import __version__
+from robopatient import __version__, files
 from robopatient.analysis import figures, stats
 from robopatient.analysis.summary import Summary
 
@@ -32,11 +33,14 @@ def _cell(v) -> str:
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
+    """Atomically; a cell a spreadsheet would run as a formula (an id `=HYPERLINK(...)`) is
+    written as text (files.csv_cell)."""
     columns = list(dict.fromkeys(k for r in rows for k in r)) or ["empty"]
-    with open(path, "w", encoding="utf-8", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(columns)
-        w.writerows([_cell(r.get(c)) for c in columns] for r in rows)
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow([files.csv_cell(c) for c in columns])
+    w.writerows([files.csv_cell(_cell(r.get(c))) for c in columns] for r in rows)
+    files.save(path, buf.getvalue().encode("utf-8"))
 
 
 def _tables(s: Summary) -> dict[str, list[dict]]:

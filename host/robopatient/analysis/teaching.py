@@ -14,9 +14,10 @@ from robopatient import reference_format as rf
 from robopatient.teaching import exam_log
 
 
-def find_exams(paths: list[str | Path]) -> list[dict]:
-    """One row per exam folder under `paths` (see exam_log.list_exams), oldest first."""
-    rows, seen = [], set()
+def find_exams(paths: list[str | Path], skipped: list[str] | None = None) -> list[dict]:
+    """One row per exam folder under `paths` (see exam_log.list_exams), oldest first. Each data
+    folder is listed once (not once per exam in it: that made analyze quadratic in exams)."""
+    parents: dict[Path, set[Path]] = {}
     for path in map(Path, paths):
         if not path.is_dir():
             continue
@@ -25,18 +26,15 @@ def find_exams(paths: list[str | Path]) -> list[dict]:
             if exam_log.META in filenames:
                 dirnames[:] = []
                 here = Path(dirpath).resolve()
-                if here not in seen:
-                    seen.add(here)
-                    rows.extend(_exam_row(here))
+                parents.setdefault(here.parent, set()).add(here)
+    rows = []
+    for parent, wanted in parents.items():
+        for r in exam_log.list_exams(parent, recover=False, skipped=skipped):
+            if Path(r["folder"]).resolve() in wanted:
+                if r["status"] == "running":
+                    r["status"] = "interrupted"  # or still running: either way it has no debrief
+                rows.append(r)
     return sorted(rows, key=lambda r: (r["created"], r["folder"]))
-
-
-def _exam_row(folder: Path) -> list[dict]:
-    found = [r for r in exam_log.list_exams(folder.parent, recover=False) if Path(r["folder"]).resolve() == folder]
-    for r in found:
-        if r["status"] == "running":
-            r["status"] = "interrupted"  # or still running: either way it has no debrief
-    return found
 
 
 def has_study_data(path: str | Path) -> bool:

@@ -47,6 +47,8 @@ from pathlib import Path
 
 import numpy as np
 
+from robopatient.errors import RobopatientError
+
 MANIFEST = "bank.toml"
 SCHEMA = "robopatient.bank/1"
 TARGET_RMS = 0.1  # -20 dBFS
@@ -56,7 +58,7 @@ PAIN_LEVELS: tuple[str, ...] = ("mild", "moderate", "severe")
 STUDY_PATTERN = re.compile(r"^painsound([a-z]+)(\d+)\.wav$", re.IGNORECASE)
 
 
-class BankError(ValueError):
+class BankError(RobopatientError):
     """A voice bank or sound file that cannot be used; the message names the file."""
 
 

@@ -39,13 +39,14 @@ from robopatient.audio.variants import (
     render_variant,
 )
 from robopatient.config import AudioConfig, ConfigError
+from robopatient.errors import RobopatientError
 
 QUEUE = 256  # power of two: ring index = counter & (QUEUE - 1)
 STOP = -2  # Trigger.key of a stop request
 CUE_KEY = -1  # Trigger.key of a cue
 
 
-class AudioDeviceError(RuntimeError):
+class AudioDeviceError(RuntimeError, RobopatientError):
     """No usable output device (the message lists the devices found)."""
 
 

@@ -15,12 +15,13 @@ from pathlib import Path
 from PySide6.QtCore import QRect, Qt
 from PySide6.QtGui import QImage, QImageReader, QTransform
 
+from robopatient.errors import RobopatientError
 from robopatient.face.units import frame_index
 
 _FRAME = re.compile(r"^(\d+)\.png$", re.IGNORECASE)
 
 
-class FacePackError(ValueError):
+class FacePackError(RobopatientError):
     """A face pack that cannot be used; the message names the folder or frame."""
 
 

@@ -14,7 +14,6 @@ seed sees the same pattern of no-answers (common random numbers make comparisons
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,13 +21,15 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from robopatient import files
 from robopatient.answers import Answer
+from robopatient.errors import InputError, RobopatientError
 from robopatient.learning.actions import amplitude_to_db
 
 SCHEMA = "robopatient.participant/1"
 
 
-class DataFileError(ValueError):
+class DataFileError(RobopatientError):
     """A data file (participant model, population prior) that cannot be used; the message names
     the file and the field."""
 
@@ -198,13 +199,9 @@ def load_participant(path: str | Path) -> FileParticipant:
     """Read and validate one participant file."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ParticipantFileError(path, "<file>", f"cannot read: {exc.strerror or exc}") from exc
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ParticipantFileError(path, "<file>", f"not valid JSON: {exc}") from exc
+        data = files.read_json(path, "participant")
+    except InputError as exc:
+        raise ParticipantFileError(path, "<file>", exc.detail()) from exc
     return parse_participant(data, path)
 
 

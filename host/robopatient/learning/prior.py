@@ -41,7 +41,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from robopatient import files
 from robopatient.answers import Answer
+from robopatient.errors import InputError
 from robopatient.learning.participants import (
     DataFileError,
     FileParticipant,
@@ -266,8 +268,8 @@ def build_prior(members: list[Member], grid: tuple[tuple[float, ...], tuple[floa
 
 def save_prior(prior: Prior, path: str | Path) -> str:
     """Write the prior as JSON; returns the sha256 of the bytes written."""
-    data = (json.dumps(prior.to_dict(), indent=1) + "\n").encode()
-    Path(path).write_bytes(data)
+    data = (json.dumps(prior.to_dict(), indent=1, allow_nan=False) + "\n").encode()
+    files.save(path, data)  # atomic: on a full disk the earlier prior there stays whole
     return hashlib.sha256(data).hexdigest()
 
 
@@ -321,13 +323,10 @@ def load_prior(path: str | Path) -> Prior:
     """Read and validate a prior file (JSON only: nothing in it is executed)."""
     path = Path(path)
     try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise PriorFileError(path, "<file>", f"cannot read: {exc.strerror or exc}") from exc
-    try:
-        data = json.loads(raw)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise PriorFileError(path, "<file>", f"not valid JSON: {exc}") from exc
+        raw = files.read_bytes(path, "prior")
+        data = files.loads_json(files.decode(raw, path), path)
+    except InputError as exc:
+        raise PriorFileError(path, "<file>", exc.detail()) from exc
     return parse_prior(data, path, hashlib.sha256(raw).hexdigest())
 
 
@@ -363,8 +362,8 @@ def held_out_priors(prior: Prior | None, participants: list[FileParticipant]) ->
 
 def _is_prior_file(path: Path) -> bool:
     try:
-        return json.loads(path.read_text(encoding="utf-8")).get("schema") == SCHEMA
-    except (OSError, ValueError, AttributeError):
+        return files.read_json(path, "prior").get("schema") == SCHEMA
+    except (InputError, AttributeError):
         return False
 
 

@@ -33,14 +33,22 @@ from typing import Any
 
 import numpy as np
 
+from robopatient.errors import RobopatientError
+
 SUFFIX = ".ckpt"
 DAMAGED, REFUSED = "damaged", "refused"
 FORMAT, VERSION = "robopatient-checkpoint", 1
 STRUCTURE = "structure"  # the JSON member; arrays are members a0, a1, ...
 TAG = "~"  # key of a tagged object; a str-keyed dict holding it is itself stored tagged
+# Bounds checked from the zip directory and the .npy headers before anything is decompressed:
+# a session's checkpoint is ~100 kB-2 MB (two small networks, optimiser state, a window of
+# transitions); these are far above that and far below what would exhaust memory.
+MAX_BYTES = 256 << 20  # uncompressed, all members together
+MAX_MEMBERS = 20_000
+MAX_RATIO = 200  # uncompressed / compressed size of the archive (np.savez stores uncompressed)
 
 
-class CheckpointError(ValueError):
+class CheckpointError(RobopatientError):
     """A checkpoint that cannot be used; `kind` is DAMAGED (zeros, truncated) or REFUSED (it
     holds more than data: code or objects, or is not a checkpoint of this program)."""
 
@@ -163,6 +171,33 @@ def _refused(path: str | Path, why: str) -> CheckpointError:
                                           "checkpoints hold only arrays and a structure document")
 
 
+def _check_bounds(data: bytes, path: str | Path) -> None:
+    """Sizes from the zip directory and each .npy header, before np.load decompresses or
+    allocates anything (a zip bomb, or a header claiming 10^12 elements)."""
+    with zipfile.ZipFile(io.BytesIO(data)) as zf:
+        infos = zf.infolist()
+        if len(infos) > MAX_MEMBERS:
+            raise _refused(path, f"{len(infos)} members, more than {MAX_MEMBERS}")
+        total = sum(i.file_size for i in infos)
+        if total > MAX_BYTES or total > MAX_RATIO * max(len(data), 1):
+            raise _refused(path, f"{total} bytes uncompressed from {len(data)}: more than a checkpoint holds")
+        for info in infos:
+            if not info.filename.endswith(".npy"):
+                continue
+            with zf.open(info) as f:
+                version = np.lib.format.read_magic(f)
+                readers = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
+                if version not in readers:  # np.savez writes 1.0 (2.0 for very wide dtypes)
+                    raise _refused(path, f"{info.filename}: .npy version {version}")
+                shape, _, dtype = readers[version](f, max_header_size=10_000)
+                n = 1
+                for d in shape:
+                    n *= int(d)
+                if n * dtype.itemsize > info.file_size:
+                    raise _refused(path, f"{info.filename}: its header claims {n} x {dtype.itemsize} "
+                                         f"bytes, the archive holds {info.file_size}")
+
+
 def loads(data: bytes, path: str | Path = "<checkpoint>") -> Any:
     """The object in `data`, or CheckpointError; never runs code from it."""
     if not data.strip(b"\0"):
@@ -175,6 +210,7 @@ def loads(data: bytes, path: str | Path = "<checkpoint>") -> Any:
     if not data.startswith(b"PK"):
         raise CheckpointError(path, DAMAGED, "damaged checkpoint: not a checkpoint archive")
     try:
+        _check_bounds(data, path)
         with np.load(io.BytesIO(data), allow_pickle=False) as npz:
             names = list(npz.files)
             if STRUCTURE not in names or any(not n.endswith(".npy") for n in npz.zip.namelist()):
@@ -205,14 +241,22 @@ def loads(data: bytes, path: str | Path = "<checkpoint>") -> Any:
             raise _Foreign(f"arrays no entry names: {', '.join(sorted(set(members) - used))}")
     except _Foreign as exc:
         raise _refused(path, str(exc)) from exc
+    except RecursionError as exc:
+        raise _refused(path, "its structure is nested too deep") from exc
+    except (TypeError, RuntimeError) as exc:  # e.g. a tensor tag on a string array
+        raise _refused(path, f"an entry of the wrong type: {exc}") from exc
     except ValueError as exc:  # not UTF-8 or not JSON (zip CRCs rule out damage in storage)
         raise _refused(path, f"its structure is not JSON: {exc}") from exc
     return state
 
 
 def load(path: str | Path) -> Any:
-    try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise CheckpointError(path, DAMAGED, f"cannot read: {exc.strerror or exc}") from exc
+    from robopatient import files
+    from robopatient.errors import InputError
+    try:  # a regular file inside the session folder, within the size limit
+        data = files.read_bytes(path, "checkpoint", no_follow=True, limit=MAX_BYTES)
+    except InputError as exc:
+        if "cannot read" in exc.message:
+            raise CheckpointError(path, DAMAGED, exc.message) from exc
+        raise CheckpointError(path, REFUSED, f"refused: {exc.message}") from exc
     return loads(data, path)

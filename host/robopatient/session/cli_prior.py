@@ -11,7 +11,6 @@ because reading study logs is theirs; what a prior is and how agents use it is l
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -44,8 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _is_participant_file(path: Path) -> bool:
     try:
-        return json.loads(path.read_text(encoding="utf-8")).get("schema", "").startswith("robopatient.participant/")
-    except (OSError, ValueError, AttributeError):
+        from robopatient import files
+        return str(files.read_json(path, "participant").get("schema", "")).startswith("robopatient.participant/")
+    except (ValueError, AttributeError):  # files.InputError included: not a participant file
         return False
 
 

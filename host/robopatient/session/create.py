@@ -145,10 +145,19 @@ def resume_session(folder: str | Path, source: Source, *, player: SessionPlayer 
     plan = [PlannedTrial.from_dict(d) for d in meta["plan"]]
     participant = meta["participant"]
     log = SessionLog(folder, run=point.run)
-    engine = SessionEngine(config, source, log, plan, point.next_position, point.state,
-                           participant_id=participant, entropy=meta["seeds"]["entropy"], player=player,
-                           clock=clock, pipeline=pipeline, agent_factory=agent_factory,
-                           completed=int(point.state.get("completed", 0)))
+    try:
+        engine = SessionEngine(config, source, log, plan, point.next_position, point.state,
+                               participant_id=participant, entropy=meta["seeds"]["entropy"], player=player,
+                               clock=clock, pipeline=pipeline, agent_factory=agent_factory,
+                               completed=int(point.state.get("completed", 0)))
+        for agent in engine.agents.values():
+            getattr(agent, "kind", None)  # builds a deferred agent: its saved state is loaded now
+    except (KeyError, TypeError, ValueError, RuntimeError, AttributeError, IndexError) as exc:
+        # a checkpoint that parsed but does not fit this session (a voice missing, a bad stop
+        # rule, tensors of other shapes): refused before the session continues
+        what = f"no entry {exc}" if isinstance(exc, KeyError) else str(exc)
+        raise logs.SessionLogError(Path(folder) / point.checkpoint, f"the session cannot continue from it: "
+                                                                    f"{what}") from exc
     if point.discarded:
         engine.event("discarded", engine.clock.now(), files=point.discarded)
     rebuilt = build_plan(config.session, participant, meta["voices"])

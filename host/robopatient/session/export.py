@@ -28,11 +28,12 @@ import numpy as np
 from robopatient import reference_format as rf
 from robopatient.answers import Answer
 from robopatient.config import Config, config_to_dict
+from robopatient.errors import RobopatientError
 from robopatient.session import logs
 from robopatient.session.schedule import FAMILIARISATION, MAIN, PlannedTrial
 
 
-class ExportError(ValueError):
+class ExportError(RobopatientError):
     """A session that cannot be exported or imported; the message names the file."""
 
 

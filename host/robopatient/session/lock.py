@@ -21,6 +21,9 @@ from datetime import datetime
 from pathlib import Path
 from typing import IO
 
+from robopatient import files
+from robopatient.errors import InputError, RobopatientError
+
 LOCKED = "session.json"  # every session folder has it (logs.META)
 OWNER = "session.owner.json"
 _WINDOWS_OFFSET = 1 << 40  # Windows locks byte ranges; this one holds no data
@@ -29,7 +32,7 @@ _held: dict[Path, IO[bytes]] = {}
 _guard = threading.Lock()
 
 
-class SessionInUse(RuntimeError):
+class SessionInUse(RobopatientError, RuntimeError):
     """The session folder is open in another process (or another engine of this one)."""
 
     def __init__(self, folder: Path, owner: dict):
@@ -56,9 +59,9 @@ def _try_lock(f: IO[bytes]) -> bool:
 
 def _owner_of(folder: Path) -> dict:
     try:
-        owner = json.loads((folder / OWNER).read_text(encoding="utf-8"))
+        owner = files.read_json(folder / OWNER, "owner", no_follow=True)
         return owner if isinstance(owner, dict) else {}
-    except (OSError, ValueError):
+    except InputError:
         return {}
 
 
@@ -76,7 +79,8 @@ def acquire(folder: str | Path) -> None:
     command = " ".join(["robopatient", *sys.argv[1:]]) if sys.argv[1:] else "python"
     owner = {"pid": os.getpid(), "host": platform.node(), "command": command,
              "since": datetime.now().isoformat(timespec="seconds")}
-    (folder / OWNER).write_text(json.dumps(owner) + "\n", encoding="utf-8")
+    # replaced, never written through: a planted link there must not overwrite a file elsewhere
+    files.write_atomic(folder / OWNER, (json.dumps(owner) + "\n").encode("utf-8"))
 
 
 def release(folder: str | Path) -> None:

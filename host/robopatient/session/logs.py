@@ -46,7 +46,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from robopatient import files
 from robopatient.answers import Answer
+from robopatient.errors import InputError, RobopatientError
 from robopatient.session import checkpoint, lock
 
 if TYPE_CHECKING:  # the machine's record is only read here; logs stay light to import
@@ -120,7 +122,7 @@ SAMPLE_COLUMNS = ("seq", "t_device_s", "t_host_s", "cell1_n", "cell2_n", "cell3_
                   "total_n", "filtered_n", "status", "phase")
 
 
-class SessionLogError(ValueError):
+class SessionLogError(RobopatientError):
     """A session folder that cannot be used as it is; the message names the file (and line)."""
 
     def __init__(self, path: str | Path, message: str):
@@ -128,35 +130,27 @@ class SessionLogError(ValueError):
         super().__init__(f"{path}: {message}")
 
 
+def gated(exc: InputError) -> SessionLogError:
+    """The gate's error as the folder's own (callers catch SessionLogError)."""
+    detail = exc.detail()
+    return SessionLogError(exc.path or "", detail if detail.startswith("cannot") else f"cannot read: {detail}")
+
+
 # --------------------------------------------------------------------------- writing primitives
 
 
-def _fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Temporary file, fsync, rename, fsync the directory: the file is whole or absent."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
+_fsync_dir = files.fsync_dir
+# Temporary file, fsync, rename, fsync the directory: the file is whole or absent; a link at the
+# path is replaced, never written through.
+write_atomic = files.write_atomic
 
 
 def append_durable(path: Path, data: bytes, fsync: bool = True) -> None:
-    """One write of whole lines, then fsync."""
-    with open(path, "ab") as f:
-        f.write(data)
-        f.flush()
-        if fsync:
-            os.fsync(f.fileno())
+    """One write of whole lines, then fsync; never through a link (a folder may be planted)."""
+    try:
+        files.append(path, data, fsync)
+    except InputError as exc:
+        raise gated(exc) from exc
 
 
 def format_value(v: Any) -> str:
@@ -233,9 +227,9 @@ def samples_csv(seq: np.ndarray, t_device: np.ndarray, t_host: np.ndarray, cells
 def read_samples(path: Path) -> dict[str, np.ndarray]:
     """A samples file as arrays (numbers as float64; phase as str)."""
     try:
-        lines = Path(path).read_text(encoding="ascii").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SessionLogError(path, f"cannot read samples: {exc}") from exc
+        lines = files.read_text(path, "samples", no_follow=True, encoding="ascii").splitlines()
+    except InputError as exc:
+        raise gated(exc) from exc
     names = tuple(lines[0].split(",")) if lines else ()
     # The study's columns, optionally more numeric ones before `phase` (teaching exams).
     if names[:len(SAMPLE_COLUMNS) - 1] != SAMPLE_COLUMNS[:-1] or names[-1:] != SAMPLE_COLUMNS[-1:]:
@@ -259,8 +253,13 @@ def read_samples(path: Path) -> dict[str, np.ndarray]:
 # --------------------------------------------------------------------------- the folder
 
 
+STAGING_PREFIX = ".creating-"
+
+
 def safe_name(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_") or "participant"
+    """A file-name part of an id; never starting with '.' (a hidden folder would be skipped by
+    listings) nor '-' (read as an option)."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", text).lstrip("._-").rstrip("_") or "participant"
 
 
 def create_folder(data_dir: str | Path, base: str, files: dict[str, bytes], dirs: tuple[str, ...] = ()) -> Path:
@@ -270,7 +269,7 @@ def create_folder(data_dir: str | Path, base: str, files: dict[str, bytes], dirs
     folder to resume or list."""
     data_dir = Path(data_dir)
     data_dir.mkdir(parents=True, exist_ok=True)
-    staging = data_dir / f".creating-{base}-{os.getpid()}"
+    staging = data_dir / f"{STAGING_PREFIX}{base}-{os.getpid()}"
     staging.mkdir()
     for d in dirs:
         (staging / d).mkdir()
@@ -353,9 +352,9 @@ def read_mapping(folder: str | Path, voice: str) -> dict[str, Any]:
         raise SessionLogError(path, f"missing: the session has no learned mapping for voice {voice!r} "
                                     "(it has no committed trial of that voice, or older software recorded it)")
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise SessionLogError(path, f"cannot read: {exc}") from exc
+        data = files.read_json(path, "mapping", no_follow=True)
+    except InputError as exc:
+        raise gated(exc) from exc
     if not isinstance(data, dict) or data.get("schema") != MAPPING_SCHEMA or not isinstance(data.get("rows"), list):
         raise SessionLogError(path, f"expected a JSON object with schema {MAPPING_SCHEMA!r} and rows")
     return data
@@ -384,9 +383,9 @@ def read_meta(folder: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise SessionLogError(folder, f"not a session folder: no {META}")
     try:
-        meta = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise SessionLogError(path, f"cannot read: {exc}") from exc
+        meta = files.read_json(path, "meta", no_follow=True)
+    except InputError as exc:
+        raise gated(exc) from exc
     if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
         raise SessionLogError(path, f"expected a JSON object with schema {SCHEMA!r}")
     for key in ("participant", "plan", "config"):
@@ -407,9 +406,9 @@ def read_trials(folder: str | Path) -> TrialsFile:
     A complete line that does not parse is corruption (SessionLogError with the line)."""
     path = Path(folder) / TRIALS
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise SessionLogError(path, f"cannot read: {exc.strerror or exc}") from exc
+        data = files.read_bytes(path, "trials", no_follow=True)
+    except InputError as exc:
+        raise gated(exc) from exc
     end = data.rfind(b"\n") + 1
     complete, partial = data[:end], data[end:]
     try:
@@ -457,7 +456,10 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
 
 
 def _count_lines(path: Path) -> int:
-    data = path.read_bytes()
+    try:
+        data = files.read_bytes(path, "samples", no_follow=True)
+    except InputError as exc:
+        raise gated(exc) from exc
     if data and not data.endswith(b"\n"):
         return -1
     return data.count(b"\n")
@@ -471,6 +473,7 @@ class ResumePoint:
     state: dict[str, Any]  # the last checkpoint
     run: int  # the number of the run that resumes
     discarded: list[str] = field(default_factory=list)  # what was moved to discarded/
+    checkpoint: str = ""  # the file `state` was read from, relative to the folder
 
 
 def check_rows(folder: Path, rows: list[dict[str, str]], plan: list[dict[str, Any]]) -> tuple[int, int] | None:
@@ -527,6 +530,10 @@ def recover(folder: str | Path) -> ResumePoint:
 def _recover(folder: Path, meta: dict[str, Any]) -> ResumePoint:
     if "imported_from" in meta:
         raise SessionLogError(folder, "an imported session is complete as it is and cannot be resumed")
+    try:  # a link among them would make the resume move, write or truncate files elsewhere
+        files.check_folder(folder, (TRIALS, EVENTS, SAMPLES_DIR, CHECKPOINTS_DIR, DISCARDED_DIR, lock.OWNER))
+    except InputError as exc:
+        raise gated(exc) from exc
     trials = read_trials(folder)
     next_pos = check_rows(folder, trials.rows, meta["plan"])
     state, kept = _last_intact_checkpoint(folder, trials.rows)
@@ -549,14 +556,12 @@ def _recover(folder: Path, meta: dict[str, Any]) -> ResumePoint:
             discarded.append(str(dest.relative_to(folder)))
         if trials.partial:
             write_atomic(target / "trials-partial-line.txt", trials.partial)
-            with open(folder / TRIALS, "r+b") as f:
-                f.truncate(trials.complete_bytes)
-                f.flush()
-                os.fsync(f.fileno())
+            files.truncate(folder / TRIALS, trials.complete_bytes)
             discarded.append(str((target / "trials-partial-line.txt").relative_to(folder)))
         _fsync_dir(folder)
     _repair_events(folder, run, discarded)
-    return ResumePoint(meta, trials.rows, next_pos, state, run, discarded)
+    return ResumePoint(meta, trials.rows, next_pos, state, run, discarded,
+                       trials.rows[kept - 1]["checkpoint"] if kept else f"{CHECKPOINTS_DIR}/{START_CHECKPOINT}")
 
 
 def _last_intact_checkpoint(folder: Path, rows: list[dict[str, str]]) -> tuple[dict[str, Any], int]:
@@ -579,16 +584,13 @@ def _drop_rows_after(folder: Path, trials: TrialsFile, kept: int, run: int,
                      discarded: list[str]) -> TrialsFile:
     """Move the trials.csv rows after `kept` to discarded/run<k>/ (their files follow as
     leftovers), so that their trials are run again from the intact checkpoint."""
-    data = (folder / TRIALS).read_bytes()[: trials.complete_bytes]
+    data = files.read_bytes(folder / TRIALS, "trials", no_follow=True)[: trials.complete_bytes]
     lines = data.splitlines(keepends=True)
     cut = sum(len(line) for line in lines[: kept + 1])  # the header, then one line per row
     target = _fresh_dir(folder / DISCARDED_DIR / f"run{run}-after-damaged-checkpoint")
     write_atomic(target / "trials-rows.csv", lines[0] + data[cut:])
     discarded.append(str((target / "trials-rows.csv").relative_to(folder)))
-    with open(folder / TRIALS, "r+b") as f:
-        f.truncate(cut)
-        f.flush()
-        os.fsync(f.fileno())
+    files.truncate(folder / TRIALS, cut)
     return TrialsFile(trials.rows[:kept], trials.partial, cut)
 
 
@@ -598,10 +600,10 @@ def _last_run(folder: Path) -> int:
     if not path.is_file():
         return 1
     best = 1
-    for line in path.read_bytes().splitlines():
+    for line in _read_events(path).splitlines():
         try:
             best = max(best, int(json.loads(line).get("run", 1)))
-        except (ValueError, AttributeError, TypeError):
+        except (ValueError, AttributeError, TypeError, RecursionError, OverflowError):
             continue  # a half-written line; _repair_events moves it away
     return best
 
@@ -611,15 +613,20 @@ def _repair_events(folder: Path, run: int, discarded: list[str]) -> None:
     path = folder / EVENTS
     if not path.is_file():
         return
-    data = path.read_bytes()
+    data = _read_events(path)
     end = data.rfind(b"\n") + 1
     if end < len(data):
         target = _fresh_dir(folder / DISCARDED_DIR / f"run{run}-events")
         write_atomic(target / "events-partial-line.txt", data[end:])
-        with open(path, "r+b") as f:
-            f.truncate(end)
-            os.fsync(f.fileno())
+        files.truncate(path, end)
         discarded.append(str((target / "events-partial-line.txt").relative_to(folder)))
+
+
+def _read_events(path: Path) -> bytes:
+    try:
+        return files.read_bytes(path, "events", no_follow=True)
+    except InputError as exc:
+        raise gated(exc) from exc
 
 
 def _fresh_dir(path: Path) -> Path:

@@ -12,6 +12,7 @@ from __future__ import annotations
 from robopatient.blocks import LinkEvent, LinkState, RawBlock, SourceStatus, Units
 from robopatient.clock import Clock
 from robopatient.config import Config
+from robopatient.errors import RobopatientError
 from robopatient.sources.base import Source
 
 SOURCE_NAMES = ("serial", "nidaq", "emulator", "replay")
@@ -39,7 +40,7 @@ def open_source(config: Config, name: str | None = None, *, port: str | None = N
     raise ValueError(f"unknown source {name!r}; expected one of {', '.join(SOURCE_NAMES)}")
 
 
-class SourceUnavailable(OSError):
+class SourceUnavailable(OSError, RobopatientError):
     """A one-shot command's source did not open; the message names the device and the error."""
 
 

@@ -19,13 +19,15 @@ from pathlib import Path
 
 import numpy as np
 
+from robopatient.errors import RobopatientError
+
 TIME_NAMES = ("time", "time_s", "t_device_s", "t_s")
 CELL_NAMES = [tuple(f.format(i) for f in ("lc_{}", "lc{}", "cell{}", "cell{}_n", "f{}")) for i in range(1, 5)]
 TOTAL_NAMES = ("palpation force", "palpation_force", "total", "total_n", "force")
 X_NAMES, Y_NAMES = ("x_pos", "x", "x_mm", "cop_x_mm"), ("y_pos", "y", "y_mm", "cop_y_mm")
 
 
-class CellTraceError(ValueError):
+class CellTraceError(RobopatientError):
     """A per-cell trace that cannot be replayed; the message names the file and the line."""
 
     def __init__(self, path: str | Path, message: str):

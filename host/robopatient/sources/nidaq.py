@@ -14,10 +14,11 @@ import numpy as np
 
 from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
 from robopatient.config import NidaqConfig
+from robopatient.errors import RobopatientError
 from robopatient.sources.base import RateMeter, Source
 
 
-class NidaqError(RuntimeError):
+class NidaqError(RuntimeError, RobopatientError):
     """The NI-DAQmx driver or the device is missing or failed; the message says what to do."""
 
 

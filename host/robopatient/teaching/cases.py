@@ -44,18 +44,19 @@ from __future__ import annotations
 import dataclasses
 import random
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from robopatient import files
+from robopatient.errors import InputError, RobopatientError
 from robopatient.teaching.abdomen import REGIONS
 
 SCHEMA = "robopatient.case/1"
 NAME_PATTERN = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
 
 
-class CaseError(ValueError):
+class CaseError(RobopatientError):
     """A case file that cannot be used; the message names the file, the key and what is allowed."""
 
     def __init__(self, path: str | Path, key: str, message: str):
@@ -259,18 +260,18 @@ class _Reader:
 def parse_case(text: str, path: str | Path = "<case>") -> Case:
     reader = _Reader(Path(path))
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise reader.fail("", f"not valid TOML: {exc}") from exc
+        data = files.loads_toml(text, path)
+    except InputError as exc:
+        raise reader.fail("", exc.detail()) from exc
     return reader.case(data)
 
 
 def load_case(path: str | Path) -> Case:
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CaseError(path, "", f"cannot read the case file: {getattr(exc, 'strerror', None) or exc}") from exc
+    try:  # a regular file of at most files.LIMITS["case"] bytes (not /dev/zero, not a FIFO)
+        text = files.read_text(path, "case")
+    except InputError as exc:
+        raise CaseError(path, "", f"cannot read the case file: {exc.detail()}") from exc
     return parse_case(text, path)
 
 

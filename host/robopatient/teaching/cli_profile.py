@@ -10,7 +10,6 @@ judged to fit.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 
@@ -22,19 +21,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from robopatient.errors import InputError
     from robopatient.session import logs
-    from robopatient.teaching.voice_profile import ProfileError, profile_from_study_session, write_profile
-    try:
-        meta = logs.read_meta(args.session)
-        voices = args.voices.split(",") if args.voices else list(meta.get("voices", []))
-        profiles = [profile_from_study_session(args.session, v) for v in voices]
-    except (logs.SessionLogError, ProfileError, ValueError) as exc:
-        print(f"robopatient teach profile: {exc}", file=sys.stderr)
-        return 2
+    from robopatient.teaching.voice_profile import profile_from_study_session, write_profile
+
+    # Everything is checked before the first file is written (errors: RobopatientError, exit 2).
+    meta = logs.read_meta(args.session)
+    voices = args.voices.split(",") if args.voices else list(meta.get("voices", []))
+    profiles = [profile_from_study_session(args.session, v) for v in voices]
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    for p in profiles:
-        path = out / f"{logs.safe_name(p.voice)}.json"
+    names = [f"{logs.safe_name(p.voice)}.json" for p in profiles]
+    for name in {n for n in names if names.count(n) > 1}:
+        clash = [p.voice for p, n in zip(profiles, names) if n == name]
+        raise InputError(out / name, f"voices {', '.join(map(repr, clash))} would share this file; give one of them")
+    if out.exists() and not out.is_dir():
+        raise InputError(out, "exists and is not a folder; --out names the folder for the profile files")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(out, f"cannot create the folder: {exc.strerror or exc}") from exc
+    for p, name in zip(profiles, names):
+        path = out / name
         write_profile(path, p)
         points = ", ".join(f"pain {q.pain:g}: amp {q.amplitude:.3g} pitch {q.pitch:.3g}" for q in p.points)
         print(f"PROFILE {path}  {p.voice}: {points}")

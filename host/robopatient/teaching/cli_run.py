@@ -102,6 +102,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"EXAM {engine.folder}", flush=True)
         for folder in engine.recovered:  # what a crash or power cut cut short, kept and marked
             print(f"earlier exam interrupted, kept and marked: {folder}", flush=True)
+        for line in engine.skipped:
+            print(f"warning: {line}", file=sys.stderr, flush=True)
         return _drive(engine, trainee, source_name, args.json)
     finally:
         source.close()

@@ -132,6 +132,7 @@ class ExamEngine:
         self.variants = [player.prepare(*self.sounds[name]) for name in self.levels.names]
         self.state = ExamState.READY
         self.recovered: list[Path] = []  # exams new_exam found interrupted and marked
+        self.skipped: list[str] = []  # exam folders new_exam could not judge (malformed): why
         self.error = ""
         self.debrief: Debrief | None = None
         self._inputs: queue.SimpleQueue[_Input] = queue.SimpleQueue()
@@ -562,7 +563,8 @@ def new_exam(config: Config, source: Source, case: Case, *, player=None, mode: s
     if player is not None:
         profile = profile or profile_for(exam_voice(config, player), config.teaching.profiles)
     data_dir = Path(data_dir or config.teaching.data_dir)
-    recovered = recover_exams(data_dir)
+    skipped: list[str] = []
+    recovered = recover_exams(data_dir, skipped)
     status = source.status()
     meta = {"trainee": trainee_id, "mode": mode, "case": case.to_dict(), "software": _software(),
             "source": {"name": source.name, "info": status.info, "state": status.state.value},
@@ -575,5 +577,5 @@ def new_exam(config: Config, source: Source, case: Case, *, player=None, mode: s
     except Exception as exc:
         log.mark_interrupted(f"the exam could not start: {exc}")
         raise
-    engine.recovered = recovered
+    engine.recovered, engine.skipped = recovered, skipped
     return engine

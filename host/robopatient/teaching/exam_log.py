@@ -20,12 +20,15 @@ from __future__ import annotations
 
 import json
 import os
+import platform
 from datetime import datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from robopatient import files
+from robopatient.errors import InputError
 from robopatient.session import logs
 
 SCHEMA = "robopatient.exam/1"
@@ -52,7 +55,7 @@ class ExamLog:
                when: datetime | None = None) -> "ExamLog":
         when = when or datetime.now()
         base = f"{logs.safe_name(trainee_id or 'trainee')}_{logs.safe_name(case_name)}_{when:%Y%m%d-%H%M%S}"
-        meta = {"schema": SCHEMA, "pid": os.getpid(), "created": when.isoformat(timespec="seconds"), **meta}
+        meta = {"schema": SCHEMA, **writer_identity(), "created": when.isoformat(timespec="seconds"), **meta}
         folder = logs.create_folder(data_dir, base, {META: _json(meta), SAMPLES: SAMPLES_HEADER.encode("ascii")})
         return cls(folder)
 
@@ -71,26 +74,56 @@ class ExamLog:
         mark_interrupted(self.folder, reason, **details)
 
 
-def _pid_alive(pid: int) -> bool:
-    if pid == os.getpid():
+def writer_identity() -> dict[str, Any]:
+    """Who writes the exam: pid, host, boot time and the process' start time, so that recovery
+    can tell a live writer from a pid that was reused (another process, or after a reboot)."""
+    import psutil
+    return {"pid": os.getpid(), "writer": {"host": platform.node(), "boot": psutil.boot_time(),
+                                           "started": psutil.Process().create_time()}}
+
+
+def _writer_alive(meta: dict[str, Any], path: Path) -> bool:
+    """Whether the exam's writer still runs. An exam written on another host is left to that
+    host (True). Exams from before the writer's identity was recorded: by pid alone."""
+    import psutil
+    pid, writer = meta.get("pid"), meta.get("writer")
+    if pid is None:
+        return False  # no writer recorded: nobody can be writing it
+    if writer is not None and writer["host"] != platform.node():
+        return True
+    if pid == os.getpid() and (writer is None or abs(writer["started"] - psutil.Process().create_time()) < 1):
         return True
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
+        started = psutil.Process(pid).create_time()
+    except psutil.NoSuchProcess:
         return False
-    except (PermissionError, OSError):
+    except (psutil.Error, OSError):
+        return True  # cannot tell: keep it as running
+    if writer is None:
         return True
-    return True
+    # boot times drift by a fraction of a second between calls on some systems
+    return abs(writer["boot"] - psutil.boot_time()) < 2 and abs(writer["started"] - started) < 1
 
 
 def read_meta(folder: str | Path) -> dict[str, Any]:
     path = Path(folder) / META
     try:
-        meta = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise logs.SessionLogError(path, f"cannot read: {exc}") from exc
+        meta = files.read_json(path, "meta", no_follow=True)
+    except InputError as exc:
+        raise logs.gated(exc) from exc
     if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
         raise logs.SessionLogError(path, f"expected a JSON object with schema {SCHEMA!r}")
+    for key, kind in (("trainee", str), ("mode", str), ("created", str), ("case", dict)):
+        if key in meta and not isinstance(meta[key], kind):
+            raise logs.SessionLogError(path, f"{key}: expected a {kind.__name__}")
+    if "name" in meta.get("case", {}) and not isinstance(meta["case"]["name"], str):
+        raise logs.SessionLogError(path, "case.name: expected a str")
+    pid, writer = meta.get("pid"), meta.get("writer")
+    if pid is not None and (type(pid) is not int or not 0 < pid < 1 << 31):
+        raise logs.SessionLogError(path, f"pid: {str(pid)[:40]} is not a process id")
+    if writer is not None and not (isinstance(writer, dict) and isinstance(writer.get("host"), str)
+                                   and all(type(writer.get(k)) in (int, float) for k in ("boot", "started"))):
+        raise logs.SessionLogError(path, "writer: expected host, boot and started")
     return meta
 
 
@@ -98,11 +131,18 @@ def mark_interrupted(folder: str | Path, reason: str, **details: Any) -> dict[st
     """Mark an exam without a debrief; a torn last sample line moves to samples.torn."""
     folder = Path(folder)
     samples = folder / SAMPLES
-    data = samples.read_bytes() if samples.exists() else b""
+    # never through a link, never a FIFO or device (a folder may be planted)
+    try:
+        data = files.read_bytes(samples, "samples", no_follow=True) if os.path.lexists(samples) else b""
+    except InputError as exc:
+        raise logs.gated(exc) from exc
     cut = data.rfind(b"\n") + 1
     if cut < len(data):
         logs.append_durable(folder / TORN, data[cut:])
-        os.truncate(samples, cut)
+        try:
+            files.truncate(samples, cut)
+        except InputError as exc:
+            raise logs.gated(exc) from exc
     n = max(data[:cut].count(b"\n") - 1, 0)
     mark = {"reason": reason, "samples_kept": n, "torn_bytes": len(data) - cut,
             "marked": datetime.now().isoformat(timespec="seconds"), **details}
@@ -111,7 +151,9 @@ def mark_interrupted(folder: str | Path, reason: str, **details: Any) -> dict[st
 
 
 def is_exam_folder(path: Path) -> bool:
-    return path.is_dir() and (path / META).is_file() and not path.name.startswith(".")
+    """A folder holding exam.json; folders still being created (.creating-...) are not exams yet."""
+    return (path.is_dir() and not path.is_symlink() and os.path.lexists(path / META)
+            and not path.name.startswith(logs.STAGING_PREFIX))
 
 
 def exam_status(folder: Path) -> str:
@@ -122,22 +164,27 @@ def exam_status(folder: Path) -> str:
     return "running"
 
 
-def recover_exams(data_dir: str | Path) -> list[Path]:
-    """Mark every exam whose writer is gone and which has no debrief; returns those marked."""
+def recover_exams(data_dir: str | Path, skipped: list[str] | None = None) -> list[Path]:
+    """Mark every exam whose writer is gone and which has no debrief; returns those marked.
+    A folder that cannot be judged or marked (malformed exam.json, links, a FIFO) is left as it
+    is and reported in `skipped` (one line naming the file): it never stops the caller."""
     marked: list[Path] = []
     data_dir = Path(data_dir)
     if not data_dir.is_dir():
         return marked
     for folder in sorted(p for p in data_dir.iterdir() if is_exam_folder(p)):
-        if exam_status(folder) != "running":
-            continue
         try:
-            pid = int(read_meta(folder).get("pid", -1))
-        except (logs.SessionLogError, TypeError, ValueError):
-            pid = -1
-        if pid > 0 and _pid_alive(pid):
+            files.check_folder(folder, (META, SAMPLES, TORN, EVENTS, DEBRIEF, INTERRUPTED))
+            if exam_status(folder) != "running":
+                continue
+            meta = read_meta(folder)
+            if _writer_alive(meta, folder / META):
+                continue
+            mark_interrupted(folder, "the program stopped during the exam (crash or power cut)")
+        except (logs.SessionLogError, InputError, OSError) as exc:
+            if skipped is not None:
+                skipped.append(f"exam folder skipped: {exc}")
             continue
-        mark_interrupted(folder, "the program stopped during the exam (crash or power cut)")
         marked.append(folder)
     return marked
 
@@ -145,20 +192,23 @@ def recover_exams(data_dir: str | Path) -> list[Path]:
 def load_debrief(folder: str | Path) -> dict[str, Any]:
     path = Path(folder) / DEBRIEF
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise logs.SessionLogError(path, f"cannot read: {exc}") from exc
+        data = files.read_json(path, "debrief", no_follow=True)
+    except InputError as exc:
+        raise logs.gated(exc) from exc
+    if not isinstance(data, dict):
+        raise logs.SessionLogError(path, "expected a JSON object")
+    return data
 
 
 def read_exam_samples(folder: str | Path) -> dict[str, np.ndarray]:
     return logs.read_samples(Path(folder) / SAMPLES)
 
 
-def list_exams(data_dir: str | Path, recover: bool = True) -> list[dict[str, Any]]:
+def list_exams(data_dir: str | Path, recover: bool = True, skipped: list[str] | None = None) -> list[dict[str, Any]]:
     """One row per exam folder, oldest first: folder, trainee, case, mode, created, status and,
     for finished exams, score, coverage fraction, answer correctness and duration."""
     if recover:
-        recover_exams(data_dir)
+        recover_exams(data_dir, skipped)
     data_dir = Path(data_dir)
     rows: list[dict[str, Any]] = []
     if not data_dir.is_dir():
@@ -166,7 +216,9 @@ def list_exams(data_dir: str | Path, recover: bool = True) -> list[dict[str, Any
     for folder in sorted(p for p in data_dir.iterdir() if is_exam_folder(p)):
         try:
             meta = read_meta(folder)
-        except logs.SessionLogError:
+        except logs.SessionLogError as exc:
+            if skipped is not None:
+                skipped.append(f"exam folder skipped: {exc}")
             continue
         row = {"folder": str(folder), "trainee": meta.get("trainee", ""), "case": meta.get("case", {}).get("name", ""),
                "mode": meta.get("mode", ""), "created": meta.get("created", ""), "status": exam_status(folder)}
@@ -175,7 +227,7 @@ def list_exams(data_dir: str | Path, recover: bool = True) -> list[dict[str, Any
                 d = load_debrief(folder)
                 row.update(score=d.get("score"), coverage=d.get("coverage", {}).get("fraction"),
                            correct=d.get("answer", {}).get("correct"), duration_s=d.get("duration_s"))
-            except logs.SessionLogError as exc:
+            except (logs.SessionLogError, AttributeError) as exc:
                 row.update(status="unreadable", error=str(exc))
         rows.append(row)
     return rows

@@ -20,11 +20,12 @@
 from __future__ import annotations
 
 import random as _random
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from robopatient import files
 from robopatient.config import PlateConfig
+from robopatient.errors import InputError, RobopatientError
 from robopatient.sources.emulator.profiles import Presses, press_at
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import Case
@@ -32,7 +33,7 @@ from robopatient.teaching.cases import Case
 TRAINEE_NAMES = ("systematic", "careless", "random")
 
 
-class TraineeError(ValueError):
+class TraineeError(RobopatientError):
     """A trainee file that cannot be used; the message names the file and the key."""
 
 
@@ -138,11 +139,13 @@ def _num(d: dict, key: str, path: Path, where: str, default: float | None = None
 def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TraineeError(f"{path}: cannot read the trainee file: {exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise TraineeError(f"{path}: not valid TOML: {exc}") from exc
+        text = files.read_text(path, "trainee")
+    except InputError as exc:
+        raise TraineeError(f"{path}: cannot read the trainee file: {exc.detail()}") from exc
+    try:
+        data = files.loads_toml(text, path)
+    except InputError as exc:
+        raise TraineeError(str(exc)) from exc
     answer = data.get("answer", "none")
     if answer not in (*REGIONS, "none"):
         raise TraineeError(f"{path}: answer: {answer!r} is not allowed; expected a region "

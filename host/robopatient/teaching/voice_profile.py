@@ -20,12 +20,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from robopatient import files
 from robopatient.audio.bank import PAIN_LEVELS
+from robopatient.errors import InputError, RobopatientError
 
 SCHEMA = "robopatient.voice_profile/1"
 
 
-class ProfileError(ValueError):
+class ProfileError(RobopatientError):
     """A voice profile file that cannot be used; the message names the file and the key."""
 
     def __init__(self, path: str | Path, message: str):
@@ -118,15 +120,15 @@ def profile_from_dict(data: Any, path: str | Path = "<profile>") -> VoiceProfile
 def load_profile(path: str | Path) -> VoiceProfile:
     path = Path(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ProfileError(path, f"cannot read the voice profile: {exc}") from exc
+        data = files.read_json(path, "profile")
+    except InputError as exc:
+        raise ProfileError(path, f"cannot read the voice profile: {exc.detail()}") from exc
     return profile_from_dict(data, path)
 
 
 def write_profile(path: str | Path, profile: VoiceProfile) -> None:
-    from robopatient.session.logs import write_atomic
-    write_atomic(Path(path), (json.dumps(profile.to_dict(), indent=1) + "\n").encode("utf-8"))
+    """Atomically (a full disk leaves an earlier file whole; InputError names the path)."""
+    files.save(path, (json.dumps(profile.to_dict(), indent=1, allow_nan=False) + "\n").encode("utf-8"))
 
 
 def profile_for(voice: str, profiles: dict[str, str]) -> VoiceProfile:
@@ -146,7 +148,10 @@ def profile_from_study_session(folder: str | Path, voice: str) -> VoiceProfile:
     from robopatient.session import logs
     data = logs.read_mapping(folder, voice)
     meta = logs.read_meta(folder)
-    per_n = float(meta.get("config", {}).get("face", {}).get("intensity_per_n", 5.0))
+    per_n = meta.get("config", {}).get("face", {}).get("intensity_per_n", 5.0)
+    if isinstance(per_n, bool) or not isinstance(per_n, (int, float)) or not 0 < per_n < 1e6:
+        raise ProfileError(Path(folder) / logs.META, f"config.face.intensity_per_n: {per_n!r} is not a "
+                                                     "positive finite number")
     try:
         rows = [(r["force_n"], r["amplitude"], r["pitch"]) for r in data["rows"]]
         for f, a, p in rows:
@@ -156,4 +161,9 @@ def profile_from_study_session(folder: str | Path, voice: str) -> VoiceProfile:
     except (KeyError, TypeError) as exc:
         raise ProfileError(Path(folder) / logs.mapping_name(voice), f"rows: {exc}") from exc
     source = f"study session {meta.get('participant', '?')} ({Path(folder).name}), trial {data.get('seq', '?')}"
-    return profile_from_mapping(voice, rows, per_n, source)
+    try:
+        profile = profile_from_mapping(voice, rows, float(per_n), source)
+    except ValueError as exc:
+        raise ProfileError(Path(folder) / logs.mapping_name(voice), str(exc)) from exc
+    # what `teach run` would refuse when it loads the file is refused here, before it is written
+    return profile_from_dict(profile.to_dict(), Path(folder) / logs.mapping_name(voice))

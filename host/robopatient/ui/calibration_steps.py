@@ -12,12 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robopatient.errors import RobopatientError
 from robopatient.signal.calibration import CellFit, fit_cell
 
 CELL_NAMES = ("front-left", "front-right", "back-right", "back-left")  # hardware/README.md order
 
 
-class CellFitError(ValueError):
+class CellFitError(RobopatientError):
     """A cell's readings give no usable line; `cell` (0..3) says which to redo."""
 
     def __init__(self, cell: int, message: str):

@@ -10,6 +10,7 @@ commands stay on the configured chords.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +37,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from robopatient import files
 from robopatient.config import Config
 from robopatient.teaching.exam_log import load_debrief
 from robopatient.ui.abdomen_paint import MapGeometry, MapView, paint_map
@@ -80,13 +82,14 @@ def exam_row(folder: str | Path, debrief: dict, started: str = "", trainee: str 
 
 def write_exams_csv(path: str | Path, rows: list[ExamRow]) -> None:
     """The table as CSV: one row per exam, full start time, seconds, the folder for reference."""
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f)
-        w.writerow(("started", "trainee", "case", "mode", "score", "light_regions", "deep_regions",
-                    "duration_s", "folder"))
-        for r in rows:
-            w.writerow((r.started, r.trainee, r.case, r.mode, r.score, r.light, r.deep, f"{r.duration_s:.1f}",
-                        r.folder))
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(("started", "trainee", "case", "mode", "score", "light_regions", "deep_regions",
+                "duration_s", "folder"))
+    for r in rows:  # an id like =HYPERLINK(...) is shown as text by a spreadsheet, never run
+        w.writerow([files.csv_cell(v) for v in (r.started, r.trainee, r.case, r.mode, r.score, r.light, r.deep,
+                                                 f"{r.duration_s:.1f}", r.folder)])
+    files.save(path, buf.getvalue().encode("utf-8"))  # atomic: an earlier export stays whole on a full disk
 
 
 class MapWidget(QWidget):

@@ -137,16 +137,23 @@ class TeachController(QObject, KioskParts):
         self._slow.setInterval(200)
         self._slow.timeout.connect(self.tick_slow)
         if self.data_dir.is_dir():  # a restart: exams cut off are marked, the day's table is back
-            recovered = recover_exams(self.data_dir)
+            skipped: list[str] = []
+            recovered = recover_exams(self.data_dir, skipped)
             self.console.set_exams(today_rows(self.data_dir, time.strftime("%Y-%m-%d")))
-            self._say_recovered(recovered)
+            self._say_recovered(recovered, skipped)
 
-    def _say_recovered(self, folders) -> None:
-        """Exams cut off by a crash or a power cut: kept and marked; the instructor is told."""
+    def _say_recovered(self, folders, skipped: list[str] | None = None) -> None:
+        """Exams cut off by a crash or a power cut: kept and marked; folders that could not be
+        judged (malformed, links): left as they are. The instructor is told of both."""
+        lines = []
         if folders:
             names = ", ".join(Path(f).name for f in folders)
-            self.console.show_message(f"{len(folders)} exam(s) were interrupted (crash or power cut) and are "
-                                      f"kept, marked: {names}", error=True)
+            lines.append(f"{len(folders)} exam(s) were interrupted (crash or power cut) and are kept, marked: {names}")
+        if skipped:
+            lines.append(f"{len(skipped)} exam folder(s) could not be read and were left as they are: "
+                         + "; ".join(skipped))
+        if lines:
+            self.console.show_message("\n".join(lines), error=True)
 
     def add_case(self, case) -> None:
         """A case from a file (kiosk --case FILE): offered like the shipped ones."""
@@ -196,7 +203,7 @@ class TeachController(QObject, KioskParts):
         self.console.set_running(True)
         self.console.trainee.clear()  # the id was for this exam; the next trainee gives their own
         self.console.show_message(f"Exam folder: {engine.folder}")
-        self._say_recovered(engine.recovered)
+        self._say_recovered(engine.recovered, engine.skipped)
         self.exam_started.emit(engine)
         engine.start()
         if self.virtual and self.speed > 0:
