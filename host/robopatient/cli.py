@@ -28,6 +28,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("learn", "prior"): ("robopatient.session.cli_prior", "a population prior from study data"),
     ("teach", "run"): ("robopatient.teaching.cli_run", "one teaching exam, headless, and its debrief"),
     ("teach", "cases"): ("robopatient.teaching.cli_cases", "list the clinical cases"),
+    ("teach", "history"): ("robopatient.records.cli_history", "each trainee's exams over time, items missed most"),
     ("teach", "profile"): ("robopatient.teaching.cli_profile", "a study session's learned mapping as voice profiles"),
     ("bench", "ingest"): ("robopatient.sources.cli_bench", "decode + pipeline throughput, latency"),
     ("bench", "learn"): ("robopatient.learning.cli_bench", "agents on simulated participants"),
@@ -36,6 +37,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
                           "voice banks: pitch, brightness, envelope, pitch modes"),
     ("bench", "ui"): ("robopatient.ui.cli_bench", "frame time and UI-thread blocking"),
     ("bench", "soak"): ("robopatient.session.cli_soak", "the kiosk engine for N minutes under injected faults"),
+    ("bench", "history"): ("robopatient.records.cli_bench", "trainee index: build and query over many exams"),
     ("bench", "teach"): ("robopatient.teaching.cli_bench", "frame -> sound call latency, pain model throughput"),
 }
 

@@ -613,6 +613,50 @@ class SelftestConfig:
                                        max=3600.0, unit="s")
 
 
+# --------------------------------------------------------------------------- records (external systems)
+
+
+@dataclass
+class XapiConfig:
+    """Exam records as xAPI 1.0.3 statements to the school's learning record store (off while
+    `endpoint` is empty). The password comes from `password_file`, else the environment variable
+    ROBOPATIENT_XAPI_PASSWORD; it is never written to a log."""
+
+    endpoint: str = setting("", help="the LRS's xAPI base URL, e.g. \"http://127.0.0.1:8100/xAPI/\"; empty: off")
+    username: str = setting("", help="HTTP basic auth user at the LRS")
+    password_file: str = setting("", help="a file holding the LRS password (first line); empty: the environment "
+                                 "variable ROBOPATIENT_XAPI_PASSWORD")
+    account_home_page: str = setting("https://robopatient.example/trainees",
+                                     help="the actor: an account named by the trainee id under this home page")
+    activity_base: str = setting("https://robopatient.example/xapi/",
+                                 help="activity ids: <base>case/<case name>; extensions: <base>extension/<name>")
+    timeout_s: float = setting(10.0, help="one request to the LRS gives up after this long", **_POSITIVE,
+                               max=600.0, unit="s")
+    batch: int = setting(50, help="statements sent in one request", min=1, max=1000)
+    retry_min_s: float = setting(5.0, help="background sending: first wait after a failure (doubling)",
+                                 **_POSITIVE, max=3600.0, unit="s")
+    retry_max_s: float = setting(600.0, help="background sending: longest wait between attempts", **_POSITIVE,
+                                 max=86_400.0, unit="s")
+
+
+@dataclass
+class LslConfig:
+    """Lab Streaming Layer outlets (robopatient-force, robopatient-markers) for lab recorders."""
+
+    enabled: bool = setting(False, help="publish the force and marker streams in monitor, session run, "
+                            "teach run and the kiosk")
+    source_id: str = setting("robopatient", help="stream source id (a recorder re-finds a restarted stream by it); "
+                             "suffixed -force / -markers")
+
+
+@dataclass
+class RecordsConfig:
+    """What the kiosk sends to its users' systems: xAPI statements, LSL streams (both off by default)."""
+
+    xapi: XapiConfig = section(XapiConfig)
+    lsl: LslConfig = section(LslConfig)
+
+
 @dataclass
 class Config:
     """Every setting of the program; a TOML file overrides any subset."""
@@ -629,6 +673,7 @@ class Config:
     analysis: AnalysisConfig = section(AnalysisConfig)
     teaching: TeachingConfig = section(TeachingConfig)
     selftest: SelftestConfig = section(SelftestConfig)
+    records: RecordsConfig = section(RecordsConfig)
 
 
 # --------------------------------------------------------------------------- loading and validation

@@ -1,7 +1,7 @@
 """The package's dependencies point one way: read every module's imports and check them against the layers.
 
     leaf modules (any layer may import them; they import only each other)
-    protocol -> sources -> signal -> learning | audio | face -> session | teaching
+    protocol -> sources -> signal -> learning | audio | face | records -> session | teaching
       -> ui | analysis | selftest -> cli
 
 A module may import its own package, the leaf modules, and packages of earlier layers; packages of
@@ -24,12 +24,13 @@ LEAF = "leaf"
 CLI = "cli"
 # Top-level module or package -> layer rank. A new top-level module must be given a row here.
 LEAVES = {"robopatient", "robopatient.config", "robopatient.clock", "robopatient.reference_format",
-          "robopatient.blocks", "robopatient.answers"}
+          "robopatient.blocks", "robopatient.answers", "robopatient.progress"}
 LAYERS: dict[str, int] = {
     "protocol": 1,
     "sources": 2,
     "signal": 3,
     "learning": 4, "audio": 4, "face": 4,
+    "records": 4,  # below both engines: the trainee index, the xAPI outbox, the LSL outlets
     "session": 5, "teaching": 5,
     "ui": 6, "analysis": 6, "selftest": 6,
 }
