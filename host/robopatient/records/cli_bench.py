@@ -33,10 +33,10 @@ ITEMS = (("light_coverage", False), ("deep_coverage", False), ("tender_last", Fa
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--exams", type=int, default=10_000, help="exam folders (default 10,000)")
-    parser.add_argument("--trainees", type=int, default=200, help="trainees they belong to (default 200)")
+    parser.add_argument("--exams", type=int, default=10_000, help="exam folders")
+    parser.add_argument("--trainees", type=int, default=200, help="trainees they belong to")
     parser.add_argument("--added", type=int, default=10, help="exams added before the incremental update")
-    parser.add_argument("--repeats", type=int, default=15)
+    parser.add_argument("--repeats", type=int, default=15, help="repeats of each timed query")
     parser.add_argument("--dir", help="write the exams here (kept) instead of a temporary folder")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
