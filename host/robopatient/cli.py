@@ -39,6 +39,8 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("teach", "run"): ("robopatient.teaching.cli_run", "one teaching exam, headless, and its debrief"),
     ("teach", "cases"): ("robopatient.teaching.cli_cases", "list the clinical cases"),
     ("teach", "history"): ("robopatient.records.cli_history", "each trainee's exams over time, items missed most"),
+    ("records", "sync"): ("robopatient.records.cli_sync", "send the exam records waiting for the learning "
+                                                          "record store"),
     ("teach", "profile"): ("robopatient.teaching.cli_profile", "a study session's learned mapping as voice profiles"),
     ("bench", "ingest"): ("robopatient.sources.cli_bench", "decode + pipeline throughput, latency"),
     ("bench", "learn"): ("robopatient.learning.cli_bench", "agents on simulated participants"),
@@ -55,6 +57,7 @@ GROUPS: dict[str, str] = {
     "session": "study sessions: run, resume, export, import",
     "learn": "learning from study data",
     "teach": "teaching exams: run one, list the cases, voice profiles",
+    "records": "the kiosk's records in its users' systems: xAPI to a learning record store",
     "bench": "benchmarks; each target is judged PASS/FAIL (--check: a miss exits 1)",
 }
 

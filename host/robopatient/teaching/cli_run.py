@@ -49,6 +49,7 @@ def _fail(message: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from robopatient.audio.player import AudioDeviceError, open_player
+    from robopatient.records.xapi import LrsClient
     from robopatient.sources import open_source
     from robopatient.teaching.abdomen import AbdomenMap
     from robopatient.teaching.cases import CaseError, resolve_case
@@ -71,6 +72,8 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError("--fast needs a --trainee: nobody can press on a virtual clock")
         amap = AbdomenMap.from_config(config.teaching.abdomen)
         trainee = make_trainee(trainee_spec, case, amap, config.teaching.seed) if trainee_spec else None
+        # [records.xapi]: checked before the exam (a missing password fails now, not after it).
+        lrs = LrsClient.from_config(config.records.xapi) if config.records.xapi.endpoint else None
     except (ConfigError, CaseError, TraineeError, ValueError) as exc:
         return _fail(str(exc))
     fast = args.fast and source_name == "emulator"
@@ -102,10 +105,29 @@ def run(args: argparse.Namespace) -> int:
         print(f"EXAM {engine.folder}", flush=True)
         for folder in engine.recovered:  # what a crash or power cut cut short, kept and marked
             print(f"earlier exam interrupted, kept and marked: {folder}", flush=True)
-        return _drive(engine, trainee, source_name, args.json)
+        status = _drive(engine, trainee, source_name, args.json)
+        if lrs is not None:
+            _deliver(engine.folder, config, lrs)
+        return status
     finally:
         source.close()
         player.close()
+
+
+def _deliver(folder, config, lrs) -> None:
+    """The exam's xAPI statements into the data folder's outbox, then one attempt to send what
+    waits there; what cannot be sent now waits for the next exam or `records sync`."""
+    from robopatient.records.outbox import Outbox
+
+    outbox = Outbox(folder.parent)
+    try:
+        outbox.add(folder, config.records.xapi)
+        result = outbox.send(lrs, config.records.xapi.batch)
+    except (OSError, ValueError) as exc:
+        print(f"records: the exam's statements could not be put in the outbox: {exc}", file=sys.stderr, flush=True)
+        return
+    print(f"records: sent {result.sent} statements to the LRS, {result.waiting} waiting"
+          + (f" ({result.error})" if result.error else ""), file=sys.stderr, flush=True)
 
 
 def _drive(engine, trainee, source_name: str, as_json: bool) -> int:
