@@ -22,6 +22,7 @@ import sys
 from typing import Any, NoReturn
 
 from robopatient import __version__
+from robopatient.hardware import HardwareUnavailable
 
 # (command words) -> (module, one-line help). Add a command by adding a row here.
 COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
@@ -182,6 +183,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(module.run(args) or 0)
+    except HardwareUnavailable as exc:  # the same for every command: the cause and the remedy, exit 2
+        print(f"robopatient {_words(args._words)}: {exc.line()}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         return 130
 

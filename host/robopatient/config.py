@@ -331,6 +331,9 @@ class AudioConfig:
     backend: Literal["sounddevice", "none"] = setting("sounddevice", help="sounddevice: PortAudio; "
                                                       "none: silent, keeps timing")
     device: str = setting("", help="output device: an index or part of its name; empty: the default")
+    missing: Literal["silent", "refuse"] = setting(
+        "silent", help="no sound card (backend sounddevice finds no output): every command runs silent and says "
+                       "so (stderr; the kiosk's operator window), or every command refuses to start (exit 2)")
     samplerate: int = setting(48_000, help="output sample rate", min=8000, max=384_000, unit="Hz")
     blocksize: int = setting(256, help="frames per callback; 0 lets the host API choose", min=0, max=16384)
     channels: int = setting(2, help="output channels (the mono mix is copied to each)", min=1, max=64)

@@ -15,7 +15,34 @@ from robopatient.sources.nidaq import NidaqError, NidaqSource
 def test_missing_driver_gives_a_clear_message():
     # No NI driver on this machine: the real nidaqmx.Task() raises DaqNotFoundError.
     with pytest.raises(NidaqError, match="NI-DAQmx driver is not installed"):
-        NidaqSource().start()
+        NidaqSource().open_task()
+
+
+def test_a_missing_driver_is_a_status_to_show_and_a_reason_to_retry(monkeypatch):
+    """The kiosk's contract with a source: no exception from start(); the cause in the status, and
+    acquisition begins by itself once the driver is there."""
+    import robopatient.sources.nidaq as nidaq_module
+    from robopatient.sources import SourceUnavailable, ensure_open
+
+    monkeypatch.setattr(nidaq_module, "RETRY_S", 0.05)
+    real_task = nidaqmx.Task
+    src = NidaqSource()
+    src.start()  # the real driver-less nidaqmx: DaqNotFoundError inside
+    status = src.status()
+    assert status.state == LinkState.DISCONNECTED
+    assert "NI-DAQmx driver is not installed" in status.message and "retrying" in status.message
+    with pytest.raises(SourceUnavailable, match="driver is not installed") as err:
+        ensure_open(src)  # what a one-shot command reports: without the retry note
+    assert "retrying" not in str(err.value)
+    monkeypatch.setattr(nidaqmx, "Task", FakeTask)  # the driver "is installed" now
+    monkeypatch.setattr(nidaqmx.stream_readers, "AnalogMultiChannelReader", FakeReader)
+    FakeReader.fail_after = None
+    deadline = time.monotonic() + 5.0
+    got = None
+    while got is None and time.monotonic() < deadline:
+        got = src.read(0.1)
+    src.close()
+    assert got is not None and len(got) > 0 and nidaqmx.Task is not real_task
 
 
 class FakeTask:

@@ -21,6 +21,7 @@ taken one block later.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -39,15 +40,24 @@ from robopatient.audio.variants import (
     render_variant,
 )
 from robopatient.config import AudioConfig, ConfigError
+from robopatient.hardware import HardwareUnavailable
 
 QUEUE = 256  # power of two: ring index = counter & (QUEUE - 1)
 STOP = -2  # Trigger.key of a stop request
 CUE_KEY = -1  # Trigger.key of a cue
 
 
-class AudioDeviceError(RuntimeError):
-    """No usable output device (the message lists the devices found)."""
+class AudioDeviceError(HardwareUnavailable):
+    """No usable output device (the message lists the devices found; its first line is the cause)."""
 
+    def cause(self) -> str:
+        """What is missing, without the list of devices."""
+        return str(self).splitlines()[0].split(" Devices found:")[0].rstrip(". ")
+
+    def line(self) -> str:
+        """The cause and the remedy in one line."""
+        return (f"{self.cause()}; connect a sound card, choose one with audio.device, or run silent "
+                "(--audio none, or audio.missing = \"silent\")")
 
 class Trigger:
     """One requested sound. `onset_monotonic()` gives when its first sample is output."""
@@ -389,6 +399,18 @@ class StreamPlayer(Player):
             self._stream = None
 
 
+def open_output(config: AudioConfig, notices: list[str], bank: VoiceBank | str | Path | None = None) -> Player:
+    """The player by the one rule for a missing sound card (`audio.missing`): "silent" opens the silent
+    backend and appends a notice for the user to `notices`; "refuse" raises AudioDeviceError."""
+    try:
+        return open_player(config, bank)
+    except AudioDeviceError as exc:
+        if config.missing == "refuse":
+            raise
+        notices.append(f"{exc.cause()}: running silent (audio.missing = \"refuse\" refuses instead)")
+        return open_player(dataclasses.replace(config, backend="none"), bank)
+
+
 def open_player(config: AudioConfig | None = None, bank: VoiceBank | str | Path | None = None) -> Player:
     """Render the bank's variants and open the configured backend.
 
@@ -404,5 +426,5 @@ def open_player(config: AudioConfig | None = None, bank: VoiceBank | str | Path 
     raise ConfigError(f"audio.backend: {config.backend!r} is not 'sounddevice' or 'none'")
 
 
-__all__ = ["AudioDeviceError", "Player", "SilentPlayer", "StreamPlayer", "Trigger", "open_player",
+__all__ = ["AudioDeviceError", "Player", "SilentPlayer", "StreamPlayer", "Trigger", "open_output", "open_player",
            "select_output_device"]

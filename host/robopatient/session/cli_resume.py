@@ -12,6 +12,7 @@ import argparse
 import sys
 
 from robopatient.config import ConfigError
+from robopatient.hardware import HardwareUnavailable
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -59,7 +60,9 @@ def _continue(args: argparse.Namespace, point) -> int:
             options[key] = getattr(args, key)
     try:
         participants = load_participants(options["autopilot"]) if options.get("autopilot") else []
-        clock, source, player = open_parts(config, options)
+        clock, source, player = open_parts(config, options, prog="session resume")
+    except HardwareUnavailable:
+        raise  # one line and exit 2, as for every command (robopatient.cli)
     except (ConfigError, ParticipantFileError, ValueError, OSError) as exc:
         print(f"robopatient session resume: {exc}", file=sys.stderr)
         return 2

@@ -21,6 +21,7 @@ from typing import Any
 
 from robopatient.clock import RealClock, VirtualClock
 from robopatient.config import Config, ConfigError, load_config
+from robopatient.hardware import HardwareUnavailable
 from robopatient.sources import SOURCE_NAMES
 
 
@@ -60,9 +61,9 @@ def _participant_from(participants: list[Any]) -> str:
     return pid
 
 
-def open_parts(config: Config, options: dict[str, Any]):
+def open_parts(config: Config, options: dict[str, Any], prog: str = "session run"):
     """Clock, started source and player for a run (new or resumed) from its options."""
-    from robopatient.audio.player import AudioDeviceError, open_player
+    from robopatient.audio.player import open_output
     from robopatient.sources import ensure_open, open_source
 
     fast = bool(options.get("fast"))
@@ -80,10 +81,10 @@ def open_parts(config: Config, options: dict[str, Any]):
     audio = config.audio
     if fast or options.get("audio"):
         audio = dataclasses.replace(audio, backend="none" if fast else options["audio"])
-    try:
-        player = open_player(audio)
-    except AudioDeviceError as exc:
-        raise ConfigError(str(exc)) from exc
+    notices: list[str] = []
+    player = open_output(audio, notices)  # no sound card: silent with a notice, or refused (audio.missing)
+    for notice in notices:
+        print(f"robopatient {prog}: {notice}", file=sys.stderr, flush=True)
     source = open_source(config, source_name, port=options.get("port"), clock=clock)
     source.start()
     try:
@@ -169,6 +170,8 @@ def run(args: argparse.Namespace) -> int:
                "autopilot": specs}
     try:
         clock, source, player = open_parts(config, options)
+    except HardwareUnavailable:
+        raise  # one line and exit 2, as for every command (robopatient.cli)
     except (ConfigError, ValueError, OSError) as exc:
         return _fail(str(exc))
     try:

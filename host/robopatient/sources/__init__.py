@@ -12,7 +12,7 @@ from __future__ import annotations
 from robopatient.blocks import LinkEvent, LinkState, RawBlock, SourceStatus, Units
 from robopatient.clock import Clock
 from robopatient.config import Config
-from robopatient.sources.base import Source
+from robopatient.sources.base import Source, SourceUnavailable
 
 SOURCE_NAMES = ("serial", "nidaq", "emulator", "replay")
 
@@ -37,10 +37,6 @@ def open_source(config: Config, name: str | None = None, *, port: str | None = N
             raise ValueError("the replay source needs a trace file or folder (--path)")
         return ReplaySource(path, speed=acq.replay.speed)
     raise ValueError(f"unknown source {name!r}; expected one of {', '.join(SOURCE_NAMES)}")
-
-
-class SourceUnavailable(OSError):
-    """A one-shot command's source did not open; the message names the device and the error."""
 
 
 def ensure_open(source: Source) -> None:

@@ -21,6 +21,11 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from robopatient.blocks import LinkEvent, RawBlock, SourceStatus, Units
+from robopatient.hardware import HardwareUnavailable
+
+
+class SourceUnavailable(HardwareUnavailable):
+    """A one-shot command's source did not open; the message names the device, the error and the remedy."""
 
 
 class RateMeter:

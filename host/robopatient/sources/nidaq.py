@@ -14,10 +14,12 @@ import numpy as np
 
 from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
 from robopatient.config import NidaqConfig
-from robopatient.sources.base import RateMeter, Source
+from robopatient.sources.base import RateMeter, Source, SourceUnavailable
+
+RETRY_S = 5.0  # between attempts to open a missing driver or device
 
 
-class NidaqError(RuntimeError):
+class NidaqError(SourceUnavailable):
     """The NI-DAQmx driver or the device is missing or failed; the message says what to do."""
 
 
@@ -35,7 +37,20 @@ class NidaqSource(Source):
         self._rate = RateMeter()
 
     def start(self) -> None:
-        """Open the task; raise NidaqError with a remedy if the driver or the device is absent."""
+        """Open the task, or (driver or device absent) say why in the status and keep trying every
+        RETRY_S seconds, as the serial source does for an unplugged board: the kiosk shows the cause
+        and comes up by itself once the device is there; one-shot commands refuse via ensure_open."""
+        self._running = True
+        try:
+            self.open_task()
+        except NidaqError as exc:
+            self._event(LinkEvent(time.monotonic(), LinkState.DISCONNECTED,
+                                  f"{self.name}: {exc}; retrying every {RETRY_S:g} s"))
+        self._thread = threading.Thread(target=self._run, name="nidaq-reader", daemon=True)
+        self._thread.start()
+
+    def open_task(self) -> None:
+        """Open and start the task; raise NidaqError with a remedy if the driver or the device is absent."""
         try:
             import nidaqmx
             from nidaqmx.constants import AcquisitionType, TerminalConfiguration
@@ -61,12 +76,19 @@ class NidaqSource(Source):
             raise NidaqError(f"cannot start {c.device} ({', '.join(c.channels)}): {exc}. "
                              "Check the device name in NI MAX and the USB cable.") from exc
         self._task, self._reader = task, reader
-        self._running = True
         self._event(LinkEvent(time.monotonic(), LinkState.CONNECTED, self.name))
-        self._thread = threading.Thread(target=self._run, name="nidaq-reader", daemon=True)
-        self._thread.start()
 
     def _run(self) -> None:
+        while self._running and self._task is None:
+            time.sleep(RETRY_S)
+            try:
+                if self._running:
+                    self.open_task()
+            except NidaqError as exc:
+                self._event(LinkEvent(time.monotonic(), LinkState.DISCONNECTED,
+                                      f"{self.name}: {exc}; retrying every {RETRY_S:g} s"))
+        if not self._running:
+            return
         import nidaqmx
         c = self.config
         n_ch, block = len(c.channels), c.read_block

@@ -48,8 +48,8 @@ def _fail(message: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from robopatient.audio.player import AudioDeviceError, open_player
-    from robopatient.sources import open_source
+    from robopatient.audio.player import open_output
+    from robopatient.sources import ensure_open, open_source
     from robopatient.teaching.abdomen import AbdomenMap
     from robopatient.teaching.cases import CaseError, resolve_case
     from robopatient.teaching.exam import new_exam
@@ -81,16 +81,25 @@ def run(args: argparse.Namespace) -> int:
     if source_name == "replay" and args.fast:
         config = dataclasses.replace(config, acquisition=dataclasses.replace(
             config.acquisition, replay=dataclasses.replace(config.acquisition.replay, speed=0.0)))
+    notices: list[str] = []
     try:
-        player = open_player(audio)
-    except (AudioDeviceError, ConfigError) as exc:
+        player = open_output(audio, notices)  # no sound card: silent with a notice, or refused (audio.missing)
+    except ConfigError as exc:
         return _fail(str(exc))
+    for notice in notices:
+        print(f"robopatient teach run: {notice}", file=sys.stderr, flush=True)
     try:
         source = open_source(config, source_name, port=args.port, path=args.path, clock=clock)
     except (OSError, ValueError) as exc:
         player.close()
         return _fail(str(exc))
     source.start()
+    try:
+        ensure_open(source)  # a one-shot run names the device and the remedy instead of waiting
+    except OSError:
+        source.close()
+        player.close()
+        raise
     try:
         try:
             engine = new_exam(config, source, case, player=player, mode=args.mode, trainee_id=args.trainee_id,

@@ -3,7 +3,6 @@ said once), and the two windows written as PNGs (`--screenshot PATH`)."""
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -11,13 +10,10 @@ from robopatient.config import Config
 
 
 def open_player_or_silent(config: Config, messages: list[str]):
-    """The configured player; with no sound card the silent backend, and a message saying so."""
-    from robopatient.audio import AudioDeviceError, open_player
-    try:
-        return open_player(config.audio)
-    except AudioDeviceError as exc:
-        messages.append(f"no sound output ({str(exc).splitlines()[0]}); running silent")
-        return open_player(dataclasses.replace(config.audio, backend="none"))
+    """The configured player; with no sound card, by audio.missing, the silent backend and a message
+    saying so, or AudioDeviceError."""
+    from robopatient.audio.player import open_output
+    return open_output(config.audio, messages)
 
 
 def operator_path(path: str | Path) -> Path:
