@@ -24,6 +24,7 @@ from typing import Any, NoReturn
 
 from robopatient import __version__
 from robopatient.errors import RobopatientError
+from robopatient.hardware import HardwareUnavailable
 
 # (command words) -> (module, one-line help). Add a command by adding a row here.
 COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
@@ -40,6 +41,9 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("learn", "prior"): ("robopatient.session.cli_prior", "a population prior from study data"),
     ("teach", "run"): ("robopatient.teaching.cli_run", "one teaching exam, headless, and its debrief"),
     ("teach", "cases"): ("robopatient.teaching.cli_cases", "list the clinical cases"),
+    ("teach", "history"): ("robopatient.records.cli_history", "each trainee's exams over time, items missed most"),
+    ("records", "sync"): ("robopatient.records.cli_sync", "send the exam records waiting for the learning "
+                                                          "record store"),
     ("teach", "profile"): ("robopatient.teaching.cli_profile", "a study session's learned mapping as voice profiles"),
     ("bench", "ingest"): ("robopatient.sources.cli_bench", "decode + pipeline throughput, latency"),
     ("bench", "learn"): ("robopatient.learning.cli_bench", "agents on simulated participants"),
@@ -48,6 +52,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
                           "voice banks: pitch, brightness, envelope, pitch modes"),
     ("bench", "ui"): ("robopatient.ui.cli_bench", "frame time and UI-thread blocking"),
     ("bench", "soak"): ("robopatient.session.cli_soak", "the kiosk engine for N minutes under injected faults"),
+    ("bench", "history"): ("robopatient.records.cli_bench", "trainee index: build and query over many exams"),
     ("bench", "teach"): ("robopatient.teaching.cli_bench", "frame -> sound call latency, pain model throughput"),
 }
 
@@ -55,6 +60,7 @@ GROUPS: dict[str, str] = {
     "session": "study sessions: run, resume, export, import",
     "learn": "learning from study data",
     "teach": "teaching exams: run one, list the cases, voice profiles",
+    "records": "the kiosk's records in its users' systems: xAPI to a learning record store",
     "bench": "benchmarks; each target is judged PASS/FAIL (--check: a miss exits 1)",
 }
 
@@ -185,6 +191,9 @@ def main(argv: list[str] | None = None) -> int:
     prog = f"robopatient {_words(selected or ())}"
     try:
         return int(module.run(args) or 0)
+    except HardwareUnavailable as exc:  # the same for every command: the cause and the remedy, exit 2
+        print(f"robopatient {_words(args._words)}: {exc.line()}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         return 130
     except RobopatientError as exc:  # bad input: one line naming the file (and key or line)
