@@ -136,6 +136,13 @@ def _num(d: dict, key: str, path: Path, where: str, default: float | None = None
     return float(v)
 
 
+# A trainee file: `answer` and [[press]] tables of these keys; at most MAX_PRESSES presses (an
+# exam of 10 minutes at one press a second is 600; the exam engine's time per frame grows with them).
+PRESS_KEYS = frozenset({"region", "u", "v", "x_mm", "y_mm", "start_s", "force_n", "rise_s", "hold_s", "release_s",
+                        "gap_s"})
+MAX_PRESSES = 2000
+
+
 def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
     path = Path(path)
     try:
@@ -146,6 +153,9 @@ def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
         data = files.loads_toml(text, path)
     except InputError as exc:
         raise TraineeError(str(exc)) from exc
+    unknown = sorted(set(data) - {"answer", "press"})
+    if unknown:
+        raise TraineeError(f"{path}: {unknown[0]}: unknown key; allowed keys: answer, press")
     answer = data.get("answer", "none")
     if answer not in (*REGIONS, "none"):
         raise TraineeError(f"{path}: answer: {answer!r} is not allowed; expected a region "
@@ -153,11 +163,17 @@ def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
     raw = data.get("press")
     if not isinstance(raw, list) or not raw:
         raise TraineeError(f"{path}: press: expected at least one [[press]] table")
+    if len(raw) > MAX_PRESSES:
+        raise TraineeError(f"{path}: press: {len(raw)} presses, more than the {MAX_PRESSES} a trainee file may hold")
     presses, t = [], 0.5
     for i, d in enumerate(raw):
         where = f"press[{i}]"
         if not isinstance(d, dict):
             raise TraineeError(f"{path}: {where}: expected a table")
+        extra = sorted(set(d) - PRESS_KEYS)
+        if extra:
+            raise TraineeError(f"{path}: {where}.{extra[0]}: unknown key; allowed keys: "
+                               f"{', '.join(sorted(PRESS_KEYS))}")
         if "region" in d:
             if d["region"] not in REGIONS:
                 raise TraineeError(f"{path}: {where}.region: {d['region']!r} is not a region; "

@@ -15,7 +15,17 @@ import pytest
 from robopatient import cli
 from robopatient.teaching import exam_log
 
-from .conftest import teach_json
+
+def teach_json(*args: str) -> tuple[Path, dict]:
+    """(exam folder, debrief) of `teach run ... --json`."""
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, "-m", "robopatient", "teach", "run", *args, "--json"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    first, _, rest = proc.stdout.partition("\n")
+    assert first.startswith("EXAM ")
+    return Path(first.split(" ", 1)[1]), json.loads(rest)
 
 
 @pytest.fixture(scope="module")
