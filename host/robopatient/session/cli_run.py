@@ -152,6 +152,7 @@ def _keys_from_stdin(engine) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from robopatient.learning import ParticipantFileError
+    from robopatient.records.lsl import open_streams, session_listener, tapped_pipeline
     from robopatient.session.autopilot import Autopilot, load_participants
     from robopatient.session.create import new_session
 
@@ -176,8 +177,12 @@ def run(args: argparse.Namespace) -> int:
         return _fail(str(exc))
     try:
         voices = args.voices.split(",") if args.voices else None
+        streams = open_streams(config, source, "study", virtual=clock.virtual)  # [records.lsl]; None when off
         engine = new_session(config, source, pid, data_dir=args.out, player=player, clock=clock,
+                             pipeline=tapped_pipeline(config, source, streams) if streams else None,
                              voices=voices, extra_meta={"run_options": options})
+        if streams is not None:
+            engine.add_listener(session_listener(streams))
         autopilot = Autopilot(engine, source, participants) if participants else None
     except (ConfigError, ValueError) as exc:
         source.close()

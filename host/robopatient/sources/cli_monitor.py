@@ -92,7 +92,15 @@ def run(args: argparse.Namespace) -> int:
         source.close()
         print(f"robopatient monitor: {exc}", file=sys.stderr)
         return 2
-    pipeline = make_pipeline(config, source)
+    from robopatient.records.lsl import open_streams, tapped_pipeline
+
+    try:
+        streams = open_streams(config, source, "monitor")  # [records.lsl]: the force stream; None when off
+    except (OSError, RuntimeError) as exc:
+        source.close()
+        print(f"robopatient monitor: LSL: {exc}", file=sys.stderr)
+        return 2
+    pipeline = tapped_pipeline(config, source, streams) if streams else make_pipeline(config, source)
     if args.tare:
         pipeline.start_tare()
     stats = RunningStats()

@@ -49,6 +49,7 @@ def _fail(message: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from robopatient.audio.player import open_output
+    from robopatient.records.lsl import exam_listener, open_streams, tapped_pipeline
     from robopatient.records.xapi import LrsClient
     from robopatient.sources import ensure_open, open_source
     from robopatient.teaching.abdomen import AbdomenMap
@@ -105,12 +106,16 @@ def run(args: argparse.Namespace) -> int:
         raise
     try:
         try:
+            streams = open_streams(config, source, "teach", virtual=fast)  # [records.lsl]; None when off
             engine = new_exam(config, source, case, player=player, mode=args.mode, trainee_id=args.trainee_id,
-                              data_dir=args.out, clock=clock,
+                              data_dir=args.out, clock=clock, pipeline=tapped_pipeline(config, source, streams)
+                              if streams else None,
                               extra_meta={"run_options": {"trainee": trainee_spec, "source": source_name,
                                                           "path": args.path, "fast": args.fast}})
         except (ConfigError, ProfileError, ValueError, OSError) as exc:
             return _fail(str(exc))
+        if streams is not None:
+            engine.add_listener(exam_listener(streams, engine.sounds))
         print(f"EXAM {engine.folder}", flush=True)
         for folder in engine.recovered:  # what a crash or power cut cut short, kept and marked
             print(f"earlier exam interrupted, kept and marked: {folder}", flush=True)
