@@ -179,3 +179,13 @@ def test_the_clock_map_takes_the_least_delayed_block():
     fixed.update(10.0, 0.0)
     fixed.update(10.5, 100.0)  # a virtual clock runs ahead of real time: the first offset stays
     assert fixed.offset == 10.0
+
+
+def test_bench_ingest_measures_the_outlets_side_by_side():
+    from robopatient.sources.cli_bench import _lsl_side_by_side
+
+    r = _lsl_side_by_side(1.0)
+    for name in ("80hz", "1khz"):
+        assert 0 < r[f"cpu_fraction_{name}_no_lsl"] < 2 and 0 < r[f"cpu_fraction_{name}_lsl"] < 2
+        assert r[f"cpu_lsl_cost_{name}"] == pytest.approx(r[f"cpu_fraction_{name}_lsl"] - r[f"cpu_fraction_{name}_no_lsl"],
+                                                          abs=1e-4)

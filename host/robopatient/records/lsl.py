@@ -44,6 +44,18 @@ FORCE_NAME = "robopatient-force"
 MARKER_NAME = "robopatient-markers"
 CHANNELS = (("force", "N", "Force"), ("cell1", "N", "Force"), ("cell2", "N", "Force"), ("cell3", "N", "Force"),
             ("cell4", "N", "Force"), ("cop_x", "mm", "Position"), ("cop_y", "mm", "Position"))
+# For benchmarks and tests on one machine: discovery and data on the loopback interface only.
+LOOPBACK_CFG = """[ports]
+IPv6 = disable
+[multicast]
+ResolveScope = machine
+AddressesOverride = {127.0.0.1}
+TTLOverride = 0
+[lab]
+KnownPeers = {127.0.0.1}
+[log]
+level = -3
+"""
 CLOCK_WINDOW_S = 10.0  # the offset is the least delay seen in this long: drift of 100 ppm moves it 1 ms
 CLOCK_RESET_S = 1.0  # a jump larger than this (the board restarted its clock) starts a new estimate
 

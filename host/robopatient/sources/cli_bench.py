@@ -6,7 +6,10 @@
   with the serial source and running the pipeline; CPU seconds used per second of stream;
 - latency: a frame written to a pty master -> the block returned by `source.read()`, for an
   80 Hz stream and a 1 kHz stream (where reads are batched every `min_read_interval_s`);
-- CPU at 1 kHz is also measured with longer batching (20, 50 ms), to show the trade-off.
+- CPU at 1 kHz is also measured with longer batching (20, 50 ms), to show the trade-off;
+- CPU at 80 Hz and 1 kHz with the LSL outlets ([records.lsl]: every block pushed to
+  robopatient-force) beside the same measurement without them, and the difference. Unless
+  LSLAPICFG is set, liblsl is kept on the loopback interface for this (robopatient.records.lsl).
 """
 
 from __future__ import annotations
@@ -66,7 +69,8 @@ def throughput(n_frames: int = 100_000, runs: int = 5) -> float:
     return statistics.median(rates)
 
 
-def cpu_per_stream_second(rate_hz: float, seconds: float, min_read_interval_s: float | None = None) -> dict:
+def cpu_per_stream_second(rate_hz: float, seconds: float, min_read_interval_s: float | None = None,
+                          lsl: bool = False) -> dict:
     emu = subprocess.Popen([sys.executable, "-m", "robopatient", "emulate", "--rate", str(rate_hz)],
                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     config = SerialConfig()
@@ -78,12 +82,20 @@ def cpu_per_stream_second(rate_hz: float, seconds: float, min_read_interval_s: f
         src = SerialSource(config, port=pty)
         src.start()
         pipe = Pipeline(calibration=Calibration.of_source(src))
+        streams = None
+        if lsl:
+            from robopatient.config import LslConfig
+            from robopatient.records.lsl import LslStreams
+            streams = LslStreams(LslConfig(enabled=True, source_id=f"bench-{os.getpid()}"), "bench", rate_hz)
         frames = 0
         c0, w0 = time.process_time(), time.monotonic()
         while time.monotonic() - w0 < seconds:
             raw = src.read(timeout=0.1)
             if raw is not None:
-                frames += len(pipe.process(raw))
+                block = pipe.process(raw)
+                if streams is not None:
+                    streams.push_block(block)
+                frames += len(block)
         cpu, wall = time.process_time() - c0, time.monotonic() - w0
         gaps = src.status().seq_gaps
         src.close()
@@ -129,6 +141,30 @@ def latency(n: int = 300, period_s: float = 0.005) -> list[float]:
     return lat
 
 
+def _lsl_side_by_side(seconds: float) -> dict:
+    """CPU without and with the LSL outlets, measured one after the other at each rate."""
+    import tempfile
+
+    try:
+        from robopatient.records.lsl import LOOPBACK_CFG
+        if "LSLAPICFG" not in os.environ:
+            cfg = os.path.join(tempfile.mkdtemp(prefix="bench-lsl-"), "lsl_api.cfg")
+            with open(cfg, "w", encoding="ascii") as f:
+                f.write(LOOPBACK_CFG)
+            os.environ["LSLAPICFG"] = cfg
+        import pylsl  # noqa: F401
+    except (ImportError, RuntimeError, OSError) as exc:
+        return {"lsl": f"unavailable: {exc}"}
+    out = {}
+    for rate, name in ((80.0, "80hz"), (1000.0, "1khz")):
+        without = cpu_per_stream_second(rate, seconds)["cpu_fraction"]
+        with_lsl = cpu_per_stream_second(rate, seconds, lsl=True)["cpu_fraction"]
+        out[f"cpu_fraction_{name}_no_lsl"] = round(without, 5)
+        out[f"cpu_fraction_{name}_lsl"] = round(with_lsl, 5)
+        out[f"cpu_lsl_cost_{name}"] = round(with_lsl - without, 5)
+    return out
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true")
     p.add_argument("--seconds", type=float, default=5.0, help="stream seconds per CPU measurement")
@@ -141,6 +177,7 @@ def run(args: argparse.Namespace) -> int:
     cpu1k = cpu_per_stream_second(1000.0, args.seconds)
     cpu1k_batched = {ms: cpu_per_stream_second(1000.0, args.seconds, ms / 1000.0)["cpu_fraction"]
                      for ms in (20, 50)}
+    lsl = _lsl_side_by_side(args.seconds)
     lat = latency(period_s=0.0125)  # 80 Hz: the HX711 board
     lat1k = latency(n=2000, period_s=0.001)  # 1 kHz: reads are batched by min_read_interval_s
     result = {
@@ -156,6 +193,7 @@ def run(args: argparse.Namespace) -> int:
         "latency_ms_median_1khz": round(float(np.median(lat1k)), 4),
         "latency_ms_p90_1khz": round(float(np.percentile(lat1k, 90)), 4),
         "decode_vs_target": round(rate / TARGETS["decode_frames_per_s"], 2),
+        **lsl,
     }
     if args.json:
         print(json.dumps(result))
