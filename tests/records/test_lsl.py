@@ -187,5 +187,5 @@ def test_bench_ingest_measures_the_outlets_side_by_side():
     r = _lsl_side_by_side(1.0)
     for name in ("80hz", "1khz"):
         assert 0 < r[f"cpu_fraction_{name}_no_lsl"] < 2 and 0 < r[f"cpu_fraction_{name}_lsl"] < 2
-        assert r[f"cpu_lsl_cost_{name}"] == pytest.approx(r[f"cpu_fraction_{name}_lsl"] - r[f"cpu_fraction_{name}_no_lsl"],
-                                                          abs=1e-4)
+        cost = r[f"cpu_fraction_{name}_lsl"] - r[f"cpu_fraction_{name}_no_lsl"]
+        assert r[f"cpu_lsl_cost_{name}"] == pytest.approx(cost, abs=1e-4)
