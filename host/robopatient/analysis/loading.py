@@ -31,6 +31,7 @@ import numpy as np
 
 from robopatient import reference_format as rf
 from robopatient.answers import Answer
+from robopatient.progress import progress_bar
 
 # Short names of the answers for the analysis' tables and counts (the members of Answer).
 AGREE, DISAGREE, NO_ANSWER = Answer.AGREE, Answer.DISAGREE, Answer.NONE
@@ -245,6 +246,7 @@ def load_paths(paths: list[str | Path], *, strict: bool = True,
     skipped = [] if skipped is None else skipped
     sessions: list[Session] = []
     seen_folders: set[Path] = set()
+    bar = progress_bar(desc="loading sessions", unit="session")  # closed when done (or collected on an error)
     for path in map(Path, paths):
         if path.is_file() and rf.parse_table_name(path.name):
             path = path.parent
@@ -270,9 +272,11 @@ def load_paths(paths: list[str | Path], *, strict: bool = True,
             seen_folders.add(here)
             sessions.extend(load_session_folder(dirpath, strict=strict) if is_session
                             else [load_reference_folder(dirpath, strict=strict)])
+            bar.update(1)
         if not found:
             raise LoadError(path, "no sessions found (no 'S<k> Exp T<n>.txt' and no session.json)"
                             + "".join(f"; {s}" for s in skipped if s.startswith(str(path))))
+    bar.close()
     by_id: dict[str, Session] = {}
     for s in sessions:
         if s.id in by_id:

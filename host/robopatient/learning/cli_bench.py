@@ -48,6 +48,7 @@ from robopatient.learning.agents import AGENT_NAMES, PRIOR_AGENTS, make_agent
 from robopatient.learning.participants import FileParticipant, ParticipantFileError, load_participant, participant_files
 from robopatient.learning.prior import Prior, PriorFileError, held_out_priors, prior_from_paths
 from robopatient.learning.simulate import per_trial_normalisers, run_episode, trial_schedule
+from robopatient.progress import progress
 
 LATE_TRIALS = 20
 WINDOW_TRIALS = 30  # sample efficiency: first and last 30 trials
@@ -348,10 +349,10 @@ def run(args: argparse.Namespace) -> int:
                 priors[str(f)]) for agent in agents for f in files for start in range(0, args.reps, chunk)]
     t0 = time.perf_counter()
     if args.workers == 1:
-        results = [run_job(j) for j in jobs]
+        results = [run_job(j) for j in progress(jobs, total=len(jobs), desc="bench learn", unit="job")]
     else:
         with ProcessPoolExecutor(args.workers) as pool:
-            results = list(pool.map(run_job, jobs))
+            results = list(progress(pool.map(run_job, jobs), total=len(jobs), desc="bench learn", unit="job"))
     wall = time.perf_counter() - t0
     summary, curves = summarise(results, agents, keys)
     summary["run"] = {"participants": [str(f) for f in files], "trials": args.trials, "reps": args.reps,

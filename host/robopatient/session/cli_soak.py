@@ -68,6 +68,7 @@ def trials_lost(folder: Path, reported: list[tuple[int, int]], plan: list[dict])
 def run(args: argparse.Namespace) -> int:
     from robopatient.clock import RealClock
     from robopatient.config import ConfigError, load_config
+    from robopatient.progress import progress_bar
     from robopatient.session.autopilot import Autopilot, load_participants
     from robopatient.session.create import new_session
     from robopatient.session.engine import SessionEvent
@@ -106,9 +107,11 @@ def run(args: argparse.Namespace) -> int:
     pilot.start()
     unplugs, next_unplug, next_line = 0, t0 + args.unplug_every, t0 + 60.0
     end = t0 + args.minutes * 60.0
+    bar = progress_bar(total=round(args.minutes * 60.0), desc="bench soak", unit="s")
     try:
         while time.monotonic() < end and not engine.wait(0.2):
             now = time.monotonic()
+            bar.update(min(int(now - t0), bar.total) - bar.n)
             if now >= next_unplug:
                 if now + args.unplug_s + 5.0 < end:  # time left to reconnect before the end
                     source.emulator.unplug(args.unplug_s)
@@ -120,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"{(now - t0) / 60:5.1f} min: {len(reported)} trials, {st.frames} frames, "
                       f"{st.seq_gaps} gaps, {st.reconnects} reconnects, RSS {rss_mb():.0f} MB", flush=True)
     finally:
+        bar.close()
         engine.abort()
         engine.wait(10.0)
         pilot.stop()
