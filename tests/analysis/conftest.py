@@ -65,16 +65,17 @@ def write_session_folder(folder: Path, participant: str, rows: list[dict],
     session.json, trials.csv, samples/<seq>-1.csv at 80 Hz, the whole trace in the palpation
     window. rows: trial, voice, block ('familiarisation' or a number), target_n, track,
     amplitude, pitch, answer; `forces` is keyed by the row's position (1-based)."""
+    from robopatient.records.samples import csv_line, samples_csv
     from robopatient.session import logs
 
     (folder / "samples").mkdir(parents=True, exist_ok=True)
     (folder / "session.json").write_text(json.dumps({"participant": participant}))
-    lines = [logs.csv_line(list(logs.TRIAL_COLUMNS))]
+    lines = [csv_line(list(logs.TRIAL_COLUMNS))]
     for seq, r in enumerate(rows, start=1):
         f = forces[seq]
         t = 12.5 + np.arange(f.size) / 80.0  # an 80 Hz board; device time does not start at 0
         n = f.size
-        samples = logs.samples_csv(np.arange(n), t, t, np.zeros((n, 4)), f, f, np.zeros((n, 4), np.uint8),
+        samples = samples_csv(np.arange(n), t, t, np.zeros((n, 4)), f, f, np.zeros((n, 4), np.uint8),
                                    ["palpate"] * n)
         name = logs.SessionLog.samples_name(seq, 1)
         (folder / name).write_bytes(samples)
@@ -84,7 +85,7 @@ def write_session_folder(folder: Path, participant: str, rows: list[dict],
                    block=1 if r["block"] == "familiarisation" else r["block"], target_n=r["target_n"],
                    track=r["track"], amplitude=r["amplitude"], pitch=r["pitch"], answer=r["answer"],
                    samples=name, n_samples=n, checkpoint=logs.SessionLog.checkpoint_name(seq, 1))
-        lines.append(logs.csv_line([row[c] for c in logs.TRIAL_COLUMNS]))
+        lines.append(csv_line([row[c] for c in logs.TRIAL_COLUMNS]))
     (folder / "trials.csv").write_bytes(b"".join(lines))
     return folder
 

@@ -14,7 +14,7 @@ from robopatient.clock import VirtualClock
 from robopatient.config import Config
 from robopatient.sources import open_source
 from robopatient.sources.emulator.profiles import LiveProfile
-from robopatient.ui.controller import MAINTENANCE_EXIT, KioskController
+from robopatient.ui.study.controller import MAINTENANCE_EXIT, KioskController
 
 
 @pytest.fixture

@@ -14,7 +14,7 @@ def test_kiosk_units_restart_after_any_exit_but_the_maintenance_stop():
     import configparser
     import re
 
-    from robopatient.ui.controller import MAINTENANCE_EXIT
+    from robopatient.ui.study.controller import MAINTENANCE_EXIT
     unit = configparser.ConfigParser(strict=False, interpolation=None)
     unit.read_string((LINUX / "robopatient-kiosk.service").read_text())
     service = unit["Service"]

@@ -134,13 +134,13 @@ def test_sigkill_during_a_real_time_exam(tmp_path: Path):
 # a virtual clock (inline writes) and the real clock (writer thread)
 @pytest.mark.parametrize("clock", ["--fast", "--audio=none"])
 def test_disk_full_during_an_exam_is_shown_and_what_was_written_stays(tmp_path: Path, monkeypatch, capsys, clock):
-    """ENOSPC injected at the log's write boundary (session.logs.append_durable) after the exam
+    """ENOSPC injected at the log's write boundary (records.durable.append_durable) after the exam
     has written some samples: `teach run` says so and exits 1; the folder keeps its samples."""
     import errno
 
     from robopatient import cli
-    from robopatient.session import logs
-    real = logs.append_durable
+    from robopatient.records import durable
+    real = durable.append_durable
     calls = {"n": 0}
 
     def filling(path, data, fsync=True):
@@ -149,7 +149,7 @@ def test_disk_full_during_an_exam_is_shown_and_what_was_written_stays(tmp_path: 
             raise OSError(errno.ENOSPC, "No space left on device", str(path))
         return real(path, data, fsync)
 
-    monkeypatch.setattr(logs, "append_durable", filling)
+    monkeypatch.setattr(durable, "append_durable", filling)
     out = tmp_path / "exams"
     rc = cli.main(["teach", "run", "--case", "appendicitis", "--trainee", "systematic", clock, "--out", str(out)])
     text = capsys.readouterr()

@@ -153,7 +153,7 @@ def test_the_kiosk_keeps_retrying_a_missing_port_and_names_it_on_the_operator_wi
     from robopatient.audio import open_player
     from robopatient.config import Config
     from robopatient.sources import open_source
-    from robopatient.ui.controller import KioskController
+    from robopatient.ui.study.controller import KioskController
     cfg = Config()
     cfg = dataclasses.replace(cfg, audio=dataclasses.replace(cfg.audio, backend="none"))
     source = open_source(cfg, "serial", port="/dev/nonexistent-board")

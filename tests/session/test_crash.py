@@ -14,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 
+from robopatient.records.samples import read_samples
 from robopatient.session import logs
 
 KILLS = 20
@@ -130,7 +131,7 @@ def test_sigkill_at_random_moments_then_resume(tmp_path):
     assert all(r["valid"] == "1" and r["attempt"] == "1" for r in rows)  # none twice, none lost
     assert logs.check_rows(folder, rows, meta["plan"]) is None  # every file of every row intact
     for r in rows:
-        assert len(logs.read_samples(folder / r["samples"])["seq"]) == int(r["n_samples"])
+        assert len(read_samples(folder / r["samples"])["seq"]) == int(r["n_samples"])
     ref_rows = logs.read_trials(ref_folder).rows
     assert [[r[c] for c in COMPARED] for r in rows] == [[r[c] for c in COMPARED] for r in ref_rows]
     runs = {r["run"] for r in rows}

@@ -7,7 +7,8 @@ import json
 import pytest
 
 from robopatient.clock import VirtualClock
-from robopatient.session import lock, logs
+from robopatient.records import lock
+from robopatient.session import logs
 from robopatient.session.autopilot import Autopilot, load_participants
 from robopatient.session.create import resume_session
 from robopatient.sources import open_source

@@ -13,6 +13,7 @@ import pytest
 
 from robopatient import reference_format as rf
 from robopatient.config import Config
+from robopatient.records.samples import read_samples
 from robopatient.session import logs
 from robopatient.session.export import export_reference, palpation_trace
 from robopatient.session.schedule import build_plan
@@ -72,7 +73,7 @@ def test_every_planned_trial_once_in_the_configured_order_and_blocks(session):
 def test_every_row_has_its_samples_and_the_sound_fired_on_the_crossing_frame(session):
     folder, _, config, _ = session
     for r in rows_of(folder):
-        s = logs.read_samples(folder / r["samples"])
+        s = read_samples(folder / r["samples"])
         if "unreached" in r["flags"]:  # ready and the palpation window (6 s at 80 Hz); no select
             assert len(s["seq"]) == int(r["n_samples"]) >= 470 and set(s["phase"]) == {"ready", "palpate"}
             assert r["trigger_frame"] == "" and r["answer"] == "none"
@@ -129,7 +130,7 @@ def test_reference_export_parses_back_to_the_same_values(session, tmp_path):
                    b.pitch == pytest.approx(float(r["pitch"]), rel=1e-4) for b, r in zip(back, mine))
         for r in mine[:: 17]:
             trace = rf.read_trace(table.parent / rf.trace_name(int(r["trial"]), 5))
-            t, f = palpation_trace(logs.read_samples(folder / r["samples"]), 0)
+            t, f = palpation_trace(read_samples(folder / r["samples"]), 0)
             assert trace.time_s[0] == 0.0 and np.diff(trace.time_s) == pytest.approx(0.001, abs=1e-9)
             assert trace.time_s[-1] == pytest.approx(t[-1], abs=0.001)
             assert np.abs(trace.force_n - np.interp(trace.time_s, t, f)).max() <= 0.0051

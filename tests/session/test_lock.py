@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from robopatient.session import lock
+from robopatient.records import lock
 from robopatient.session.logs import recover
 
 

@@ -10,6 +10,7 @@ import numpy as np
 
 from robopatient.audio.player import open_player
 from robopatient.clock import RealClock
+from robopatient.records.samples import read_samples
 from robopatient.session import logs
 from robopatient.session.autopilot import Autopilot, load_participants
 from robopatient.session.create import new_session
@@ -42,7 +43,7 @@ def test_trigger_on_the_crossing_frame_and_onset_within_the_audio_latency(tmp_pa
     assert len(rows) == 4 and all(r["valid"] == "1" for r in rows)
     report = []
     for r in rows:
-        s = logs.read_samples(engine.folder / r["samples"])
+        s = read_samples(engine.folder / r["samples"])
         window = np.flatnonzero(np.isin(s["phase"], ("palpate", "trigger")))
         f = s["filtered_n"][window]
         k = int(np.flatnonzero(f >= float(r["target_n"]))[0])

@@ -14,7 +14,8 @@ from robopatient.protocol import GetInfo, SetScale
 from robopatient.sources.emulator.profiles import force_script
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import shipped_cases
-from robopatient.teaching.exam import ExamState, new_exam
+from robopatient.teaching.create import new_exam
+from robopatient.teaching.machine import ExamState
 from robopatient.teaching.trainee import systematic
 
 pytestmark = pytest.mark.simboard

@@ -27,7 +27,7 @@ from robopatient.config import Config
 from robopatient.sources import open_source
 from robopatient.teaching.abdomen import AbdomenMap
 from robopatient.teaching.cases import resolve_case
-from robopatient.teaching.exam import new_exam
+from robopatient.teaching.create import new_exam
 from robopatient.teaching.trainee import make_trainee
 
 out, run = sys.argv[1], int(sys.argv[2])

@@ -13,7 +13,8 @@ from robopatient.sources import open_source
 from robopatient.teaching import exam_log
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import shipped_cases
-from robopatient.teaching.exam import ExamState, new_exam
+from robopatient.teaching.create import new_exam
+from robopatient.teaching.machine import ExamState
 from robopatient.teaching.trainee import make_trainee
 
 

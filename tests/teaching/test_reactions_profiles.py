@@ -118,7 +118,7 @@ def test_study_session_mapping_becomes_a_profile_and_voices_an_exam(study_sessio
     cfg.write_text(f'[teaching]\nvoice = "female"\nprofiles = {{female = "{out / "female.json"}"}}\n')
     from robopatient.config import load_config
     from robopatient.teaching.cases import shipped_cases
-    from robopatient.teaching.exam import new_exam
+    from robopatient.teaching.create import new_exam
     config = load_config(cfg)
     clock = VirtualClock()
     src = open_source(config, "emulator", clock=clock)

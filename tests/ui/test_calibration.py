@@ -12,9 +12,9 @@ from robopatient.config import Config, EmulatorConfig, SignalConfig
 from robopatient.signal import make_pipeline
 from robopatient.sources import open_source
 from robopatient.sources.emulator.profiles import LiveProfile
-from robopatient.ui.calibration import CalibrationWizard
-from robopatient.ui.calibration_steps import CalibrationProcedure, CellFitError, StepKind
-from robopatient.ui.feed import ForceFeed, IdleReader
+from robopatient.ui.kiosk.calibration import CalibrationWizard
+from robopatient.ui.kiosk.calibration_steps import CalibrationProcedure, CellFitError, StepKind
+from robopatient.ui.kiosk.feed import ForceFeed, IdleReader
 
 G = 9.80665
 

@@ -12,7 +12,7 @@ from robopatient.clock import VirtualClock
 from robopatient.config import Config
 from robopatient.sources import open_source
 from robopatient.sources.emulator.profiles import LiveProfile
-from robopatient.ui.controller import KioskController
+from robopatient.ui.study.controller import KioskController
 
 
 def short_config(**session) -> Config:

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from robopatient.ui.display import display_problem
+from robopatient.ui.kiosk.display import display_problem
 
 
 def test_display_problem_cases(tmp_path):

@@ -10,8 +10,8 @@ from PySide6.QtCore import QPointF, Qt
 
 from robopatient.config import Config
 from robopatient.face import load_face
-from robopatient.ui.participant import BACKGROUND, ParticipantWindow
-from robopatient.ui.view import MappingLine, ParticipantView
+from robopatient.ui.study.participant import BACKGROUND, ParticipantWindow
+from robopatient.ui.study.view import MappingLine, ParticipantView
 
 SIZE = (1280, 800)
 MAPPING = tuple(MappingLine(f, a, p, q) for f, a, p, q in

@@ -15,12 +15,12 @@ from robopatient.blocks import LinkState, RawBlock, SourceStatus
 from robopatient.config import Config
 from robopatient.face.drawn import DrawnFace
 from robopatient.signal.pipeline import ForceBlock
-from robopatient.ui.controller import console_row
-from robopatient.ui.face_frames import FaceFrames, level_step
-from robopatient.ui.feed import ForceFeed, TappedPipeline
-from robopatient.ui.input import KioskInput
-from robopatient.ui.operator import OperatorWindow
-from robopatient.ui.screens import pick_screen
+from robopatient.ui.kiosk.face_frames import FaceFrames, level_step
+from robopatient.ui.kiosk.feed import ForceFeed, TappedPipeline
+from robopatient.ui.kiosk.input import KioskInput
+from robopatient.ui.kiosk.screens import pick_screen
+from robopatient.ui.study.controller import console_row
+from robopatient.ui.study.operator import OperatorWindow
 
 
 def blocks(t: np.ndarray, force: np.ndarray) -> tuple[RawBlock, ForceBlock]:
@@ -199,7 +199,7 @@ def test_input_filter_answers_press_and_escape(qtbot):
 
 
 def test_mapping_title_says_when_the_agent_started_from_a_prior():
-    from robopatient.ui.view import mapping_title
+    from robopatient.ui.study.view import mapping_title
     assert mapping_title(True, 0) == "End of session"
     assert mapping_title(False, 8) == "Stop rule met (8 Agree in the window)"
     label = "population prior p.json (4 persons, sha256 0123456789ab)"

@@ -13,7 +13,7 @@ import sys
 # was loaded (or loading) when the participant window drew its first frame, and that the session ran.
 PROBE = r"""
 import json, sys, threading
-from robopatient.ui.participant import ParticipantWindow
+from robopatient.ui.study.participant import ParticipantWindow
 seen = {}
 class Finder:
     def find_spec(self, name, path=None, target=None):

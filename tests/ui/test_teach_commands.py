@@ -95,7 +95,7 @@ def test_bench_ui_reports_the_teaching_screen(qapp, capsys):
 def test_the_demo_press_is_harder_the_longer_it_is_held():
     from robopatient.config import Config
     from robopatient.teaching.abdomen import AbdomenMap
-    from robopatient.ui.teach_kiosk import demo_profile
+    from robopatient.ui.teach.kiosk import demo_profile
     cfg = Config()
     hand = demo_profile(cfg)
     x, y = AbdomenMap.from_config(cfg.teaching.abdomen).region_centre_mm("epigastric")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from robopatient.ui.trainee_flow import TRANSITIONS, IdleTimer, Screen, TraineeFlow
+from robopatient.ui.teach.flow import TRANSITIONS, IdleTimer, Screen, TraineeFlow
 
 
 class Effects:

@@ -15,10 +15,10 @@ from robopatient.config import Config
 from robopatient.sources import open_source
 from robopatient.sources.emulator.profiles import LiveProfile
 from robopatient.teaching.abdomen import REGIONS
-from robopatient.teaching.exam import ExamState
-from robopatient.ui.debrief_paint import debrief_lines
-from robopatient.ui.teach_controller import TeachController
-from robopatient.ui.trainee_flow import Screen
+from robopatient.teaching.machine import ExamState
+from robopatient.ui.teach.controller import TeachController
+from robopatient.ui.teach.debrief_paint import debrief_lines
+from robopatient.ui.teach.flow import Screen
 
 
 def teach_config(**kiosk) -> Config:
@@ -319,7 +319,7 @@ def test_operator_chords_abort_the_exam_and_raise_the_console(qtbot, teach):
 def test_calibration_opens_between_exams_only(qtbot, teach, tmp_path):
     from robopatient.audio import open_player
     from robopatient.clock import RealClock
-    from robopatient.ui.calibration import CalibrationWizard
+    from robopatient.ui.kiosk.calibration import CalibrationWizard
     c = teach()  # virtual clock: the exam
     c.tick()
     tap(qtbot, c.trainee, "case:normal")

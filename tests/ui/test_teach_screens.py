@@ -14,14 +14,14 @@ from robopatient.face import load_face
 from robopatient.sources import open_source
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import shipped_cases
-from robopatient.teaching.exam import new_exam
+from robopatient.teaching.create import new_exam
 from robopatient.teaching.trainee import make_trainee
-from robopatient.ui.abdomen_paint import DEEP, LIGHT, UNCOVERED, MapView
-from robopatient.ui.debrief_paint import debrief_lines
-from robopatient.ui.gauge_paint import Bands
-from robopatient.ui.painted import BACKGROUND
-from robopatient.ui.trainee import TraineeView, TraineeWindow
-from robopatient.ui.trainee_flow import Screen
+from robopatient.ui.kiosk.painted import BACKGROUND
+from robopatient.ui.teach.abdomen_paint import DEEP, LIGHT, UNCOVERED, MapView
+from robopatient.ui.teach.debrief_paint import debrief_lines
+from robopatient.ui.teach.flow import Screen
+from robopatient.ui.teach.gauge_paint import Bands
+from robopatient.ui.teach.trainee_window import TraineeView, TraineeWindow
 
 BANDS = Bands(15.0, 20.0, 45.0)
 

@@ -1,11 +1,13 @@
 """The package's dependencies point one way: read every module's imports and check them against the layers.
 
     leaf modules (any layer may import them; they import only each other)
-    protocol -> sources -> signal -> learning | audio | face -> session | teaching
+    protocol | records -> sources -> signal -> learning | audio | face -> session | teaching
       -> ui | analysis | selftest -> cli
 
 A module may import its own package, the leaf modules, and packages of earlier layers; packages of
-one layer do not import each other, except for the pairs in SAME_LAYER_ALLOWED. Command modules
+one layer do not import each other, except for the pairs in SAME_LAYER_ALLOWED. Inside `ui`, the
+study and the teaching kiosk (`ui.study`, `ui.teach`) do not import each other, and what they share
+(`ui.kiosk`) imports neither. Command modules
 (`cli.py`, `__main__.py` and every `cli_<verb>.py`) are the top layer wherever they live: a command
 wires the layers together, and nothing but another command imports it. Imports inside functions
 count as much as those at the top (a lazy import is still a dependency).
@@ -24,9 +26,9 @@ LEAF = "leaf"
 CLI = "cli"
 # Top-level module or package -> layer rank. A new top-level module must be given a row here.
 LEAVES = {"robopatient", "robopatient.config", "robopatient.clock", "robopatient.reference_format",
-          "robopatient.blocks", "robopatient.answers"}
+          "robopatient.blocks", "robopatient.answers", "robopatient.transitions"}
 LAYERS: dict[str, int] = {
-    "protocol": 1,
+    "protocol": 1, "records": 1,
     "sources": 2,
     "signal": 3,
     "learning": 4, "audio": 4, "face": 4,
@@ -34,9 +36,10 @@ LAYERS: dict[str, int] = {
     "ui": 6, "analysis": 6, "selftest": 6,
 }
 CLI_RANK = 7
+# ui's folders: which of them each may import (its own always; `ui` itself holds only commands).
+UI_FOLDERS = {"kiosk": {"kiosk"}, "study": {"kiosk", "study"}, "teach": {"kiosk", "teach"}}
 # (importer, imported) packages of one layer that may depend on each other, one way only.
 SAME_LAYER_ALLOWED = {
-    ("teaching", "session"),  # teaching logs its exams with session's log helpers; never the reverse
     ("ui", "analysis"),  # the operator window shows the analysis' measures; nothing imports ui
 }
 
@@ -99,7 +102,19 @@ def violations(sources: dict[str, str]) -> list[str]:
                 found.append(f"{name}:{line} imports {target}: only a command imports a command module")
             elif pkg != tpkg and not (tr < r or (tr == r and (pkg, tpkg) in SAME_LAYER_ALLOWED)):
                 found.append(f"{name}:{line} imports {target}: {pkg} (layer {r}) may not use {tpkg} (layer {tr})")
+            elif pkg == tpkg == "ui" and (folder := ui_folder(name)) and ui_folder(target) not in UI_FOLDERS[folder]:
+                found.append(f"{name}:{line} imports {target}: ui.{folder} may not use ui.{ui_folder(target)}")
     return found
+
+
+def ui_folder(name: str) -> str | None:
+    """`kiosk`, `study` or `teach` for a module in one of ui's folders, else None."""
+    parts = name.split(".")
+    if len(parts) < 3 or parts[1] != "ui":
+        return None
+    if parts[2] not in UI_FOLDERS:
+        raise KeyError(f"{name} is in no ui folder: give `{parts[2]}` a row in UI_FOLDERS")
+    return parts[2]
 
 
 def package_sources() -> dict[str, str]:
@@ -122,7 +137,10 @@ FAKE = {"robopatient": "", "robopatient.config": "", "robopatient.protocol": "",
         "robopatient.protocol.frames": "", "robopatient.sources": "", "robopatient.sources.base": "",
         "robopatient.signal": "", "robopatient.signal.pipeline": "", "robopatient.session": "",
         "robopatient.session.logs": "", "robopatient.session.cli_run": "", "robopatient.teaching": "",
-        "robopatient.teaching.exam": "", "robopatient.ui": "", "robopatient.ui.view": ""}
+        "robopatient.teaching.engine": "", "robopatient.records": "", "robopatient.records.durable": "",
+        "robopatient.ui": "", "robopatient.ui.study.view": "", "robopatient.ui.study": "",
+        "robopatient.ui.teach": "", "robopatient.ui.teach.console": "", "robopatient.ui.kiosk": "",
+        "robopatient.ui.kiosk.feed": "", "robopatient.ui.cli_kiosk": ""}
 
 
 @pytest.mark.parametrize("module, text, bad", [
@@ -131,13 +149,21 @@ FAKE = {"robopatient": "", "robopatient.config": "", "robopatient.protocol": "",
     ("robopatient.signal.pipeline", "from robopatient.sources.base import Source", False),
     ("robopatient.signal.pipeline", "from ..sources import base", False),  # relative, earlier layer
     ("robopatient.protocol.frames", "from .. import session", True),  # relative, later layer
-    ("robopatient.session.logs", "import robopatient.teaching.exam", True),  # session never uses teaching
-    ("robopatient.teaching.exam", "from robopatient.session import logs", False),
+    ("robopatient.session.logs", "import robopatient.teaching.engine", True),  # session never uses teaching
+    ("robopatient.teaching.engine", "from robopatient.session import logs", True),  # ... nor teaching session
+    ("robopatient.teaching.engine", "from robopatient.records import durable", False),  # both use records
+    ("robopatient.records.durable", "from robopatient.session import logs", True),  # records knows no engine
+    ("robopatient.records.durable", "from robopatient.protocol import frames", True),  # nor its layer-mate
     ("robopatient.session.logs", "from robopatient.ui import view", True),  # nothing uses ui
     ("robopatient.session.logs", "from robopatient.session import cli_run", True),  # a command
     ("robopatient.session.cli_run", "from robopatient.ui import view", False),  # commands wire anything
     ("robopatient.config", "from robopatient.protocol import frames", True),  # a leaf stays a leaf
     ("robopatient.protocol.frames", "from robopatient import config", False),
+    ("robopatient.ui.teach.console", "from robopatient.ui.kiosk import feed", False),  # shared kiosk parts
+    ("robopatient.ui.teach.console", "from robopatient.ui.study.view import x", True),  # the modes stay apart
+    ("robopatient.ui.study.view", "from robopatient.ui.teach import console", True),
+    ("robopatient.ui.kiosk.feed", "from ..study import view", True),  # the shared parts know no mode
+    ("robopatient.ui.cli_kiosk", "from robopatient.ui.teach import console", False),  # a command wires both
 ])
 def test_checker_rules(module, text, bad):
     found = violations({**FAKE, module: text})

@@ -161,11 +161,11 @@ def _read_or_warn(path: Path, reader, strict: bool, warnings: list[str]) -> rf.T
 
 
 def _read_session_trace(path: Path) -> rf.Trace:
+    from robopatient.records.errors import RecordError
     from robopatient.session.export import session_trace
-    from robopatient.session.logs import SessionLogError
     try:
         return session_trace(path)
-    except SessionLogError as exc:
+    except RecordError as exc:
         raise LoadError(path, str(exc)[len(str(path)) + 2:]) from exc
 
 
@@ -194,7 +194,8 @@ def load_session_folder(folder: str | Path, *, strict: bool = True) -> list[Sess
     ignored. Each trace is the trial's palpation window, time from its first sample - what
     the reference format holds (robopatient.session.export.session_trace).
     """
-    from robopatient.session.logs import SessionLogError, committed_rows
+    from robopatient.records.errors import RecordError
+    from robopatient.session.logs import committed_rows
     folder = Path(folder)
     meta_path, trials_path = folder / SESSION_MARKER, folder / SESSION_TRIALS
     try:
@@ -206,7 +207,7 @@ def load_session_folder(folder: str | Path, *, strict: bool = True) -> list[Sess
     participant = str(meta.get("participant") or meta.get("participant_id") or folder.name)
     try:
         rows = committed_rows(folder)
-    except SessionLogError as exc:
+    except RecordError as exc:
         raise LoadError(exc.path, str(exc)[len(str(exc.path)) + 2:]) from exc
     parsed = [(_parse_session_row(trials_path, row), row["samples"]) for row in rows]
     groups: dict[tuple[str, bool], list[tuple[Trial, str, str]]] = {}

@@ -544,7 +544,7 @@ def check_teaching(config: Config, mode: str) -> CheckResult:
                                          "profile")
     from robopatient.audio.player import open_player
     from robopatient.teaching.cases import resolve_case, shipped_cases
-    from robopatient.teaching.exam import exam_voice
+    from robopatient.teaching.engine import exam_voice
     from robopatient.teaching.voice_profile import profile_for
     t = config.teaching
     try:

@@ -21,14 +21,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from robopatient.records.errors import RecordError
     from robopatient.reference_format import ReferenceFormatError
     from robopatient.session.export import ExportError, export_reference
-    from robopatient.session.logs import SessionLogError
 
     try:
         tables = export_reference(args.folder, args.out, rate_hz=args.rate, subject=args.subject,
                                    force=args.force)
-    except (SessionLogError, ExportError, ReferenceFormatError, OSError) as exc:
+    except (RecordError, ExportError, ReferenceFormatError, OSError) as exc:
         print(f"robopatient session export: {exc}", file=sys.stderr)
         return 2
     for path in tables:

@@ -27,6 +27,7 @@ from robopatient.learning.prior import (
     save_prior,
 )
 from robopatient.learning.simulate import STUDY_TARGETS_N
+from robopatient.records.errors import RecordError
 from robopatient.reference_format import ReferenceFormatError, read_table
 from robopatient.session import logs
 from robopatient.session.schedule import MAIN
@@ -101,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
         members += [m for folder in sessions for m in session_members(folder, grid)]
         prior = build_prior(members, grid)
         digest = save_prior(prior, args.out)
-    except (ConfigError, ParticipantFileError, PriorFileError, ReferenceFormatError, logs.SessionLogError,
+    except (ConfigError, ParticipantFileError, PriorFileError, ReferenceFormatError, RecordError,
             OSError, ValueError) as exc:
         return fail(str(exc))
     print(f"{args.out}: {len(prior.members)} members ({len(prior.persons)} persons: {', '.join(prior.persons)}) "

@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from robopatient.session import lock
+    from robopatient.records import lock
     from robopatient.session.logs import SessionLogError, recover
 
     try:

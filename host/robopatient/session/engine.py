@@ -33,8 +33,10 @@ from robopatient.blocks import LinkState
 from robopatient.clock import Clock, RealClock, VirtualClock
 from robopatient.config import Config, ConfigError, LearningConfig
 from robopatient.learning import StopRule, build_observation, reward_for
+from robopatient.records.events import EventFeed
+from robopatient.records.mapping import write_mapping
+from robopatient.records.samples import SAMPLE_COLUMNS, samples_csv
 from robopatient.session import checkpoint, logs
-from robopatient.session.events import EventFeed
 from robopatient.session.machine import Attempt, Input, Machine, Planned, State
 from robopatient.session.schedule import MAIN, PlannedTrial
 from robopatient.session.seams import AgentFactory, SessionAgent, SessionPipeline, SessionPlayer, SoundHandle
@@ -436,7 +438,7 @@ class SessionEngine:
                                 wall_time=datetime.now().isoformat(timespec="milliseconds"))
         self.log.commit(row, samples, self._state(next_pos))
         self._update_view(trial.voice)
-        logs.write_mapping(self.folder, trial.voice, self._view.mapping, seq=trial.seq, stop_met=rule.met)
+        write_mapping(self.folder, trial.voice, self._view.mapping, seq=trial.seq, stop_met=rule.met)
         planned = self._job_plan(*next_pos) if next_pos is not None else None
         return planned, {k: getattr(row, k) for k in _TRIAL_EVENT_KEYS}
 
@@ -482,13 +484,13 @@ _TRIAL_EVENT_KEYS = ("seq", "attempt", "valid", "voice", "phase", "trial", "targ
 def _samples_bytes(rec: Attempt) -> tuple[bytes, int]:
     parts = [(b, i, j, ph) for b, i, j, ph in rec.samples if j > i]
     if not parts:
-        return (",".join(logs.SAMPLE_COLUMNS) + "\n").encode("ascii"), 0
+        return (",".join(SAMPLE_COLUMNS) + "\n").encode("ascii"), 0
 
     def cat(name: str) -> np.ndarray:
         return np.concatenate([getattr(b, name)[i:j] for b, i, j, _ in parts])
 
     phase = [ph for _, i, j, ph in parts for _ in range(j - i)]
-    data = logs.samples_csv(cat("seq"), cat("t_device_s"), cat("t_host_s"), cat("cells_n"), cat("total_n"),
+    data = samples_csv(cat("seq"), cat("t_device_s"), cat("t_host_s"), cat("cells_n"), cat("total_n"),
                             cat("filtered_n"), cat("status"), phase)
     return data, len(phase)
 

@@ -28,6 +28,8 @@ import numpy as np
 from robopatient import reference_format as rf
 from robopatient.answers import Answer
 from robopatient.config import Config, config_to_dict
+from robopatient.records.durable import append_durable
+from robopatient.records.samples import csv_line, read_samples, samples_csv
 from robopatient.session import logs
 from robopatient.session.schedule import FAMILIARISATION, MAIN, PlannedTrial
 
@@ -115,7 +117,7 @@ def _write_reference(folder: Path, out_dir: Path, rate_hz: float, subject: int |
             pitch = float(row["pitch"]) if row["pitch"] else float("nan")
             table.append(rf.TableRow(n, float(row["target_n"]), int(row["track"]), amplitude, pitch,
                                      Answer.parse(row["answer"])))
-            t, f = palpation_trace(logs.read_samples(folder / row["samples"]), rate_hz)
+            t, f = palpation_trace(read_samples(folder / row["samples"]), rate_hz)
             rf.write_trace(dest / rf.trace_name(n, subject), t, f)
         path = dest / rf.table_name(subject, len(table))
         rf.write_table(path, table)
@@ -125,7 +127,7 @@ def _write_reference(folder: Path, out_dir: Path, rate_hz: float, subject: int |
 
 def session_trace(path: str | Path, rate_hz: float = 0.0) -> rf.Trace:
     """The palpation window of one samples file as a reference-format Trace (for analysis)."""
-    t, f = palpation_trace(logs.read_samples(Path(path)), rate_hz)
+    t, f = palpation_trace(read_samples(Path(path)), rate_hz)
     if len(t) == 0:
         raise logs.SessionLogError(path, "no samples in the palpation window")
     return rf.Trace(time_s=t, force_n=f)
@@ -196,7 +198,7 @@ def import_reference(src: str | Path, data_dir: str | Path, config: Config | Non
         trace = rf.read_trace(trace_path)
         n = len(trace.time_s)
         nan = np.full(n, np.nan)
-        samples = logs.samples_csv(np.full(n, -1), trace.time_s, nan, np.full((n, 4), np.nan), nan,
+        samples = samples_csv(np.full(n, -1), trace.time_s, nan, np.full((n, 4), np.nan), nan,
                                    trace.force_n, np.zeros((n, 4), np.uint8), ["palpate"] * n)
         row = logs.LoggedTrial(
             seq=trial.seq, attempt=1, valid=True, run=1, voice=trial.voice, phase=trial.phase,
@@ -205,8 +207,8 @@ def import_reference(src: str | Path, data_dir: str | Path, config: Config | Non
             pitch=r.pitch, answer=r.choice, samples=log.samples_name(trial.seq, 1), n_samples=n,
             flags="imported")
         (log.folder / row.samples).write_bytes(samples)  # an interrupted import is simply redone
-        lines.append(logs.csv_line(list(row.values())))
-    logs.append_durable(log.folder / logs.TRIALS, b"".join(lines))
+        lines.append(csv_line(list(row.values())))
+    append_durable(log.folder / logs.TRIALS, b"".join(lines))
     log.close()
     return log.folder
 

@@ -34,10 +34,8 @@ with repeat): the same trial follows as attempt + 1.
 from __future__ import annotations
 
 import csv
-import io
 import json
 import os
-import re
 import shutil
 from dataclasses import astuple, dataclass, field, fields
 from datetime import datetime
@@ -47,7 +45,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from robopatient.answers import Answer
-from robopatient.session import checkpoint, lock
+from robopatient.records import lock
+from robopatient.records.durable import append_durable, fsync_dir, json_default, write_atomic
+from robopatient.records.errors import RecordError
+from robopatient.records.events import EVENTS, append_events
+from robopatient.records.folders import create_folder, fresh_dir, safe_name
+from robopatient.records.samples import csv_line
+from robopatient.session import checkpoint
 
 if TYPE_CHECKING:  # the machine's record is only read here; logs stay light to import
     from robopatient.session.machine import Attempt
@@ -55,12 +59,10 @@ if TYPE_CHECKING:  # the machine's record is only read here; logs stay light to 
 SCHEMA = "robopatient.session/1"
 META = "session.json"
 TRIALS = "trials.csv"
-EVENTS = "events.jsonl"
 SAMPLES_DIR = "samples"
 CHECKPOINTS_DIR = "checkpoints"
 DISCARDED_DIR = "discarded"
 START_CHECKPOINT = "start" + checkpoint.SUFFIX
-MAPPING_SCHEMA = "robopatient.mapping/1"
 
 
 
@@ -116,64 +118,13 @@ class LoggedTrial:
 
 
 TRIAL_COLUMNS = tuple(f.name for f in fields(LoggedTrial))
-SAMPLE_COLUMNS = ("seq", "t_device_s", "t_host_s", "cell1_n", "cell2_n", "cell3_n", "cell4_n",
-                  "total_n", "filtered_n", "status", "phase")
 
 
-class SessionLogError(ValueError):
+class SessionLogError(RecordError):
     """A session folder that cannot be used as it is; the message names the file (and line)."""
 
-    def __init__(self, path: str | Path, message: str):
-        self.path = Path(path)
-        super().__init__(f"{path}: {message}")
 
-
-# --------------------------------------------------------------------------- writing primitives
-
-
-def _fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Temporary file, fsync, rename, fsync the directory: the file is whole or absent."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
-
-
-def append_durable(path: Path, data: bytes, fsync: bool = True) -> None:
-    """One write of whole lines, then fsync."""
-    with open(path, "ab") as f:
-        f.write(data)
-        f.flush()
-        if fsync:
-            os.fsync(f.fileno())
-
-
-def format_value(v: Any) -> str:
-    """CSV text of a value: '' for None/NaN, 1/0 for bools, shortest exact repr for floats."""
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return "1" if v else "0"
-    if isinstance(v, (float, np.floating)):
-        return "" if not np.isfinite(v) else repr(float(v))
-    return str(v)
-
-
-def csv_line(values: list[Any]) -> bytes:
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerow([format_value(v) for v in values])
-    return buf.getvalue().encode("utf-8")
+# --------------------------------------------------------------------------- writing
 
 
 def _probs_text(decision: Any) -> str:
@@ -212,82 +163,7 @@ def logged_trial(a: Attempt, *, run: int, t_sound_call_s: float | None, onset_s:
         checkpoint=SessionLog.checkpoint_name(trial.seq, a.attempt), wall_time=wall_time)
 
 
-def samples_csv(seq: np.ndarray, t_device: np.ndarray, t_host: np.ndarray, cells: np.ndarray,
-                total: np.ndarray, filtered: np.ndarray, status: np.ndarray, phase: list[str],
-                extra: dict[str, np.ndarray] | None = None, header: bool = True) -> bytes:
-    """The samples file of one attempt. Formatted by hand over Python lists (np.savetxt cannot
-    mix in the text phase column and is slower than this). `extra` numeric columns (4 decimals,
-    `nan` where absent) go before `phase`, which stays last."""
-    packed = (status.astype(np.int64) << (np.arange(status.shape[1]) * 4)).sum(axis=1)
-    extra = extra or {}
-    cols = [np.asarray(seq).tolist(), t_device.tolist(), t_host.tolist(), *cells.T.tolist(), total.tolist(),
-            filtered.tolist(), packed.tolist()]
-    cols += [np.asarray(x, dtype=float).tolist() for x in extra.values()]
-    cols.append(phase)
-    fmt = ("{},{:.6f},{:.6f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{}" + ",{:.4f}" * len(extra) + ",{}").format
-    names = [*SAMPLE_COLUMNS[:-1], *extra, SAMPLE_COLUMNS[-1]]
-    lines = ([",".join(names)] if header else []) + [fmt(*r) for r in zip(*cols)]
-    return ("\n".join(lines) + "\n").encode("ascii") if lines else b""
-
-
-def read_samples(path: Path) -> dict[str, np.ndarray]:
-    """A samples file as arrays (numbers as float64; phase as str)."""
-    try:
-        lines = Path(path).read_text(encoding="ascii").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SessionLogError(path, f"cannot read samples: {exc}") from exc
-    names = tuple(lines[0].split(",")) if lines else ()
-    # The study's columns, optionally more numeric ones before `phase` (teaching exams).
-    if names[:len(SAMPLE_COLUMNS) - 1] != SAMPLE_COLUMNS[:-1] or names[-1:] != SAMPLE_COLUMNS[-1:]:
-        raise SessionLogError(path, f"line 1: expected columns {','.join(SAMPLE_COLUMNS)}")
-    body = lines[1:]
-    numeric = names[:-1]
-    if not body:
-        return {**{name: np.empty(0) for name in numeric}, "phase": np.empty(0, dtype=str)}
-    try:
-        # numpy's C parser: ~10x faster than the csv module on 3000-line files.
-        numbers = np.loadtxt(body, delimiter=",", usecols=range(len(numeric)), dtype=np.float64,
-                             ndmin=2).reshape(len(body), len(numeric))
-        phase = np.array([line.rsplit(",", 1)[1] for line in body], dtype=str)
-    except (ValueError, IndexError) as exc:
-        raise SessionLogError(path, f"samples do not parse: {exc}") from exc
-    out = {name: numbers[:, i] for i, name in enumerate(numeric)}
-    out["phase"] = phase
-    return out
-
-
 # --------------------------------------------------------------------------- the folder
-
-
-def safe_name(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_") or "participant"
-
-
-def create_folder(data_dir: str | Path, base: str, files: dict[str, bytes], dirs: tuple[str, ...] = ()) -> Path:
-    """A new folder `<data_dir>/<base>` (or `<base>-2`, ...) holding `files`, all fsync'd.
-
-    Built under a hidden name and renamed when complete: a crash while creating leaves no half
-    folder to resume or list."""
-    data_dir = Path(data_dir)
-    data_dir.mkdir(parents=True, exist_ok=True)
-    staging = data_dir / f".creating-{base}-{os.getpid()}"
-    staging.mkdir()
-    for d in dirs:
-        (staging / d).mkdir()
-    for name, data in files.items():
-        write_atomic(staging / name, data)
-    folder, n = data_dir / base, 1
-    while True:
-        try:
-            os.rename(staging, folder)  # fails if folder exists and is not empty
-            break
-        except OSError:
-            if not folder.exists():
-                raise
-            n += 1  # two folders in one second: never share one
-            folder = data_dir / f"{base}-{n}"
-    _fsync_dir(data_dir)
-    return folder
 
 
 class SessionLog:
@@ -304,7 +180,7 @@ class SessionLog:
         folder = create_folder(data_dir, f"{safe_name(participant_id)}_{when:%Y%m%d-%H%M%S}", {
             f"{CHECKPOINTS_DIR}/{START_CHECKPOINT}": checkpoint.dumps(start_state),
             TRIALS: csv_line(list(TRIAL_COLUMNS)),
-            META: (json.dumps(meta, indent=1, default=_json_default) + "\n").encode("utf-8"),
+            META: (json.dumps(meta, indent=1, default=json_default) + "\n").encode("utf-8"),
         }, dirs=(SAMPLES_DIR, CHECKPOINTS_DIR))
         lock.acquire(folder)  # after the rename: Windows cannot rename a folder with an open file
         return cls(folder)
@@ -328,52 +204,8 @@ class SessionLog:
         lock.release(self.folder)
 
     def append_events(self, events: list[dict[str, Any]]) -> None:
-        """Appended without fsync: the event log is informational (a process crash keeps it,
-        a power loss may lose its last lines); the trials are what must survive."""
-        if events:
-            text = "".join(json.dumps(e, default=_json_default) + "\n" for e in events)
-            append_durable(self.folder / EVENTS, text.encode("utf-8"), fsync=False)
-
-
-def mapping_name(voice: str) -> str:
-    return f"mapping-{safe_name(voice)}.json"
-
-
-def write_mapping(folder: str | Path, voice: str, rows: Any, **info: Any) -> None:
-    """The voice's learned force -> sound mapping (learning.MappingRow list) as plain JSON,
-    replaced at each commit: what the teaching mode loads as a voice profile (no pickle)."""
-    data = {"schema": MAPPING_SCHEMA, "voice": voice, **info, "rows": [r.to_dict() for r in rows]}
-    write_atomic(Path(folder) / mapping_name(voice), (json.dumps(data, indent=1, default=_json_default) + "\n")
-                 .encode("utf-8"))
-
-
-def read_mapping(folder: str | Path, voice: str) -> dict[str, Any]:
-    path = Path(folder) / mapping_name(voice)
-    if not path.is_file():
-        raise SessionLogError(path, f"missing: the session has no learned mapping for voice {voice!r} "
-                                    "(it has no committed trial of that voice, or older software recorded it)")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise SessionLogError(path, f"cannot read: {exc}") from exc
-    if not isinstance(data, dict) or data.get("schema") != MAPPING_SCHEMA or not isinstance(data.get("rows"), list):
-        raise SessionLogError(path, f"expected a JSON object with schema {MAPPING_SCHEMA!r} and rows")
-    return data
-
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, Path):
-        return str(o)
-    if hasattr(o, "value"):  # enums
-        return o.value
-    raise TypeError(f"cannot write {type(o).__name__} to JSON")
-
-
-json_default = _json_default  # public: other crash-safe writers (teaching.exam_log) use it too
+        """The event log (informational, no fsync: the trials are what must survive)."""
+        append_events(self.folder, events)
 
 
 # --------------------------------------------------------------------------- reading
@@ -542,7 +374,7 @@ def _recover(folder: Path, meta: dict[str, Any]) -> ResumePoint:
                  if f"{sub}/{p.name}" not in referenced]
     leftovers += [p for p in folder.glob("*.tmp")]
     if leftovers or trials.partial:
-        target = _fresh_dir(folder / DISCARDED_DIR / f"run{run}")
+        target = fresh_dir(folder / DISCARDED_DIR / f"run{run}")
         for p in leftovers:
             dest = target / (p.parent.name + "-" + p.name if p.parent != folder else p.name)
             shutil.move(str(p), dest)
@@ -554,7 +386,7 @@ def _recover(folder: Path, meta: dict[str, Any]) -> ResumePoint:
                 f.flush()
                 os.fsync(f.fileno())
             discarded.append(str((target / "trials-partial-line.txt").relative_to(folder)))
-        _fsync_dir(folder)
+        fsync_dir(folder)
     _repair_events(folder, run, discarded)
     return ResumePoint(meta, trials.rows, next_pos, state, run, discarded)
 
@@ -582,7 +414,7 @@ def _drop_rows_after(folder: Path, trials: TrialsFile, kept: int, run: int,
     data = (folder / TRIALS).read_bytes()[: trials.complete_bytes]
     lines = data.splitlines(keepends=True)
     cut = sum(len(line) for line in lines[: kept + 1])  # the header, then one line per row
-    target = _fresh_dir(folder / DISCARDED_DIR / f"run{run}-after-damaged-checkpoint")
+    target = fresh_dir(folder / DISCARDED_DIR / f"run{run}-after-damaged-checkpoint")
     write_atomic(target / "trials-rows.csv", lines[0] + data[cut:])
     discarded.append(str((target / "trials-rows.csv").relative_to(folder)))
     with open(folder / TRIALS, "r+b") as f:
@@ -614,22 +446,12 @@ def _repair_events(folder: Path, run: int, discarded: list[str]) -> None:
     data = path.read_bytes()
     end = data.rfind(b"\n") + 1
     if end < len(data):
-        target = _fresh_dir(folder / DISCARDED_DIR / f"run{run}-events")
+        target = fresh_dir(folder / DISCARDED_DIR / f"run{run}-events")
         write_atomic(target / "events-partial-line.txt", data[end:])
         with open(path, "r+b") as f:
             f.truncate(end)
             os.fsync(f.fileno())
         discarded.append(str((target / "events-partial-line.txt").relative_to(folder)))
-
-
-def _fresh_dir(path: Path) -> Path:
-    """A new folder at path (or path-2, -3...): discarded files never overwrite earlier ones."""
-    candidate, n = path, 1
-    while candidate.exists():
-        n += 1
-        candidate = path.with_name(f"{path.name}-{n}")
-    candidate.mkdir(parents=True)
-    return candidate
 
 
 def committed_rows(folder: str | Path, valid_only: bool = True) -> list[dict[str, str]]:

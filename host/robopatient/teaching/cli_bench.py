@@ -78,7 +78,7 @@ def _press_frames(config: Config, presses: int, rate_hz: float = 1000.0):
 def measure_latency(presses: int) -> dict[str, Any]:
     from robopatient.signal import make_pipeline
     from robopatient.teaching.cases import shipped_cases
-    from robopatient.teaching.exam import new_exam
+    from robopatient.teaching.create import new_exam
 
     base = Config()
     config = dataclasses.replace(base, teaching=dataclasses.replace(base.teaching, refractory_s=0.0,

@@ -21,19 +21,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from robopatient.records.errors import RecordError
+    from robopatient.records.folders import safe_name
     from robopatient.session import logs
     from robopatient.teaching.voice_profile import ProfileError, profile_from_study_session, write_profile
     try:
         meta = logs.read_meta(args.session)
         voices = args.voices.split(",") if args.voices else list(meta.get("voices", []))
         profiles = [profile_from_study_session(args.session, v) for v in voices]
-    except (logs.SessionLogError, ProfileError, ValueError) as exc:
+    except (RecordError, ProfileError, ValueError) as exc:
         print(f"robopatient teach: {exc}", file=sys.stderr)
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     for p in profiles:
-        path = out / f"{logs.safe_name(p.voice)}.json"
+        path = out / f"{safe_name(p.voice)}.json"
         write_profile(path, p)
         points = ", ".join(f"pain {q.pain:g}: amp {q.amplitude:.3g} pitch {q.pitch:.3g}" for q in p.points)
         print(f"PROFILE {path}  {p.voice}: {points}")

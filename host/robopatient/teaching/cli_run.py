@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from robopatient.sources import open_source
     from robopatient.teaching.abdomen import AbdomenMap
     from robopatient.teaching.cases import CaseError, resolve_case
-    from robopatient.teaching.exam import new_exam
+    from robopatient.teaching.create import new_exam
     from robopatient.teaching.trainee import TraineeError, make_trainee
     from robopatient.teaching.voice_profile import ProfileError
 

@@ -1,4 +1,4 @@
-"""The exam folder: crash-safe like a study session's (the writers of session.logs).
+"""The exam folder: crash-safe like a study session's (the writers of robopatient.records).
 
 Layout of `<data_dir>/<trainee>_<case>_<YYYYmmdd-HHMMSS>/`::
 
@@ -26,21 +26,24 @@ from typing import Any
 
 import numpy as np
 
-from robopatient.session import logs
+from robopatient.records import durable
+from robopatient.records.errors import RecordError
+from robopatient.records.events import EVENTS, append_events  # noqa: F401 (EVENTS: part of the layout above)
+from robopatient.records.folders import create_folder, safe_name
+from robopatient.records.samples import SAMPLE_COLUMNS, read_samples
 
 SCHEMA = "robopatient.exam/1"
 META = "exam.json"
 SAMPLES = "samples.csv"
-EVENTS = logs.EVENTS
 DEBRIEF = "debrief.json"
 INTERRUPTED = "interrupted.json"
 TORN = "samples.torn"
 EXTRA_COLUMNS = ("cop_x_mm", "cop_y_mm", "pain")
-SAMPLES_HEADER = ",".join([*logs.SAMPLE_COLUMNS[:-1], *EXTRA_COLUMNS, logs.SAMPLE_COLUMNS[-1]]) + "\n"
+SAMPLES_HEADER = ",".join([*SAMPLE_COLUMNS[:-1], *EXTRA_COLUMNS, SAMPLE_COLUMNS[-1]]) + "\n"
 
 
 def _json(data: Any) -> bytes:
-    return (json.dumps(data, indent=1, default=logs.json_default) + "\n").encode("utf-8")
+    return (json.dumps(data, indent=1, default=durable.json_default) + "\n").encode("utf-8")
 
 
 class ExamLog:
@@ -51,21 +54,21 @@ class ExamLog:
     def create(cls, data_dir: str | Path, trainee_id: str, case_name: str, meta: dict[str, Any],
                when: datetime | None = None) -> "ExamLog":
         when = when or datetime.now()
-        base = f"{logs.safe_name(trainee_id or 'trainee')}_{logs.safe_name(case_name)}_{when:%Y%m%d-%H%M%S}"
+        base = f"{safe_name(trainee_id or 'trainee')}_{safe_name(case_name)}_{when:%Y%m%d-%H%M%S}"
         meta = {"schema": SCHEMA, "pid": os.getpid(), "created": when.isoformat(timespec="seconds"), **meta}
-        folder = logs.create_folder(data_dir, base, {META: _json(meta), SAMPLES: SAMPLES_HEADER.encode("ascii")})
+        folder = create_folder(data_dir, base, {META: _json(meta), SAMPLES: SAMPLES_HEADER.encode("ascii")})
         return cls(folder)
 
     def append_samples(self, data: bytes) -> None:
         if data:
-            logs.append_durable(self.folder / SAMPLES, data)
+            durable.append_durable(self.folder / SAMPLES, data)
 
     def append_events(self, events: list[dict[str, Any]]) -> None:
         """As a study session's event log (same file name and format; informational, no fsync)."""
-        logs.SessionLog(self.folder).append_events(events)
+        append_events(self.folder, events)
 
     def write_debrief(self, debrief: dict[str, Any]) -> None:
-        logs.write_atomic(self.folder / DEBRIEF, _json(debrief))
+        durable.write_atomic(self.folder / DEBRIEF, _json(debrief))
 
     def mark_interrupted(self, reason: str, **details: Any) -> None:
         mark_interrupted(self.folder, reason, **details)
@@ -88,9 +91,9 @@ def read_meta(folder: str | Path) -> dict[str, Any]:
     try:
         meta = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise logs.SessionLogError(path, f"cannot read: {exc}") from exc
+        raise RecordError(path, f"cannot read: {exc}") from exc
     if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
-        raise logs.SessionLogError(path, f"expected a JSON object with schema {SCHEMA!r}")
+        raise RecordError(path, f"expected a JSON object with schema {SCHEMA!r}")
     return meta
 
 
@@ -101,12 +104,12 @@ def mark_interrupted(folder: str | Path, reason: str, **details: Any) -> dict[st
     data = samples.read_bytes() if samples.exists() else b""
     cut = data.rfind(b"\n") + 1
     if cut < len(data):
-        logs.append_durable(folder / TORN, data[cut:])
+        durable.append_durable(folder / TORN, data[cut:])
         os.truncate(samples, cut)
     n = max(data[:cut].count(b"\n") - 1, 0)
     mark = {"reason": reason, "samples_kept": n, "torn_bytes": len(data) - cut,
             "marked": datetime.now().isoformat(timespec="seconds"), **details}
-    logs.write_atomic(folder / INTERRUPTED, _json(mark))
+    durable.write_atomic(folder / INTERRUPTED, _json(mark))
     return mark
 
 
@@ -133,7 +136,7 @@ def recover_exams(data_dir: str | Path) -> list[Path]:
             continue
         try:
             pid = int(read_meta(folder).get("pid", -1))
-        except (logs.SessionLogError, TypeError, ValueError):
+        except (RecordError, TypeError, ValueError):
             pid = -1
         if pid > 0 and _pid_alive(pid):
             continue
@@ -147,11 +150,11 @@ def load_debrief(folder: str | Path) -> dict[str, Any]:
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise logs.SessionLogError(path, f"cannot read: {exc}") from exc
+        raise RecordError(path, f"cannot read: {exc}") from exc
 
 
 def read_exam_samples(folder: str | Path) -> dict[str, np.ndarray]:
-    return logs.read_samples(Path(folder) / SAMPLES)
+    return read_samples(Path(folder) / SAMPLES)
 
 
 def list_exams(data_dir: str | Path, recover: bool = True) -> list[dict[str, Any]]:
@@ -166,7 +169,7 @@ def list_exams(data_dir: str | Path, recover: bool = True) -> list[dict[str, Any
     for folder in sorted(p for p in data_dir.iterdir() if is_exam_folder(p)):
         try:
             meta = read_meta(folder)
-        except logs.SessionLogError:
+        except RecordError:
             continue
         row = {"folder": str(folder), "trainee": meta.get("trainee", ""), "case": meta.get("case", {}).get("name", ""),
                "mode": meta.get("mode", ""), "created": meta.get("created", ""), "status": exam_status(folder)}
@@ -175,7 +178,7 @@ def list_exams(data_dir: str | Path, recover: bool = True) -> list[dict[str, Any
                 d = load_debrief(folder)
                 row.update(score=d.get("score"), coverage=d.get("coverage", {}).get("fraction"),
                            correct=d.get("answer", {}).get("correct"), duration_s=d.get("duration_s"))
-            except logs.SessionLogError as exc:
+            except RecordError as exc:
                 row.update(status="unreadable", error=str(exc))
         rows.append(row)
     return rows

@@ -72,7 +72,7 @@ class ScriptedTrainee:
                                  hold_s=p.hold_s, release_s=p.release_s) for p in self.presses], offset_s)
 
     def poll(self, engine) -> None:
-        from robopatient.teaching.exam import ExamState
+        from robopatient.teaching.machine import ExamState
         if self._phase == "wait" and engine.state == ExamState.READY and not engine.taring:
             source = engine.source
             source.profile = self.profile(engine.config.plate.cell_positions_mm, source.emulator.t())

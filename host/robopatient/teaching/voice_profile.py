@@ -125,7 +125,7 @@ def load_profile(path: str | Path) -> VoiceProfile:
 
 
 def write_profile(path: str | Path, profile: VoiceProfile) -> None:
-    from robopatient.session.logs import write_atomic
+    from robopatient.records.durable import write_atomic
     write_atomic(Path(path), (json.dumps(profile.to_dict(), indent=1) + "\n").encode("utf-8"))
 
 
@@ -143,9 +143,9 @@ def profile_for(voice: str, profiles: dict[str, str]) -> VoiceProfile:
 def profile_from_study_session(folder: str | Path, voice: str) -> VoiceProfile:
     """The mapping a study session learned for `voice` (its mapping-<voice>.json), as a profile:
     pain = face.intensity_per_n of the session's config (the study's PI = 5 x F) x force."""
-    from robopatient.session import logs
-    data = logs.read_mapping(folder, voice)
-    meta = logs.read_meta(folder)
+    from robopatient.records.mapping import mapping_name, read_mapping, read_session_facts
+    data = read_mapping(folder, voice)
+    meta = read_session_facts(folder)
     per_n = float(meta.get("config", {}).get("face", {}).get("intensity_per_n", 5.0))
     try:
         rows = [(r["force_n"], r["amplitude"], r["pitch"]) for r in data["rows"]]
@@ -154,6 +154,6 @@ def profile_from_study_session(folder: str | Path, voice: str) -> VoiceProfile:
                 if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                     raise TypeError(f"{v!r} is not a finite number")
     except (KeyError, TypeError) as exc:
-        raise ProfileError(Path(folder) / logs.mapping_name(voice), f"rows: {exc}") from exc
+        raise ProfileError(Path(folder) / mapping_name(voice), f"rows: {exc}") from exc
     source = f"study session {meta.get('participant', '?')} ({Path(folder).name}), trial {data.get('seq', '?')}"
     return profile_from_mapping(voice, rows, per_n, source)

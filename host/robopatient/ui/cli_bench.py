@@ -94,7 +94,7 @@ def measure(config, seconds: float, presets: dict[str, int]) -> dict[str, Any]:
     from robopatient.sources import open_source
     from robopatient.sources.emulator.profiles import LiveProfile
     from robopatient.ui.cli_kiosk import demo_session
-    from robopatient.ui.controller import KioskController
+    from robopatient.ui.study.controller import KioskController
 
     app = QApplication.instance()
     live = LiveProfile()
@@ -198,7 +198,7 @@ def measure_teach(config, seconds: float) -> dict[str, Any]:
     from robopatient.sources import open_source
     from robopatient.sources.emulator.profiles import LiveProfile
     from robopatient.teaching.abdomen import REGIONS
-    from robopatient.ui.teach_controller import TeachController
+    from robopatient.ui.teach.controller import TeachController
 
     app = QApplication.instance()
     live = LiveProfile(press_target_n=30.0, rise_tau_s=0.15, cell_positions_mm=config.plate.cell_positions_mm)

@@ -10,7 +10,7 @@ learned mapping) with the default voices and the drawn face, shortened for a vis
 simulated participant do the pressing and answering on an accelerated (virtual) clock.
 
 `--mode teach` (or `kiosk.mode = "teach"` in the configuration) opens the teaching kiosk instead:
-the trainee screen and the instructor console (robopatient.ui.teach_kiosk).
+the trainee screen and the instructor console (robopatient.ui.teach.kiosk).
 
 Operator chords (ui.shortcut_*) act only in the operator window; abort and quit need a second
 press. Exit status 3 is the operator's deliberate stop (quit chord, or the operator window closed
@@ -26,7 +26,7 @@ import tempfile
 from pathlib import Path
 
 from robopatient.config import ConfigError, load_config
-from robopatient.ui.kiosk_start import open_player_or_silent, operator_path, write_pair  # noqa: F401 (operator_path: API)
+from robopatient.ui.kiosk.start import open_player_or_silent, operator_path, write_pair  # noqa: F401 (operator_path: API)
 
 STUDY_ONLY = ("full", "participant", "voice", "start", "autopilot")
 TEACH_ONLY = ("trainee", "case", "assessment", "trainee_id")
@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     if args.demo and not args.fullscreen:
         config = dataclasses.replace(config, ui=dataclasses.replace(config.ui, fullscreen=False, hide_cursor=False))
 
-    from robopatient.ui.display import NO_DISPLAY_HINT, display_problem
+    from robopatient.ui.kiosk.display import NO_DISPLAY_HINT, display_problem
     no_display = display_problem()
     if no_display:
         print(f"robopatient kiosk: {no_display}; {NO_DISPLAY_HINT}", file=sys.stderr)
@@ -130,13 +130,13 @@ def run(args: argparse.Namespace) -> int:
     app = QApplication.instance() or QApplication([sys.argv[0]])
     app.setApplicationName("Robopatient")
     if mode == "teach":
-        from robopatient.ui.teach_kiosk import run_teach
+        from robopatient.ui.teach.kiosk import run_teach
         return run_teach(args, config, app)
 
     from robopatient.clock import RealClock, VirtualClock
     from robopatient.sources import open_source
     from robopatient.sources.emulator.profiles import LiveProfile
-    from robopatient.ui.controller import KioskController
+    from robopatient.ui.study.controller import KioskController
 
     autopilot_specs = args.autopilot or []
     demo = args.demo or bool(autopilot_specs)

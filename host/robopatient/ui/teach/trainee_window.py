@@ -3,7 +3,7 @@
 Touch first: every target is a large painted button; the whole screen is painted in one
 paintEvent under the participant window's transform (rotation, mirror, scale), and touches are
 hit-tested through its inverse (PaintedScreen). It shows a `TraineeView` and emits what the
-trainee did; the teaching controller and the flow (trainee_flow) decide what happens.
+trainee did; the teaching controller and the flow (flow) decide what happens.
 """
 
 from __future__ import annotations
@@ -17,12 +17,12 @@ from PySide6.QtGui import QColor, QPainter
 
 from robopatient.config import UIConfig
 from robopatient.face import Face
-from robopatient.ui.abdomen_paint import MapGeometry, MapView, paint_map
-from robopatient.ui.debrief_paint import Ink, paint_debrief
-from robopatient.ui.face_frames import FaceFrames
-from robopatient.ui.gauge_paint import Bands, paint_gauge
-from robopatient.ui.painted import BACKGROUND, DIM, GREEN, RED, TEXT, PaintedScreen
-from robopatient.ui.trainee_flow import Screen
+from robopatient.ui.kiosk.face_frames import FaceFrames
+from robopatient.ui.kiosk.painted import BACKGROUND, DIM, GREEN, RED, TEXT, PaintedScreen
+from robopatient.ui.teach.abdomen_paint import MapGeometry, MapView, paint_map
+from robopatient.ui.teach.debrief_paint import Ink, paint_debrief
+from robopatient.ui.teach.flow import Screen
+from robopatient.ui.teach.gauge_paint import Bands, paint_gauge
 
 BUTTON = QColor(52, 73, 94)
 ACCENT = QColor(41, 128, 185)

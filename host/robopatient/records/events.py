@@ -1,13 +1,27 @@
 """What an engine publishes as it runs: a bounded queue that a poller drains (the UI, at display
-rate) and listeners called at once, in the engine's thread. The study and the teaching engines
-both use it."""
+rate) and listeners called at once, in the engine's thread; and the folder's event log
+(events.jsonl), one JSON object per line. The study and the teaching engines both use them."""
 
 from __future__ import annotations
 
+import json
 from collections import deque
-from typing import Callable, Generic, TypeVar
+from pathlib import Path
+from typing import Any, Callable, Generic, TypeVar
+
+from robopatient.records import durable
 
 E = TypeVar("E")
+EVENTS = "events.jsonl"
+
+
+def append_events(folder: str | Path, events: list[dict[str, Any]]) -> None:
+    """Appended to the folder's event log without fsync: the event log is informational (a
+    process crash keeps it, a power loss may lose its last lines); what must survive is
+    committed elsewhere (trials, debriefs)."""
+    if events:
+        text = "".join(json.dumps(e, default=durable.json_default) + "\n" for e in events)
+        durable.append_durable(Path(folder) / EVENTS, text.encode("utf-8"), fsync=False)
 
 
 class EventFeed(Generic[E]):

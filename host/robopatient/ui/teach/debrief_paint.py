@@ -15,8 +15,8 @@ from PySide6.QtCore import QPointF, QRectF, Qt
 from PySide6.QtGui import QColor, QFont, QFontMetricsF, QPainter, QPainterPath, QPen
 
 from robopatient.teaching.abdomen import REGION_TITLES, REGIONS
-from robopatient.ui.abdomen_paint import MapGeometry, MapView, paint_map
-from robopatient.ui.gauge_paint import DEEP_BAND, LIGHT_BAND, OVER, Bands
+from robopatient.ui.teach.abdomen_paint import MapGeometry, MapView, paint_map
+from robopatient.ui.teach.gauge_paint import DEEP_BAND, LIGHT_BAND, OVER, Bands
 
 TEXT = QColor(240, 240, 240)
 DIM = QColor(170, 176, 190)

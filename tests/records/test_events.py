@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from robopatient.session.events import EventFeed
+from robopatient.records.events import EventFeed
 
 
 def test_drain_returns_events_oldest_first_and_empties_the_queue():

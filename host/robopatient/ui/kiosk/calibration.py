@@ -23,8 +23,8 @@ from PySide6.QtWidgets import (
 
 from robopatient.config import SignalConfig
 from robopatient.signal.calibration import CellFit
-from robopatient.ui.calibration_steps import CELL_NAMES, CalibrationProcedure, CellFitError, StepKind
-from robopatient.ui.feed import ForceFeed, RawCapture
+from robopatient.ui.kiosk.calibration_steps import CELL_NAMES, CalibrationProcedure, CellFitError, StepKind
+from robopatient.ui.kiosk.feed import ForceFeed, RawCapture
 
 COMMAND_TIMEOUT_S = 5.0
 

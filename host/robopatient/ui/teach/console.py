@@ -38,12 +38,12 @@ from PySide6.QtWidgets import (
 
 from robopatient.config import Config
 from robopatient.teaching.exam_log import load_debrief
-from robopatient.ui.abdomen_paint import MapGeometry, MapView, paint_map
-from robopatient.ui.debrief_paint import Ink, case_title, paint_debrief, score_text
-from robopatient.ui.device_status import DeviceStatusBox
-from robopatient.ui.feed import FeedWindow
-from robopatient.ui.gauge_paint import Bands
-from robopatient.ui.painted import BACKGROUND, FontCache
+from robopatient.ui.kiosk.device_status import DeviceStatusBox
+from robopatient.ui.kiosk.feed import FeedWindow
+from robopatient.ui.kiosk.painted import BACKGROUND, FontCache
+from robopatient.ui.teach.abdomen_paint import MapGeometry, MapView, paint_map
+from robopatient.ui.teach.debrief_paint import Ink, case_title, paint_debrief, score_text
+from robopatient.ui.teach.gauge_paint import Bands
 
 CHOOSE = ""  # the trainee chooses the case on the start screen
 SURPRISE = "*"  # a random case, its name hidden until the debrief

@@ -17,9 +17,9 @@ from PySide6.QtGui import QColor, QImage, QPainter, QPen
 from robopatient.answers import Answer
 from robopatient.config import FaceConfig, UIConfig
 from robopatient.face import Face, follow, intensity_from_force
-from robopatient.ui.face_frames import FaceFrames
-from robopatient.ui.painted import BACKGROUND, DIM, GREEN, RED, TEXT, PaintedScreen
-from robopatient.ui.view import ParticipantView
+from robopatient.ui.kiosk.face_frames import FaceFrames
+from robopatient.ui.kiosk.painted import BACKGROUND, DIM, GREEN, RED, TEXT, PaintedScreen
+from robopatient.ui.study.view import ParticipantView
 
 
 class ParticipantWindow(PaintedScreen):

@@ -24,7 +24,7 @@ TRAINEE_SPEED = 10.0  # --trainee without --speed
 def _resolve_case_option(controller, name: str) -> str | None:
     """The console's value for --case (a shipped name, 'surprise', or a case file), or None (printed why)."""
     from robopatient.teaching.cases import CaseError, resolve_case
-    from robopatient.ui.teach_console import SURPRISE
+    from robopatient.ui.teach.console import SURPRISE
     if name == "surprise":
         return SURPRISE
     if name in controller.cases:
@@ -54,8 +54,8 @@ def run_teach(args: argparse.Namespace, config: Config, app) -> int:
 
     from robopatient.clock import RealClock, VirtualClock
     from robopatient.sources import open_source
-    from robopatient.ui.kiosk_start import open_player_or_silent, write_pair
-    from robopatient.ui.teach_controller import TeachController
+    from robopatient.ui.kiosk.start import open_player_or_silent, write_pair
+    from robopatient.ui.teach.controller import TeachController
 
     demo = args.demo or bool(args.trainee)
     clock = VirtualClock() if args.trainee else RealClock()

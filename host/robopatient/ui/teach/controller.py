@@ -1,9 +1,9 @@
 """The teaching kiosk's controller: the trainee screen and the instructor console around one exam
 engine at a time, exam after exam, unattended.
 
-The exam engine (robopatient.teaching.exam) runs on its own thread and triggers the sounds; the
+The exam engine (robopatient.teaching.engine) runs on its own thread and triggers the sounds; the
 controller polls `engine.snapshot()` at display rate for the trainee screen and a few times a
-second for the console, drives the trainee flow (trainee_flow) from the trainee's touches, the
+second for the console, drives the trainee flow (flow) from the trainee's touches, the
 engine's state and the idle timer, and starts a fresh engine for each exam. Outside an exam an
 IdleReader keeps the live force (console plot, activity) flowing, as in the study kiosk. On a
 VirtualClock (tests, `kiosk --trainee`) a pacer thread steps the engine with a scripted trainee.
@@ -26,10 +26,12 @@ from robopatient.config import Config
 from robopatient.signal import make_pipeline
 from robopatient.teaching.abdomen import AbdomenMap
 from robopatient.teaching.cases import shipped_cases
-from robopatient.teaching.exam import TERMINAL, ExamState, new_exam
+from robopatient.teaching.create import new_exam
 from robopatient.teaching.exam_log import list_exams, load_debrief, recover_exams
-from robopatient.ui.abdomen_paint import MapView
-from robopatient.ui.controller import (
+from robopatient.teaching.machine import TERMINAL, ExamState
+from robopatient.ui.kiosk.feed import ForceFeed, TappedPipeline
+from robopatient.ui.kiosk.input import KioskInput, add_shortcut
+from robopatient.ui.kiosk.shell import (
     LINK_BANNER,
     KioskParts,
     VirtualPacer,
@@ -38,12 +40,11 @@ from robopatient.ui.controller import (
     face_or_drawn,
     open_calibration,
 )
-from robopatient.ui.feed import ForceFeed, TappedPipeline
-from robopatient.ui.gauge_paint import Bands
-from robopatient.ui.input import KioskInput, add_shortcut
-from robopatient.ui.teach_console import CHOOSE, SURPRISE, InstructorConsole, exam_row
-from robopatient.ui.trainee import TraineeView, TraineeWindow
-from robopatient.ui.trainee_flow import IdleTimer, Screen, TraineeFlow
+from robopatient.ui.teach.abdomen_paint import MapView
+from robopatient.ui.teach.console import CHOOSE, SURPRISE, InstructorConsole, exam_row
+from robopatient.ui.teach.flow import IdleTimer, Screen, TraineeFlow
+from robopatient.ui.teach.gauge_paint import Bands
+from robopatient.ui.teach.trainee_window import TraineeView, TraineeWindow
 
 ENGINE_EVENTS = {ExamState.ANSWERING: "engine_answering", ExamState.DEBRIEF: "engine_debrief",
                  ExamState.ABORTED: "engine_aborted"}

@@ -37,9 +37,9 @@ from PySide6.QtWidgets import (
 from robopatient.analysis.measures import cumulative_agree  # no scipy: fast kiosk start
 from robopatient.answers import Answer
 from robopatient.config import Config
-from robopatient.ui.device_status import DeviceStatusBox
-from robopatient.ui.feed import FeedWindow
-from robopatient.ui.view import MappingLine
+from robopatient.ui.kiosk.device_status import DeviceStatusBox
+from robopatient.ui.kiosk.feed import FeedWindow
+from robopatient.ui.study.view import MappingLine
 
 CELL_COLOURS = ("#e67e22", "#3498db", "#9b59b6", "#1abc9c")
 TABLE_COLUMNS = ("#", "voice", "phase", "trial", "target N", "track", "amp", "pitch", "reached",

@@ -1,10 +1,7 @@
 """The exam engine: source -> pipeline -> pain model -> face, sounds, coverage -> log, debrief.
 
-States (an explicit transition table below): READY (tare, then waiting for `begin()` or the
-first press) -> EXAMINING (the trainee palpates) -> ANSWERING (`done()`: where does it hurt?)
--> DEBRIEF (`answer(region)`, None = "no tenderness"); `abort()` -> ABORTED from any of the
-first three. A source that ends (replay) or an exam longer than `teaching.max_duration_s` goes
-to DEBRIEF with no answer given.
+The states and where each event leads: `teaching.machine`; what the exam shows: `teaching.snapshot`;
+the folder and a ready engine: `teaching.create`.
 
 Threads as in the study's engine: on the real clock `start()` runs one acquisition thread that
 reads the source, runs the pipeline and the pain model and calls `player.trigger` in the call
@@ -18,10 +15,7 @@ the emulator on any clock and a replayed trace.
 from __future__ import annotations
 
 import dataclasses
-import enum
-import platform
 import queue
-import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -31,33 +25,23 @@ from typing import Any, Callable
 
 import numpy as np
 
-from robopatient import __version__
 from robopatient.blocks import LinkState, Units
 from robopatient.clock import Clock, RealClock, VirtualClock
-from robopatient.config import Config, ConfigError, config_to_dict
-from robopatient.session import logs
-from robopatient.session.events import EventFeed
+from robopatient.config import Config, ConfigError
+from robopatient.records.events import EventFeed
+from robopatient.records.samples import samples_csv
 from robopatient.sources.base import Source
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import Case
 from robopatient.teaching.debrief import Debrief, ExamFrames, compute_debrief, frame_durations
-from robopatient.teaching.exam_log import ExamLog, recover_exams
+from robopatient.teaching.exam_log import ExamLog
+from robopatient.teaching.machine import TABLE, TERMINAL, ExamInput, ExamState, Input
 from robopatient.teaching.pain import PainModel
 from robopatient.teaching.reactions import Follower, LevelTracker
+from robopatient.teaching.snapshot import ExamSnapshot, build_snapshot
 from robopatient.teaching.voice_profile import VoiceProfile, profile_for
 
 FLUSH_S = 0.5  # samples reach the disk (fsync'd) at least this often
-
-
-class ExamState(enum.Enum):
-    READY = "ready"
-    EXAMINING = "examining"
-    ANSWERING = "answering"
-    DEBRIEF = "debrief"
-    ABORTED = "aborted"
-
-
-TERMINAL = (ExamState.DEBRIEF, ExamState.ABORTED)
 
 
 @dataclass(frozen=True)
@@ -65,35 +49,6 @@ class ExamEvent:
     t_s: float  # exam time
     kind: str  # state, pain, input, link, tared, error
     data: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class ExamSnapshot:
-    state: ExamState
-    t_s: float
-    force_n: float
-    pain: float  # smoothed as the face shows it
-    cop_mm: tuple[float, float] | None
-    body_uv: tuple[float, float] | None
-    region: str | None
-    covered_light: frozenset[str]
-    covered_deep: frozenset[str]
-    level: str | None  # the highest level latched (sounded and not yet re-armed)
-    case_name: str
-    case_title: str
-    mode: str
-    link: str
-    link_message: str
-    taring: bool
-    folder: str
-    error: str
-    debrief: Debrief | None
-
-
-@dataclass
-class _Input:
-    kind: str  # begin, done, answer, abort
-    value: Any = None
 
 
 class ExamEngine:
@@ -131,11 +86,11 @@ class ExamEngine:
         self.sounds = self.profile.level_sounds(player.bank, self.teaching.levels)
         self.variants = [player.prepare(*self.sounds[name]) for name in self.levels.names]
         self.state = ExamState.READY
-        self.recovered: list[Path] = []  # exams new_exam found interrupted and marked
+        self.recovered: list[Path] = []  # exams create.new_exam found interrupted and marked
         self.error = ""
         self.debrief: Debrief | None = None
-        self._inputs: queue.SimpleQueue[_Input] = queue.SimpleQueue()
-        self._held: list[_Input] = []  # inputs that wait for the tare
+        self._inputs: queue.SimpleQueue[Input] = queue.SimpleQueue()
+        self._held: list[Input] = []  # inputs that wait for the tare
         self._feed: EventFeed[ExamEvent] = EventFeed(on_error=self._listener_failed)
         self._event_batch: list[dict[str, Any]] = []
         self._sample_batch: list[bytes] = []
@@ -165,18 +120,18 @@ class ExamEngine:
     # ================================================================ inputs (any thread)
 
     def begin(self) -> None:
-        self._inputs.put(_Input("begin"))
+        self._inputs.put(Input(ExamInput.BEGIN))
 
     def done(self) -> None:
-        self._inputs.put(_Input("done"))
+        self._inputs.put(Input(ExamInput.DONE))
 
     def answer(self, region: str | None) -> None:
         if region is not None and region not in REGIONS:
             raise ValueError(f"unknown region {region!r}; regions: {', '.join(REGIONS)} or None (no tenderness)")
-        self._inputs.put(_Input("answer", region))
+        self._inputs.put(Input(ExamInput.ANSWER, region))
 
     def abort(self) -> None:
-        self._inputs.put(_Input("abort"))
+        self._inputs.put(Input(ExamInput.ABORT))
 
     # ================================================================ running
 
@@ -264,7 +219,7 @@ class ExamEngine:
         except Exception as exc:  # reported, logged; the exam is marked, never silently lost
             self.error = f"{type(exc).__name__}: {exc}"
             self.event("error", message=self.error)
-            self.state = ExamState.ABORTED
+            self.state = TABLE.target(self.state, ExamInput.FAIL) or self.state
             self._finish_aborted(self.error)
         finally:
             self._publish()
@@ -281,10 +236,10 @@ class ExamEngine:
             if not self._taring:
                 self._frames_in(block)
         elif self.state in (ExamState.EXAMINING, ExamState.ANSWERING) and _finished(self.source):
-            self._handle(_Input("source_ended"))
+            self._handle(Input(ExamInput.SOURCE_ENDED))
         self._inputs_in()
         if self.state == ExamState.EXAMINING and self._t_last > self.teaching.max_duration_s:
-            self._handle(_Input("timeout"))
+            self._handle(Input(ExamInput.TIMEOUT))
         self._check_writes()
         now = self.clock.now()
         if now - self._last_flush >= FLUSH_S or self.state in TERMINAL:
@@ -299,7 +254,7 @@ class ExamEngine:
             pressed = np.flatnonzero(block.filtered_n >= self.teaching.touch_min_n)
             if len(pressed):  # the first press begins the exam at that frame
                 self._t0_device = float(block.t_device_s[pressed[0]])
-                self._handle(_Input("begin"))
+                self._handle(Input(ExamInput.BEGIN))
         if self.state not in (ExamState.EXAMINING, ExamState.ANSWERING):
             return
         if self._t0_device is None:
@@ -323,7 +278,7 @@ class ExamEngine:
         self._latest = (float(force[i]), pos, int(frames.region[i]), float(frames.pain[i]))
         phase = [self.state.value] * len(t)
         self._frames.append((t, force, cop, frames.region, frames.pain))
-        self._sample_batch.append(logs.samples_csv(
+        self._sample_batch.append(samples_csv(
             block.seq, block.t_device_s, block.t_host_s, block.cells_n, block.total_n, force, block.status, phase,
             extra={"cop_x_mm": cop[:, 0], "cop_y_mm": cop[:, 1], "pain": frames.pain}, header=False))
 
@@ -358,21 +313,24 @@ class ExamEngine:
         pending = self._held + _drain(self._inputs)
         self._held = []
         for inp in pending:
-            if self._taring and inp.kind == "begin":
+            if self._taring and inp.kind is ExamInput.BEGIN:
                 self._held.append(inp)  # begins when the tare is done
                 continue
             self._handle(inp)
 
-    def _handle(self, inp: _Input) -> None:
-        action = TRANSITIONS.get((self.state, inp.kind))
-        if action is None:
-            self.event("input", input=inp.kind, value=inp.value, ignored=True, state=self.state.value)
+    def _handle(self, inp: Input) -> None:
+        """The table says where the input leads; `_act` does what it does on the way. An action
+        whose write fails has already ended the exam in ABORTED (`_fail`)."""
+        target = TABLE.target(self.state, inp.kind)
+        if target is None:
+            self.event("input", input=inp.kind.value, value=inp.value, ignored=True, state=self.state.value)
             return
-        new = action(self, inp)
-        self.event("input", input=inp.kind, value=inp.value)
-        if new is not self.state:
-            self.state = new
-            self.event("state", state=new.value)
+        source = self.state
+        self._act(inp)
+        self.event("input", input=inp.kind.value, value=inp.value)
+        if self.state is source and target is not source:
+            self.state = target
+            self.event("state", state=target.value)
 
     def _link_events(self) -> None:
         for ev in self.source.events():
@@ -385,22 +343,17 @@ class ExamEngine:
 
     # ================================================================ transitions
 
-    def _on_begin(self, inp: _Input) -> ExamState:
-        return ExamState.EXAMINING  # exam time starts at the next frame (or the pressing frame)
-
-    def _on_done(self, inp: _Input) -> ExamState:
-        self._t_done = self._t_last
-        return ExamState.ANSWERING
-
-    def _on_answer(self, inp: _Input) -> ExamState:
-        return self._finish(answered=True, named=inp.value)
-
-    def _on_unanswered(self, inp: _Input) -> ExamState:
-        return self._finish(answered=False, named=None, ended_by=inp.kind)
-
-    def _on_abort(self, inp: _Input) -> ExamState:
-        self._finish_aborted("aborted")
-        return ExamState.ABORTED
+    def _act(self, inp: Input) -> None:
+        """What an input does besides the state change (BEGIN: exam time starts at the next
+        frame, or at the pressing frame)."""
+        if inp.kind is ExamInput.DONE:
+            self._t_done = self._t_last
+        elif inp.kind is ExamInput.ANSWER:
+            self._finish(answered=True, named=inp.value)
+        elif inp.kind in (ExamInput.SOURCE_ENDED, ExamInput.TIMEOUT):
+            self._finish(answered=False, named=None, ended_by=inp.kind.value)
+        elif inp.kind is ExamInput.ABORT:
+            self._finish_aborted("aborted")
 
     def frames(self) -> ExamFrames:
         """Every frame since the exam began (examining and answering)."""
@@ -415,7 +368,7 @@ class ExamEngine:
         keep = fr.t_s <= end
         return ExamFrames(fr.t_s[keep], fr.force_n[keep], fr.cop_mm[keep], fr.region[keep], fr.pain[keep])
 
-    def _finish(self, *, answered: bool, named: str | None, ended_by: str = "answer") -> ExamState:
+    def _finish(self, *, answered: bool, named: str | None, ended_by: str = "answer") -> None:
         """The debrief, computed and committed (debrief.json); ABORTED if it cannot be written."""
         frames = self._examining_frames()
         d = compute_debrief(self.case, frames, self.pain_events, answered=answered, named=named,
@@ -426,7 +379,6 @@ class ExamEngine:
         debrief = self.debrief = dataclasses.replace(d, extra=extra)
         self._write(self._flush_job(), wait=True)
         self._write(lambda: self.log.write_debrief(debrief.to_dict()), wait=True)
-        return ExamState.ABORTED if self.error else ExamState.DEBRIEF
 
     def _finish_aborted(self, reason: str) -> None:
         self._write(self._flush_job(), wait=True)
@@ -474,10 +426,11 @@ class ExamEngine:
                 self._fail(f"cannot write the exam log: {exc}")
 
     def _fail(self, message: str) -> None:
-        if self.state is ExamState.ABORTED:
+        target = TABLE.target(self.state, ExamInput.FAIL)
+        if target is None:  # already aborted
             return
         self.error = message
-        self.state = ExamState.ABORTED
+        self.state = target
         self.event("error", message=message)
         self.event("state", state=self.state.value)
         try:  # the disk may refuse this too; the folder then shows no debrief: interrupted at the next start
@@ -487,17 +440,11 @@ class ExamEngine:
 
     def _publish(self) -> ExamSnapshot:
         force, pos, region, _ = self._latest
-        status = self.source.status()
-        latched = np.flatnonzero(self.levels.latched)
-        self._snapshot = ExamSnapshot(
-            state=self.state, t_s=self._t_last, force_n=force, pain=float(self.face.value), cop_mm=pos,
-            body_uv=self.map.to_body(*pos) if pos is not None else None,
-            region=REGIONS[region] if region is not None and region >= 0 else None,
-            covered_light=frozenset(self._covered[0]), covered_deep=frozenset(self._covered[1]),
-            level=self.levels.names[latched[-1]] if len(latched) else None,
-            case_name=self.case.name, case_title=self.case.title, mode=self.mode, link=status.state.value,
-            link_message=status.message, taring=self._taring, folder=str(self.folder), error=self.error,
-            debrief=self.debrief)
+        self._snapshot = build_snapshot(
+            state=self.state, t_s=self._t_last, force_n=force, pos=pos, region=region, pain=float(self.face.value),
+            abdomen=self.map, covered=self._covered, latched=self.levels.latched, level_names=self.levels.names,
+            case=self.case, mode=self.mode, status=self.source.status(), taring=self._taring,
+            folder=str(self.folder), error=self.error, debrief=self.debrief)
         return self._snapshot
 
 
@@ -520,60 +467,9 @@ def _drain(q: queue.SimpleQueue) -> list:
             return out
 
 
-# (state, input) -> transition function returning the next state. Anything else is ignored (logged).
-TRANSITIONS: dict[tuple[ExamState, str], Callable[[ExamEngine, _Input], ExamState]] = {
-    (ExamState.READY, "begin"): ExamEngine._on_begin,
-    (ExamState.READY, "abort"): ExamEngine._on_abort,
-    (ExamState.EXAMINING, "done"): ExamEngine._on_done,
-    (ExamState.EXAMINING, "abort"): ExamEngine._on_abort,
-    (ExamState.EXAMINING, "source_ended"): ExamEngine._on_unanswered,
-    (ExamState.EXAMINING, "timeout"): ExamEngine._on_unanswered,
-    (ExamState.ANSWERING, "answer"): ExamEngine._on_answer,
-    (ExamState.ANSWERING, "abort"): ExamEngine._on_abort,
-    (ExamState.ANSWERING, "source_ended"): ExamEngine._on_unanswered,
-}
-
-
 def exam_voice(config: Config, player) -> str:
     voice = config.teaching.voice
     if voice not in player.voices:
         raise ConfigError(f"teaching.voice: {voice!r} is not a voice of the sound bank; voices: "
                           f"{', '.join(player.voices)}")
     return voice
-
-
-def _software() -> dict[str, str]:
-    return {"robopatient": __version__, "python": sys.version.split()[0], "numpy": np.__version__,
-            "platform": platform.platform()}
-
-
-def new_exam(config: Config, source: Source, case: Case, *, player=None, mode: str | None = None,
-             trainee_id: str = "", data_dir: str | Path | None = None, clock: Clock | None = None,
-             pipeline=None, profile: VoiceProfile | None = None, extra_meta: dict[str, Any] | None = None
-             ) -> ExamEngine:
-    """Create the exam folder (marking exams interrupted earlier in the same data folder) and an
-    engine ready to `start()` (the source already started)."""
-    mode = mode or config.teaching.mode
-    if mode not in ("practice", "assessment"):
-        raise ValueError(f"mode {mode!r}: use 'practice' or 'assessment'")
-    # Everything that can be refused is checked before the exam folder exists.
-    AbdomenMap.from_config(config.teaching.abdomen)
-    LevelTracker(config.teaching.levels)
-    if player is not None:
-        profile = profile or profile_for(exam_voice(config, player), config.teaching.profiles)
-    data_dir = Path(data_dir or config.teaching.data_dir)
-    recovered = recover_exams(data_dir)
-    status = source.status()
-    meta = {"trainee": trainee_id, "mode": mode, "case": case.to_dict(), "software": _software(),
-            "source": {"name": source.name, "info": status.info, "state": status.state.value},
-            "clock": "virtual" if (clock is not None and clock.virtual) else "real",
-            "host": {"node": platform.node()}, "config": config_to_dict(config), **(extra_meta or {})}
-    log = ExamLog.create(data_dir, trainee_id, case.name, meta)
-    try:
-        engine = ExamEngine(config, source, case, log, player=player, mode=mode, trainee_id=trainee_id,
-                            clock=clock, pipeline=pipeline, profile=profile)
-    except Exception as exc:
-        log.mark_interrupted(f"the exam could not start: {exc}")
-        raise
-    engine.recovered = recovered
-    return engine

@@ -1,0 +1,59 @@
+"""A new exam: its folder (after marking the exams interrupted earlier in the same data folder)
+and an engine ready to `start()`."""
+
+from __future__ import annotations
+
+import platform
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robopatient import __version__
+from robopatient.clock import Clock
+from robopatient.config import Config, config_to_dict
+from robopatient.sources.base import Source
+from robopatient.teaching.abdomen import AbdomenMap
+from robopatient.teaching.cases import Case
+from robopatient.teaching.engine import ExamEngine, exam_voice
+from robopatient.teaching.exam_log import ExamLog, recover_exams
+from robopatient.teaching.reactions import LevelTracker
+from robopatient.teaching.voice_profile import VoiceProfile, profile_for
+
+
+def _software() -> dict[str, str]:
+    return {"robopatient": __version__, "python": sys.version.split()[0], "numpy": np.__version__,
+            "platform": platform.platform()}
+
+
+def new_exam(config: Config, source: Source, case: Case, *, player=None, mode: str | None = None,
+             trainee_id: str = "", data_dir: str | Path | None = None, clock: Clock | None = None,
+             pipeline=None, profile: VoiceProfile | None = None, extra_meta: dict[str, Any] | None = None
+             ) -> ExamEngine:
+    """Create the exam folder (marking exams interrupted earlier in the same data folder) and an
+    engine ready to `start()` (the source already started)."""
+    mode = mode or config.teaching.mode
+    if mode not in ("practice", "assessment"):
+        raise ValueError(f"mode {mode!r}: use 'practice' or 'assessment'")
+    # Everything that can be refused is checked before the exam folder exists.
+    AbdomenMap.from_config(config.teaching.abdomen)
+    LevelTracker(config.teaching.levels)
+    if player is not None:
+        profile = profile or profile_for(exam_voice(config, player), config.teaching.profiles)
+    data_dir = Path(data_dir or config.teaching.data_dir)
+    recovered = recover_exams(data_dir)
+    status = source.status()
+    meta = {"trainee": trainee_id, "mode": mode, "case": case.to_dict(), "software": _software(),
+            "source": {"name": source.name, "info": status.info, "state": status.state.value},
+            "clock": "virtual" if (clock is not None and clock.virtual) else "real",
+            "host": {"node": platform.node()}, "config": config_to_dict(config), **(extra_meta or {})}
+    log = ExamLog.create(data_dir, trainee_id, case.name, meta)
+    try:
+        engine = ExamEngine(config, source, case, log, player=player, mode=mode, trainee_id=trainee_id,
+                            clock=clock, pipeline=pipeline, profile=profile)
+    except Exception as exc:
+        log.mark_interrupted(f"the exam could not start: {exc}")
+        raise
+    engine.recovered = recovered
+    return engine
