@@ -26,7 +26,8 @@ LEAF = "leaf"
 CLI = "cli"
 # Top-level module or package -> layer rank. A new top-level module must be given a row here.
 LEAVES = {"robopatient", "robopatient.config", "robopatient.clock", "robopatient.reference_format",
-          "robopatient.blocks", "robopatient.answers", "robopatient.transitions"}
+          "robopatient.blocks", "robopatient.answers", "robopatient.progress",
+          "robopatient.hardware", "robopatient.transitions"}
 LAYERS: dict[str, int] = {
     "protocol": 1, "records": 1,
     "sources": 2,
