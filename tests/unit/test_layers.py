@@ -1,7 +1,7 @@
 """The package's dependencies point one way: read every module's imports and check them against the layers.
 
     leaf modules (any layer may import them; they import only each other)
-    protocol | records -> sources -> signal -> learning | audio | face -> session | teaching
+    protocol -> sources -> signal -> learning | audio | face | records -> session | teaching
       -> ui | analysis | selftest -> cli
 
 A module may import its own package, the leaf modules, and packages of earlier layers; packages of
@@ -29,10 +29,11 @@ LEAVES = {"robopatient", "robopatient.config", "robopatient.clock", "robopatient
           "robopatient.blocks", "robopatient.answers", "robopatient.progress",
           "robopatient.hardware", "robopatient.transitions"}
 LAYERS: dict[str, int] = {
-    "protocol": 1, "records": 1,
+    "protocol": 1,
     "sources": 2,
     "signal": 3,
     "learning": 4, "audio": 4, "face": 4,
+    "records": 4,  # below both engines: their folders and writers, the trainee index, the xAPI outbox, LSL
     "session": 5, "teaching": 5,
     "ui": 6, "analysis": 6, "selftest": 6,
 }
@@ -139,6 +140,7 @@ FAKE = {"robopatient": "", "robopatient.config": "", "robopatient.protocol": "",
         "robopatient.signal": "", "robopatient.signal.pipeline": "", "robopatient.session": "",
         "robopatient.session.logs": "", "robopatient.session.cli_run": "", "robopatient.teaching": "",
         "robopatient.teaching.engine": "", "robopatient.records": "", "robopatient.records.durable": "",
+        "robopatient.face": "", "robopatient.face.drawn": "",
         "robopatient.ui": "", "robopatient.ui.study.view": "", "robopatient.ui.study": "",
         "robopatient.ui.teach": "", "robopatient.ui.teach.console": "", "robopatient.ui.kiosk": "",
         "robopatient.ui.kiosk.feed": "", "robopatient.ui.cli_kiosk": ""}
@@ -154,7 +156,7 @@ FAKE = {"robopatient": "", "robopatient.config": "", "robopatient.protocol": "",
     ("robopatient.teaching.engine", "from robopatient.session import logs", True),  # ... nor teaching session
     ("robopatient.teaching.engine", "from robopatient.records import durable", False),  # both use records
     ("robopatient.records.durable", "from robopatient.session import logs", True),  # records knows no engine
-    ("robopatient.records.durable", "from robopatient.protocol import frames", True),  # nor its layer-mate
+    ("robopatient.records.durable", "from robopatient.face import drawn", True),  # nor its layer-mates
     ("robopatient.session.logs", "from robopatient.ui import view", True),  # nothing uses ui
     ("robopatient.session.logs", "from robopatient.session import cli_run", True),  # a command
     ("robopatient.session.cli_run", "from robopatient.ui import view", False),  # commands wire anything
