@@ -2,7 +2,8 @@
 
 On a terminal: tqdm's bar, redrawn in place. Not on a terminal (a log file, CI, a pipe): the same
 status as plain lines, at most one every `PLAIN_EVERY_S` seconds plus the last one, so a log stays
-readable. `ROBOPATIENT_PROGRESS=0` turns it off; stdout (results, JSON) is never written to.
+readable. Work done within `DELAY_S` shows nothing (a quick run, or an error at once, prints only
+its own lines). `ROBOPATIENT_PROGRESS=0` turns it off; stdout (results, JSON) is never written to.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from tqdm import tqdm
 
 T = TypeVar("T")
 PLAIN_EVERY_S = 10.0
+DELAY_S = 2.0
 
 
 class _Lines:
@@ -51,6 +53,7 @@ def progress_bar(*, total: int | None = None, desc: str = "", unit: str = "it", 
     out = file if file is not None else sys.stderr
     terminal = hasattr(out, "isatty") and out.isatty()
     if terminal:
-        return tqdm(total=total, desc=desc, unit=unit, file=out, disable=_disabled(), dynamic_ncols=True)
+        return tqdm(total=total, desc=desc, unit=unit, file=out, disable=_disabled(), dynamic_ncols=True,
+                    delay=DELAY_S)
     return tqdm(total=total, desc=desc, unit=unit, file=_Lines(out), disable=_disabled(), ascii=True, ncols=80,
-                mininterval=PLAIN_EVERY_S, maxinterval=PLAIN_EVERY_S * 10)
+                mininterval=PLAIN_EVERY_S, maxinterval=PLAIN_EVERY_S * 10, delay=DELAY_S)

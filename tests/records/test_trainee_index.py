@@ -128,6 +128,9 @@ def test_teach_history_over_real_exams(tmp_path):
 
 def test_progress_is_plain_lines_off_a_terminal(monkeypatch):
     out = io.StringIO()
+    list(progress_mod.progress(range(5), total=5, desc="quick", file=out))
+    assert out.getvalue() == ""  # done within DELAY_S: nothing shown
+    monkeypatch.setattr(progress_mod, "DELAY_S", 0.0)
     assert list(progress_mod.progress(range(5), total=5, desc="work", file=out)) == list(range(5))
     lines = out.getvalue().splitlines()
     assert lines and "\r" not in out.getvalue() and lines[-1].startswith("work: 100%") and "5/5" in lines[-1]
