@@ -17,7 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from robopatient.session import lock, logs
+from robopatient.records import lock
+from robopatient.session import logs
 from robopatient.teaching import exam_log
 
 TORN_SAMPLES = exam_log.SAMPLES_HEADER + "1,0.0,0.0,0,0,0,0,0,0,0,examining\n2,0.001,0.0"

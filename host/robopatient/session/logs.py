@@ -34,10 +34,7 @@ with repeat): the same trial follows as attempt + 1.
 from __future__ import annotations
 
 import csv
-import io
 import json
-import os
-import re
 import shutil
 from dataclasses import astuple, dataclass, field, fields
 from datetime import datetime
@@ -48,8 +45,15 @@ import numpy as np
 
 from robopatient import files
 from robopatient.answers import Answer
-from robopatient.errors import InputError, RobopatientError
-from robopatient.session import checkpoint, lock
+from robopatient.errors import InputError
+from robopatient.records import errors as record_errors
+from robopatient.records import lock
+from robopatient.records.durable import append_durable, fsync_dir, json_default, write_atomic
+from robopatient.records.errors import RecordError
+from robopatient.records.events import EVENTS, append_events
+from robopatient.records.folders import create_folder, fresh_dir, safe_name
+from robopatient.records.samples import csv_line
+from robopatient.session import checkpoint
 
 if TYPE_CHECKING:  # the machine's record is only read here; logs stay light to import
     from robopatient.session.machine import Attempt
@@ -57,12 +61,10 @@ if TYPE_CHECKING:  # the machine's record is only read here; logs stay light to 
 SCHEMA = "robopatient.session/1"
 META = "session.json"
 TRIALS = "trials.csv"
-EVENTS = "events.jsonl"
 SAMPLES_DIR = "samples"
 CHECKPOINTS_DIR = "checkpoints"
 DISCARDED_DIR = "discarded"
 START_CHECKPOINT = "start" + checkpoint.SUFFIX
-MAPPING_SCHEMA = "robopatient.mapping/1"
 
 
 
@@ -118,56 +120,25 @@ class LoggedTrial:
 
 
 TRIAL_COLUMNS = tuple(f.name for f in fields(LoggedTrial))
-SAMPLE_COLUMNS = ("seq", "t_device_s", "t_host_s", "cell1_n", "cell2_n", "cell3_n", "cell4_n",
-                  "total_n", "filtered_n", "status", "phase")
 
 
-class SessionLogError(RobopatientError):
+class SessionLogError(RecordError):
     """A session folder that cannot be used as it is; the message names the file (and line)."""
-
-    def __init__(self, path: str | Path, message: str):
-        self.path = Path(path)
-        super().__init__(f"{path}: {message}")
 
 
 def gated(exc: InputError) -> SessionLogError:
-    """The gate's error as the folder's own (callers catch SessionLogError)."""
-    detail = exc.detail()
-    return SessionLogError(exc.path or "", detail if detail.startswith("cannot") else f"cannot read: {detail}")
+    """The input gate's error as the session folder's own (callers catch SessionLogError)."""
+    return record_errors.gated(exc, SessionLogError)
 
 
-# --------------------------------------------------------------------------- writing primitives
-
-
-_fsync_dir = files.fsync_dir
-# Temporary file, fsync, rename, fsync the directory: the file is whole or absent; a link at the
-# path is replaced, never written through.
-write_atomic = files.write_atomic
-
-
-def append_durable(path: Path, data: bytes, fsync: bool = True) -> None:
-    """One write of whole lines, then fsync; never through a link (a folder may be planted)."""
+def _read_events(path: Path) -> bytes:
     try:
-        files.append(path, data, fsync)
+        return files.read_bytes(path, "events", no_follow=True)
     except InputError as exc:
         raise gated(exc) from exc
 
 
-def format_value(v: Any) -> str:
-    """CSV text of a value: '' for None/NaN, 1/0 for bools, shortest exact repr for floats."""
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return "1" if v else "0"
-    if isinstance(v, (float, np.floating)):
-        return "" if not np.isfinite(v) else repr(float(v))
-    return str(v)
-
-
-def csv_line(values: list[Any]) -> bytes:
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerow([format_value(v) for v in values])
-    return buf.getvalue().encode("utf-8")
+# --------------------------------------------------------------------------- writing
 
 
 def _probs_text(decision: Any) -> str:
@@ -206,87 +177,7 @@ def logged_trial(a: Attempt, *, run: int, t_sound_call_s: float | None, onset_s:
         checkpoint=SessionLog.checkpoint_name(trial.seq, a.attempt), wall_time=wall_time)
 
 
-def samples_csv(seq: np.ndarray, t_device: np.ndarray, t_host: np.ndarray, cells: np.ndarray,
-                total: np.ndarray, filtered: np.ndarray, status: np.ndarray, phase: list[str],
-                extra: dict[str, np.ndarray] | None = None, header: bool = True) -> bytes:
-    """The samples file of one attempt. Formatted by hand over Python lists (np.savetxt cannot
-    mix in the text phase column and is slower than this). `extra` numeric columns (4 decimals,
-    `nan` where absent) go before `phase`, which stays last."""
-    packed = (status.astype(np.int64) << (np.arange(status.shape[1]) * 4)).sum(axis=1)
-    extra = extra or {}
-    cols = [np.asarray(seq).tolist(), t_device.tolist(), t_host.tolist(), *cells.T.tolist(), total.tolist(),
-            filtered.tolist(), packed.tolist()]
-    cols += [np.asarray(x, dtype=float).tolist() for x in extra.values()]
-    cols.append(phase)
-    fmt = ("{},{:.6f},{:.6f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{}" + ",{:.4f}" * len(extra) + ",{}").format
-    names = [*SAMPLE_COLUMNS[:-1], *extra, SAMPLE_COLUMNS[-1]]
-    lines = ([",".join(names)] if header else []) + [fmt(*r) for r in zip(*cols)]
-    return ("\n".join(lines) + "\n").encode("ascii") if lines else b""
-
-
-def read_samples(path: Path) -> dict[str, np.ndarray]:
-    """A samples file as arrays (numbers as float64; phase as str)."""
-    try:
-        lines = files.read_text(path, "samples", no_follow=True, encoding="ascii").splitlines()
-    except InputError as exc:
-        raise gated(exc) from exc
-    names = tuple(lines[0].split(",")) if lines else ()
-    # The study's columns, optionally more numeric ones before `phase` (teaching exams).
-    if names[:len(SAMPLE_COLUMNS) - 1] != SAMPLE_COLUMNS[:-1] or names[-1:] != SAMPLE_COLUMNS[-1:]:
-        raise SessionLogError(path, f"line 1: expected columns {','.join(SAMPLE_COLUMNS)}")
-    body = lines[1:]
-    numeric = names[:-1]
-    if not body:
-        return {**{name: np.empty(0) for name in numeric}, "phase": np.empty(0, dtype=str)}
-    try:
-        # numpy's C parser: ~10x faster than the csv module on 3000-line files.
-        numbers = np.loadtxt(body, delimiter=",", usecols=range(len(numeric)), dtype=np.float64,
-                             ndmin=2).reshape(len(body), len(numeric))
-        phase = np.array([line.rsplit(",", 1)[1] for line in body], dtype=str)
-    except (ValueError, IndexError) as exc:
-        raise SessionLogError(path, f"samples do not parse: {exc}") from exc
-    out = {name: numbers[:, i] for i, name in enumerate(numeric)}
-    out["phase"] = phase
-    return out
-
-
 # --------------------------------------------------------------------------- the folder
-
-
-STAGING_PREFIX = ".creating-"
-
-
-def safe_name(text: str) -> str:
-    """A file-name part of an id; never starting with '.' (a hidden folder would be skipped by
-    listings) nor '-' (read as an option)."""
-    return re.sub(r"[^A-Za-z0-9._-]+", "_", text).lstrip("._-").rstrip("_") or "participant"
-
-
-def create_folder(data_dir: str | Path, base: str, files: dict[str, bytes], dirs: tuple[str, ...] = ()) -> Path:
-    """A new folder `<data_dir>/<base>` (or `<base>-2`, ...) holding `files`, all fsync'd.
-
-    Built under a hidden name and renamed when complete: a crash while creating leaves no half
-    folder to resume or list."""
-    data_dir = Path(data_dir)
-    data_dir.mkdir(parents=True, exist_ok=True)
-    staging = data_dir / f"{STAGING_PREFIX}{base}-{os.getpid()}"
-    staging.mkdir()
-    for d in dirs:
-        (staging / d).mkdir()
-    for name, data in files.items():
-        write_atomic(staging / name, data)
-    folder, n = data_dir / base, 1
-    while True:
-        try:
-            os.rename(staging, folder)  # fails if folder exists and is not empty
-            break
-        except OSError:
-            if not folder.exists():
-                raise
-            n += 1  # two folders in one second: never share one
-            folder = data_dir / f"{base}-{n}"
-    _fsync_dir(data_dir)
-    return folder
 
 
 class SessionLog:
@@ -303,7 +194,7 @@ class SessionLog:
         folder = create_folder(data_dir, f"{safe_name(participant_id)}_{when:%Y%m%d-%H%M%S}", {
             f"{CHECKPOINTS_DIR}/{START_CHECKPOINT}": checkpoint.dumps(start_state),
             TRIALS: csv_line(list(TRIAL_COLUMNS)),
-            META: (json.dumps(meta, indent=1, default=_json_default) + "\n").encode("utf-8"),
+            META: (json.dumps(meta, indent=1, default=json_default) + "\n").encode("utf-8"),
         }, dirs=(SAMPLES_DIR, CHECKPOINTS_DIR))
         lock.acquire(folder)  # after the rename: Windows cannot rename a folder with an open file
         return cls(folder)
@@ -327,52 +218,8 @@ class SessionLog:
         lock.release(self.folder)
 
     def append_events(self, events: list[dict[str, Any]]) -> None:
-        """Appended without fsync: the event log is informational (a process crash keeps it,
-        a power loss may lose its last lines); the trials are what must survive."""
-        if events:
-            text = "".join(json.dumps(e, default=_json_default) + "\n" for e in events)
-            append_durable(self.folder / EVENTS, text.encode("utf-8"), fsync=False)
-
-
-def mapping_name(voice: str) -> str:
-    return f"mapping-{safe_name(voice)}.json"
-
-
-def write_mapping(folder: str | Path, voice: str, rows: Any, **info: Any) -> None:
-    """The voice's learned force -> sound mapping (learning.MappingRow list) as plain JSON,
-    replaced at each commit: what the teaching mode loads as a voice profile (no pickle)."""
-    data = {"schema": MAPPING_SCHEMA, "voice": voice, **info, "rows": [r.to_dict() for r in rows]}
-    write_atomic(Path(folder) / mapping_name(voice), (json.dumps(data, indent=1, default=_json_default) + "\n")
-                 .encode("utf-8"))
-
-
-def read_mapping(folder: str | Path, voice: str) -> dict[str, Any]:
-    path = Path(folder) / mapping_name(voice)
-    if not path.is_file():
-        raise SessionLogError(path, f"missing: the session has no learned mapping for voice {voice!r} "
-                                    "(it has no committed trial of that voice, or older software recorded it)")
-    try:
-        data = files.read_json(path, "mapping", no_follow=True)
-    except InputError as exc:
-        raise gated(exc) from exc
-    if not isinstance(data, dict) or data.get("schema") != MAPPING_SCHEMA or not isinstance(data.get("rows"), list):
-        raise SessionLogError(path, f"expected a JSON object with schema {MAPPING_SCHEMA!r} and rows")
-    return data
-
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, Path):
-        return str(o)
-    if hasattr(o, "value"):  # enums
-        return o.value
-    raise TypeError(f"cannot write {type(o).__name__} to JSON")
-
-
-json_default = _json_default  # public: other crash-safe writers (teaching.exam_log) use it too
+        """The event log (informational, no fsync: the trials are what must survive)."""
+        append_events(self.folder, events)
 
 
 # --------------------------------------------------------------------------- reading
@@ -549,7 +396,7 @@ def _recover(folder: Path, meta: dict[str, Any]) -> ResumePoint:
                  if f"{sub}/{p.name}" not in referenced]
     leftovers += [p for p in folder.glob("*.tmp")]
     if leftovers or trials.partial:
-        target = _fresh_dir(folder / DISCARDED_DIR / f"run{run}")
+        target = fresh_dir(folder / DISCARDED_DIR / f"run{run}")
         for p in leftovers:
             dest = target / (p.parent.name + "-" + p.name if p.parent != folder else p.name)
             shutil.move(str(p), dest)
@@ -558,7 +405,7 @@ def _recover(folder: Path, meta: dict[str, Any]) -> ResumePoint:
             write_atomic(target / "trials-partial-line.txt", trials.partial)
             files.truncate(folder / TRIALS, trials.complete_bytes)
             discarded.append(str((target / "trials-partial-line.txt").relative_to(folder)))
-        _fsync_dir(folder)
+        fsync_dir(folder)
     _repair_events(folder, run, discarded)
     return ResumePoint(meta, trials.rows, next_pos, state, run, discarded,
                        trials.rows[kept - 1]["checkpoint"] if kept else f"{CHECKPOINTS_DIR}/{START_CHECKPOINT}")
@@ -587,7 +434,7 @@ def _drop_rows_after(folder: Path, trials: TrialsFile, kept: int, run: int,
     data = files.read_bytes(folder / TRIALS, "trials", no_follow=True)[: trials.complete_bytes]
     lines = data.splitlines(keepends=True)
     cut = sum(len(line) for line in lines[: kept + 1])  # the header, then one line per row
-    target = _fresh_dir(folder / DISCARDED_DIR / f"run{run}-after-damaged-checkpoint")
+    target = fresh_dir(folder / DISCARDED_DIR / f"run{run}-after-damaged-checkpoint")
     write_atomic(target / "trials-rows.csv", lines[0] + data[cut:])
     discarded.append(str((target / "trials-rows.csv").relative_to(folder)))
     files.truncate(folder / TRIALS, cut)
@@ -616,27 +463,10 @@ def _repair_events(folder: Path, run: int, discarded: list[str]) -> None:
     data = _read_events(path)
     end = data.rfind(b"\n") + 1
     if end < len(data):
-        target = _fresh_dir(folder / DISCARDED_DIR / f"run{run}-events")
+        target = fresh_dir(folder / DISCARDED_DIR / f"run{run}-events")
         write_atomic(target / "events-partial-line.txt", data[end:])
         files.truncate(path, end)
         discarded.append(str((target / "events-partial-line.txt").relative_to(folder)))
-
-
-def _read_events(path: Path) -> bytes:
-    try:
-        return files.read_bytes(path, "events", no_follow=True)
-    except InputError as exc:
-        raise gated(exc) from exc
-
-
-def _fresh_dir(path: Path) -> Path:
-    """A new folder at path (or path-2, -3...): discarded files never overwrite earlier ones."""
-    candidate, n = path, 1
-    while candidate.exists():
-        n += 1
-        candidate = path.with_name(f"{path.name}-{n}")
-    candidate.mkdir(parents=True)
-    return candidate
 
 
 def committed_rows(folder: str | Path, valid_only: bool = True) -> list[dict[str, str]]:

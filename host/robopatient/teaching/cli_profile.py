@@ -22,6 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from robopatient.errors import InputError
+    from robopatient.records.folders import safe_name
     from robopatient.session import logs
     from robopatient.teaching.voice_profile import profile_from_study_session, write_profile
 
@@ -30,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     voices = args.voices.split(",") if args.voices else list(meta.get("voices", []))
     profiles = [profile_from_study_session(args.session, v) for v in voices]
     out = Path(args.out)
-    names = [f"{logs.safe_name(p.voice)}.json" for p in profiles]
+    names = [f"{safe_name(p.voice)}.json" for p in profiles]
     for name in {n for n in names if names.count(n) > 1}:
         clash = [p.voice for p, n in zip(profiles, names) if n == name]
         raise InputError(out / name, f"voices {', '.join(map(repr, clash))} would share this file; give one of them")

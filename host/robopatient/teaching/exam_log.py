@@ -1,4 +1,4 @@
-"""The exam folder: crash-safe like a study session's (the writers of session.logs).
+"""The exam folder: crash-safe like a study session's (the writers of robopatient.records).
 
 Layout of `<data_dir>/<trainee>_<case>_<YYYYmmdd-HHMMSS>/`::
 
@@ -29,21 +29,24 @@ import numpy as np
 
 from robopatient import files
 from robopatient.errors import InputError
-from robopatient.session import logs
+from robopatient.records import durable
+from robopatient.records.errors import RecordError, gated
+from robopatient.records.events import EVENTS, append_events
+from robopatient.records.folders import STAGING_PREFIX, create_folder, safe_name
+from robopatient.records.samples import SAMPLE_COLUMNS, read_samples
 
 SCHEMA = "robopatient.exam/1"
 META = "exam.json"
 SAMPLES = "samples.csv"
-EVENTS = logs.EVENTS
 DEBRIEF = "debrief.json"
 INTERRUPTED = "interrupted.json"
 TORN = "samples.torn"
 EXTRA_COLUMNS = ("cop_x_mm", "cop_y_mm", "pain")
-SAMPLES_HEADER = ",".join([*logs.SAMPLE_COLUMNS[:-1], *EXTRA_COLUMNS, logs.SAMPLE_COLUMNS[-1]]) + "\n"
+SAMPLES_HEADER = ",".join([*SAMPLE_COLUMNS[:-1], *EXTRA_COLUMNS, SAMPLE_COLUMNS[-1]]) + "\n"
 
 
 def _json(data: Any) -> bytes:
-    return (json.dumps(data, indent=1, default=logs.json_default) + "\n").encode("utf-8")
+    return (json.dumps(data, indent=1, default=durable.json_default) + "\n").encode("utf-8")
 
 
 class ExamLog:
@@ -54,21 +57,21 @@ class ExamLog:
     def create(cls, data_dir: str | Path, trainee_id: str, case_name: str, meta: dict[str, Any],
                when: datetime | None = None) -> "ExamLog":
         when = when or datetime.now()
-        base = f"{logs.safe_name(trainee_id or 'trainee')}_{logs.safe_name(case_name)}_{when:%Y%m%d-%H%M%S}"
+        base = f"{safe_name(trainee_id or 'trainee')}_{safe_name(case_name)}_{when:%Y%m%d-%H%M%S}"
         meta = {"schema": SCHEMA, **writer_identity(), "created": when.isoformat(timespec="seconds"), **meta}
-        folder = logs.create_folder(data_dir, base, {META: _json(meta), SAMPLES: SAMPLES_HEADER.encode("ascii")})
+        folder = create_folder(data_dir, base, {META: _json(meta), SAMPLES: SAMPLES_HEADER.encode("ascii")})
         return cls(folder)
 
     def append_samples(self, data: bytes) -> None:
         if data:
-            logs.append_durable(self.folder / SAMPLES, data)
+            durable.append_durable(self.folder / SAMPLES, data)
 
     def append_events(self, events: list[dict[str, Any]]) -> None:
         """As a study session's event log (same file name and format; informational, no fsync)."""
-        logs.SessionLog(self.folder).append_events(events)
+        append_events(self.folder, events)
 
     def write_debrief(self, debrief: dict[str, Any]) -> None:
-        logs.write_atomic(self.folder / DEBRIEF, _json(debrief))
+        durable.write_atomic(self.folder / DEBRIEF, _json(debrief))
 
     def mark_interrupted(self, reason: str, **details: Any) -> None:
         mark_interrupted(self.folder, reason, **details)
@@ -110,20 +113,20 @@ def read_meta(folder: str | Path) -> dict[str, Any]:
     try:
         meta = files.read_json(path, "meta", no_follow=True)
     except InputError as exc:
-        raise logs.gated(exc) from exc
+        raise gated(exc) from exc
     if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
-        raise logs.SessionLogError(path, f"expected a JSON object with schema {SCHEMA!r}")
+        raise RecordError(path, f"expected a JSON object with schema {SCHEMA!r}")
     for key, kind in (("trainee", str), ("mode", str), ("created", str), ("case", dict)):
         if key in meta and not isinstance(meta[key], kind):
-            raise logs.SessionLogError(path, f"{key}: expected a {kind.__name__}")
+            raise RecordError(path, f"{key}: expected a {kind.__name__}")
     if "name" in meta.get("case", {}) and not isinstance(meta["case"]["name"], str):
-        raise logs.SessionLogError(path, "case.name: expected a str")
+        raise RecordError(path, "case.name: expected a str")
     pid, writer = meta.get("pid"), meta.get("writer")
     if pid is not None and (type(pid) is not int or not 0 < pid < 1 << 31):
-        raise logs.SessionLogError(path, f"pid: {str(pid)[:40]} is not a process id")
+        raise RecordError(path, f"pid: {str(pid)[:40]} is not a process id")
     if writer is not None and not (isinstance(writer, dict) and isinstance(writer.get("host"), str)
                                    and all(type(writer.get(k)) in (int, float) for k in ("boot", "started"))):
-        raise logs.SessionLogError(path, "writer: expected host, boot and started")
+        raise RecordError(path, "writer: expected host, boot and started")
     return meta
 
 
@@ -135,25 +138,25 @@ def mark_interrupted(folder: str | Path, reason: str, **details: Any) -> dict[st
     try:
         data = files.read_bytes(samples, "samples", no_follow=True) if os.path.lexists(samples) else b""
     except InputError as exc:
-        raise logs.gated(exc) from exc
+        raise gated(exc) from exc
     cut = data.rfind(b"\n") + 1
     if cut < len(data):
-        logs.append_durable(folder / TORN, data[cut:])
+        durable.append_durable(folder / TORN, data[cut:])
         try:
             files.truncate(samples, cut)
         except InputError as exc:
-            raise logs.gated(exc) from exc
+            raise gated(exc) from exc
     n = max(data[:cut].count(b"\n") - 1, 0)
     mark = {"reason": reason, "samples_kept": n, "torn_bytes": len(data) - cut,
             "marked": datetime.now().isoformat(timespec="seconds"), **details}
-    logs.write_atomic(folder / INTERRUPTED, _json(mark))
+    durable.write_atomic(folder / INTERRUPTED, _json(mark))
     return mark
 
 
 def is_exam_folder(path: Path) -> bool:
     """A folder holding exam.json; folders still being created (.creating-...) are not exams yet."""
     return (path.is_dir() and not path.is_symlink() and os.path.lexists(path / META)
-            and not path.name.startswith(logs.STAGING_PREFIX))
+            and not path.name.startswith(STAGING_PREFIX))
 
 
 def exam_status(folder: Path) -> str:
@@ -181,7 +184,7 @@ def recover_exams(data_dir: str | Path, skipped: list[str] | None = None) -> lis
             if _writer_alive(meta, folder / META):
                 continue
             mark_interrupted(folder, "the program stopped during the exam (crash or power cut)")
-        except (logs.SessionLogError, InputError, OSError) as exc:
+        except (RecordError, InputError, OSError) as exc:
             if skipped is not None:
                 skipped.append(f"exam folder skipped: {exc}")
             continue
@@ -194,14 +197,14 @@ def load_debrief(folder: str | Path) -> dict[str, Any]:
     try:
         data = files.read_json(path, "debrief", no_follow=True)
     except InputError as exc:
-        raise logs.gated(exc) from exc
+        raise gated(exc) from exc
     if not isinstance(data, dict):
-        raise logs.SessionLogError(path, "expected a JSON object")
+        raise RecordError(path, "expected a JSON object")
     return data
 
 
 def read_exam_samples(folder: str | Path) -> dict[str, np.ndarray]:
-    return logs.read_samples(Path(folder) / SAMPLES)
+    return read_samples(Path(folder) / SAMPLES)
 
 
 def list_exams(data_dir: str | Path, recover: bool = True, skipped: list[str] | None = None) -> list[dict[str, Any]]:
@@ -216,7 +219,7 @@ def list_exams(data_dir: str | Path, recover: bool = True, skipped: list[str] | 
     for folder in sorted(p for p in data_dir.iterdir() if is_exam_folder(p)):
         try:
             meta = read_meta(folder)
-        except logs.SessionLogError as exc:
+        except RecordError as exc:
             if skipped is not None:
                 skipped.append(f"exam folder skipped: {exc}")
             continue
@@ -227,7 +230,7 @@ def list_exams(data_dir: str | Path, recover: bool = True, skipped: list[str] | 
                 d = load_debrief(folder)
                 row.update(score=d.get("score"), coverage=d.get("coverage", {}).get("fraction"),
                            correct=d.get("answer", {}).get("correct"), duration_s=d.get("duration_s"))
-            except (logs.SessionLogError, AttributeError) as exc:
+            except (RecordError, AttributeError) as exc:
                 row.update(status="unreadable", error=str(exc))
         rows.append(row)
     return rows

@@ -145,13 +145,13 @@ def profile_for(voice: str, profiles: dict[str, str]) -> VoiceProfile:
 def profile_from_study_session(folder: str | Path, voice: str) -> VoiceProfile:
     """The mapping a study session learned for `voice` (its mapping-<voice>.json), as a profile:
     pain = face.intensity_per_n of the session's config (the study's PI = 5 x F) x force."""
-    from robopatient.session import logs
-    data = logs.read_mapping(folder, voice)
-    meta = logs.read_meta(folder)
+    from robopatient.records.mapping import mapping_name, read_mapping, read_session_facts
+    data = read_mapping(folder, voice)
+    meta = read_session_facts(folder)
     per_n = meta.get("config", {}).get("face", {}).get("intensity_per_n", 5.0)
     if isinstance(per_n, bool) or not isinstance(per_n, (int, float)) or not 0 < per_n < 1e6:
-        raise ProfileError(Path(folder) / logs.META, f"config.face.intensity_per_n: {per_n!r} is not a "
-                                                     "positive finite number")
+        raise ProfileError(Path(folder) / "session.json", f"config.face.intensity_per_n: {per_n!r} is not a "
+                                                          "positive finite number")
     try:
         rows = [(r["force_n"], r["amplitude"], r["pitch"]) for r in data["rows"]]
         for f, a, p in rows:
@@ -159,11 +159,11 @@ def profile_from_study_session(folder: str | Path, voice: str) -> VoiceProfile:
                 if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                     raise TypeError(f"{v!r} is not a finite number")
     except (KeyError, TypeError) as exc:
-        raise ProfileError(Path(folder) / logs.mapping_name(voice), f"rows: {exc}") from exc
+        raise ProfileError(Path(folder) / mapping_name(voice), f"rows: {exc}") from exc
     source = f"study session {meta.get('participant', '?')} ({Path(folder).name}), trial {data.get('seq', '?')}"
     try:
         profile = profile_from_mapping(voice, rows, float(per_n), source)
     except ValueError as exc:
-        raise ProfileError(Path(folder) / logs.mapping_name(voice), str(exc)) from exc
+        raise ProfileError(Path(folder) / mapping_name(voice), str(exc)) from exc
     # what `teach run` would refuse when it loads the file is refused here, before it is written
-    return profile_from_dict(profile.to_dict(), Path(folder) / logs.mapping_name(voice))
+    return profile_from_dict(profile.to_dict(), Path(folder) / mapping_name(voice))
