@@ -23,6 +23,7 @@ them together, and no library on PyPI does this for JSON and TOML at once.
 from __future__ import annotations
 
 import json
+import math
 import os
 import stat
 import sys
@@ -98,6 +99,22 @@ def read_bytes(path: str | Path, kind: str = "file", *, no_follow: bool = False,
         if total > limit:
             raise InputError(path, f"more than the {limit} bytes allowed for a {kind} file")
         return b"".join(chunks)
+    except OSError as exc:
+        raise InputError(path, f"cannot read: {exc.strerror or exc}") from exc
+    finally:
+        os.close(fd)
+
+
+def read_head(path: str | Path, n: int = 4096, *, no_follow: bool = False) -> bytes:
+    """The first `n` bytes of a regular file (to recognise its format without reading it all)."""
+    path = Path(path)
+    try:
+        fd = _open(path, os.O_RDONLY | _NONBLOCK, no_follow)
+    except OSError as exc:
+        raise InputError(path, f"cannot read: {exc.strerror or exc}") from exc
+    try:
+        _regular(fd, path)
+        return os.read(fd, n)
     except OSError as exc:
         raise InputError(path, f"cannot read: {exc.strerror or exc}") from exc
     finally:
@@ -235,6 +252,28 @@ def truncate(path: str | Path, size: int) -> None:
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+# --------------------------------------------------------------------------- JSON out
+
+
+def finite(value: Any) -> Any:
+    """`value` with every non-finite number (nan, inf; Python or numpy) replaced by None: the JSON
+    the program writes is strict JSON, where a missing measure is a documented null."""
+    if isinstance(value, dict):
+        return {k: finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite(v) for v in value]
+    if hasattr(value, "dtype") and hasattr(value, "tolist"):  # numpy scalars and arrays
+        return finite(value.tolist())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def to_json(value: Any, **kw: Any) -> str:
+    """json.dumps of finite(value), refusing anything non-finite left (allow_nan=False)."""
+    return json.dumps(finite(value), allow_nan=False, **kw)
 
 
 # --------------------------------------------------------------------------- CSV cells

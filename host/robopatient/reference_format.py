@@ -15,6 +15,7 @@ characters per column, numbers as `%g` with 5 significant digits). Choice is `1`
 
 from __future__ import annotations
 
+import io
 import os
 import re
 from dataclasses import dataclass
@@ -22,8 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
+from robopatient import files
 from robopatient.answers import Answer
-from robopatient.errors import RobopatientError
+from robopatient.errors import InputError, RobopatientError
 
 TABLE_COLUMNS = ("Trial_No", "F_Thresh", "Pain_Sound", "Amp", "Pitch", "Choice")
 TRACE_COLUMNS = ("Time", "Palpation Force")
@@ -116,9 +118,9 @@ def _fmt_g(x: float) -> str:
 def read_table(path: str | Path) -> list[TableRow]:
     path = Path(path)
     try:
-        lines = path.read_text(encoding="ascii").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ReferenceFormatError(path, f"cannot read: {exc}") from exc
+        lines = files.read_text(path, "trace", encoding="ascii").splitlines()
+    except InputError as exc:
+        raise ReferenceFormatError(path, f"cannot read: {exc.detail()}") from exc
     if not lines or tuple(lines[0].split()) != TABLE_COLUMNS:
         raise ReferenceFormatError(path, f"line 1: expected header {' '.join(TABLE_COLUMNS)}")
     rows = []
@@ -140,13 +142,16 @@ def read_table(path: str | Path) -> list[TableRow]:
 
 def read_trace(path: str | Path) -> Trace:
     path = Path(path)
+    try:  # through the input gate: a regular file within the size limit (not a FIFO or device)
+        f = io.StringIO(files.read_text(path, "trace", encoding="ascii"))
+    except InputError as exc:
+        raise ReferenceFormatError(path, f"cannot parse trace: {exc.detail()}") from exc
     try:
-        with open(path, encoding="ascii") as f:
-            header = f.readline()
-            if header.split() != ["Time", "Palpation", "Force"]:
-                raise ReferenceFormatError(path, "line 1: expected header 'Time   Palpation Force'")
-            # numpy's C parser is ~20x faster than a Python loop over 3000-line files.
-            data = np.loadtxt(f, dtype=np.float64, ndmin=2)
+        header = f.readline()
+        if header.split() != ["Time", "Palpation", "Force"]:
+            raise ReferenceFormatError(path, "line 1: expected header 'Time   Palpation Force'")
+        # numpy's C parser is ~20x faster than a Python loop over 3000-line files.
+        data = np.loadtxt(f, dtype=np.float64, ndmin=2)
     except ReferenceFormatError:
         raise
     except (OSError, UnicodeDecodeError, ValueError) as exc:

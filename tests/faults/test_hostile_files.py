@@ -94,3 +94,84 @@ def test_an_internal_error_is_exit_1_with_where_the_traceback_was_written(tmp_pa
     written = Path(err.rstrip().rsplit(" ", 1)[1])
     assert written.parent == tmp_path / "state" / "robopatient" / "internal-errors"
     assert "KeyError: 'a bug'" in written.read_text() and "Traceback" in written.read_text()
+
+
+def test_emulator_commands_with_bad_numbers_are_refused_with_the_reason(tmp_path):
+    """`robopatient emulate` control lines on stdin: `press nan nan` used to kill the emulator."""
+    import subprocess
+    import sys
+    lines = ["press nan nan", "force inf", "drop -1", "dead 9", "stall 1e999", "press 10", "press 10 20", "quit"]
+    proc = subprocess.run([sys.executable, "-m", "robopatient", "emulate", "--profile", "live", "--duration", "30"],
+                          input="".join(f"{line}\n" for line in lines), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
+    replies = [r for r in proc.stdout.splitlines() if not r.startswith("PTY ")]
+    assert replies[:6] == [
+        "ERR bad arguments for 'press': nan is outside -1000..1000",
+        "ERR bad arguments for 'force': inf is outside -50..500",
+        "ERR bad arguments for 'drop': -1 is outside 0..1e+06",
+        "ERR bad arguments for 'dead': 9 is outside 1..4",
+        "ERR bad arguments for 'stall': 1e999 is outside 0..3600",
+        "ERR bad arguments for 'press': argument 2 is missing"], replies
+    assert replies[6:] == ["OK press 10 20", "BYE"]  # still alive and obeying
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-1"])
+def test_kiosk_exit_after_must_be_a_finite_number_of_seconds(capsys, value):
+    assert cli.main(["kiosk", "--demo", "--exit-after", value]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("robopatient kiosk: --exit-after must be") and err.count("\n") == 1, err
+
+
+def test_a_case_name_with_a_trailing_newline_is_refused(tmp_path, capsys):
+    case = tmp_path / "c.toml"
+    case.write_text('name = "t\\n"\ntitle = "T"\nsummary = "s"\n[[site]]\nname = "a"\nregion = "right_iliac"\n'
+                    'spread_mm = [20.0, 20.0]\nonset_n = 3.0\ngain = 2.0\n')
+    assert cli.main(["teach", "run", "--case", str(case), "--fast", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert str(case) in err and "name" in err and not (tmp_path / "x").exists(), err
+
+
+def test_a_voice_profile_track_out_of_range_is_refused_before_the_exam_folder(tmp_path, capsys):
+    import json
+    profile = tmp_path / "female.json"
+    profile.write_text(json.dumps({"schema": "robopatient.voice_profile/1", "voice": "female",
+                                   "points": [{"pain": 20, "amplitude": 0.5, "pitch": 1.0}], "tracks": {"mild": 99}}))
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(f'[teaching]\nvoice = "female"\nprofiles = {{female = "{profile}"}}\n')
+    out = tmp_path / "x"
+    assert cli.main(["teach", "run", "--case", "normal", "--config", str(cfg), "--fast", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert str(profile) in err and "tracks.mild" in err and err.count("\n") == 1, err
+    assert not out.exists()  # no exam folder left behind
+
+
+def test_the_json_the_program_writes_is_strict_a_non_finite_measure_is_null(tmp_path):
+    import json
+
+    import numpy as np
+
+    from robopatient.teaching.exam_log import DEBRIEF, ExamLog
+
+    def strict(text: str):
+        return json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in the JSON written"))
+    ExamLog(tmp_path).write_debrief({"score": float("nan"), "peak": np.float32("inf"), "ok": 1.5,
+                                     "forces": np.array([1.0, np.nan]), "nested": [{"x": -float("inf")}]})
+    assert strict((tmp_path / DEBRIEF).read_text()) == {"score": None, "peak": None, "ok": 1.5,
+                                                        "forces": [1.0, None], "nested": [{"x": None}]}
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="POSIX only: FIFOs and /dev/zero")
+@pytest.mark.parametrize("kind", ["junk", "/dev/zero", "fifo"])
+def test_a_junk_replay_trace_is_refused_before_the_exam_folder(tmp_path, capsys, kind):
+    path = {"/dev/zero": lambda: Path("/dev/zero"), "fifo": lambda: _fifo(tmp_path)}.get(kind, lambda: None)()
+    if path is None:
+        path = tmp_path / "junk.txt"
+        path.write_bytes(bytes(range(256)) * 12)
+    out = tmp_path / "x"
+    rc = _main_in_time(["teach", "run", "--case", "normal", "--source", "replay", "--path", str(path), "--fast",
+                        "--out", str(out)])
+    if kind == "fifo" and rc == -1:
+        os.close(os.open(path, os.O_WRONLY | os.O_NONBLOCK))
+    err = capsys.readouterr().err
+    assert rc == 2 and str(path) in err and err.count("\n") == 1, (rc, err)
+    assert not out.exists()  # it used to leave an aborted exam folder (exit 1)

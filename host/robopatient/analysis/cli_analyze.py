@@ -6,11 +6,11 @@ table: analysis.teaching); report.py writes it.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
+from robopatient import files
 from robopatient.analysis.loading import LoadError, load_paths
 from robopatient.analysis.report import write_report
 from robopatient.analysis.summary import headline, summarise
@@ -59,9 +59,9 @@ def run(args: argparse.Namespace) -> int:
                                 "elapsed_s": round(time.perf_counter() - start, 3)}
     if teaching:
         head["teaching"] = {"n_exams": len(exams), "trainees": teaching["trainees"]}
-    (out / "summary.json").write_text(json.dumps(head, indent=2) + "\n", encoding="utf-8")
+    (out / "summary.json").write_text(files.to_json(head, indent=2) + "\n", encoding="utf-8")
     if args.json:
-        print(json.dumps(head, indent=2))
+        print(files.to_json(head, indent=2))  # strict JSON: a non-finite measure is null
     else:
         print(f"{report}: {head['n_sessions']} sessions, {head['n_main_trials']} main trials, "
               + (f"{len(exams)} teaching exams, " if exams else "")

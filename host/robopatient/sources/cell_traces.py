@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from robopatient.errors import RobopatientError
+from robopatient import files
+from robopatient.errors import InputError, RobopatientError
 
 TIME_NAMES = ("time", "time_s", "t_device_s", "t_s")
 CELL_NAMES = [tuple(f.format(i) for f in ("lc_{}", "lc{}", "cell{}", "cell{}_n", "f{}")) for i in range(1, 5)]
@@ -51,10 +52,9 @@ def header_columns(line: str) -> list[str]:
 
 
 def looks_like_cell_trace(path: str | Path) -> bool:
-    try:
-        with open(path, encoding="utf-8", errors="replace") as f:
-            names = header_columns(f.readline())
-    except OSError:
+    try:  # the first line only; a FIFO or device is no trace (files.read_head)
+        names = header_columns(files.read_head(path).decode("utf-8", "replace").partition("\n")[0])
+    except InputError:
         return False
     return _find(names, TIME_NAMES) is not None and all(_find(names, c) is not None for c in CELL_NAMES)
 
@@ -68,12 +68,11 @@ def _find(names: list[str], options) -> int | None:
 
 def read_cell_trace(path: str | Path) -> CellTrace:
     path = Path(path)
-    try:
-        with open(path, encoding="utf-8") as f:
-            header = f.readline()
-            body = f.read().splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CellTraceError(path, f"cannot read: {exc}") from exc
+    try:  # through the input gate: a regular file within the size limit (not a FIFO or device)
+        header, _, rest = files.read_text(path, "trace").partition("\n")
+        body = rest.splitlines()
+    except InputError as exc:
+        raise CellTraceError(path, f"cannot read: {exc.detail()}") from exc
     names = header_columns(header)
     t_col = _find(names, TIME_NAMES)
     cells = [_find(names, c) for c in CELL_NAMES]

@@ -53,8 +53,12 @@ class ReplaySource(Source):
         # Per-cell recordings are raw newtons per cell: the pipeline processes them fully.
         self.per_cell = looks_like_cell_trace(self.files[0])
         self.processed = not self.per_cell
-        if self.per_cell:  # fail now, with the file's name, rather than in the reader thread
+        # Read now, to fail with the file's name before a session or exam folder exists, rather
+        # than in the reader thread after it does.
+        if self.per_cell:
             self._traces = [read_cell_trace(f) for f in self.files]
+        else:
+            self._refs = [read_trace(f) for f in self.files]
         self.speed, self.chunk, self.loop = speed, chunk, loop
         self._thread: threading.Thread | None = None
         self._running = False
@@ -71,7 +75,7 @@ class ReplaySource(Source):
                     time_s, cells = trace.time_s, trace.cells_n
                     totals = trace.total_n if trace.total_n is not None else np.full(len(time_s), np.nan)
                 else:
-                    ref = read_trace(f)
+                    ref = self._refs[k]
                     time_s, totals = ref.time_s, ref.force_n
                     cells = np.repeat(totals[:, None] / 4.0, 4, axis=1)
                 t = time_s - time_s[0] + t_offset

@@ -196,7 +196,7 @@ class _Reader:
         keys = _REFERRED_KEYS if referred else _SITE_KEYS
         d = self.table(data, key, keys, keys - {"centre_mm"})
         name = self.text(d, "name", f"{key}.name")
-        if not NAME_PATTERN.match(name):
+        if not NAME_PATTERN.fullmatch(name):
             raise self.fail(f"{key}.name", f"{name!r}: use lower-case letters, digits, _ and -")
         spread = self.pair(d, "spread_mm", f"{key}.spread_mm", 1.0, 1000.0)
         return {"name": name, "region": self.region(d, f"{key}.region"),
@@ -209,7 +209,7 @@ class _Reader:
         if "schema" in d and d["schema"] != SCHEMA:
             raise self.fail("schema", f"{d['schema']!r} is not supported; expected {SCHEMA!r}")
         name = self.text(d, "name", "name")
-        if not NAME_PATTERN.match(name):
+        if not NAME_PATTERN.fullmatch(name):
             raise self.fail("name", f"{name!r}: use lower-case letters, digits, _ and -")
         sites_data = d.get("site", [])
         if not isinstance(sites_data, list):

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 import threading
 
+from robopatient import files
 from robopatient.clock import RealClock, VirtualClock
 from robopatient.config import ConfigError, load_config
 from robopatient.sources import SOURCE_NAMES
@@ -172,7 +172,7 @@ def _drive(engine, trainee, source_name: str, as_json: bool) -> int:
               f"folder={engine.folder}", flush=True)
         return 1
     if as_json:
-        print(json.dumps(snap.debrief.to_dict(), indent=1))
+        print(files.to_json(snap.debrief.to_dict(), indent=1))  # strict JSON: non-finite -> null
     else:
         print(snap.debrief.summary_text())
     return 0

@@ -19,7 +19,7 @@ from robopatient.teaching.cases import Case
 from robopatient.teaching.engine import ExamEngine, exam_voice
 from robopatient.teaching.exam_log import ExamLog, recover_exams
 from robopatient.teaching.reactions import LevelTracker
-from robopatient.teaching.voice_profile import VoiceProfile, profile_for
+from robopatient.teaching.voice_profile import ProfileError, VoiceProfile, profile_for
 
 
 def _software() -> dict[str, str]:
@@ -41,6 +41,12 @@ def new_exam(config: Config, source: Source, case: Case, *, player=None, mode: s
     LevelTracker(config.teaching.levels)
     if player is not None:
         profile = profile or profile_for(exam_voice(config, player), config.teaching.profiles)
+        n_tracks = len(player.bank.tracks(profile.voice))
+        for level, track in profile.tracks.items():  # else the engine fails after the folder exists
+            if not 0 <= track < n_tracks:
+                raise ProfileError(config.teaching.profiles.get(profile.voice) or profile.source,
+                                   f"tracks.{level}: track {track} is outside 0..{n_tracks - 1}, "
+                                   f"the tracks of voice {profile.voice!r}")
     data_dir = Path(data_dir or config.teaching.data_dir)
     skipped: list[str] = []
     recovered = recover_exams(data_dir, skipped)

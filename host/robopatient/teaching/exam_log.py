@@ -18,7 +18,6 @@ so it is never silently lost.
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 from datetime import datetime
@@ -46,7 +45,8 @@ SAMPLES_HEADER = ",".join([*SAMPLE_COLUMNS[:-1], *EXTRA_COLUMNS, SAMPLE_COLUMNS[
 
 
 def _json(data: Any) -> bytes:
-    return (json.dumps(data, indent=1, default=durable.json_default) + "\n").encode("utf-8")
+    # strict JSON: a non-finite measure is written as null (files.finite)
+    return (files.to_json(data, indent=1, default=durable.json_default) + "\n").encode("utf-8")
 
 
 class ExamLog:

@@ -86,8 +86,10 @@ def _check_mode(args: argparse.Namespace, mode: str) -> str | None:
 def _check(args: argparse.Namespace) -> str | None:
     if args.screenshot and args.exit_after is None:
         return "--screenshot needs --exit-after S (when to take it)"
-    if args.exit_after is not None and args.exit_after < 0:
-        return "--exit-after must be >= 0 seconds"
+    if args.exit_after is not None and not 0 <= args.exit_after < 1e7:  # also nan and inf
+        return f"--exit-after must be a number of seconds >= 0, not {args.exit_after}"
+    if not 0 <= args.speed < 1e6:
+        return f"--speed must be a multiple of real time >= 0, not {args.speed}"
     if args.start and not (args.participant or args.demo):
         return "--start needs --participant ID"
     if args.speed and not (args.autopilot or args.trainee):

@@ -91,6 +91,19 @@ class PtyBoard:
         return None
 
 
+def _arg(args: list[str], i: int, lo: float, hi: float, integer: bool = False) -> float:
+    """Argument i as a finite number in [lo, hi]; ValueError says why not."""
+    if i >= len(args):
+        raise ValueError(f"argument {i + 1} is missing")
+    try:
+        value = int(args[i]) if integer else float(args[i])
+    except ValueError:
+        raise ValueError(f"{args[i]!r} is not {'a whole number' if integer else 'a number'}") from None
+    if not (lo <= value <= hi):  # also false for nan
+        raise ValueError(f"{args[i]} is outside {lo:g}..{hi:g}")
+    return value
+
+
 def handle_command(line: str, board: PtyBoard) -> str:
     words = line.split()
     if not words:
@@ -99,32 +112,32 @@ def handle_command(line: str, board: PtyBoard) -> str:
     model, faults = board.model, board.model.faults
     try:
         if cmd == "drop":
-            faults.drop_next += int(args[0])
+            faults.drop_next += int(_arg(args, 0, 0, 1e6, True))
         elif cmd == "corrupt":
-            faults.corrupt_next += int(args[0])
+            faults.corrupt_next += int(_arg(args, 0, 0, 1e6, True))
         elif cmd == "stall":
-            faults.stall_until_s = board.t() + float(args[0])
+            faults.stall_until_s = board.t() + _arg(args, 0, 0, 3600)
         elif cmd == "disconnect":
-            board.disconnect(float(args[0]))
+            board.disconnect(_arg(args, 0, 0, 3600))
         elif cmd in ("dead", "alive"):
-            model.dead_channel(int(args[0]) - 1, cmd == "dead")
+            model.dead_channel(int(_arg(args, 0, 1, 4, True)) - 1, cmd == "dead")
         elif cmd == "saturate":
-            faults.saturate_channels.add(int(args[0]) - 1)
+            faults.saturate_channels.add(int(_arg(args, 0, 1, 4, True)) - 1)
         elif cmd in ("force", "press", "release"):
             if not isinstance(model.profile, LiveProfile):
                 return "ERR force control needs --profile live"
             if cmd == "force":
-                model.profile.set_force(float(args[0]))
+                model.profile.set_force(_arg(args, 0, -50, 500))
             elif cmd == "press" and args:  # press X_MM Y_MM: at that place on the plate
-                model.profile.set_pressed(True, float(args[0]), float(args[1]))
+                model.profile.set_pressed(True, _arg(args, 0, -1000, 1000), _arg(args, 1, -1000, 1000))
             else:
                 model.profile.set_pressed(cmd == "press")
         elif cmd == "quit":
             return "BYE"
         else:
             return f"ERR unknown command {cmd!r}"
-    except (IndexError, ValueError):
-        return f"ERR bad arguments for {cmd!r}"
+    except (IndexError, ValueError) as exc:
+        return f"ERR bad arguments for {cmd!r}: {exc}"
     return "OK " + " ".join(words)
 
 
