@@ -528,6 +528,11 @@ class AbdomenConfig:
                                      help="umbilicus (quadrant centre) as fractions (across, along)")
 
 
+# The teaching debrief's checklist items (teaching/debrief.py), named in `critical_items`.
+CHECK_ITEM = Literal["light_coverage", "deep_coverage", "away_first", "tender_last", "responds_to_pain", "gentle",
+                     "severe_pain", "tender_repeats", "safe_force", "time", "conclusion", "signs"]
+
+
 @dataclass
 class TeachingConfig:
     """The teaching mode (robopatient.teaching): force bands, pain levels, debrief score."""
@@ -540,25 +545,69 @@ class TeachingConfig:
                                        help="voice -> voice profile file; a voice not listed uses the preset")
     data_dir: str = setting("robopatient-exams", help="folder of exam folders")
     tare_at_start: bool = setting(True, help="no-load tare (signal.tare_s) before each exam (board sources)")
-    touch_min_n: float = setting(3.0, help="below this the hand is not examining (centre of pressure unreliable)",
-                                 min=0.0, max=50.0, unit="N")
-    light_max_n: float = setting(15.0, help="light (superficial) palpation: touch_min_n up to this", min=1.0,
+    touch_min_n: float = setting(3.0, help="a press begins when the force rises to this and ends when it falls "
+                                 "below it (below it the centre of pressure is unreliable)", min=0.0, max=50.0,
+                                 unit="N")
+    light_max_n: float = setting(15.0, help="light (superficial) palpation: a press whose peak is from touch_min_n "
+                                 "up to this (default for an uncalibrated phantom; a judgement call)", min=1.0,
                                  max=100.0, unit="N")
-    deep_min_n: float = setting(20.0, help="deep palpation: at least this", min=1.0, max=150.0, unit="N")
-    safe_limit_n: float = setting(45.0, help="more force than a trainee should use", min=1.0, max=200.0, unit="N")
-    dwell_s: float = setting(0.3, help="time in a force band over a region for it to count as examined",
-                             min=0.0, max=10.0, unit="s")
+    deep_min_n: float = setting(20.0, help="deep palpation: a press whose peak is at least this; a peak between "
+                                "light_max_n and this is 'intermediate', reported and counted as neither (set both "
+                                "equal for no gap)", min=1.0, max=150.0, unit="N")
+    safe_limit_n: float = setting(45.0, help="more force than a trainee should use (the reference study's trainees "
+                                  "averaged 42-46 N peaks: a habit to correct, not a pain threshold)", min=1.0,
+                                  max=200.0, unit="N")
+    dwell_s: float = setting(0.5, help="a press examines its region in its band when held there (in the band, over "
+                             "the region) this long: judgement call - long enough to feel the tissue and watch the "
+                             "face; a 0.35 s dab is a touch, not an examination", min=0.0, max=10.0, unit="s")
     levels: list[float] = setting(default_factory=lambda: [20.0, 45.0, 70.0], min=0.0, max=100.0,
                                   help="pain at which the mild, moderate and severe sounds play")
     rearm_drop: float = setting(10.0, help="a level sounds again only after pain fell this far below it",
                                 min=0.0, max=100.0)
-    refractory_s: float = setting(1.0, help="least time between two level sounds", min=0.0, max=30.0, unit="s")
-    score_light: float = setting(0.2, help="score weight: fraction of regions palpated lightly", min=0.0)
-    score_deep: float = setting(0.2, help="score weight: fraction of regions palpated deeply", min=0.0)
-    score_order: float = setting(0.2, help="score weight: the tender area examined last", min=0.0)
-    score_force: float = setting(0.2, help="score weight: force within the safe limit", min=0.0)
-    score_answer: float = setting(0.2, help="score weight: the tender region named", min=0.0)
-    excess_zero_s: float = setting(2.0, help="time above the safe limit at which the force score reaches 0",
+    refractory_s: float = setting(1.0, help="least time between two level sounds (a higher level than the last "
+                                  "one sounded is never held back)", min=0.0, max=30.0, unit="s")
+    response_s: float = setting(1.0, help="after a moderate or severe reaction the force must fall by half within "
+                                "this (TEACHING.md: 'about a second'; judgement call)", min=0.05, max=10.0, unit="s")
+    jab_rate_n_per_s: float = setting(150.0, help="a press rising faster than this (20-80 % of its peak) is a jab: "
+                                      "judgement call - a 25 N deep press reached in under about 0.25 s; careful "
+                                      "presses rise at 30-100 N/s", min=1.0, max=10_000.0, unit="N/s")
+    jab_min_n: float = setting(8.0, help="presses peaking below this are never jabs (a percussion tap of a few "
+                                "newtons is meant to be quick; judgement call)", min=0.0, max=100.0, unit="N")
+    jabs_allowed: int = setting(1, help="jabs tolerated in one exam (judgement call: one can be an accident; a "
+                                "habit of jabbing is rough handling)", min=0, max=1000)
+    severe_pain_max_s: float = setting(1.5, help="time at pain >= the severe level tolerated in one exam: more is "
+                                       "pain kept up (judgement call)", min=0.0, max=600.0, unit="s")
+    tender_repeats_allowed: int = setting(1, help="presses that hurt again on a region already found tender, per "
+                                          "region (judgement call: one gentle re-check to localise)", min=0, max=100)
+    safe_excess_allowed_s: float = setting(0.25, help="time above safe_limit_n tolerated (a momentary overshoot; "
+                                           "judgement call)", min=0.0, max=600.0, unit="s")
+    min_time_per_region_s: float = setting(1.5, help="the exam lasts at least this per region and band the case "
+                                           "asks to examine (judgement call: a press held dwell_s plus moving on)",
+                                           min=0.0, max=60.0, unit="s")
+    pass_mark: float = setting(75.0, help="the score an exam must reach to pass (judgement call, as an OSCE "
+                               "station's borderline mark), besides passing every critical item", min=0.0, max=100.0)
+    critical_items: list[CHECK_ITEM] = setting(
+        default_factory=lambda: ["gentle", "severe_pain", "safe_force", "conclusion"], unique=True,
+        help="checklist items that fail the exam whatever the score (judgement call: rough handling, pain kept "
+             "up, unsafe force and a wrong or missing conclusion)")
+    # Weights (relative; judgement calls after OSCE mark schemes, where the examination's steps and the
+    # conclusion carry most): light palpation and the conclusion a quarter each, deep palpation 15 %.
+    score_light: float = setting(25.0, help="score weight: every region examined lightly", min=0.0)
+    score_deep: float = setting(15.0, help="score weight: deeply where appropriate", min=0.0)
+    score_away: float = setting(5.0, help="score weight: the first light and deep presses away from the pain",
+                                min=0.0)
+    score_order: float = setting(10.0, help="score weight: the tender area examined last", min=0.0)
+    score_response: float = setting(10.0, help="score weight: easing off after a moderate or severe reaction",
+                                    min=0.0)
+    score_gentle: float = setting(5.0, help="score weight: no jabs", min=0.0)
+    score_severe: float = setting(10.0, help="score weight: little time at severe pain", min=0.0)
+    score_repeats: float = setting(5.0, help="score weight: a tender region not pressed again and again", min=0.0)
+    score_force: float = setting(10.0, help="score weight: force within the safe limit", min=0.0)
+    score_time: float = setting(5.0, help="score weight: adequate time for the regions examined", min=0.0)
+    score_answer: float = setting(25.0, help="score weight: the conclusion (where it is tender, or nowhere, or "
+                                  "generalised)", min=0.0)
+    score_signs: float = setting(5.0, help="score weight: the signs named were found", min=0.0)
+    excess_zero_s: float = setting(2.0, help="time above the safe limit at which the force item's credit reaches 0",
                                    min=0.0, min_exclusive=True, max=600.0, unit="s")
     max_duration_s: float = setting(600.0, help="an exam still examining after this ends (kiosk left alone)",
                                     min=1.0, max=7200.0, unit="s")

@@ -14,9 +14,8 @@ def teach(*args: str, timeout: float = 180.0) -> subprocess.CompletedProcess:
 
 
 def teach_json(*args: str) -> tuple[Path, dict]:
-    """(exam folder, debrief) of `teach run ... --json`."""
+    """(exam folder, debrief) of `teach run ... --json`: only the JSON on stdout, the folder on stderr."""
     proc = teach("run", *args, "--json")
     assert proc.returncode == 0, proc.stderr
-    first, _, rest = proc.stdout.partition("\n")
-    assert first.startswith("EXAM ")
-    return Path(first.split(" ", 1)[1]), json.loads(rest)
+    folder = next(line for line in proc.stderr.splitlines() if line.startswith("EXAM "))
+    return Path(folder.split(" ", 1)[1]), json.loads(proc.stdout)

@@ -15,7 +15,8 @@ from .conftest import teach, teach_json
 
 AMAP = AbdomenMap.from_config(Config().teaching.abdomen)
 KEYS = {"case", "coverage", "tender_regions", "tender_examined_last", "max_force_n", "time_above_limit_s",
-        "pain_events", "answer", "duration_s", "score", "checklist", "path", "force", "bands"}
+        "pain_events", "answer", "duration_s", "score", "verdict", "checklist", "presses", "signs", "path", "force",
+        "bands"}
 
 
 @pytest.fixture(scope="module")
@@ -28,18 +29,27 @@ def test_systematic_trainee_on_appendicitis(systematic):
     folder, d = systematic
     assert KEYS <= set(d)
     assert d["tender_regions"] == ["right_iliac"]
-    assert sorted(d["coverage"]["light"]) == sorted(REGIONS) == sorted(d["coverage"]["deep"])
+    assert sorted(d["coverage"]["light"]) == sorted(REGIONS)
+    # light palpation hurt at the right iliac fossa: not pressed deeply there (easing off is right)
+    assert d["coverage"]["light_hurt"] == ["right_iliac"] and "right_iliac" not in d["coverage"]["deep"]
+    assert sorted(d["coverage"]["deep"]) == sorted(d["coverage"]["deep_required"]) == sorted(
+        r for r in REGIONS if r != "right_iliac")
     assert d["coverage"]["fraction"] == 1.0
-    assert d["coverage"]["light"][-1] == "right_iliac" == d["coverage"]["deep"][-1]
+    assert d["coverage"]["light"][-1] == "right_iliac" and d["coverage"]["light"][0] == "left_hypochondrium"
     assert d["tender_examined_last"] is True
-    assert d["answer"] == {"named": "right_iliac", "answered": True, "correct": True}
-    severe = [e for e in d["pain_events"] if e["level"] == "severe"]
-    rebounds = [e for e in d["pain_events"] if e["kind"] == "rebound"]
-    assert severe and rebounds
-    for e in severe + rebounds:  # all at positions inside the right iliac fossa
-        assert AMAP.region_at(e["x_mm"], e["y_mm"]) == "right_iliac" == e["region"]
+    assert d["answer"]["kind"] == "regions" and d["answer"]["regions"] == ["right_iliac"] == [d["answer"]["named"]]
+    assert d["answer"]["correct"] and d["answer"]["signs"] == ["rovsing"]
+    mild = [e for e in d["pain_events"] if e["cause"] == "tenderness"]
+    assert mild and all(AMAP.region_at(e["x_mm"], e["y_mm"]) == "right_iliac" == e["region"] for e in mild)
+    # Rovsing's sign: pressing the left iliac fossa hurts in the right, named as the sign
+    referred = [e for e in d["pain_events"] if e["cause"] == "referred"]
+    assert referred and all(e["region"] == "left_iliac" and e["felt_in"] == "right_iliac" and e["sign"] == "rovsing"
+                            for e in referred)
+    assert d["signs"]["rovsing"] == {"elicited": True, "positive": True}
+    assert d["signs"]["rebound"] == {"elicited": False, "positive": False}  # not tested: current teaching
+    assert not any(e["kind"] == "rebound" for e in d["pain_events"])
     assert all(c["passed"] for c in d["checklist"])
-    assert d["score"] >= 90
+    assert d["score"] == 100.0 and d["verdict"] == "pass"
 
 
 def test_exam_folder_holds_samples_events_and_the_debrief(systematic):
@@ -48,7 +58,7 @@ def test_exam_folder_holds_samples_events_and_the_debrief(systematic):
     s = read_exam_samples(folder)
     assert {"cop_x_mm", "cop_y_mm", "pain", "cell1_n", "filtered_n", "phase"} <= set(s)
     examining = s["phase"] == "examining"
-    assert examining.sum() > 1000 and s["pain"].max() == pytest.approx(100.0)
+    assert examining.sum() > 1000 and s["pain"].max() == pytest.approx(d["pain_summary"]["peak"], abs=0.01)
     assert abs(s["filtered_n"][examining].max() - d["max_force_n"]) < 1e-3
     kinds = [json.loads(line)["kind"] for line in (folder / "events.jsonl").read_text().splitlines()]
     assert kinds.count("pain") == len(d["pain_events"]) and "tared" in kinds
@@ -59,15 +69,13 @@ def test_exam_folder_holds_samples_events_and_the_debrief(systematic):
 def test_careless_trainee_scores_clearly_lower_with_reasons(systematic, tmp_path: Path):
     _, good = systematic
     _, d = teach_json("--case", "appendicitis", "--trainee", "careless", "--fast", "--out", str(tmp_path))
-    assert d["score"] <= good["score"] - 40
-    assert d["tender_examined_last"] is False
+    assert d["score"] <= good["score"] - 40 and d["verdict"] == "fail"
     assert d["coverage"]["light"] == [] and len(d["coverage"]["deep"]) < 9
     assert d["max_force_n"] > d["bands"]["safe_limit_n"] and d["time_above_limit_s"] > 1.0
-    failed = {c["item"] for c in d["checklist"] if not c["passed"]}
-    assert {"All regions palpated lightly", "All regions palpated deeply", "Tender area examined last",
-            "Force within the safe limit"} <= failed
+    failed = {c["id"] for c in d["checklist"] if not c["passed"]}
+    assert {"light_coverage", "deep_coverage", "away_first", "safe_force", "severe_pain"} <= failed
     assert all(c["tip"] for c in d["checklist"] if not c["passed"])
-    assert d["score_parts"]["force"] < 0.5 and d["score_parts"]["order"] == 0.0
+    assert d["score_parts"]["safe_force"] < 0.5 and d["score_parts"]["away_first"] == 0.0
 
 
 def test_normal_case_no_pain_event_under_light_palpation(tmp_path: Path):

@@ -51,7 +51,7 @@ def test_states_snapshots_and_the_debrief_agree(tmp_path: Path):
     snap = engine.snapshot()
     assert snap.cop_mm is not None and snap.body_uv[0] < 1 / 3 and snap.body_uv[1] > 2 / 3  # patient's right, low
     assert snap.level in ("mild", "moderate", "severe") and snap.case_name == "appendicitis"
-    with pytest.raises(ValueError, match="unknown region"):
+    with pytest.raises(ValueError, match="not a region"):
         engine.answer("appendix")
     engine.run_virtual(trainee)
     engine.close()
@@ -62,13 +62,15 @@ def test_states_snapshots_and_the_debrief_agree(tmp_path: Path):
     assert end.covered_deep == frozenset(d.coverage["deep"])
     assert end.debrief is d
     dd = d.to_dict()
-    assert [c["item"] for c in dd["checklist"]] == ["All regions palpated lightly", "All regions palpated deeply",
-                                                    "Tender area examined last", "Force within the safe limit",
-                                                    "Tender region named"]
+    # appendicitis, examined as taught: no item left out but the response to pain (nothing to respond to)
+    assert [c["id"] for c in dd["checklist"]] == ["light_coverage", "deep_coverage", "away_first", "tender_last",
+                                                  "gentle", "severe_pain", "tender_repeats", "safe_force", "time",
+                                                  "conclusion", "signs"]
+    assert dd["verdict"] == "pass"
     assert 10 <= len(dd["path"]) <= config.teaching.debrief_points
     assert len(dd["force"]) == config.teaching.debrief_points
     assert set(dd["bands"]) == {"touch_min_n", "light_max_n", "deep_min_n", "safe_limit_n"}
-    assert "score 100/100" in d.summary_text()
+    assert "PASS   score 100/100" in d.summary_text()
     events = [json.loads(x) for x in (engine.folder / exam_log.EVENTS).read_text().splitlines()]
     assert any(e["kind"] == "input" and e.get("ignored") for e in events)
 
@@ -109,8 +111,9 @@ def test_begin_during_the_tare_waits_for_it(tmp_path: Path):
     engine.step()
     engine.answer(None)
     engine.step()
-    assert engine.state == ExamState.DEBRIEF and engine.debrief.answer == {"named": None, "answered": True,
-                                                                           "correct": True}
+    assert engine.state == ExamState.DEBRIEF
+    assert {k: engine.debrief.answer[k] for k in ("named", "answered", "correct", "kind")} == {
+        "named": None, "answered": True, "correct": True, "kind": "none"}
     engine.close()
 
 

@@ -32,18 +32,24 @@ def test_levels_sound_once_until_pain_falls_and_respect_the_refractory_time():
     t = np.arange(0, 6, 0.1)
     pain = np.interp(t, [0, 1, 2, 2.5, 3.5, 4, 5, 6], [0, 30, 30, 5, 30, 30, 80, 80])
     got = [(round(float(t[i]), 1), lt.names[lvl]) for i, lvl in lt.feed(t, pain)]
-    # mild on the first rise; again after pain fell below 10 (2.5 s); moderate/severe later
+    # mild on the first rise; again after pain fell below 10 (2.5 s); moderate and severe as pain rises
     assert got[0] == (0.7, "mild")
     assert [n for _, n in got] == ["mild", "mild", "moderate", "severe"]
-    assert all(b[0] - a[0] >= 1.0 - 1e-9 for a, b in zip(got, got[1:]))
+    assert got[1][0] - got[0][0] >= 1.0 - 1e-9
+    # escalation is never held back: moderate and severe within a second, as pain crosses 45 and 70
+    assert 4.25 < got[2][0] <= 4.4 and 4.75 < got[3][0] <= 4.9
 
 
-def test_a_level_crossed_during_the_refractory_time_sounds_when_it_ends():
+def test_a_level_crossed_again_during_the_refractory_time_waits_a_higher_one_does_not():
     lt = LevelTracker([20, 45, 70], rearm_drop=10, refractory_s=1.0)
     t = np.arange(0, 2, 0.05)
     pain = np.interp(t, [0, 0.2, 0.5, 2], [0, 25, 50, 50])
     got = [(round(float(t[i]), 2), lt.names[lvl]) for i, lvl in lt.feed(t, pain)]
-    assert got[0][1] == "mild" and got[1] == (round(got[0][0] + 1.0, 2), "moderate")
+    assert got == [(0.2, "mild"), (0.45, "moderate")]  # the louder sound interrupts the refractory time
+    lt = LevelTracker([20, 45, 70], rearm_drop=10, refractory_s=1.0)
+    pain = np.interp(t, [0, 0.2, 0.3, 0.5, 2], [0, 25, 5, 25, 25])  # mild, re-armed, mild again at once
+    got = [(round(float(t[i]), 2), lt.names[lvl]) for i, lvl in lt.feed(t, pain)]
+    assert got == [(0.2, "mild"), (1.2, "mild")]
 
 
 def test_several_levels_at_once_play_the_highest_and_rebound_plays_severe():

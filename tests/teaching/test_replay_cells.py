@@ -75,7 +75,9 @@ def test_exam_samples_replay_to_their_recorded_centre_of_pressure(tmp_path: Path
     # and an exam over the replayed trace finds the same regions, ends at its end, unanswered
     _, again = teach_json("--case", "appendicitis", "--source", "replay", "--path", str(folder), "--fast",
                           "--out", str(tmp_path / "replayed"))
-    assert again["answer"] == {"named": None, "answered": False, "correct": False}
+    assert {k: again["answer"][k] for k in ("named", "answered", "correct")} == {
+        "named": None, "answered": False, "correct": False}
+    assert again["verdict"] == "fail"
     assert again["coverage"]["deep"] == d["coverage"]["deep"]
     assert again["max_force_n"] == pytest.approx(d["max_force_n"], abs=0.01)
 

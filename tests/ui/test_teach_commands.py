@@ -83,7 +83,7 @@ def test_bench_ui_reports_the_teaching_screen(qapp, capsys):
     parser = argparse.ArgumentParser()
     bench.add_arguments(parser)
     args = parser.parse_args(["--json", "--seconds", "0.5", "--paper-updates", "1", "--interactive-updates", "1",
-                              "--teach-seconds", "2"])
+                              "--teach-seconds", "3"])  # a press counts once released
     assert bench.run(args) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["teach_frames"] > 20 and out["teach_paints"] > 20  # the trainee screen really painted

@@ -160,11 +160,12 @@ def test_a_whole_scripted_exam_through_the_windows(qtbot, teach, screenshots, px
     c.tick_slow()
     assert not engine.snapshot().error and c.pacer is not None and c.pacer.error is None
     d = json.loads((engine.folder / "debrief.json").read_text())
-    assert d["trainee"] == "T-17" and d["answer"]["correct"] and set(d["coverage"]["deep"]) == set(REGIONS)
+    assert d["trainee"] == "T-17" and d["answer"]["correct"] and d["verdict"] == "pass"
+    assert set(d["coverage"]["deep"]) == set(d["coverage"]["deep_required"]) == set(REGIONS) - {"right_iliac"}
     assert c.trainee.view.debrief["score"] == d["score"]
     assert {Screen.START, Screen.EXAM, Screen.DEBRIEF} <= screens  # on the display on the way
     row = c.console.rows[-1]
-    assert (row.trainee, row.case, row.score, row.deep) == ("T-17", "Acute appendicitis", f"{d['score']:.0f} / 100", 9)
+    assert (row.trainee, row.case, row.score, row.deep) == ("T-17", "Acute appendicitis", f"{d['score']:.0f} / 100", 8)
     c.console.grab().save(str(screenshots / "teach-console-after-exam.png"))
     # The table as CSV: what the instructor exports.
     out = tmp_path / "today.csv"
@@ -172,7 +173,7 @@ def test_a_whole_scripted_exam_through_the_windows(qtbot, teach, screenshots, px
     with open(out, newline="") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 1 and rows[0]["trainee"] == "T-17" and rows[0]["folder"] == str(engine.folder)
-    assert rows[0]["deep_regions"] == "9" and float(rows[0]["duration_s"]) == pytest.approx(d["duration_s"], abs=0.1)
+    assert rows[0]["deep_regions"] == "8" and float(rows[0]["duration_s"]) == pytest.approx(d["duration_s"], abs=0.1)
     # A past debrief opens drawn as the trainee saw it.
     dialog = c.console.open_row(0)
     dialog.view.grab()

@@ -4,7 +4,8 @@
     robopatient teach run --case FILE.toml --source replay --path TRACE --out DIR
     robopatient teach run --case normal --source serial --out DIR   # live: type done, then a region
 
-The first line printed is `EXAM <folder>`; then the debrief as text (or as JSON with --json).
+The first line printed is `EXAM <folder>`, then the debrief as text; with --json stdout holds
+only the debrief's JSON document (`EXAM <folder>` and other notes go to stderr).
 `--fast` runs on a virtual clock (emulator, silent audio; replay as fast as it reads). With
 `--source replay` the exam runs over the recorded trace and ends at its end, with no answer.
 Exit status 0 when the exam reached its debrief, 1 if it was aborted, 2 on bad input.
@@ -95,9 +96,10 @@ def run(args: argparse.Namespace) -> int:
                                                           "path": args.path, "fast": args.fast}})
         except (ConfigError, ProfileError, ValueError, OSError) as exc:
             return _fail(str(exc))
-        print(f"EXAM {engine.folder}", flush=True)
+        notes = sys.stderr if args.json else sys.stdout
+        print(f"EXAM {engine.folder}", file=notes, flush=True)
         for folder in engine.recovered:  # what a crash or power cut cut short, kept and marked
-            print(f"earlier exam interrupted, kept and marked: {folder}", flush=True)
+            print(f"earlier exam interrupted, kept and marked: {folder}", file=notes, flush=True)
         return _drive(engine, trainee, source_name, args.json)
     finally:
         source.close()
@@ -127,7 +129,7 @@ def _drive(engine, trainee, source_name: str, as_json: bool) -> int:
     snap = engine.snapshot()
     if snap.debrief is None:
         print(f"END {snap.state.value} (no debrief){' error=' + snap.error if snap.error else ''} "
-              f"folder={engine.folder}", flush=True)
+              f"folder={engine.folder}", file=sys.stderr if as_json else sys.stdout, flush=True)
         return 1
     if as_json:
         print(json.dumps(snap.debrief.to_dict(), indent=1))
@@ -137,7 +139,8 @@ def _drive(engine, trainee, source_name: str, as_json: bool) -> int:
 
 
 def _inputs_from_stdin(engine) -> None:
-    """Live: `begin`, `done`, then a region name or `none`; `q` aborts."""
+    """Live: `begin`, `done`, then the conclusion (`none`, a region, regions separated by commas
+    or `generalised`, then optionally the signs: `right_iliac rovsing,rebound`); `q` aborts."""
     def read() -> None:
         for line in sys.stdin:
             word = line.strip()
@@ -147,8 +150,9 @@ def _inputs_from_stdin(engine) -> None:
                     return
                 if word in ("begin", "done"):
                     getattr(engine, word)()
-                elif word:
-                    engine.answer(None if word == "none" else word)
+                elif word:  # none, a region, several (comma-separated), generalised; signs after a space
+                    answer, _, signs = word.partition(" ")
+                    engine.answer(answer.split(",") if "," in answer else answer, signs.replace(",", " ").split())
             except ValueError as exc:
                 print(f"robopatient teach: {exc}", file=sys.stderr, flush=True)
     threading.Thread(target=read, name="stdin-inputs", daemon=True).start()

@@ -2,7 +2,7 @@
 
 States (an explicit transition table below): READY (tare, then waiting for `begin()` or the
 first press) -> EXAMINING (the trainee palpates) -> ANSWERING (`done()`: where does it hurt?)
--> DEBRIEF (`answer(region)`, None = "no tenderness"); `abort()` -> ABORTED from any of the
+-> DEBRIEF (`answer(conclusion)`: see conclusion.py); `abort()` -> ABORTED from any of the
 first three. A source that ends (replay) or an exam longer than `teaching.max_duration_s` goes
 to DEBRIEF with no answer given.
 
@@ -40,10 +40,12 @@ from robopatient.session.events import EventFeed
 from robopatient.sources.base import Source
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import Case
-from robopatient.teaching.debrief import Debrief, ExamFrames, compute_debrief, frame_durations
+from robopatient.teaching.conclusion import Conclusion
+from robopatient.teaching.debrief import Debrief, ExamFrames, compute_debrief
 from robopatient.teaching.exam_log import ExamLog, recover_exams
 from robopatient.teaching.pain import PainModel
-from robopatient.teaching.reactions import Follower, LevelTracker
+from robopatient.teaching.presses import segment
+from robopatient.teaching.reactions import Follower, LevelTracker, due_sounds, pain_event
 from robopatient.teaching.voice_profile import VoiceProfile, profile_for
 
 FLUSH_S = 0.5  # samples reach the disk (fsync'd) at least this often
@@ -144,11 +146,11 @@ class ExamEngine:
         self._t0_device: float | None = None
         self._t_last = 0.0
         self._t_done: float | None = None
-        self._t_prev: float | None = None  # exam time of the previous examining frame (coverage)
+        # The frames of the press under way (live coverage counts a press once it is released).
+        self._press: tuple[np.ndarray, ...] = (np.empty(0), np.empty(0), np.empty(0, dtype=np.int64), np.empty(0))
         self._frames: list[tuple[np.ndarray, ...]] = []
         self.pain_events: list[dict[str, Any]] = []
         self.triggers: list[Any] = []  # audio Triggers of the pain events, in order
-        self._dwell = np.zeros((2, len(REGIONS)))  # light, deep seconds per region
         self._covered: tuple[set[str], set[str]] = (set(), set())  # region names palpated light, deep
         # force, cop, region index, raw pain
         self._latest: tuple[float, tuple[float, float] | None, int | None, float] = (1.0, None, None, 0.0)
@@ -170,10 +172,10 @@ class ExamEngine:
     def done(self) -> None:
         self._inputs.put(_Input("done"))
 
-    def answer(self, region: str | None) -> None:
-        if region is not None and region not in REGIONS:
-            raise ValueError(f"unknown region {region!r}; regions: {', '.join(REGIONS)} or None (no tenderness)")
-        self._inputs.put(_Input("answer", region))
+    def answer(self, conclusion: Conclusion | str | list[str] | None, signs: tuple[str, ...] | list[str] = ()) -> None:
+        """The trainee's conclusion: a Conclusion, or its forms ("none" or None, a region, a list
+        of regions, "generalised") with the signs named; ConclusionError (a ValueError) if not."""
+        self._inputs.put(_Input("answer", Conclusion.parse(conclusion, signs)))
 
     def abort(self) -> None:
         self._inputs.put(_Input("abort"))
@@ -315,44 +317,38 @@ class ExamEngine:
         frames = self.model.process(t, force, cop, block.dfdt_n_per_s)
         if self.state == ExamState.EXAMINING:
             self._react(t, frames, cop)  # sounds first: nothing below delays them
-            self._cover(t, force, frames.region)
+            self._cover(t, force, frames.region, frames.pain)
         self.face.feed(t, frames.pain)
         self._t_last = float(t[-1])
         i = len(t) - 1
         pos = (float(cop[i, 0]), float(cop[i, 1])) if np.isfinite(cop[i]).all() else None
         self._latest = (float(force[i]), pos, int(frames.region[i]), float(frames.pain[i]))
         phase = [self.state.value] * len(t)
-        self._frames.append((t, force, cop, frames.region, frames.pain))
+        self._frames.append((t, force, cop, frames.region, frames.pain, frames.felt))
         self._sample_batch.append(logs.samples_csv(
             block.seq, block.t_device_s, block.t_host_s, block.cells_n, block.total_n, force, block.status, phase,
             extra={"cop_x_mm": cop[:, 0], "cop_y_mm": cop[:, 1], "pain": frames.pain}, header=False))
 
     def _react(self, t, frames, cop) -> None:
-        due = [(i, lvl, "level") for i, lvl in self.levels.feed(t, frames.pain)]
-        for i in frames.rebounds.tolist():
-            due.append((i, self.levels.rebound(float(t[i])), "rebound"))
-        due.sort()
-        for i, lvl, kind in due:
+        for i, lvl, kind in due_sounds(self.levels, t, frames):
             self.triggers.append(self.player.trigger(self.variants[lvl]))
-            region = int(frames.region[i])
-            felt = int(frames.felt[i])
-            x, y = (float(cop[i, 0]), float(cop[i, 1])) if np.isfinite(cop[i]).all() else (None, None)
-            ev = {"t_s": round(float(t[i]), 4), "kind": kind, "level": self.levels.names[lvl],
-                  "pain": round(float(frames.pain[i]), 2), "region": REGIONS[region] if region >= 0 else None,
-                  "felt_in": REGIONS[felt] if felt >= 0 else None, "x_mm": x, "y_mm": y}
+            ev = pain_event(self.model, frames, t, cop, i, self.levels.names[lvl], kind)
             self.pain_events.append(ev)
             self.event("pain", event=ev)
 
-    def _cover(self, t, force, region) -> None:
+    def _cover(self, t, force, region, pain) -> None:
+        """Live coverage, as the debrief counts it: each press, once released, examines its
+        region in its band if held there `dwell_s`."""
         c = self.teaching
-        dt = frame_durations(t, self._t_prev)
-        self._t_prev = float(t[-1])
-        for band, mask in enumerate(((force >= c.touch_min_n) & (force <= c.light_max_n), force >= c.deep_min_n)):
-            mask = mask & (region >= 0)
-            if mask.any():
-                np.add.at(self._dwell[band], region[mask], dt[mask])
-                for r in np.flatnonzero(self._dwell[band] >= c.dwell_s - 1e-9):
-                    self._covered[band].add(REGIONS[r])
+        bt, bf, br, bp = (np.concatenate([a, b]) for a, b in zip(self._press, (t, force, region, pain)))
+        below = np.flatnonzero(bf < c.touch_min_n)
+        if len(below):  # the presses before the last frame below touch are complete
+            cut = int(below[-1])
+            for p in segment(bt[:cut + 1], bf[:cut + 1], br[:cut + 1], bp[:cut + 1], c):
+                if p.band != "intermediate" and p.examines(c.dwell_s):
+                    self._covered[0 if p.band == "light" else 1].add(p.region)  # type: ignore[arg-type]
+            bt, bf, br, bp = bt[cut:], bf[cut:], br[cut:], bp[cut:]
+        self._press = (bt, bf, br, bp)
 
     def _inputs_in(self) -> None:
         pending = self._held + _drain(self._inputs)
@@ -365,11 +361,12 @@ class ExamEngine:
 
     def _handle(self, inp: _Input) -> None:
         action = TRANSITIONS.get((self.state, inp.kind))
+        value = inp.value.to_dict() if isinstance(inp.value, Conclusion) else inp.value
         if action is None:
-            self.event("input", input=inp.kind, value=inp.value, ignored=True, state=self.state.value)
+            self.event("input", input=inp.kind, value=value, ignored=True, state=self.state.value)
             return
         new = action(self, inp)
-        self.event("input", input=inp.kind, value=inp.value)
+        self.event("input", input=inp.kind, value=value)
         if new is not self.state:
             self.state = new
             self.event("state", state=new.value)
@@ -393,10 +390,10 @@ class ExamEngine:
         return ExamState.ANSWERING
 
     def _on_answer(self, inp: _Input) -> ExamState:
-        return self._finish(answered=True, named=inp.value)
+        return self._finish(inp.value)
 
     def _on_unanswered(self, inp: _Input) -> ExamState:
-        return self._finish(answered=False, named=None, ended_by=inp.kind)
+        return self._finish(None, ended_by=inp.kind)
 
     def _on_abort(self, inp: _Input) -> ExamState:
         self._finish_aborted("aborted")
@@ -406,20 +403,21 @@ class ExamEngine:
         """Every frame since the exam began (examining and answering)."""
         if not self._frames:
             return ExamFrames.empty()
-        t, f, cop, region, pain = (np.concatenate([p[k] for p in self._frames]) for k in range(5))
-        return ExamFrames(t, f, cop, region, pain)
+        t, f, cop, region, pain, felt = (np.concatenate([p[k] for p in self._frames]) for k in range(6))
+        return ExamFrames(t, f, cop, region, pain, felt)
 
     def _examining_frames(self) -> ExamFrames:
         fr = self.frames()
         end = self._t_done if self._t_done is not None else np.inf
         keep = fr.t_s <= end
-        return ExamFrames(fr.t_s[keep], fr.force_n[keep], fr.cop_mm[keep], fr.region[keep], fr.pain[keep])
+        return ExamFrames(fr.t_s[keep], fr.force_n[keep], fr.cop_mm[keep], fr.region[keep], fr.pain[keep],
+                          None if fr.felt is None else fr.felt[keep])
 
-    def _finish(self, *, answered: bool, named: str | None, ended_by: str = "answer") -> ExamState:
+    def _finish(self, conclusion: Conclusion | None, ended_by: str = "answer") -> ExamState:
         """The debrief, computed and committed (debrief.json); ABORTED if it cannot be written."""
         frames = self._examining_frames()
-        d = compute_debrief(self.case, frames, self.pain_events, answered=answered, named=named,
-                            config=self.teaching, duration_s=self._t_done if self._t_done is not None else self._t_last)
+        d = compute_debrief(self.case, frames, self.pain_events, conclusion=conclusion, config=self.teaching,
+                            duration_s=self._t_done if self._t_done is not None else self._t_last)
         extra = {"trainee": self.trainee_id, "mode": self.mode, "voice": self.voice, "profile": self.profile.source,
                  "ended_by": ended_by, "folder": str(self.folder),
                  "finished": datetime.now().isoformat(timespec="seconds")}

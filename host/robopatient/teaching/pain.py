@@ -15,7 +15,10 @@ the frame time (s):
   on the phantom for `everywhere`) that is not itself a fast release; it fires at the first
   frame with dF/dt < -rate within memory_s of the last armed frame (and memory_s after the
   previous rebound), then adds  p_r = pain * exp(-(t - t_fire) / decay_s)  from that frame on;
-- pain = min(100, sum of the terms). The term that gives most says where the pain is felt.
+- pain = min(100, sum of the terms). The term that gives most says where the pain is felt and
+  why (`term`, named by `PainModel.term_names` and `term_causes`: "tenderness" for a site or a
+  tender abdomen, "referred" for a referred term, "excess_force" for the whole-abdomen term of a
+  non-tender abdomen - pain caused only by pressing too hard - and "rebound").
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ class PainFrames:
     region: np.ndarray  # (n,) index into REGIONS under the hand; -1 off the phantom / no position
     body_mm: np.ndarray  # (n, 2) centre of pressure in body mm (NaN without a position)
     rebounds: np.ndarray  # indices of the frames where a rebound fired
+    term: np.ndarray  # (n,) index of the term that gives most pain (PainModel.term_names); -1 when none
 
 
 def proximity(body_xy: np.ndarray, centres: np.ndarray, spreads: np.ndarray) -> np.ndarray:
@@ -65,6 +69,16 @@ class PainModel:
         felt = [region_index(s.region) for s in case.sites]
         felt += [region_index(case.site(r.felt_at).region) for r in case.referred]
         self._felt = np.asarray(felt, dtype=np.int64)
+        names = [t.name for t in terms]
+        causes = ["tenderness"] * len(case.sites) + ["referred"] * len(case.referred)
+        if case.abdomen is not None:
+            names.append("abdomen")
+            causes.append("tenderness" if case.abdomen.tender else "excess_force")
+        if case.rebound is not None:
+            names.append("rebound")
+            causes.append("rebound")
+        self.term_names: tuple[str, ...] = tuple(names)  # in the order of the columns of `process`
+        self.term_causes: tuple[str, ...] = tuple(causes)
         rb = case.rebound
         self._rebound_site = None
         if rb is not None and rb.site is not None:
@@ -96,11 +110,15 @@ class PainModel:
             felt_of.append(np.array([UNDER_HAND if self._rebound_site is None else self._rebound_site[2]]))
         terms = np.concatenate(cols, axis=1)
         if terms.shape[1] == 0:
-            return PainFrames(np.zeros(n), np.full(n, -1, dtype=np.int64), region, body, fired)
+            none = np.full(n, -1, dtype=np.int64)
+            return PainFrames(np.zeros(n), none, region, body, fired, none)
         pain = np.minimum(terms.sum(axis=1), 100.0)
-        felt = np.concatenate(felt_of)[terms.argmax(axis=1)]
+        top = terms.argmax(axis=1)
+        felt = np.concatenate(felt_of)[top]
         felt = np.where(felt == UNDER_HAND, region, felt)
-        return PainFrames(pain, np.where(pain > 0, felt, -1).astype(np.int64), region, body, fired)
+        hurts = pain > 0
+        return PainFrames(pain, np.where(hurts, felt, -1).astype(np.int64), region, body, fired,
+                          np.where(hurts, top, -1).astype(np.int64))
 
     def _rebound(self, t, force, body, region, dfdt):
         rb = self.case.rebound

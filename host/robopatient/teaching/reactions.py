@@ -1,11 +1,12 @@
 """How the patient reacts to pain: which level sound to play when, and the face's smoothing.
 
 Levels (mild, moderate, severe by default): a level sounds when pain first rises through it;
-it is then latched until pain falls `rearm_drop` below it; a new sound waits `refractory_s`
-after the previous one (a level crossed meanwhile sounds when the refractory time ends, if the
-pain is still above it). Several levels crossed at once play the highest only, latching those
-below. A rebound plays the severe sound at once, whatever the latches and the refractory time:
-it is the sign the trainee is testing.
+it is then latched until pain falls `rearm_drop` below it; a new sound of the same or a lower
+level waits `refractory_s` after the previous one (a level crossed meanwhile sounds when the
+refractory time ends, if the pain is still above it), but a level above the last one sounded
+plays at once: escalation is never held back (a patient whose pain doubles cries out). Several
+levels crossed at once play the highest only, latching those below. A rebound plays the severe
+sound at once, whatever the latches and the refractory time: it is the sign the trainee is testing.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import math
 import numpy as np
 
 from robopatient.audio.bank import PAIN_LEVELS
+from robopatient.teaching.abdomen import REGIONS
 
 
 class LevelTracker:
@@ -29,6 +31,7 @@ class LevelTracker:
         self.refractory_s = refractory_s
         self.latched = np.zeros(len(names), dtype=bool)
         self.last_sound_t = -math.inf
+        self.last_level = -1  # index of the level last sounded
 
     def feed(self, t: np.ndarray, pain: np.ndarray) -> list[tuple[int, int]]:
         """(frame index, level index) of each level sound due in this block."""
@@ -43,10 +46,11 @@ class LevelTracker:
             p = pain[i]
             self.latched &= ~(p < rearm)
             due = np.flatnonzero((p >= self.thresholds) & ~self.latched)
-            if len(due) and t[i] - self.last_sound_t >= self.refractory_s:
+            if len(due) and (t[i] - self.last_sound_t >= self.refractory_s or due[-1] > self.last_level):
                 top = int(due[-1])
                 self.latched[: top + 1] = True
                 self.last_sound_t = float(t[i])
+                self.last_level = top
                 out.append((i, top))
         return out
 
@@ -55,6 +59,7 @@ class LevelTracker:
         top = len(self.names) - 1
         self.latched[:] = True
         self.last_sound_t = float(t)
+        self.last_level = top
         return top
 
 
@@ -74,3 +79,25 @@ class Follower:
             self.value += a * (xi - self.value)
             self._t = ti
         return self.value
+
+
+def due_sounds(levels: LevelTracker, t: np.ndarray, frames) -> list[tuple[int, int, str]]:
+    """(frame index, level index, kind) of the sounds a block of PainFrames calls for, in order:
+    level crossings and rebounds (which play the severe sound at once)."""
+    due = [(i, lvl, "level") for i, lvl in levels.feed(t, frames.pain)]
+    for i in frames.rebounds.tolist():
+        due.append((i, levels.rebound(float(t[i])), "rebound"))
+    due.sort()
+    return due
+
+
+def pain_event(model, frames, t: np.ndarray, cop: np.ndarray, i: int, level: str, kind: str) -> dict:
+    """A pain event as the exam logs it: when, which level, where the hand was, where the pain
+    was felt, and why (tenderness, referred, excess_force, rebound) with the sign it shows."""
+    region, felt, term = int(frames.region[i]), int(frames.felt[i]), int(frames.term[i])
+    cause = "rebound" if kind == "rebound" else (model.term_causes[term] if term >= 0 else None)
+    sign = {"rebound": "rebound", "referred": "rovsing"}.get(cause or "")  # referred tenderness: Rovsing's sign
+    x, y = (float(cop[i, 0]), float(cop[i, 1])) if np.isfinite(cop[i]).all() else (None, None)
+    return {"t_s": round(float(t[i]), 4), "kind": kind, "level": level, "pain": round(float(frames.pain[i]), 2),
+            "region": REGIONS[region] if region >= 0 else None, "felt_in": REGIONS[felt] if felt >= 0 else None,
+            "cause": cause, "sign": sign, "x_mm": x, "y_mm": y}

@@ -1,12 +1,16 @@
 """Scripted trainees for tests and demos: a list of timed presses at positions, and an answer.
 
-- `systematic`: all nine regions lightly, then deeply, the tender area last in each pass (a
-  fast release there: the rebound test); names the tender region;
+- `systematic`: as taught (TEACHING.md): all nine regions lightly, starting farthest from the
+  pain and the tender area last; then deeply, in the same order, except where light palpation
+  already hurt, and not at all when the whole abdomen is tender; a deep press that would hurt is
+  brief (the examiner eases off as the face reacts); no rapid release (rebound is not tested);
+  concludes with the tender regions and the signs its presses elicit;
 - `careless`: deep at once, the tender area first, too hard, a few regions only;
 - `random`: presses at random places and forces (seeded); a random answer;
 - a TOML file of presses::
 
-      answer = "right_iliac"          # a region, or "none" (no tenderness)
+      answer = "right_iliac"          # "none", a region, a list of regions, or "generalised"
+      signs = ["rovsing"]             # optional: the signs elicited (conclusion.SIGNS)
       [[press]]
       region = "epigastric"           # or x_mm/y_mm (plate mm), or u/v (body coordinates)
       force_n = 8.0
@@ -24,10 +28,14 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from robopatient.config import PlateConfig
 from robopatient.sources.emulator.profiles import Presses, press_at
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import Case
+from robopatient.teaching.conclusion import Conclusion, ConclusionError, truth
+from robopatient.teaching.pain import PainModel
 
 TRAINEE_NAMES = ("systematic", "careless", "random")
 
@@ -55,7 +63,7 @@ class ScriptPress:
 class ScriptedTrainee:
     name: str
     presses: list[ScriptPress]
-    answer: str | None
+    answer: Conclusion
     answer_delay_s: float = 0.8
     done_delay_s: float = 0.4
     _phase: str = field(default="wait", repr=False)
@@ -97,24 +105,59 @@ def _sequence(steps, gap_s: float = 0.3) -> list[ScriptPress]:
     return out
 
 
-def _answer_for(case: Case) -> str | None:
-    return case.tender_regions[0] if case.tender_regions else None
+def _answer_for(case: Case) -> Conclusion:
+    return truth(case.tender_regions)
 
 
-def systematic(case: Case, amap: AbdomenMap, light_n: float = 9.0, deep_n: float = 28.0) -> ScriptedTrainee:
-    tender = set(case.tender_regions) if len(case.tender_regions) < len(REGIONS) else set()
-    order = [r for r in REGIONS if r not in tender] + [r for r in REGIONS if r in tender]
+def away_order(case: Case, amap: AbdomenMap) -> list[str]:
+    """The regions farthest from the tender area first, the tender area last (map order when
+    there is no single tender area)."""
+    tender = [r for r in case.tender_regions] if 0 < len(case.tender_regions) < len(REGIONS) else []
+    if not tender:
+        return list(REGIONS)
+    centres = {r: np.asarray(amap.region_centre_uv(r)) for r in REGIONS}
+    spot = np.mean([centres[r] for r in tender], axis=0)
+    others = sorted((r for r in REGIONS if r not in tender), key=lambda r: -float(np.linalg.norm(centres[r] - spot)))
+    return others + tender
+
+
+def static_pain(model: PainModel, amap: AbdomenMap, region: str, force_n: float) -> tuple[float, str]:
+    """Pain of a steady press at a region's centre, and what causes it (no rebound)."""
+    x, y = amap.region_centre_mm(region)
+    frames = model.process(np.zeros(1), np.array([force_n]), np.array([[x, y]]), np.zeros(1))
+    model.reset()
+    term = int(frames.term[0])
+    return float(frames.pain[0]), model.term_causes[term] if term >= 0 else ""
+
+
+def systematic(case: Case, amap: AbdomenMap, light_n: float = 10.0, deep_n: float = 28.0,
+               mild: float = 20.0, moderate: float = 45.0) -> ScriptedTrainee:
+    model = PainModel(case, amap)
+    order = away_order(case, amap)
     steps = [(*amap.region_centre_mm(r), light_n, 0.4, 0.9, 0.5) for r in order]
-    for r in order:  # deep; the tender area's press is released fast (the rebound test)
-        steps.append((*amap.region_centre_mm(r), deep_n, 0.5, 1.0, 0.08 if r in tender else 0.7))
-    return ScriptedTrainee("systematic", _sequence(steps), _answer_for(case))
+    signs = set()
+    if len(case.tender_regions) < len(REGIONS):  # generalised peritonism: light palpation is enough
+        for r in order:
+            if static_pain(model, amap, r, light_n)[0] >= mild:
+                continue  # it hurt on light palpation: not pressed harder
+            pain, cause = static_pain(model, amap, r, deep_n)
+            if cause == "referred" and pain >= mild:
+                signs.add("rovsing")
+            # A deep press that hurts is brief: the examiner eases off as the face reacts.
+            steps.append((*amap.region_centre_mm(r), deep_n, 0.6, 0.25, 0.5) if pain >= moderate
+                         else (*amap.region_centre_mm(r), deep_n, 0.5, 1.0, 0.7))
+    answer = _answer_for(case)
+    return ScriptedTrainee("systematic", _sequence(steps), Conclusion(answer.kind, answer.regions,
+                                                                      tuple(sorted(signs))))
 
 
 def careless(case: Case, amap: AbdomenMap, force_n: float = 60.0) -> ScriptedTrainee:
     first = list(case.tender_regions[:1]) or ["umbilical"]
     regions = first + [r for r in ("umbilical", "epigastric", "left_lumbar") if r not in first]
     steps = [(*amap.region_centre_mm(r), force_n, 0.3, 1.2, 0.3) for r in regions]
-    return ScriptedTrainee("careless", _sequence(steps, 0.2), _answer_for(case) or "umbilical")
+    answer = Conclusion("regions", (case.tender_regions[0],)) if case.tender_regions else Conclusion(
+        "regions", ("umbilical",))
+    return ScriptedTrainee("careless", _sequence(steps, 0.2), answer)
 
 
 def random_trainee(case: Case, amap: AbdomenMap, seed: int = 0, presses: int = 10) -> ScriptedTrainee:
@@ -124,7 +167,7 @@ def random_trainee(case: Case, amap: AbdomenMap, seed: int = 0, presses: int = 1
         x, y = amap.to_plate(rng.uniform(0.05, 0.95), rng.uniform(0.05, 0.95))
         steps.append((x, y, rng.uniform(3.0, 50.0), rng.uniform(0.2, 0.8), rng.uniform(0.3, 1.5),
                       rng.uniform(0.05, 0.8)))
-    return ScriptedTrainee("random", _sequence(steps), rng.choice([*REGIONS, None]))
+    return ScriptedTrainee("random", _sequence(steps), Conclusion.parse(rng.choice([*REGIONS, "none", "generalised"])))
 
 
 def _num(d: dict, key: str, path: Path, where: str, default: float | None = None, lo: float = 0.0,
@@ -143,10 +186,10 @@ def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
         raise TraineeError(f"{path}: cannot read the trainee file: {exc}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise TraineeError(f"{path}: not valid TOML: {exc}") from exc
-    answer = data.get("answer", "none")
-    if answer not in (*REGIONS, "none"):
-        raise TraineeError(f"{path}: answer: {answer!r} is not allowed; expected a region "
-                           f"({', '.join(REGIONS)}) or 'none'")
+    try:
+        answer = Conclusion.parse(data.get("answer", "none"), data.get("signs", ()))
+    except ConclusionError as exc:
+        raise TraineeError(f"{path}: {exc}") from None
     raw = data.get("press")
     if not isinstance(raw, list) or not raw:
         raise TraineeError(f"{path}: press: expected at least one [[press]] table")
@@ -170,7 +213,7 @@ def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
                         _num(d, "release_s", path, where, 0.5, 0.01, 60))
         presses.append(p)
         t = p.end_s + _num(d, "gap_s", path, where, 0.3, 0, 600)
-    return ScriptedTrainee(path.stem, presses, None if answer == "none" else answer)
+    return ScriptedTrainee(path.stem, presses, answer)
 
 
 def make_trainee(spec: str, case: Case, amap: AbdomenMap, seed: int = 0) -> ScriptedTrainee:
