@@ -21,18 +21,22 @@ import threading
 
 from robopatient.clock import RealClock, VirtualClock
 from robopatient.config import ConfigError, load_config
+from robopatient.sources import SOURCE_NAMES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--case", help="a shipped case name (see `teach cases`), 'random', or a case file")
+    parser.add_argument("--case", help="a shipped case name (see `teach cases`), 'surprise' (one drawn at random; "
+                                       "old name: random), or a case file")
     parser.add_argument("--trainee", help="scripted trainee: systematic, careless, random or a presses file "
                                           "(default: systematic on the emulator; none on other sources)")
-    parser.add_argument("--source", choices=("emulator", "replay", "serial", "nidaq"), help="force source")
+    parser.add_argument("--source", choices=SOURCE_NAMES, help="force source (default: acquisition.source)")
     parser.add_argument("--path", help="replay: a trace file (per-cell or total) or a session/exam samples file")
     parser.add_argument("--port", help="serial port")
     parser.add_argument("--config", help="TOML config file")
     parser.add_argument("--fast", action="store_true", help="virtual clock (emulator) / full speed (replay)")
-    parser.add_argument("--out", help="data folder for the exam folder (default: teaching.data_dir)")
+    parser.add_argument("--data-dir", "--out", dest="out", metavar="DIR",
+                        help="data folder the exam folder is created in (default: teaching.data_dir; "
+                             "--out: the old spelling)")
     parser.add_argument("--trainee-id", default="", help="who is examined (for the instructor's table)")
     parser.add_argument("--mode", choices=("practice", "assessment"), help="default: teaching.mode")
     parser.add_argument("--audio", choices=("sounddevice", "none"), help="audio backend")
@@ -40,13 +44,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _fail(message: str) -> int:
-    print(f"robopatient teach: {message}", file=sys.stderr)
+    print(f"robopatient teach run: {message}", file=sys.stderr)
     return 2
 
 
 def run(args: argparse.Namespace) -> int:
-    from robopatient.audio.player import AudioDeviceError, open_player
-    from robopatient.sources import open_source
+    from robopatient.audio.player import open_output
+    from robopatient.records.xapi import LrsClient
+    from robopatient.sources import ensure_open, open_source
     from robopatient.teaching.abdomen import AbdomenMap
     from robopatient.teaching.cases import CaseError, resolve_case
     from robopatient.teaching.exam import new_exam
@@ -68,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError("--fast needs a --trainee: nobody can press on a virtual clock")
         amap = AbdomenMap.from_config(config.teaching.abdomen)
         trainee = make_trainee(trainee_spec, case, amap, config.teaching.seed) if trainee_spec else None
+        # [records.xapi]: checked before the exam (a missing password fails now, not after it).
+        lrs = LrsClient.from_config(config.records.xapi) if config.records.xapi.endpoint else None
     except (ConfigError, CaseError, TraineeError, ValueError) as exc:
         return _fail(str(exc))
     fast = args.fast and source_name == "emulator"
@@ -78,16 +85,25 @@ def run(args: argparse.Namespace) -> int:
     if source_name == "replay" and args.fast:
         config = dataclasses.replace(config, acquisition=dataclasses.replace(
             config.acquisition, replay=dataclasses.replace(config.acquisition.replay, speed=0.0)))
+    notices: list[str] = []
     try:
-        player = open_player(audio)
-    except (AudioDeviceError, ConfigError) as exc:
+        player = open_output(audio, notices)  # no sound card: silent with a notice, or refused (audio.missing)
+    except ConfigError as exc:
         return _fail(str(exc))
+    for notice in notices:
+        print(f"robopatient teach run: {notice}", file=sys.stderr, flush=True)
     try:
         source = open_source(config, source_name, port=args.port, path=args.path, clock=clock)
     except (OSError, ValueError) as exc:
         player.close()
         return _fail(str(exc))
     source.start()
+    try:
+        ensure_open(source)  # a one-shot run names the device and the remedy instead of waiting
+    except OSError:
+        source.close()
+        player.close()
+        raise
     try:
         try:
             engine = new_exam(config, source, case, player=player, mode=args.mode, trainee_id=args.trainee_id,
@@ -100,10 +116,29 @@ def run(args: argparse.Namespace) -> int:
         print(f"EXAM {engine.folder}", file=notes, flush=True)
         for folder in engine.recovered:  # what a crash or power cut cut short, kept and marked
             print(f"earlier exam interrupted, kept and marked: {folder}", file=notes, flush=True)
-        return _drive(engine, trainee, source_name, args.json)
+        status = _drive(engine, trainee, source_name, args.json)
+        if lrs is not None:
+            _deliver(engine.folder, config, lrs)
+        return status
     finally:
         source.close()
         player.close()
+
+
+def _deliver(folder, config, lrs) -> None:
+    """The exam's xAPI statements into the data folder's outbox, then one attempt to send what
+    waits there; what cannot be sent now waits for the next exam or `records sync`."""
+    from robopatient.records.outbox import Outbox
+
+    outbox = Outbox(folder.parent)
+    try:
+        outbox.add(folder, config.records.xapi)
+        result = outbox.send(lrs, config.records.xapi.batch)
+    except (OSError, ValueError) as exc:
+        print(f"records: the exam's statements could not be put in the outbox: {exc}", file=sys.stderr, flush=True)
+        return
+    print(f"records: sent {result.sent} statements to the LRS, {result.waiting} waiting"
+          + (f" ({result.error})" if result.error else ""), file=sys.stderr, flush=True)
 
 
 def _drive(engine, trainee, source_name: str, as_json: bool) -> int:
@@ -154,5 +189,5 @@ def _inputs_from_stdin(engine) -> None:
                     answer, _, signs = word.partition(" ")
                     engine.answer(answer.split(",") if "," in answer else answer, signs.replace(",", " ").split())
             except ValueError as exc:
-                print(f"robopatient teach: {exc}", file=sys.stderr, flush=True)
+                print(f"robopatient teach run: {exc}", file=sys.stderr, flush=True)
     threading.Thread(target=read, name="stdin-inputs", daemon=True).start()
