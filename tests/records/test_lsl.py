@@ -48,7 +48,7 @@ def _drain(inlet, quiet_s: float = 1.0):
 def test_a_teaching_exam_streams_force_and_markers(tmp_path):
     source_id = f"rp-test-{os.getpid()}"
     config = config_from_dict({"records": {"lsl": {"enabled": True, "source_id": source_id}}})
-    case = resolve_case("appendicitis")
+    case = resolve_case("cholecystitis")  # the systematic trainee's brief deep press there hurts: several sounds
     trainee = make_trainee("systematic", case, AbdomenMap.from_config(config.teaching.abdomen), 0)
     clock = VirtualClock()
     player = open_player(config_from_dict({"audio": {"backend": "none"}}).audio)

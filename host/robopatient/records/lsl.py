@@ -190,7 +190,14 @@ def exam_listener(streams: LslStreams, sounds: dict[str, Any]) -> Callable[[Any]
             return
         data = dict(ev.data)
         if ev.kind == "input" and data.get("input") == "answer" and not data.get("ignored"):
-            streams.marker("answer", {"t_s": ev.t_s, "region": data.get("value")})
+            value = data.get("value")  # the conclusion: {kind: none | regions | generalised, regions, signs}
+            if isinstance(value, dict):
+                kind = value.get("kind")
+                region = (value.get("regions") or [None])[0] if kind == "regions" else (
+                    None if kind == "none" else kind)
+                streams.marker("answer", {"t_s": ev.t_s, "region": region, **value})
+            else:
+                streams.marker("answer", {"t_s": ev.t_s, "region": value})
             return
         streams.marker(ev.kind, {"t_s": ev.t_s, **_finite(data)})
     return on_event
