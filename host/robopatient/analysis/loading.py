@@ -31,6 +31,7 @@ import numpy as np
 
 from robopatient import reference_format as rf
 from robopatient.answers import Answer
+from robopatient.progress import progress_bar
 
 # Short names of the answers for the analysis' tables and counts (the members of Answer).
 AGREE, DISAGREE, NO_ANSWER = Answer.AGREE, Answer.DISAGREE, Answer.NONE
@@ -161,11 +162,11 @@ def _read_or_warn(path: Path, reader, strict: bool, warnings: list[str]) -> rf.T
 
 
 def _read_session_trace(path: Path) -> rf.Trace:
+    from robopatient.records.errors import RecordError
     from robopatient.session.export import session_trace
-    from robopatient.session.logs import SessionLogError
     try:
         return session_trace(path)
-    except SessionLogError as exc:
+    except RecordError as exc:
         raise LoadError(path, str(exc)[len(str(path)) + 2:]) from exc
 
 
@@ -194,7 +195,8 @@ def load_session_folder(folder: str | Path, *, strict: bool = True) -> list[Sess
     ignored. Each trace is the trial's palpation window, time from its first sample - what
     the reference format holds (robopatient.session.export.session_trace).
     """
-    from robopatient.session.logs import SessionLogError, committed_rows
+    from robopatient.records.errors import RecordError
+    from robopatient.session.logs import committed_rows
     folder = Path(folder)
     meta_path, trials_path = folder / SESSION_MARKER, folder / SESSION_TRIALS
     try:
@@ -206,7 +208,7 @@ def load_session_folder(folder: str | Path, *, strict: bool = True) -> list[Sess
     participant = str(meta.get("participant") or meta.get("participant_id") or folder.name)
     try:
         rows = committed_rows(folder)
-    except SessionLogError as exc:
+    except RecordError as exc:
         raise LoadError(exc.path, str(exc)[len(str(exc.path)) + 2:]) from exc
     parsed = [(_parse_session_row(trials_path, row), row["samples"]) for row in rows]
     groups: dict[tuple[str, bool], list[tuple[Trial, str, str]]] = {}
@@ -245,6 +247,7 @@ def load_paths(paths: list[str | Path], *, strict: bool = True,
     skipped = [] if skipped is None else skipped
     sessions: list[Session] = []
     seen_folders: set[Path] = set()
+    bar = progress_bar(desc="loading sessions", unit="session")  # closed when done (or collected on an error)
     for path in map(Path, paths):
         if path.is_file() and rf.parse_table_name(path.name):
             path = path.parent
@@ -270,9 +273,11 @@ def load_paths(paths: list[str | Path], *, strict: bool = True,
             seen_folders.add(here)
             sessions.extend(load_session_folder(dirpath, strict=strict) if is_session
                             else [load_reference_folder(dirpath, strict=strict)])
+            bar.update(1)
         if not found:
             raise LoadError(path, "no sessions found (no 'S<k> Exp T<n>.txt' and no session.json)"
                             + "".join(f"; {s}" for s in skipped if s.startswith(str(path))))
+    bar.close()
     by_id: dict[str, Session] = {}
     for s in sessions:
         if s.id in by_id:
