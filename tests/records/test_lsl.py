@@ -19,11 +19,11 @@ from robopatient.audio.player import open_player  # noqa: E402
 from robopatient.clock import VirtualClock  # noqa: E402
 from robopatient.config import config_from_dict  # noqa: E402
 from robopatient.records import lsl  # noqa: E402
-from robopatient.session import logs  # noqa: E402
+from robopatient.records.samples import read_samples  # noqa: E402
 from robopatient.sources import open_source  # noqa: E402
 from robopatient.teaching.abdomen import AbdomenMap  # noqa: E402
 from robopatient.teaching.cases import resolve_case  # noqa: E402
-from robopatient.teaching.exam import new_exam  # noqa: E402
+from robopatient.teaching.create import new_exam  # noqa: E402
 from robopatient.teaching.trainee import make_trainee  # noqa: E402
 
 
@@ -87,7 +87,7 @@ def test_a_teaching_exam_streams_force_and_markers(tmp_path):
         player.close()
 
     # Force: every sample the exam logged, with its values, at its device time mapped to LSL time.
-    logged = logs.read_samples(engine.folder / "samples.csv")
+    logged = read_samples(engine.folder / "samples.csv")
     data = np.array(samples)
     t_dev = ts - streams.clock.offset
     idx = np.searchsorted(t_dev, logged["t_device_s"] - 1e-6)

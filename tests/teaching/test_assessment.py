@@ -16,7 +16,7 @@ from robopatient.config import Config
 from robopatient.sources import open_source
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import shipped_cases
-from robopatient.teaching.exam import new_exam
+from robopatient.teaching.create import new_exam
 from robopatient.teaching.trainee import load_trainee, make_trainee
 
 EXAMS = Path(__file__).parent / "exams"
