@@ -25,30 +25,11 @@ from pathlib import Path
 from typing import Any, Callable
 
 from robopatient.config import XapiConfig
+from robopatient.records.durable import append_durable, write_atomic
 from robopatient.records.xapi import LrsClient, XapiError, exam_statements
 
 OUTBOX = ".xapi-outbox"
 ENQUEUED = "enqueued.txt"
-
-
-def _write_durable(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:  # Windows cannot open a folder; its renames are durable enough
-        return
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 @dataclass(frozen=True)
@@ -94,13 +75,9 @@ class Outbox:
             for st in statements:
                 name = st["id"] + ".json"
                 if not any((d / name).exists() for d in (self.pending, self.sent, self.rejected)):
-                    _write_durable(self.pending / name, json.dumps(st, sort_keys=True).encode("utf-8"))
+                    write_atomic(self.pending / name, json.dumps(st, sort_keys=True).encode("utf-8"))
                     added += 1
-            _fsync_dir(self.pending)
-            with open(self.root / ENQUEUED, "a", encoding="utf-8") as f:
-                f.write(folder.name + "\n")
-                f.flush()
-                os.fsync(f.fileno())
+            append_durable(self.root / ENQUEUED, (folder.name + "\n").encode("utf-8"))
             return added
 
     def collect(self, config: XapiConfig) -> int:
