@@ -37,6 +37,7 @@ from PySide6.QtWidgets import (
 )
 
 from robopatient.config import Config
+from robopatient.records.trainee_index import TraineeIndex
 from robopatient.teaching.exam_log import load_debrief
 from robopatient.ui.kiosk.device_status import DeviceStatusBox
 from robopatient.ui.kiosk.feed import FeedWindow
@@ -44,6 +45,7 @@ from robopatient.ui.kiosk.painted import BACKGROUND, FontCache
 from robopatient.ui.teach.abdomen_paint import MapGeometry, MapView, paint_map
 from robopatient.ui.teach.debrief_paint import Ink, case_title, paint_debrief, score_text
 from robopatient.ui.teach.gauge_paint import Bands
+from robopatient.ui.teach.trainee_page import TraineePage
 
 CHOOSE = ""  # the trainee chooses the case on the start screen
 SURPRISE = "*"  # a random case, its name hidden until the debrief
@@ -170,7 +172,8 @@ class InstructorConsole(QMainWindow):
         self.bands = bands
         self.guard_close = False
         self.rows: list[ExamRow] = []
-        self.dialogs: list[DebriefDialog] = []
+        self.dialogs: list[QDialog] = []
+        self.data_dir = Path(config.teaching.data_dir)  # the controller's data folder (trainee pages)
 
         # ---- next exam
         self.trainee = QLineEdit()
@@ -256,8 +259,10 @@ class InstructorConsole(QMainWindow):
         file_button.clicked.connect(self._browse_debrief)
         export_button = QPushButton("Export CSV...")
         export_button.clicked.connect(self._browse_export)
+        trainee_button = QPushButton("Trainee's progress...")
+        trainee_button.clicked.connect(self._trainee_of_selection)
         buttons = QHBoxLayout()
-        for b in (open_button, file_button, export_button):
+        for b in (open_button, file_button, export_button, trainee_button):
             buttons.addWidget(b)
         right = QWidget()
         rv = QVBoxLayout(right)
@@ -340,6 +345,31 @@ class InstructorConsole(QMainWindow):
         self.dialogs.append(dialog)
         dialog.show()
         return dialog
+
+    def _trainee_of_selection(self) -> None:
+        row = self.table.currentRow()
+        who = self.rows[row].trainee if 0 <= row < len(self.rows) else self.trainee.text().strip()
+        if not who:
+            self.show_message("Select an exam of the trainee, or type the trainee id under Next exam.", error=True)
+            return
+        self.open_trainee(who)
+
+    def open_trainee(self, trainee: str) -> TraineePage | None:
+        """The trainee's page: score over time, recurring misses, every past debrief a double click away."""
+        try:
+            with TraineeIndex(self.data_dir) as index:
+                index.update()
+                found = index.history(trainee)
+        except OSError as exc:
+            self.show_message(f"cannot read the exams in {self.data_dir}: {exc}", error=True)
+            return None
+        if not found:
+            self.show_message(f"No exams of trainee {trainee!r} in {self.data_dir}.", error=True)
+            return None
+        page = TraineePage(found[0], self.data_dir, self.open_debrief, self)
+        self.dialogs.append(page)
+        page.show()
+        return page
 
     def export_csv(self, path: str | Path) -> bool:
         try:

@@ -22,7 +22,10 @@ from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import QApplication
 
 from robopatient.blocks import LinkState
-from robopatient.config import Config
+from robopatient.config import Config, ConfigError
+from robopatient.records import lsl
+from robopatient.records.outbox import BackgroundSender
+from robopatient.records.trainee_index import TraineeIndex, comparison_line
 from robopatient.signal import make_pipeline
 from robopatient.teaching.abdomen import AbdomenMap
 from robopatient.teaching.cases import shipped_cases
@@ -95,6 +98,7 @@ class TeachController(QObject, KioskParts):
         self.hidden = False  # this exam's case is not named until the debrief
         self.exam_mode = t.mode
         self.debrief: dict | None = None
+        self.progress_line = ""  # the trainee screen's comparison with earlier exams (set off the UI thread)
         self.shown_sample_t: float | None = None  # host arrival time of the force last shown (bench)
         self._closing: list[threading.Thread] = []
         self._reported = False
@@ -110,6 +114,15 @@ class TeachController(QObject, KioskParts):
             self.console.guard_close = True
             self.console.close_requested.connect(self._close_requested)
         self.flow = TraineeFlow(self)
+        # [records]: LSL outlets and the xAPI sender exist only when configured.
+        self.streams = lsl.open_streams(config, source, "teach", virtual=self.virtual)
+        self.sender: BackgroundSender | None = None
+        if config.records.xapi.endpoint:
+            try:
+                self.sender = BackgroundSender(self.data_dir, config.records.xapi).start()
+            except ConfigError as exc:  # the kiosk runs on; the exams wait in the outbox for `records sync`
+                self.console.show_message(f"xAPI: {exc}", error=True)
+        self.console.data_dir = self.data_dir
         self.idle_timer = IdleTimer(config.kiosk.idle_return_s, self._wall())
         ui = config.ui
         self.input = KioskInput({}, ui.demo_press_key if live_profile is not None else "",
@@ -184,6 +197,8 @@ class TeachController(QObject, KioskParts):
             return False
         self._stop_idle()
         pipeline = TappedPipeline(make_pipeline(self.config, self.source), self.feed)
+        if self.streams is not None:
+            pipeline = lsl.TappedPipeline(pipeline, self.streams.push_block)
         try:
             engine = new_exam(self.config, self.source, case, player=self.player, mode=mode, trainee_id=trainee_id,
                               data_dir=self.data_dir, clock=self.clock, pipeline=pipeline)
@@ -192,6 +207,9 @@ class TeachController(QObject, KioskParts):
             self._start_idle()
             return False
         self.engine, self.debrief, self._reported = engine, None, False
+        self.progress_line = ""
+        if self.streams is not None:
+            engine.add_listener(lsl.exam_listener(self.streams, engine.sounds))
         self.hidden = hidden or mode == "assessment"
         self.exam_mode = mode
         self.console.set_running(True)
@@ -321,7 +339,7 @@ class TeachController(QObject, KioskParts):
             pain=snap.pain if snap is not None else 0.0, level=snap.level if snap is not None else None,
             examining=snap is not None and snap.state == ExamState.EXAMINING,
             map=self._map_view(snap), show_map=self.exam_mode == "practice",
-            surface=self.live_profile is not None, debrief=self.debrief)
+            surface=self.live_profile is not None, debrief=self.debrief, progress=self.progress_line)
         if screen == Screen.DEBRIEF:
             view = dataclasses.replace(view, idle_left_s=self.idle_timer.remaining(now))
         return view
@@ -356,6 +374,23 @@ class TeachController(QObject, KioskParts):
         self._reported = True
         d = self.debrief or snap.debrief.to_dict()
         self.console.add_exam(exam_row(engine.folder, d, time.strftime("%Y-%m-%d %H:%M:%S")))
+        if self.sender is not None:
+            self.sender.notify()  # its statements go to the outbox and out, off the UI thread
+        if engine.trainee_id:
+            threading.Thread(target=self._compare, args=(engine.trainee_id, Path(engine.folder)),
+                             name="trainee-progress", daemon=True).start()
+
+    def _compare(self, trainee: str, folder: Path) -> None:
+        """The one line of the debrief screen, from the trainee index (a worker thread: reading many
+        exams must not stall the screen)."""
+        try:
+            with TraineeIndex(self.data_dir) as index:
+                index.update()
+                found = index.history(trainee)
+        except OSError:
+            return  # no line: the debrief itself is what matters
+        if found and self.engine is not None and Path(self.engine.folder) == folder:
+            self.progress_line = comparison_line(found[0], folder.name)
 
     # ------------------------------------------------------------------ shutdown
 
@@ -374,6 +409,10 @@ class TeachController(QObject, KioskParts):
         for t in self._closing:
             t.join(timeout=5.0)
         self._stop_idle()
+        if self.sender is not None:
+            self.sender.stop()
+        if self.streams is not None:
+            self.streams.close()
         close_kiosk_windows(self.input, self._screens_changed, self.trainee, self.console)
 
     def dispose(self) -> None:

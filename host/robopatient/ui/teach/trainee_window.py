@@ -83,6 +83,7 @@ class TraineeView:
     show_map: bool = True  # practice; assessment hides it
     surface: bool = False  # demo: the map is also the palpation surface
     debrief: dict | None = None
+    progress: str = ""  # debrief: one line comparing this exam with the trainee's earlier ones
     banner: str = ""
     idle_left_s: float | None = None  # seconds until the screen goes back to the start
 
@@ -262,7 +263,13 @@ class TraineeWindow(PaintedScreen):
     def _paint_debrief(self, ink: Ink, layout: Layout, lw: float, lh: float) -> None:
         v, u, box = self.view, layout.u, layout.boxes
         if v.debrief is not None:
-            paint_debrief(ink.p, ink, box["body"], v.debrief, self.geo)
+            body = box["body"]
+            if v.progress:  # one line under the debrief, taken from its bottom
+                line_h = lh * 0.045
+                body = QRectF(body.x(), body.y(), body.width(), body.height() - line_h)
+                ink.text(QRectF(body.x() + lw * 0.03, body.bottom(), body.width() - lw * 0.06, line_h),
+                         Qt.AlignLeft | Qt.AlignVCenter, v.progress, TEXT, self._font("progress", u * 0.032, True))
+            paint_debrief(ink.p, ink, body, v.debrief, self.geo)
         else:
             ink.text(box["body"], Qt.AlignCenter, "Preparing your debrief...", TEXT,
                      self._font("waiting", u * 0.05, True))
