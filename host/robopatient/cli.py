@@ -153,6 +153,9 @@ def build_parser(selected: tuple[str, ...] | None = None) -> tuple[Parser, Parse
         if words == selected:
             chosen, module = leaf, importlib.import_module(module_name)
             module.add_arguments(leaf)
+            if words[0] == "bench":  # every benchmark judges its targets (robopatient.verdicts)
+                leaf.add_argument("--check", action="store_true",
+                                  help="exit 1 when a target is missed (the verdicts print either way)")
     return root, chosen, module
 
 

@@ -40,8 +40,17 @@ from robopatient.audio.loopback import (
 )
 from robopatient.audio.player import StreamPlayer
 from robopatient.config import AudioConfig
+from robopatient.verdicts import Target, attach, exit_status, judge, lines
 
 MATCH_S = 0.02  # compare this much of each recorded onset with the rendered variant
+
+
+JUDGED = [
+    Target("trigger_to_output_ms_median", "<=", 20.0, "ms",
+           "judgement call: the sound follows the force crossing as closely as the face does (a 60 Hz screen "
+           "shows it 17-33 ms later); the original checked once per 200-sample block, up to 200 ms late"),
+    Target("underflows", "==", 0, "", "a late callback is a click or a gap the participant hears"),
+]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -146,9 +155,14 @@ def run(args: argparse.Namespace) -> int:
             server.stop()
     result["jack"] = (f"dummy {args.rate} Hz, {args.period}-frame periods"
                       + (", synchronous" if args.sync else ""))
+    verdicts = judge(result, JUDGED)
+    attach(result, verdicts)
     if args.json:
         print(json.dumps(result))
     else:
         for key, value in result.items():
-            print(f"{key:30s} {value}")
+            if key not in ("verdicts", "pass"):
+                print(f"{key:30s} {value}")
+        print("\n".join(["", *lines(verdicts)]))
+    return exit_status(verdicts, args)
     return 0

@@ -29,11 +29,15 @@ import numpy as np
 from robopatient.audio import measures, synth
 from robopatient.audio.bank import PAIN_LEVELS, BankError, VoiceBank, load_bank
 from robopatient.audio.variants import PITCH_MODES, VariantGrid, render_grid, render_variant
+from robopatient.verdicts import Target, attach, exit_status, judge, lines
 
 PITCHES = (0.7, 0.9, 1.1, 1.3)
 STUDY_SOUNDS = Path("assets") / "robopatient-ppo" / "sounds"
 SHOWN = ("f0_median_hz", "f0_spread", "centroid_hz", "envelope_spread_db", "onset_s",
          "voiced_fraction", "jitter", "shimmer", "hnr_db", "rms_dbfs", "duration_s")
+
+
+RENDER_BUDGET_S = 2.0  # every variant rendered at start (audio/variants.py)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -184,9 +188,13 @@ def run(args: argparse.Namespace) -> int:
         result["render_all_s"] = render_times(banks[0])
     if args.plot:
         result["plots"] = [str(plot_sheet(r, b, Path(args.plot))) for r, b in zip(result["banks"], banks)]
+    render = {f"render_all_s_{m}": t for m, t in result.get("render_all_s", {}).items()}
+    verdicts = judge(render, [Target(k, "<=", RENDER_BUDGET_S, "s", "the player renders every variant at start "
+                                     "within 2 s (audio/variants.py)") for k in render])
+    attach(result, verdicts)
     if args.json:
         print(json.dumps(result))
-        return 0
+        return exit_status(verdicts, args)
     print_tables(result["banks"])
     if "pitch_modes" in result:
         print(f"\n== pitch modes on {result['pitch_modes_bank']}: median over its tracks "
@@ -201,4 +209,5 @@ def run(args: argparse.Namespace) -> int:
               + ", ".join(f"{m} {t:.3f}" for m, t in result["render_all_s"].items()))
     for p in result.get("plots", []):
         print(f"wrote {p}")
-    return 0
+    print("\n".join(["", *lines(verdicts)]))
+    return exit_status(verdicts, args)

@@ -48,6 +48,7 @@ from robopatient.learning.agents import AGENT_NAMES, PRIOR_AGENTS, make_agent
 from robopatient.learning.participants import FileParticipant, ParticipantFileError, load_participant, participant_files
 from robopatient.learning.prior import Prior, PriorFileError, held_out_priors, prior_from_paths
 from robopatient.learning.simulate import per_trial_normalisers, run_episode, trial_schedule
+from robopatient.verdicts import Target, attach, exit_status, judge, lines
 
 LATE_TRIALS = 20
 WINDOW_TRIALS = 30  # sample efficiency: first and last 30 trials
@@ -360,6 +361,12 @@ def run(args: argparse.Namespace) -> int:
                                                            "persons": prior.persons}}
     if args.plot:
         summary["run"]["plots"] = [str(p) for p in write_plots(curves, keys, Path(args.plot))]
+    learners = [a for a in agents if a.removesuffix(PRIOR_SUFFIX) != "random"]
+    verdicts = judge({f"{a}: normalized score, 95% CI low": summary["agents"][a]["ci95"][0] for a in learners},
+                     [Target(f"{a}: normalized score, 95% CI low", ">", 0.0, "",
+                             "it learns: better than choosing at random (score 0), over the repetitions")
+                      for a in learners])
+    attach(summary, verdicts)
     if args.json:
         print(json.dumps(summary, indent=1))
     else:
@@ -369,4 +376,5 @@ def run(args: argparse.Namespace) -> int:
         print(format_table(summary, keys))
         if args.plot:
             print("\nplots: " + ", ".join(summary["run"]["plots"]))
-    return 0
+        print("\n".join(["", *lines(verdicts)]))
+    return exit_status(verdicts, args)

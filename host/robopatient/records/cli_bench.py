@@ -25,8 +25,11 @@ from typing import Any
 
 from robopatient.progress import progress
 from robopatient.records.trainee_index import DEBRIEF, META, TraineeIndex
+from robopatient.verdicts import Target, attach, exit_status, judge, lines
 
 TARGET_QUERY_S = 0.5
+JUDGED = [Target("query_trainee_s_median", "<", TARGET_QUERY_S, "s",
+                 "judgement call: the instructor's console answers a trainee's history without a wait")]
 CASES = ("appendicitis", "cholecystitis", "normal", "peritonitis", "pancreatitis", "diverticulitis")
 ITEMS = (("light_coverage", False), ("deep_coverage", False), ("tender_last", False), ("force_safe", True),
          ("answer", True), ("asks_first", False))
@@ -112,9 +115,11 @@ def run(args: argparse.Namespace) -> int:
     else:
         with tempfile.TemporaryDirectory(prefix="bench-history-") as tmp:
             result = measure(Path(tmp), args.exams, args.trainees, args.added, args.repeats)
+    verdicts = judge(result, JUDGED)
+    attach(result, verdicts)
     if args.json:
         print(json.dumps(result, indent=1))
-        return 0
+        return exit_status(verdicts, args)
     print(f"trainee index over {result['exams']:,} exams of {result['trainees']} trainees:")
     print(f"  build (every folder read)        {result['build_s']:.3f} s")
     print(f"  update, nothing changed (median) {result['update_unchanged_s_median']:.3f} s "
@@ -124,4 +129,5 @@ def run(args: argparse.Namespace) -> int:
           f"{result['query_trainee_s_median']:.3f} s, worst {result['query_trainee_s_max']:.3f} s "
           f"(target < {TARGET_QUERY_S} s: {'PASS' if result['pass'] else 'FAIL'})")
     print(f"  every trainee's history (median) {result['query_all_s_median']:.3f} s")
-    return 0
+    print("\n".join(["", *lines(verdicts)]))
+    return exit_status(verdicts, args)

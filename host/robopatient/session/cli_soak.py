@@ -21,6 +21,15 @@ import tempfile
 import time
 from pathlib import Path
 
+from robopatient.verdicts import Target, attach, judge, lines, passed
+
+JUDGED = [  # docs/reliability.md: what a soak must show
+    Target("frames_lost_outside_faults", "==", 0, "frames",
+           "docs/reliability.md: no frame lost outside the injected faults"),
+    Target("trials_lost", "==", 0, "trials", "docs/reliability.md: no trial lost"),
+    Target("unplugs_not_reconnected", "==", 0, "", "docs/reliability.md: every unplug reconnected"),
+]
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--minutes", type=float, default=20.0, help="how long to run (wall time)")
@@ -142,9 +151,11 @@ def run(args: argparse.Namespace) -> int:
                                                               if r["valid"] == "1"),
         "trials_lost": lost_trials, "trials_lost_why": why, "folder": str(engine.folder),
     }
+    verdicts = judge({**result, "unplugs_not_reconnected": max(0, unplugs - status.reconnects)}, JUDGED)
+    attach(result, verdicts)
     if args.json:
         print(json.dumps(result))
     else:
-        print(" ".join(f"{k}={v}" for k, v in result.items()))
-    ok = lost_frames == 0 and lost_trials == 0 and status.reconnects >= unplugs
-    return 0 if ok else 1
+        print(" ".join(f"{k}={v}" for k, v in result.items() if k not in ("verdicts", "pass")))
+        print("\n".join(lines(verdicts)))
+    return 1 if not passed(verdicts) else 0  # data lost is a failure with or without --check

@@ -28,8 +28,17 @@ from robopatient.protocol import Sample, encode
 from robopatient.signal import Calibration, Pipeline
 from robopatient.sources.framed import FramedSource
 from robopatient.sources.serial_source import SerialSource
+from robopatient.verdicts import Target, attach, exit_status, judge, lines
 
 TARGETS = {"decode_frames_per_s": 50_000, "cpu_fraction_1khz": 0.02, "latency_ms_median": 1.0}
+JUDGED = [
+    Target("decode_frames_per_s", ">=", TARGETS["decode_frames_per_s"], "frames/s",
+           "judgement call: 50x the 1 kHz stream, so decoding is never what limits a loaded PC"),
+    Target("cpu_fraction_1khz", "<", TARGETS["cpu_fraction_1khz"], "",
+           "judgement call: 2 % of one core for the 1 kHz (NI-DAQ rate) stream, leaving the rest to UI and agent"),
+    Target("latency_ms_median", "<", TARGETS["latency_ms_median"], "ms",
+           "judgement call: a frame reaches the engine well inside one 80 Hz board period (12.5 ms)"),
+]
 
 
 class _NullTransport:
@@ -130,7 +139,7 @@ def latency(n: int = 300, period_s: float = 0.005) -> list[float]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print one JSON object (with the verdicts)")
     p.add_argument("--seconds", type=float, default=5.0, help="stream seconds per CPU measurement")
 
 
@@ -157,11 +166,13 @@ def run(args: argparse.Namespace) -> int:
         "latency_ms_p90_1khz": round(float(np.percentile(lat1k, 90)), 4),
         "decode_vs_target": round(rate / TARGETS["decode_frames_per_s"], 2),
     }
+    verdicts = judge(result, JUDGED)
+    attach(result, verdicts)
     if args.json:
         print(json.dumps(result))
     else:
         for k, v in result.items():
-            target = TARGETS.get(k)
-            bound = f"   target {'>=' if k.startswith('decode') else '<'} {target}" if target else ""
-            print(f"{k:<26} {v:>12}{bound}")
-    return 0
+            if k not in ("verdicts", "pass"):
+                print(f"{k:<32} {v:>12}")
+        print("\n".join(["", *lines(verdicts)]))
+    return exit_status(verdicts, args)

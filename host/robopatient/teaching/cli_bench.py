@@ -26,6 +26,15 @@ from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
 from robopatient.clock import VirtualClock
 from robopatient.config import Config
 from robopatient.sources.base import Source
+from robopatient.verdicts import Target, attach, exit_status, judge, lines
+
+JUDGED = [
+    Target("frame_to_sound_call_ms_median", "<", 1.0, "ms",
+           "judgement call: the sound call adds under 1 ms to a frame, far inside one 80 Hz board period"),
+    *(Target(f"pain_frames_per_s_block_{case}", ">=", 100_000, "frames/s",
+             "judgement call: a 10-minute 1 kHz exam (600,000 frames) re-scored in seconds for the debrief")
+      for case in ("appendicitis", "peritonitis")),
+]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -147,9 +156,11 @@ def measure_throughput(block: int, repeats: int) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     result = measure_latency(args.presses) | measure_throughput(args.block, args.repeats)
+    verdicts = judge(result, JUDGED)
+    attach(result, verdicts)
     if args.json:
         print(json.dumps(result, indent=1))
-        return 0
+        return exit_status(verdicts, args)
     print(f"frame -> sound call: median {result['frame_to_sound_call_ms_median']:.3f} ms, "
           f"p90 {result['frame_to_sound_call_ms_p90']:.3f} ms, max {result['frame_to_sound_call_ms_max']:.3f} ms "
           f"over {result['sounds']} sounds (target: median < 1 ms)")
@@ -159,4 +170,5 @@ def run(args: argparse.Namespace) -> int:
         print(f"pain model ({name}): {result[f'pain_frames_per_s_block_{name}']:,.0f} frames/s in blocks of "
               f"{result['block_frames']:,}; {result[f'pain_frames_per_s_single_{name}']:,.0f} frames/s one frame "
               "per call (target: >= 100,000 frames/s)")
-    return 0
+    print("\n".join(["", *lines(verdicts)]))
+    return exit_status(verdicts, args)

@@ -37,7 +37,17 @@ from typing import Any
 
 import numpy as np
 
+from robopatient.verdicts import Target, attach, exit_status, judge, lines
+
 TARGETS = {"frame_ms_median": 8.0, "ui_block_ms_max": 50.0}
+_FRAME = "judgement call: half a 60 Hz frame (16.7 ms), so a repaint never misses the next one"
+_BLOCK = "judgement call: a 50 ms stall is a visible stutter of the face and the bar"
+JUDGED = [
+    Target("frame_ms_median", "<", TARGETS["frame_ms_median"], "ms", _FRAME),
+    Target("ui_block_ms_max_during_learning", "<=", TARGETS["ui_block_ms_max"], "ms", _BLOCK),
+    Target("ui_block_ms_max_outside_learning", "<=", TARGETS["ui_block_ms_max"], "ms", _BLOCK),
+    Target("teach_frame_ms_median", "<", TARGETS["frame_ms_median"], "ms", _FRAME),
+]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -278,9 +288,9 @@ def run(args: argparse.Namespace) -> int:
     if teach:
         result.update(measure_teach(config, args.teach_seconds))
     result["targets"] = TARGETS
-    result["meets_targets"] = bool(result["frame_ms_median"] < TARGETS["frame_ms_median"]
-                                   and result["ui_block_ms_max_during_learning"] <= TARGETS["ui_block_ms_max"]
-                                   and (not teach or result["teach_frame_ms_median"] < TARGETS["frame_ms_median"]))
+    verdicts = judge(result, JUDGED)
+    attach(result, verdicts)
+    result["meets_targets"] = result["pass"]  # the older name of "pass"
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -306,4 +316,5 @@ def run(args: argparse.Namespace) -> int:
                   f"UI-thread CPU per frame median {result['teach_frame_cpu_ms_median']:.2f} ms; force frame to "
                   f"screen median {result['teach_force_to_screen_ms_median']:.1f} ms, "
                   f"p99 {result['teach_force_to_screen_ms_p99']:.1f} ms")
-    return 0
+        print("\n".join(["", *lines(verdicts)]))
+    return exit_status(verdicts, args)
