@@ -18,7 +18,10 @@ from __future__ import annotations
 import argparse
 import difflib
 import importlib
+import os
+import signal
 import sys
+import threading
 from typing import Any, NoReturn
 
 from robopatient import __version__
@@ -166,7 +169,25 @@ def _match(argv: list[str]) -> tuple[str, ...] | None:
     return None
 
 
+def _interrupt_on_sigterm() -> None:
+    """SIGTERM (systemctl stop, kill, a CI timeout) ends a command as Ctrl+C does: through the same
+    KeyboardInterrupt handling, which saves what was running and says so."""
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, interrupt)
+
+
+def _stdout_closed() -> int:
+    """The reader went away (`robopatient teach cases --json | head`): stop quietly, as `cat` does."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())  # the interpreter's final flush must not fail again
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
+    if argv is None:  # the real command line (not a test calling main): signals are ours
+        _interrupt_on_sigterm()
     argv = list(sys.argv[1:] if argv is None else argv)
     problem = unknown_command(argv)
     if problem:
@@ -193,6 +214,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        return _stdout_closed()
 
 
 if __name__ == "__main__":

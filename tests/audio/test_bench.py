@@ -29,4 +29,4 @@ def test_bench_audio_json(jack_server, capsys):
 def test_bench_without_jackd_says_why(monkeypatch, capsys):
     monkeypatch.setattr("shutil.which", lambda name: None)
     assert main(["bench", "audio", "--json"]) == 2
-    assert "jackd is not installed" in capsys.readouterr().out
+    assert "jackd is not installed" in capsys.readouterr().err

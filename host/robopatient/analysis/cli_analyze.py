@@ -26,6 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "teaching exams (folders with exam.json)")
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for the report")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    parser.add_argument("--force", action="store_true",
+                        help="write into a non-empty --out folder (files of the same name are replaced)")
     parser.add_argument("--config", metavar="TOML", help="configuration file ([analysis] section)")
     parser.add_argument("--lenient", action="store_true",
                         help="report a missing or unreadable trace as a warning instead of "
@@ -34,6 +36,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
+    out = Path(args.out)
+    if out.is_dir() and any(out.iterdir()) and not args.force:
+        print(f"robopatient analyze: {out} is not empty: give another --out, or --force to write the report "
+              "into it (files of the same name are replaced)", file=sys.stderr)
+        return 2
     try:
         config = load_config(args.config)
         exams = find_exams(args.paths)
@@ -48,7 +55,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"robopatient analyze: {text}", file=sys.stderr)
     summary = summarise(sessions, config, skipped)
     teaching = {"exams": exams, "trainees": trainee_rows(exams)} if exams else None
-    out = Path(args.out)
     try:
         report = write_report(summary, out, [str(p) for p in args.paths], teaching)
     except OSError as exc:

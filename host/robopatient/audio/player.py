@@ -56,8 +56,8 @@ class AudioDeviceError(HardwareUnavailable):
 
     def line(self) -> str:
         """The cause and the remedy in one line."""
-        return (f"{self.cause()}; connect a sound card, choose one with audio.device, or run silent "
-                "(--audio none, or audio.missing = \"silent\")")
+        return (f"{self.cause()}; connect a sound card, choose one with audio.device, or run silent: "
+                "audio backend 'none' (--audio none), or audio.missing = \"silent\"")
 
 class Trigger:
     """One requested sound. `onset_monotonic()` gives when its first sample is output."""
@@ -401,7 +401,8 @@ class StreamPlayer(Player):
 
 def open_output(config: AudioConfig, notices: list[str], bank: VoiceBank | str | Path | None = None) -> Player:
     """The player by the one rule for a missing sound card (`audio.missing`): "silent" opens the silent
-    backend and appends a notice for the user to `notices`; "refuse" raises AudioDeviceError."""
+    backend and appends a notice for the user to `notices`; "refuse" raises AudioDeviceError. A
+    command given `--audio sounddevice` asked for the sound card: it passes missing="refuse"."""
     try:
         return open_player(config, bank)
     except AudioDeviceError as exc:

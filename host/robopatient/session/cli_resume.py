@@ -67,7 +67,11 @@ def _continue(args: argparse.Namespace, point) -> int:
         print(f"robopatient session resume: {exc}", file=sys.stderr)
         return 2
     try:
-        engine = resume_session(args.folder, source, player=player, clock=clock, point=point)
+        try:
+            engine = resume_session(args.folder, source, player=player, clock=clock, point=point)
+        except KeyboardInterrupt:  # while the agent is rebuilt from the log: nothing new was written
+            print(f"END interrupted before resuming folder={args.folder}", flush=True)
+            return 130
         autopilot = Autopilot(engine, source, participants) if participants else None
         print(f"SESSION {engine.folder}", flush=True)
         return drive(engine, source, autopilot, args.quiet)

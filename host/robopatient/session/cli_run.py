@@ -81,6 +81,8 @@ def open_parts(config: Config, options: dict[str, Any], prog: str = "session run
     audio = config.audio
     if fast or options.get("audio"):
         audio = dataclasses.replace(audio, backend="none" if fast else options["audio"])
+    if options.get("audio") == "sounddevice" and not fast:  # asked for by name: no silent stand-in
+        audio = dataclasses.replace(audio, missing="refuse")
     notices: list[str] = []
     player = open_output(audio, notices)  # no sound card: silent with a notice, or refused (audio.missing)
     for notice in notices:
@@ -101,6 +103,7 @@ def drive(engine, source, autopilot, quiet: bool) -> int:
     t0 = time.perf_counter()
     if not quiet:
         engine.add_listener(_printer(len(engine.plan)))
+    interrupted = False
     try:
         if engine.virtual:
             engine.run_virtual(autopilot)
@@ -111,9 +114,13 @@ def drive(engine, source, autopilot, quiet: bool) -> int:
             else:
                 _keys_from_stdin(engine)
             engine.wait()
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl+C or SIGTERM: the trial in progress is logged as aborted
+        interrupted = True
         engine.abort()
-        engine.wait(5.0)
+        try:
+            engine.wait(5.0)
+        except KeyboardInterrupt:  # a second Ctrl+C does not skip the END line
+            pass
     finally:
         if autopilot is not None:
             autopilot.stop()
@@ -122,7 +129,7 @@ def drive(engine, source, autopilot, quiet: bool) -> int:
     print(f"END {snap.state} completed={snap.completed}/{snap.total} aborted={int(snap.aborted)} "
           f"wall={time.perf_counter() - t0:.2f}s folder={engine.folder}"
           + (f" error={snap.error}" if snap.error else ""), flush=True)
-    return 1 if (snap.error or snap.aborted) else 0
+    return 130 if interrupted else 1 if (snap.error or snap.aborted) else 0
 
 
 def _printer(total: int):
@@ -134,8 +141,13 @@ def _printer(total: int):
                   f"track {d['track']} amp {d['amplitude'] or 0:.3g} pitch {d['pitch'] or 0:.3g} -> {answer}"
                   + ("" if d["valid"] else f" INVALID ({d['flags']})"), flush=True)
         elif ev.kind in ("error", "link") or (ev.kind == "state" and ev.data["state"] in ("paused", "end")):
-            print(f"{ev.kind}: {ev.data}", flush=True)
+            print(f"{ev.kind}: {_fields(ev.data)}", flush=True)
     return show
+
+
+def _fields(data: dict[str, Any]) -> str:
+    """An event's fields as the person at the terminal reads them: `state=connected message=...`."""
+    return " ".join(f"{k}={v}" for k, v in data.items() if v not in (None, "", 0.0) or k == "state")
 
 
 def _keys_from_stdin(engine) -> None:

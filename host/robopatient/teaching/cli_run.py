@@ -78,6 +78,8 @@ def run(args: argparse.Namespace) -> int:
     audio = config.audio
     if args.fast or args.audio:  # faster than real time: silent, as in the study mode
         audio = dataclasses.replace(audio, backend="none" if args.fast else args.audio)
+    if args.audio == "sounddevice" and not args.fast:  # asked for by name: no silent stand-in
+        audio = dataclasses.replace(audio, missing="refuse")
     if source_name == "replay" and args.fast:
         config = dataclasses.replace(config, acquisition=dataclasses.replace(
             config.acquisition, replay=dataclasses.replace(config.acquisition.replay, speed=0.0)))

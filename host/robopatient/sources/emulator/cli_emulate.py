@@ -58,6 +58,12 @@ class PtyBoard:
                 os.close(fd)
         self.master = self.slave = -1
 
+    def remove_link(self) -> None:
+        """At exit: a --link left behind would point at a pty that no longer exists (or at another
+        program's); removed only while it is still ours."""
+        if self.link is not None and self.link.is_symlink() and os.readlink(self.link) == self.path:
+            self.link.unlink()
+
     def disconnect(self, seconds: float) -> None:
         self.close()
         self._reopen_at = time.monotonic() + seconds
@@ -132,9 +138,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", help="TOML configuration file")
     p.add_argument("--rate", type=float, help="sample rate in Hz (10..1000; default from config: 80)")
     p.add_argument("--profile", default="rest", help="rest | press[:PEAK_N[:PERIOD_S]][@X,Y] | trace:FILE | live")
-    p.add_argument("--link", help="also make a symlink at this path to the current pty")
+    p.add_argument("--link", help="also make a symlink at this path to the current pty (removed at exit)")
     p.add_argument("--noise", type=float, help="per-cell noise in N (1 sigma)")
-    p.add_argument("--seed", type=int)
+    p.add_argument("--seed", type=int, help="seed of the noise (default: acquisition.emulator.seed)")
     p.add_argument("--duration", type=float, default=0.0, help="exit after S seconds (0: run until quit)")
 
 
@@ -182,4 +188,5 @@ def run(args: argparse.Namespace) -> int:
                         return 0
     finally:
         board.close()
+        board.remove_link()
     return 0
