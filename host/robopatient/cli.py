@@ -63,7 +63,6 @@ GROUPS: dict[str, str] = {
     "teach": "teaching exams: run one, list the cases, voice profiles",
     "records": "the kiosk's records in its users' systems: xAPI to a learning record store",
     "bench": "benchmarks; each target is judged PASS/FAIL (--check: a miss exits 1)",
-    "records": "exam records for other systems (the learning record store)",
 }
 
 EXIT_STATUS = """exit status:
