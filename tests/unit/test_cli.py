@@ -12,8 +12,9 @@ from robopatient.cli import COMMANDS, GROUPS, Formatter, build_parser, main
 LEAVES = sorted(COMMANDS)
 
 
-@pytest.mark.parametrize("group", sorted(GROUPS))
+@pytest.mark.parametrize("group", sorted({w[0] for w in COMMANDS if len(w) == 2}))
 def test_group_help_lists_its_commands(group, capsys):
+    assert GROUPS.get(group)  # the line `robopatient --help` shows for it
     assert main([group, "--help"]) == 0
     out = capsys.readouterr().out
     subs = [w[1] for w in COMMANDS if len(w) == 2 and w[0] == group]
