@@ -46,8 +46,8 @@ def _exam(cfg: Path, data: Path, trainee: str, who: str, case: str) -> tuple[Pat
     proc = _robopatient("teach", "run", "--case", case, "--trainee", who, "--fast", "--out", str(data),
                         "--trainee-id", trainee, "--config", str(cfg), "--json")
     assert proc.returncode == 0, proc.stderr
-    first, _, rest = proc.stdout.partition("\n")
-    return Path(first.split(" ", 1)[1]), json.loads(rest), proc.stdout + proc.stderr
+    first = next(line for line in proc.stderr.splitlines() if line.startswith("EXAM "))  # stdout: the JSON only
+    return Path(first.split(" ", 1)[1]), json.loads(proc.stdout), proc.stdout + proc.stderr
 
 
 def _all_statements(client: LrsClient) -> list[dict]:
