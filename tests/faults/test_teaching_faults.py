@@ -62,7 +62,7 @@ def test_bad_trainee_file(tmp_path: Path):
     f = tmp_path / "hand.toml"
     f.write_text('answer = "appendix"\n[[press]]\nregion = "umbilical"\nforce_n = 5\n')
     assert_refused(teach("run", "--case", "normal", "--trainee", str(f), "--fast", "--out", str(tmp_path / "x")),
-                   str(f), "answer", "not allowed")
+                   str(f), "answer", "not a region")
     f.write_text('[[press]]\nregion = "umbilical"\nforce_n = -5\n')
     assert_refused(teach("run", "--case", "normal", "--trainee", str(f), "--fast", "--out", str(tmp_path / "x")),
                    "press[0].force_n")
