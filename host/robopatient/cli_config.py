@@ -6,7 +6,7 @@
 
 The listing is itself a valid TOML file (`robopatient config --show > robopatient.toml` is a
 starting point that changes nothing); each key's comment gives its unit, range and meaning, read
-from the `setting(...)` declarations in config.py.
+from the `setting(...)` declarations in robopatient/config/schema.py.
 """
 
 from __future__ import annotations

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import pytest
@@ -24,7 +25,7 @@ def test_missing_jackd_is_named(monkeypatch):
 
 
 def test_a_rate_the_device_refuses_is_a_clear_error(jack_server, default_bank, jack_config):
-    jack_config.samplerate = 44_100  # the JACK server runs at 48 kHz
+    jack_config = dataclasses.replace(jack_config, samplerate=44_100)  # the JACK server runs at 48 kHz
     with pytest.raises(AudioDeviceError, match=r"cannot open audio output 'system'.*Devices found:"):
         open_player(jack_config, default_bank)
 

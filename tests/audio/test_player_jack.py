@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -45,7 +46,7 @@ def _record_freewheeling(recorder, player, play) -> tuple[np.ndarray, int]:
 
 @pytest.mark.parametrize("mode", ["resample", "preserve-duration", "preserve-formants"])
 def test_every_variant_plays_as_rendered(jack_server, recorder, default_bank, jack_config, mode):
-    jack_config.pitch_mode = mode
+    jack_config = dataclasses.replace(jack_config, pitch_mode=mode)
     played = []
     with open_player(jack_config, default_bank) as player:
         def play():
@@ -85,7 +86,7 @@ def _max_jump(x: np.ndarray) -> float:
 
 @pytest.mark.parametrize("retrigger", ["cut", "mix"])
 def test_retrigger_during_a_sound(jack_server, recorder, default_bank, jack_config, retrigger):
-    jack_config.retrigger = retrigger
+    jack_config = dataclasses.replace(jack_config, retrigger=retrigger)
     with open_player(jack_config, default_bank) as player:
         a_id, b_id = player.variant_id(0, 0, 0), player.variant_id(2, 0, 3)
         a, b = player.variant(a_id), player.variant(b_id)  # a long moan, then a short cry
@@ -180,7 +181,7 @@ def test_triggers_from_another_thread_and_latency(jack_server, recorder, default
 
 
 def test_unknown_device_lists_the_devices(jack_server, default_bank, jack_config):
-    jack_config.device = "no-such-card"
+    jack_config = dataclasses.replace(jack_config, device="no-such-card")
     with pytest.raises(AudioDeviceError) as err:
         open_player(jack_config, default_bank)
     message = str(err.value)

@@ -60,7 +60,8 @@ def test_bench_bad_preset_is_reported_before_running(tmp_path, participants_dir,
     cfg.write_text("[learning.interactive]\nwindow = 1\nupdate_every = 4\n")
     assert main(["bench", "learn", "--participants", str(participants_dir), "--agents", "interactive",
                  "--workers", "2", "--config", str(cfg)]) == 2
-    assert "learning.interactive.window: 1 must be 0 or >= update_every (4)" in capsys.readouterr().err
+    assert ("learning.interactive.window, learning.interactive.update_every: a window of 1 must be 0 or "
+            ">= update_every (4)") in capsys.readouterr().err
 
 
 def test_bench_bad_participant_file_names_it(tmp_path, capsys):

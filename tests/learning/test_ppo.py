@@ -165,8 +165,12 @@ def test_state_from_another_agent_or_preset_is_refused():
 def test_bad_presets_and_names_are_config_errors():
     with pytest.raises(ConfigError, match="learning.interactive.epochs: 0 is out of range; allowed >= 1"):
         config_from_dict({"learning": {"interactive": {"window": 0, "epochs": 0}}})
-    c = config_from_dict({"learning": {"interactive": {"window": 8, "update_every": 16}}}).learning
-    with pytest.raises(ConfigError, match="learning.interactive.window: 8 must be 0 or >= update_every"):
+    window = "learning.interactive.window, learning.interactive.update_every: a window of 8 must be 0 or >= "
+    with pytest.raises(ConfigError, match=window):
+        config_from_dict({"learning": {"interactive": {"window": 8, "update_every": 16}}})
+    c = LearningConfig()  # the same preset built in code is refused by the agent
+    c = dataclasses.replace(c, interactive=dataclasses.replace(c.interactive, window=8, update_every=16))
+    with pytest.raises(ConfigError, match=window):
         make_agent(c, 0, "interactive")
     with pytest.raises(ConfigError, match="unknown agent 'ppo'"):
         make_agent(LearningConfig(), 0, "ppo")
@@ -198,7 +202,7 @@ def test_learned_mapping_rows_per_force():
 
 
 def test_a_deferred_agent_builds_on_first_use_and_decides_like_a_fresh_one():
-    from robopatient.learning.agents import DeferredAgent, deferred_agent
+    from robopatient.learning.factory import DeferredAgent, deferred_agent
     c = LearningConfig()
     lazy = deferred_agent(c, 7, "interactive")
     assert isinstance(lazy, DeferredAgent) and lazy._agent is None
@@ -212,7 +216,7 @@ def test_a_deferred_agent_builds_on_first_use_and_decides_like_a_fresh_one():
 
 
 def test_a_deferred_agent_given_a_state_takes_it_when_built():
-    from robopatient.learning.agents import deferred_agent
+    from robopatient.learning.factory import deferred_agent
     c = LearningConfig()
     trained = make_agent(c, 3, "interactive")
     obs = build_observation(15.0, None, c)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -19,8 +20,7 @@ QUICK_SOURCE_S = 1.4
 @pytest.fixture
 def quick_config() -> Config:
     config = Config()
-    config.selftest.source_s = QUICK_SOURCE_S
-    return config
+    return dataclasses.replace(config, selftest=dataclasses.replace(config.selftest, source_s=QUICK_SOURCE_S))
 
 
 @pytest.fixture

@@ -16,7 +16,7 @@ LINUX = REPO / "deploy" / "linux"
 
 
 def test_shipped_config_is_valid_and_equals_the_defaults():
-    # It documents the defaults; if a default changes in config.py this must follow.
+    # It documents the defaults; if a default changes in the config schema this must follow.
     assert load_config(REPO / "packaging" / "robopatient.toml") == Config()
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 import sys
@@ -24,7 +25,7 @@ def test_silent_backend_passes_and_says_nothing_was_played():
 
 def test_named_device_that_does_not_exist_fails_with_remedy():
     config = Config()
-    config.audio.device = "robopatient-no-such-device"
+    config = dataclasses.replace(config, audio=dataclasses.replace(config.audio, device="robopatient-no-such-device"))
     r = checks.check_audio(config, "sounddevice")
     assert r.outcome == "FAIL"
     assert "not found" in r.detail or "no audio output device" in r.detail
@@ -32,8 +33,8 @@ def test_named_device_that_does_not_exist_fails_with_remedy():
 
 
 def test_unusable_voice_bank_fails_with_remedy(tmp_path):
-    config = Config()
-    config.audio.bank = str(tmp_path)  # an empty folder: no manifest, no study-layout files
+    config = Config()  # an empty folder as the bank: no manifest, no study-layout files
+    config = dataclasses.replace(config, audio=dataclasses.replace(config.audio, bank=str(tmp_path)))
     r = checks.check_audio(config, "none")
     assert r.outcome == "FAIL"
     assert str(tmp_path) in r.detail

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from robopatient.config import Config
@@ -18,7 +20,7 @@ def test_short_autopilot_session_passes_and_its_log_reads_back():
 
 def test_short_session_config_changes_only_the_length():
     config = Config()
-    config.session.voices = ["female", "male"]
+    config = dataclasses.replace(config, session=dataclasses.replace(config.session, voices=["female", "male"]))
     short = checks.short_session_config(config)
     assert short.session.voices == ["female"]
     assert short.session.trials_per_voice == config.selftest.session_trials
@@ -29,7 +31,7 @@ def test_short_session_config_changes_only_the_length():
 
 def test_invalid_session_settings_fail_with_remedy():
     config = Config()
-    config.session.tracks = 0
+    config = dataclasses.replace(config, session=dataclasses.replace(config.session, tracks=0))
     r = checks.check_session(config)
     assert r.outcome == "FAIL"
     assert "session.tracks" in r.detail
@@ -38,14 +40,14 @@ def test_invalid_session_settings_fail_with_remedy():
 
 def test_unusable_bank_fails_the_session_too(tmp_path):
     config = Config()
-    config.audio.bank = str(tmp_path)
+    config = dataclasses.replace(config, audio=dataclasses.replace(config.audio, bank=str(tmp_path)))
     r = checks.check_session(config)
     assert r.outcome == "FAIL" and "cannot start a session" in r.detail
 
 
 def test_session_that_does_not_finish_in_time_fails():
     config = Config()
-    config.selftest.session_timeout_s = 0.01
+    config = dataclasses.replace(config, selftest=dataclasses.replace(config.selftest, session_timeout_s=0.01))
     r = checks.check_session(config)
     assert r.outcome == "FAIL" and "did not finish within" in r.detail
 

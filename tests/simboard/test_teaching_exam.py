@@ -15,7 +15,7 @@ from robopatient.sources.emulator.profiles import force_script
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.exam import ExamState, new_exam
-from robopatient.teaching.trainee import systematic
+from robopatient.teaching.scripted_trainee import systematic
 
 pytestmark = pytest.mark.simboard
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from robopatient.clock import VirtualClock
-from robopatient.config import Config
+from robopatient.config import Config, config_from_dict
 from robopatient.signal import make_pipeline
 from robopatient.sources import LinkState, RawBlock, open_source
 from robopatient.sources.emulator.profiles import LiveProfile, Press
@@ -22,8 +22,7 @@ def run_virtual(src, clock, seconds, dt=0.01):
 
 def test_scripted_press_through_the_pipeline_on_a_virtual_clock():
     clock = VirtualClock()
-    config = Config()
-    config.acquisition.emulator.rate_hz = 1000
+    config = config_from_dict({"acquisition": {"emulator": {"rate_hz": 1000}}})
     src = open_source(config, "emulator", profile=Press(peak_n=12.0, start_s=0.5), clock=clock)
     src.start()
     run_virtual(src, clock, 0.2)
@@ -83,9 +82,7 @@ def test_emulator_plays_a_recorded_study_trace(study_data):
     path = study_data / "S6" / "Female" / "T10 S6.txt"
     recorded = read_trace(path).force_n
     clock = VirtualClock()
-    config = Config()
-    config.acquisition.emulator.rate_hz = 1000
-    config.acquisition.emulator.noise_n = 0.0
+    config = config_from_dict({"acquisition": {"emulator": {"rate_hz": 1000, "noise_n": 0.0}}})
     src = open_source(config, "emulator", profile=TraceProfile(path, loop=False), clock=clock)
     src.start()
     pipe = make_pipeline(config, src)

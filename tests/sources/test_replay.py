@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from robopatient.config import Config
+from robopatient.config import Config, config_from_dict
 from robopatient.signal import make_pipeline
 from robopatient.sources import RawBlock, open_source
 
@@ -30,8 +30,7 @@ def test_replay_gives_back_the_recorded_trace(study_data, subject, voice, trial)
     trace = folder / f"T{trial} {subject}.txt"
     expected = _read_by_hand(trace)
     target = _target_by_hand(folder / f"{subject} Exp T120.txt", trial)
-    config = Config()
-    config.acquisition.replay.speed = 0  # as fast as possible
+    config = config_from_dict({"acquisition": {"replay": {"speed": 0}}})  # as fast as possible
     src = open_source(config, "replay", path=str(trace))
     src.start()
     pipe = make_pipeline(config, src)

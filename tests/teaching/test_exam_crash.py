@@ -28,7 +28,7 @@ from robopatient.sources import open_source
 from robopatient.teaching.abdomen import AbdomenMap
 from robopatient.teaching.cases import resolve_case
 from robopatient.teaching.exam import new_exam
-from robopatient.teaching.trainee import make_trainee
+from robopatient.teaching.scripted_trainee import make_trainee
 
 out, run = sys.argv[1], int(sys.argv[2])
 config = Config()

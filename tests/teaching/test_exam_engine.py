@@ -14,7 +14,7 @@ from robopatient.teaching import exam_log
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.exam import ExamState, new_exam
-from robopatient.teaching.trainee import make_trainee
+from robopatient.teaching.scripted_trainee import make_trainee
 
 
 def make(tmp_path: Path, case: str = "appendicitis"):

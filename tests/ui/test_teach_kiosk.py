@@ -139,7 +139,7 @@ def test_a_demo_exam_played_with_the_mouse_on_the_map(qtbot, teach, screenshots,
 
 
 def systematic_factory(c_ref: list):
-    from robopatient.teaching.trainee import make_trainee
+    from robopatient.teaching.scripted_trainee import make_trainee
 
     def factory(case):
         return make_trainee("systematic", case, c_ref[0].abdomen)

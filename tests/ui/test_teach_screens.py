@@ -15,7 +15,7 @@ from robopatient.sources import open_source
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.exam import new_exam
-from robopatient.teaching.trainee import make_trainee
+from robopatient.teaching.scripted_trainee import make_trainee
 from robopatient.ui.abdomen_paint import DEEP, LIGHT, UNCOVERED, MapView
 from robopatient.ui.debrief_paint import debrief_lines
 from robopatient.ui.gauge_paint import Bands

@@ -152,7 +152,7 @@ def test_a_preset_table_overrides_only_its_keys():
 def test_a_configuration_changed_in_code_is_checked_before_a_session():
     from robopatient.session.create import new_session
     config = Config()
-    config.session.tracks = 0  # would leave no (track, target) pair to schedule
+    config = dataclasses.replace(config, session=dataclasses.replace(config.session, tracks=0))  # no pair to schedule
     with pytest.raises(ConfigError, match="session.tracks: 0 is out of range; allowed >= 1"):
         check_config(config)
     with pytest.raises(ConfigError, match="session.tracks"):

@@ -25,6 +25,7 @@ CLI = "cli"
 # Top-level module or package -> layer rank. A new top-level module must be given a row here.
 LEAVES = {"robopatient", "robopatient.config", "robopatient.clock", "robopatient.reference_format",
           "robopatient.blocks", "robopatient.answers"}
+LEAF_PACKAGES = {"robopatient.config"}  # every module inside them is a leaf
 LAYERS: dict[str, int] = {
     "protocol": 1,
     "sources": 2,
@@ -75,7 +76,7 @@ def rank(name: str) -> tuple[str, int]:
     last = name.rpartition(".")[2]
     if name in ("robopatient.cli", "robopatient.__main__") or last.startswith("cli_"):
         return CLI, CLI_RANK
-    if name in LEAVES:
+    if name in LEAVES or name.rpartition(".")[0] in LEAF_PACKAGES:
         return LEAF, 0
     top = name.split(".")[1]
     if top not in LAYERS:
@@ -118,7 +119,9 @@ def test_every_module_has_a_layer():
 
 # The checker itself, on small made-up packages: each rule must be able to fail.
 
-FAKE = {"robopatient": "", "robopatient.config": "", "robopatient.protocol": "",
+FAKE = {"robopatient": "", "robopatient.config": "", "robopatient.config.schema": "",
+        "robopatient.config.loader": "", "robopatient.audio": "", "robopatient.audio.bank": "",
+        "robopatient.protocol": "",
         "robopatient.protocol.frames": "", "robopatient.sources": "", "robopatient.sources.base": "",
         "robopatient.signal": "", "robopatient.signal.pipeline": "", "robopatient.session": "",
         "robopatient.session.logs": "", "robopatient.session.cli_run": "", "robopatient.teaching": "",
@@ -138,6 +141,8 @@ FAKE = {"robopatient": "", "robopatient.config": "", "robopatient.protocol": "",
     ("robopatient.session.cli_run", "from robopatient.ui import view", False),  # commands wire anything
     ("robopatient.config", "from robopatient.protocol import frames", True),  # a leaf stays a leaf
     ("robopatient.protocol.frames", "from robopatient import config", False),
+    ("robopatient.config.schema", "from robopatient.audio import bank", True),  # inside a leaf package
+    ("robopatient.config.loader", "from robopatient.config.schema import Config", False),
 ])
 def test_checker_rules(module, text, bad):
     found = violations({**FAKE, module: text})

@@ -114,7 +114,10 @@ def load_reference_folder(folder: str | Path, *, strict: bool = True) -> Session
     table = rf.find_table(folder)
     if table is None:
         raise LoadError(folder, "no 'S<k> Exp T<n>.txt' experiment table")
-    subject, n_expected = rf.parse_table_name(table.name)
+    parsed = rf.parse_table_name(table.name)
+    if parsed is None:  # find_table matched the same pattern; kept for the type
+        raise LoadError(table, "not an 'S<k> Exp T<n>.txt' experiment table")
+    subject, n_expected = parsed
     rows = rf.read_table(table)
     if len(rows) != n_expected:
         raise LoadError(table, f"{len(rows)} trial rows, but the file name says {n_expected} "
@@ -221,9 +224,10 @@ def load_session_folder(folder: str | Path, *, strict: bool = True) -> list[Sess
         for t, samples, why in sorted(trials, key=lambda ts: ts[0].trial):
             trace = None if why else _read_or_warn(folder / samples, _read_session_trace, strict,
                                                    warnings)
-            why = why or (trace and _trace_problem(
-                trace, lambda i: f"{folder / samples}: palpation sample {i} "
-                                 f"(t = {trace.time_s[i]:.3f} s)"))
+            if not why and trace is not None:
+                read = trace
+                why = _trace_problem(read, lambda i: f"{folder / samples}: palpation sample {i} "
+                                                     f"(t = {read.time_s[i]:.3f} s)")
             if why:
                 excluded.append(why if why.endswith("excluded") else f"{why}; trial {t.trial} excluded")
                 continue

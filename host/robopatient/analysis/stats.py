@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from scipy import stats
 
 from robopatient.analysis.loading import AGREE, DISAGREE, NO_ANSWER
@@ -164,8 +165,8 @@ def _not_run(test: str, question: str, statistic_name: str, n: int, why: str) ->
     return TestResult(test, question, statistic_name, math.nan, math.nan, n, f"not run: {why}")
 
 
-def fisher_2x2(table: np.ndarray, question: str, detail: str = "") -> TestResult:
-    table = np.asarray(table, dtype=int)
+def fisher_2x2(counts: npt.ArrayLike, question: str, detail: str = "") -> TestResult:
+    table = np.asarray(counts, dtype=int)
     n = int(table.sum())
     if (table.sum(axis=1) == 0).any() or (table.sum(axis=0) == 0).any():
         return _not_run(FISHER, question, "odds ratio", n, "a row or column of the table is empty")
@@ -174,22 +175,22 @@ def fisher_2x2(table: np.ndarray, question: str, detail: str = "") -> TestResult
                       detail)
 
 
-def chi_square_uniform(counts: Sequence[int], question: str) -> TestResult:
-    counts = np.asarray(counts, dtype=float)
-    n = int(counts.sum())
-    if n == 0 or counts.size < 2:
+def chi_square_uniform(counts: npt.ArrayLike, question: str) -> TestResult:
+    c = np.asarray(counts, dtype=float)
+    n = int(c.sum())
+    if n == 0 or c.size < 2:
         return _not_run(CHI2_UNIFORM, question, "chi2", n, "no data")
-    res = stats.chisquare(counts)
-    expected = n / counts.size
-    detail = f"df {counts.size - 1}, expected {expected:.1f} per level"
+    res = stats.chisquare(c)
+    expected = n / c.size
+    detail = f"df {c.size - 1}, expected {expected:.1f} per level"
     if expected < 5:
         detail += " (< 5: the approximation is doubtful)"
     return TestResult(CHI2_UNIFORM, question, "chi2", float(res.statistic), float(res.pvalue), n,
                       detail)
 
 
-def chi_square_independence(table: np.ndarray, question: str) -> TestResult:
-    table = np.asarray(table, dtype=float)
+def chi_square_independence(counts: npt.ArrayLike, question: str) -> TestResult:
+    table = np.asarray(counts, dtype=float)
     # Empty rows/columns carry no information and make expected counts zero (scipy refuses).
     table = table[table.sum(axis=1) > 0][:, table.sum(axis=0) > 0]
     n = int(table.sum())
@@ -204,26 +205,25 @@ def chi_square_independence(table: np.ndarray, question: str) -> TestResult:
                       float(res.pvalue), n, detail)
 
 
-def _finite(values) -> np.ndarray:
+def _finite(values: npt.ArrayLike) -> np.ndarray:
     v = np.asarray(values, dtype=float)
     return v[np.isfinite(v)]
 
 
-def kruskal(groups: Sequence[Sequence[float]], question: str) -> TestResult:
-    groups = [_finite(g) for g in groups]
-    groups = [g for g in groups if g.size]
-    n = sum(g.size for g in groups)
-    if len(groups) < 2:
+def kruskal(groups: Sequence[npt.ArrayLike], question: str) -> TestResult:
+    samples = [g for g in (_finite(g) for g in groups) if g.size]
+    n = sum(g.size for g in samples)
+    if len(samples) < 2:
         return _not_run(KRUSKAL, question, "H", n, "fewer than two non-empty groups")
-    if np.unique(np.concatenate(groups)).size < 2:
+    if np.unique(np.concatenate(samples)).size < 2:
         return _not_run(KRUSKAL, question, "H", n, "all values are equal")
-    res = stats.kruskal(*groups)
+    res = stats.kruskal(*samples)
     return TestResult(KRUSKAL, question, "H", float(res.statistic), float(res.pvalue), n,
-                      f"{len(groups)} groups")
+                      f"{len(samples)} groups")
 
 
-def mann_whitney(a: Sequence[float], b: Sequence[float], question: str) -> TestResult:
-    a, b = _finite(a), _finite(b)
+def mann_whitney(first: npt.ArrayLike, second: npt.ArrayLike, question: str) -> TestResult:
+    a, b = _finite(first), _finite(second)
     n = a.size + b.size
     if not a.size or not b.size:
         return _not_run(MANN_WHITNEY, question, "U", n, "an empty sample")
@@ -232,8 +232,8 @@ def mann_whitney(a: Sequence[float], b: Sequence[float], question: str) -> TestR
                       f"medians {np.median(a):.3g} vs {np.median(b):.3g} (n {a.size} vs {b.size})")
 
 
-def welch_t(a: Sequence[float], b: Sequence[float], question: str) -> TestResult:
-    a, b = _finite(a), _finite(b)
+def welch_t(first: npt.ArrayLike, second: npt.ArrayLike, question: str) -> TestResult:
+    a, b = _finite(first), _finite(second)
     n = a.size + b.size
     if a.size < 2 or b.size < 2:
         return _not_run(WELCH, question, "t", n, "fewer than two values in a sample")
@@ -242,8 +242,8 @@ def welch_t(a: Sequence[float], b: Sequence[float], question: str) -> TestResult
                       f"means {a.mean():.3g} vs {b.mean():.3g} (n {a.size} vs {b.size})")
 
 
-def wilcoxon_paired(a: Sequence[float], b: Sequence[float], question: str) -> TestResult:
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+def wilcoxon_paired(first: npt.ArrayLike, second: npt.ArrayLike, question: str) -> TestResult:
+    a, b = np.asarray(first, dtype=float), np.asarray(second, dtype=float)
     keep = np.isfinite(a) & np.isfinite(b)
     a, b = a[keep], b[keep]
     if a.size < 2 or np.all(a == b):

@@ -8,9 +8,11 @@ main trials only (pilot = familiarisation trials are listed and quality-checked,
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
 from robopatient.analysis import stats
 from robopatient.analysis.loading import AGREE, DISAGREE, Session
@@ -124,8 +126,8 @@ def _pooled(s: Summary) -> None:
     voice_of = {x.id: x.voice for x in s.sessions}
     for name in ("all voices", *s.voices):
         # The per-session tables summed: the same trials as the per-session tests.
-        table = sum(t for sid, t in s.first_last_tables.items()
-                    if name in ("all voices", voice_of[sid]))
+        table = sum((t for sid, t in s.first_last_tables.items() if name in ("all voices", voice_of[sid])),
+                    np.zeros((2, 2), dtype=int))
         fields, test = _first_last_test(
             table, f"Pooled ({name}): Agree rate, first vs last {w} trials of each session")
         s.tests.append(test)
@@ -221,10 +223,11 @@ def _actions(s: Summary) -> None:
                            "level": f"{amps[i]:.4g} x {pitches[j]:.4g}", "count": int(combo[i, j])}
                           for i in range(len(amps)) for j in range(len(pitches))]
         if name == "all voices":
-            for kind, counts in (("amplitude levels", a_counts), ("pitch levels", p_counts),
-                                 (COMBINATIONS, combo.ravel())):
+            uniform: list[tuple[str, npt.ArrayLike]] = [
+                ("amplitude levels", a_counts), ("pitch levels", p_counts), (COMBINATIONS, combo.ravel())]
+            for kind, tally in uniform:
                 s.tests.append(stats.chi_square_uniform(
-                    counts, f"Pooled: the {len(counts)} {kind} are equally likely"))
+                    tally, f"Pooled: the {np.size(tally)} {kind} are equally likely"))
             s.key_tests["actions_uniform"] = s.tests[-1]
     for sess in s.sessions:
         if not sess.pilot:
@@ -331,7 +334,7 @@ def _exclusions(s: Summary, skipped: list[str]) -> None:
     s.warnings.extend(QualityWarning(SKIPPED_FOLDER, "", (), text) for text in skipped)
 
 
-def summarise(sessions: list[Session], config: Config, skipped: list[str] = ()) -> Summary:
+def summarise(sessions: list[Session], config: Config, skipped: Sequence[str] = ()) -> Summary:
     """The analysis of `sessions`; `skipped`: folders that could not be read (from load_paths)."""
     known = config.session.voices
     voices = sorted({s.voice for s in sessions if not s.pilot},

@@ -55,7 +55,7 @@ def graded_names(bank: VoiceBank, voice: str) -> dict[int, str]:
 
 
 def bank_measures(bank: VoiceBank) -> dict[str, Any]:
-    tracks = []
+    tracks: list[dict[str, Any]] = []
     for voice, ts in bank.voices.items():
         levels = graded_names(bank, voice)
         for i, t in enumerate(ts):

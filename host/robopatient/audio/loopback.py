@@ -17,6 +17,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import types
 import uuid
 from pathlib import Path
 
@@ -109,7 +110,7 @@ def _die_with_parent() -> None:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
-def _import_jack():  # type: ignore[no-untyped-def]
+def _import_jack() -> types.ModuleType:
     try:
         import jack  # JACK-Client; loads libjack at import
     except (ImportError, OSError) as exc:

@@ -218,8 +218,7 @@ def _istft(spec: np.ndarray, n: int, length: int) -> np.ndarray:
     for j in range(ENVELOPE_OVERLAP):
         blocks[j:j + len(spec)] += shaped[:, j]
         norm[j:j + len(spec)] += (win**2).reshape(ENVELOPE_OVERLAP, hop)[j]
-    out, norm = blocks.ravel(), norm.ravel()
-    return (out / np.maximum(norm, 1e-9))[n:n + length]
+    return (blocks.ravel() / np.maximum(norm.ravel(), 1e-9))[n:n + length]
 
 
 class Envelope(NamedTuple):

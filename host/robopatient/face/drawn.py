@@ -73,13 +73,13 @@ def _draw_hair_back(p: QPainter, s: Style) -> None:
     path.lineTo(220, 960)
     path.cubicTo(150, 880, 185, 760, 170, 560)
     path.cubicTo(150, 330, 240, 110, 500, 110)
-    p.setPen(Qt.NoPen)
+    p.setPen(Qt.PenStyle.NoPen)
     p.setBrush(s.hair.darker(115))
     p.drawPath(path)
 
 
 def _draw_hair_front(p: QPainter, s: Style) -> None:
-    p.setPen(Qt.NoPen)
+    p.setPen(Qt.PenStyle.NoPen)
     p.setBrush(s.hair)
     path = QPainterPath(QPointF(228, 470))
     if s.long_hair:  # parted hair falling past the temples
@@ -107,7 +107,7 @@ def _draw_ears(p: QPainter, s: Style) -> None:
 
 
 def _draw_neck(p: QPainter, s: Style) -> None:
-    p.setPen(Qt.NoPen)
+    p.setPen(Qt.PenStyle.NoPen)
     p.setBrush(s.skin_shadow)
     w = s.jaw_half_width * 0.62
     path = QPainterPath(QPointF(500 - w, 760))
@@ -133,7 +133,7 @@ def _draw_skin(p: QPainter, s: Style, au: ActionUnits) -> None:
         g = QRadialGradient(QPointF(cx, 590 - 25 * au.cheek_raise), 110)
         g.setColorAt(0.0, _alpha(QColor(210, 90, 90), flush))
         g.setColorAt(1.0, _alpha(QColor(210, 90, 90), 0.0))
-        p.setPen(Qt.NoPen)
+        p.setPen(Qt.PenStyle.NoPen)
         p.setBrush(QBrush(g))
         p.drawEllipse(QPointF(cx, 590 - 25 * au.cheek_raise), 110, 110)
 
@@ -154,7 +154,7 @@ def _draw_eye(p: QPainter, s: Style, au: ActionUnits, cx: float, side: int) -> N
     opening.cubicTo(cx + half_w * 0.5, cy + low * 1.25, cx - half_w * 0.5, cy + low * 1.25, cx - half_w, cy)
     # Sclera, iris and pupil, clipped to the lid opening so closing lids cover them.
     p.save()
-    p.setPen(Qt.NoPen)
+    p.setPen(Qt.PenStyle.NoPen)
     p.setBrush(QColor(246, 244, 240))
     p.drawPath(opening)
     p.setClipPath(opening)
@@ -168,11 +168,11 @@ def _draw_eye(p: QPainter, s: Style, au: ActionUnits, cx: float, side: int) -> N
     # Upper lid line (heavier when lids squeeze) and lashes.
     lid = QPainterPath(QPointF(cx - half_w, cy))
     lid.cubicTo(cx - half_w * 0.5, cy - up * 1.25, cx + half_w * 0.5, cy - up * 1.25, cx + half_w, cy)
-    p.setBrush(Qt.NoBrush)
-    p.setPen(QPen(QColor(60, 40, 32), 5 + 3 * au.eye_closure, Qt.SolidLine, Qt.RoundCap))
+    p.setBrush(Qt.BrushStyle.NoBrush)
+    p.setPen(QPen(QColor(60, 40, 32), 5 + 3 * au.eye_closure, Qt.PenStyle.SolidLine, Qt.PenCapStyle.RoundCap))
     p.drawPath(lid)
     if s.lashes:
-        p.setPen(QPen(QColor(40, 28, 24), 3, Qt.SolidLine, Qt.RoundCap))
+        p.setPen(QPen(QColor(40, 28, 24), 3, Qt.PenStyle.SolidLine, Qt.PenCapStyle.RoundCap))
         outer = cx + side * half_w
         for k in range(3):
             x = outer - side * (6 + 9 * k)
@@ -185,7 +185,8 @@ def _draw_eye(p: QPainter, s: Style, au: ActionUnits, cx: float, side: int) -> N
     p.drawPath(crease)
     # Crow's feet at the outer corner with the cheek raise (AU6).
     if au.cheek_raise > 0.05:
-        p.setPen(QPen(_alpha(s.skin_shadow.darker(125), 0.7 * au.cheek_raise), 3, Qt.SolidLine, Qt.RoundCap))
+        p.setPen(QPen(_alpha(s.skin_shadow.darker(125), 0.7 * au.cheek_raise), 3, Qt.PenStyle.SolidLine,
+                      Qt.PenCapStyle.RoundCap))
         ox = cx + side * (half_w + 8)
         for k, dy in enumerate((-14, 0, 14)):
             p.drawLine(QPointF(ox, cy + dy * 0.6), QPointF(ox + side * (22 + 4 * (k == 1)), cy + dy * 1.3))
@@ -199,12 +200,12 @@ def _draw_brows(p: QPainter, s: Style, au: ActionUnits) -> None:
         outer = QPointF(500 + side * 168, 410 + 8 * b)
         path = QPainterPath(inner)
         path.quadTo(peak, outer)
-        p.setPen(QPen(s.hair.darker(120), s.brow_width + 4 * b, Qt.SolidLine, Qt.RoundCap))
-        p.setBrush(Qt.NoBrush)
+        p.setPen(QPen(s.hair.darker(120), s.brow_width + 4 * b, Qt.PenStyle.SolidLine, Qt.PenCapStyle.RoundCap))
+        p.setBrush(Qt.BrushStyle.NoBrush)
         p.drawPath(path)
     # Vertical furrows between the lowered brows (AU4).
     if b > 0.05:
-        p.setPen(QPen(_alpha(s.skin_shadow.darker(130), 0.85 * b), 4, Qt.SolidLine, Qt.RoundCap))
+        p.setPen(QPen(_alpha(s.skin_shadow.darker(130), 0.85 * b), 4, Qt.PenStyle.SolidLine, Qt.PenCapStyle.RoundCap))
         for x in (486, 514):
             path = QPainterPath(QPointF(x, 392 + 18 * b))
             path.quadTo(x + (x - 500) * 0.4, 425 + 18 * b, x, 455 + 10 * b)
@@ -215,25 +216,25 @@ def _draw_nose(p: QPainter, s: Style, au: ActionUnits) -> None:
     w = au.nose_wrinkle
     lift = 12 * w  # the nose wrinkler pulls the nostrils up
     shade = s.skin_shadow.darker(115)
-    p.setBrush(Qt.NoBrush)
-    p.setPen(QPen(_alpha(shade, 0.55), 4, Qt.SolidLine, Qt.RoundCap))
+    p.setBrush(Qt.BrushStyle.NoBrush)
+    p.setPen(QPen(_alpha(shade, 0.55), 4, Qt.PenStyle.SolidLine, Qt.PenCapStyle.RoundCap))
     for side in (-1, 1):  # sides of the bridge
         path = QPainterPath(QPointF(500 + side * 26, 480))
         path.cubicTo(500 + side * 30, 530, 500 + side * 36, 560, 500 + side * 46, 590 - lift)
         p.drawPath(path)
     # Nostril wings and the nose tip.
-    p.setPen(QPen(shade, 5, Qt.SolidLine, Qt.RoundCap))
+    p.setPen(QPen(shade, 5, Qt.PenStyle.SolidLine, Qt.PenCapStyle.RoundCap))
     tip = QPainterPath(QPointF(455 - 8 * w, 600 - lift))
     tip.cubicTo(440 - 8 * w, 630 - lift, 480, 640 - lift, 500, 628 - lift)
     tip.cubicTo(520, 640 - lift, 560 + 8 * w, 630 - lift, 545 + 8 * w, 600 - lift)
     p.drawPath(tip)
-    p.setPen(Qt.NoPen)
+    p.setPen(Qt.PenStyle.NoPen)
     p.setBrush(_alpha(QColor(90, 50, 40), 0.55))
     for side in (-1, 1):
         p.drawEllipse(QPointF(500 + side * 22, 624 - lift), 11 + 2 * w, 6)
     # Horizontal wrinkles across the bridge (AU9).
     if w > 0.05:
-        p.setPen(QPen(_alpha(shade.darker(115), 0.8 * w), 3, Qt.SolidLine, Qt.RoundCap))
+        p.setPen(QPen(_alpha(shade.darker(115), 0.8 * w), 3, Qt.PenStyle.SolidLine, Qt.PenCapStyle.RoundCap))
         for k, y in enumerate((468, 484, 500)):
             half = 22 - 3 * k
             path = QPainterPath(QPointF(500 - half, y + 4))
@@ -260,7 +261,7 @@ def _draw_mouth(p: QPainter, s: Style, au: ActionUnits) -> None:
     inner.cubicTo(500 - half_w * sq, up - 2, 500 + half_w * sq, up - 2, 500 + half_w, cy)
     inner.cubicTo(500 + half_w * sq, low + 4, 500 - half_w * sq, low + 4, 500 - half_w, cy)
     if gap > 16:
-        p.setPen(Qt.NoPen)
+        p.setPen(Qt.PenStyle.NoPen)
         p.setBrush(QColor(70, 22, 26))
         p.drawPath(inner)
         p.save()
@@ -290,8 +291,8 @@ def _draw_mouth(p: QPainter, s: Style, au: ActionUnits) -> None:
     p.setBrush(s.lips.lighter(108))
     p.drawPath(lower)
     if gap <= 16:  # closed mouth: the line between the lips
-        p.setPen(QPen(s.lips.darker(170), 4, Qt.SolidLine, Qt.RoundCap))
-        p.setBrush(Qt.NoBrush)
+        p.setPen(QPen(s.lips.darker(170), 4, Qt.PenStyle.SolidLine, Qt.PenCapStyle.RoundCap))
+        p.setBrush(Qt.BrushStyle.NoBrush)
         line = QPainterPath(QPointF(500 - half_w, cy))
         line.cubicTo(500 - half_w * 0.5, (up + low) / 2, 500 + half_w * 0.5, (up + low) / 2, 500 + half_w, cy)
         p.drawPath(line)
@@ -302,8 +303,9 @@ def _draw_folds(p: QPainter, s: Style, au: ActionUnits) -> None:
     depth = 0.18 + 0.82 * max(au.nose_wrinkle, 0.7 * au.cheek_raise)
     half_w, cy, *_ = _mouth_shape(s, au)
     lift = 12 * au.nose_wrinkle
-    p.setBrush(Qt.NoBrush)
-    p.setPen(QPen(_alpha(s.skin_shadow.darker(120), depth), 3 + 3 * depth, Qt.SolidLine, Qt.RoundCap))
+    p.setBrush(Qt.BrushStyle.NoBrush)
+    p.setPen(QPen(_alpha(s.skin_shadow.darker(120), depth), 3 + 3 * depth, Qt.PenStyle.SolidLine,
+                  Qt.PenCapStyle.RoundCap))
     for side in (-1, 1):
         path = QPainterPath(QPointF(500 + side * 62, 598 - lift))
         path.cubicTo(500 + side * (half_w + 30), 630 - lift, 500 + side * (half_w + 28), 680,
@@ -314,7 +316,7 @@ def _draw_folds(p: QPainter, s: Style, au: ActionUnits) -> None:
 def paint_face(p: QPainter, au: ActionUnits, style: Style, side_px: float) -> None:
     """Draw the whole face for `au` into a square of `side_px` at the painter's origin."""
     p.save()
-    p.setRenderHint(QPainter.Antialiasing, True)
+    p.setRenderHint(QPainter.RenderHint.Antialiasing, True)
     p.scale(side_px / DESIGN, side_px / DESIGN)
     _draw_hair_back(p, style)
     _draw_neck(p, style)
@@ -352,8 +354,8 @@ class DrawnFace:
     def render(self, intensity: float, size_px: int | None = None) -> QImage:
         """A fresh (uncached) render at any size."""
         side = int(size_px or self.size_px)
-        img = QImage(side, side, QImage.Format_ARGB32_Premultiplied)
-        img.fill(Qt.transparent)
+        img = QImage(side, side, QImage.Format.Format_ARGB32_Premultiplied)
+        img.fill(Qt.GlobalColor.transparent)
         p = QPainter(img)
         paint_face(p, action_units(intensity), self.style, side)
         p.end()

@@ -110,11 +110,11 @@ class FacePack:
         if self.crop:
             img = img.copy(QRect(*self.crop))
         if self.rotation_deg:
-            img = img.transformed(QTransform().rotate(self.rotation_deg), Qt.SmoothTransformation)
+            img = img.transformed(QTransform().rotate(self.rotation_deg), Qt.TransformationMode.SmoothTransformation)
         if self.scale != 1.0:
             img = img.scaled(round(img.width() * self.scale), round(img.height() * self.scale),
-                             Qt.IgnoreAspectRatio, Qt.SmoothTransformation)
-        return img.convertToFormat(QImage.Format_ARGB32_Premultiplied)
+                             Qt.AspectRatioMode.IgnoreAspectRatio, Qt.TransformationMode.SmoothTransformation)
+        return img.convertToFormat(QImage.Format.Format_ARGB32_Premultiplied)
 
     def level(self, intensity: float) -> int:
         return frame_index(intensity, self.levels)

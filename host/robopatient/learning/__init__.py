@@ -60,7 +60,7 @@ from __future__ import annotations
 
 from robopatient.learning.actions import ActionSpace, action_space
 from robopatient.learning.agent import Agent, Decision
-from robopatient.learning.agents import AGENT_NAMES, PRIOR_AGENTS, make_agent  # torch loads only with a PPO agent
+from robopatient.learning.factory import AGENT_NAMES, PRIOR_AGENTS, make_agent  # torch loads only with a PPO agent
 from robopatient.learning.mapping import MappingRow, format_mapping, heatmap_data
 from robopatient.learning.observation import build_observation, observation_size
 from robopatient.learning.participants import (

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robopatient.config import ConfigError, LearningConfig
+from robopatient.config import LearningConfig
 
 
 def amplitude_to_db(amplitude: float) -> float:
@@ -87,11 +87,7 @@ class ActionSpace:
 
 
 def action_space(config: LearningConfig) -> ActionSpace:
-    """The action space of `config`; a clear ConfigError on an unusable grid or box."""
-    # Single values and lengths are checked by the loader (config.py); this relates a pair.
-    for key, box in (("pitch_range", config.pitch_range), ("amplitude_db_range", config.amplitude_db_range)):
-        if not box[0] < box[1]:
-            raise ConfigError(f"learning.{key}: expected [low, high] with low < high, got {box}")
+    """The action space of `config` (checked: the grid and box are the loader's, robopatient.config)."""
     return ActionSpace(config.action_space, tuple(config.amplitudes), tuple(config.pitches),
                        (config.pitch_range[0], config.pitch_range[1]),
                        (config.amplitude_db_range[0], config.amplitude_db_range[1]))

@@ -8,14 +8,15 @@ agent stores the transition and updates on its own schedule. Trials that must no
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
-from robopatient.config import LearningConfig
+from robopatient.config import AgentName, LearningConfig, check_config
 from robopatient.learning.actions import ActionSpace, action_space
 from robopatient.learning.mapping import MappingRow
 from robopatient.learning.observation import build_observation, observation_size
@@ -57,6 +58,9 @@ class Agent(ABC):
     name: str
 
     def __init__(self, config: LearningConfig, seed: int, name: str):
+        # The loader's checks, for the agent this is (a caller may build agents other than config.agent;
+        # every agent's name is one of config.agent's choices).
+        check_config(dataclasses.replace(config, agent=cast(AgentName, name)), "learning")
         self.config = config
         self.space: ActionSpace = action_space(config)
         self.seed = int(seed)
@@ -130,7 +134,7 @@ class Agent(ABC):
 
     def _best_actions(self, forces: list[float], table: np.ndarray) -> list[tuple[int | None, float, float]]:
         """(action, amplitude, pitch) per force: the most probable grid cell by default."""
-        out = []
+        out: list[tuple[int | None, float, float]] = []
         for probs in table:
             a = int(np.argmax(probs.reshape(-1)))
             out.append((a, *self.space.values(a)))

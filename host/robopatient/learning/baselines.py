@@ -80,8 +80,6 @@ class ThompsonAgent(_TallyAgent):
     kind = "thompson"
 
     def __init__(self, config: LearningConfig, seed: int, name: str = "thompson", prior: Prior | None = None):
-        if config.action_space != "discrete":
-            raise ConfigError("agent 'thompson' needs learning.action_space = 'discrete'")
         super().__init__(config, seed, name)
         if prior is not None:
             # The population's P(Agree) per sound as pseudo-answers (pooled over forces, like the tallies).

@@ -44,7 +44,7 @@ import torch
 
 from robopatient.config import ConfigError, LearningConfig, load_config
 from robopatient.learning.actions import action_space
-from robopatient.learning.agents import AGENT_NAMES, PRIOR_AGENTS, make_agent
+from robopatient.learning.factory import AGENT_NAMES, PRIOR_AGENTS, make_agent
 from robopatient.learning.participants import FileParticipant, ParticipantFileError, load_participant, participant_files
 from robopatient.learning.prior import Prior, PriorFileError, held_out_priors, prior_from_paths
 from robopatient.learning.simulate import per_trial_normalisers, run_episode, trial_schedule

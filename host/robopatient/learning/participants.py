@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -208,7 +209,7 @@ def load_participant(path: str | Path) -> FileParticipant:
     return parse_participant(data, path)
 
 
-def participant_files(paths: list[str | Path]) -> list[Path]:
+def participant_files(paths: Sequence[str | Path]) -> list[Path]:
     """Files named directly, plus every *.json inside named folders, in a stable order."""
     found: list[Path] = []
     for p in map(Path, paths):

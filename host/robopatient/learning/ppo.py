@@ -52,6 +52,14 @@ def entropy_coefficient(preset: PPOConfig, learned: int) -> float:
     return preset.entropy_start + w * (preset.entropy_end - preset.entropy_start)
 
 
+def output_layer(net: nn.Sequential) -> nn.Linear:
+    """The last layer of a network built by `mlp` (indexing a Sequential is typed as any Module)."""
+    layer = net[-1]
+    if not isinstance(layer, nn.Linear):
+        raise TypeError(f"the network ends in {type(layer).__name__}, not a linear layer")
+    return layer
+
+
 def mlp(sizes: list[int], activation: str, init: str, out_gain: float) -> nn.Sequential:
     act = {"tanh": nn.Tanh, "relu": nn.ReLU}[activation]
     layers: list[nn.Module] = []
@@ -73,10 +81,6 @@ class PPOAgent(Agent):
     def __init__(self, config: LearningConfig, seed: int, name: str, preset: PPOConfig,
                  prior: Prior | None = None):
         super().__init__(config, seed, name)
-        # Ranges are the loader's (config.py); this one relates two fields.
-        if preset.window and preset.window < preset.update_every:
-            raise ConfigError(f"learning.{name}.window: {preset.window} must be 0 or >= update_every "
-                              f"({preset.update_every}), else transitions are never learned from")
         self.preset = preset
         self.discrete = self.space.kind == "discrete"
         self.factored = self.discrete and preset.policy == "factored"
@@ -92,8 +96,8 @@ class PPOAgent(Agent):
         if prior is not None:
             self._start_from(prior)
         # The actor's output bias is the part every force shares; the rest is force-dependent.
-        shared = [self.actor[-1].bias]
-        per_force = [q for q in self.actor.parameters() if q is not self.actor[-1].bias]
+        shared = [output_layer(self.actor).bias]
+        per_force = [q for q in self.actor.parameters() if q is not shared[0]]
         if not self.discrete:
             self.log_std = nn.Parameter(torch.full((2,), float(preset.log_std_init)))
             shared.append(self.log_std)
@@ -130,8 +134,8 @@ class PPOAgent(Agent):
             self.head_basis = torch.block_diag(*blocks)
         c = self.config
         with torch.no_grad():
-            self.actor[-1].bias.copy_(torch.as_tensor(bias, dtype=torch.float32))
-            self.critic[-1].bias.fill_(mean_reward(float(table.mean()), c.reward_agree, c.reward_disagree))
+            output_layer(self.actor).bias.copy_(torch.as_tensor(bias, dtype=torch.float32))
+            output_layer(self.critic).bias.fill_(mean_reward(float(table.mean()), c.reward_agree, c.reward_disagree))
         self.prior_source = prior.source()
 
     # ----------------------------------------------------------------- policy
@@ -207,7 +211,13 @@ class PPOAgent(Agent):
     # ----------------------------------------------------------------- learning
 
     def _learn(self, decision: Decision, reward: float) -> bool:
-        action = int(decision.action) if self.discrete else [float(v) for v in decision.u]
+        # feedback() checked that the decision carries the action of this agent's kind
+        action: int | list[float]
+        if decision.action is not None and self.discrete:
+            action = int(decision.action)
+        else:
+            assert decision.u is not None
+            action = [float(v) for v in decision.u]
         self.buffer.append(([float(v) for v in decision.obs], action, float(decision.log_prob), reward))
         if self.preset.window:
             del self.buffer[:-self.preset.window]

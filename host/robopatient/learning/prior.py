@@ -135,8 +135,9 @@ class Prior:
         table = self.p_agree[:, ia][:, :, ip]
         if forces is None:
             return table.mean(axis=0)
-        fi = [_level(self.forces_n, f) for f in forces]
-        if None in fi:
+        found = [_level(self.forces_n, f) for f in forces]
+        fi = [i for i in found if i is not None]
+        if len(fi) != len(found):
             raise ValueError(f"the prior covers forces {list(self.forces_n)}, asked for {forces}")
         return table[fi]
 
@@ -314,7 +315,8 @@ def parse_prior(data: Any, path: str | Path = "<data>", sha256: str = "") -> Pri
         if not isinstance(sources, list) or not all(isinstance(s, str) for s in sources):
             raise PriorFileError(path, f"{where}.sources", "expected a list of strings")
         out.append(Member(m["person"], m["voice"], tuple(sources), n, table))
-    return Prior(*axes, tuple(out), path=str(path), sha256=sha256)
+    forces_n, amplitudes, pitches = axes
+    return Prior(forces_n, amplitudes, pitches, tuple(out), path=str(path), sha256=sha256)
 
 
 def load_prior(path: str | Path) -> Prior:
@@ -351,7 +353,7 @@ def held_out_priors(prior: Prior | None, participants: list[FileParticipant]) ->
     (neither voice, neither model variant). ValueError if that leaves nobody."""
     if prior is None:
         return [None for _ in participants]
-    out = []
+    out: list[Prior | None] = []
     for p in participants:
         person = person_of(p.id, p.voice)
         held_out = prior.without(person)

@@ -4,7 +4,7 @@ Each check gives PASS, FAIL (with a remedy) or SKIP (does not apply, or cannot r
 earlier check failed); `robopatient selftest` (cli_selftest.py) runs them in order and prints the
 table. The display check runs Qt in a child process (this program again with `--probe-display`):
 Qt aborts the whole process when no platform plugin can start, and the table must still be
-printed. Thresholds and durations are in config.py (`[selftest]`).
+printed. Thresholds and durations are in the configuration (`[selftest]`).
 """
 
 from __future__ import annotations
@@ -22,12 +22,12 @@ import time
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
 from robopatient.answers import Answer
-from robopatient.config import Config, ConfigError, UIConfig
+from robopatient.config import AudioBackend, Config, ConfigError, UIConfig
 from robopatient.protocol import CalStatus, Status
 from robopatient.signal import make_pipeline
 from robopatient.sources import LinkState, SourceStatus, open_source
@@ -158,9 +158,9 @@ def total_discrepancy_n(raw, offsets, scales) -> float:
 
 def judge_link(r: BoardReading) -> CheckResult:
     name, remedy = "board link", LINK_REMEDY.get(r.source, LINK_REMEDY["serial"])
-    if r.error:
-        return _fail(name, r.error, remedy)
     s = r.status
+    if r.error or s is None:
+        return _fail(name, r.error or f"{r.source}: no status", remedy)
     if s.state != LinkState.CONNECTED:
         return _fail(name, f"{s.name}: not connected after {r.duration_s:.1f} s"
                      + (f" ({s.message})" if s.message else ""), remedy)
@@ -178,9 +178,9 @@ def judge_link(r: BoardReading) -> CheckResult:
 
 def judge_rate(r: BoardReading, tolerance: float) -> CheckResult:
     name = "board rate"
-    if r.error or r.samples < 2 or r.device_span_s <= 0:
-        return CheckResult(name, "SKIP", "no data (see board link)")
     s = r.status
+    if r.error or s is None or r.samples < 2 or r.device_span_s <= 0:
+        return CheckResult(name, "SKIP", "no data (see board link)")
     rate = (r.samples - 1) / r.device_span_s
     configured = s.configured_rate_hz
     problems = []
@@ -259,7 +259,7 @@ AUDIO_LATENCY_REMEDY = ("Lower the output latency: audio.latency = \"low\" or se
 AUDIO_CUES = 3
 
 
-def check_audio(config: Config, backend: str | None = None) -> CheckResult:
+def check_audio(config: Config, backend: AudioBackend | None = None) -> CheckResult:
     """Open the player (renders every variant of the configured bank), play a short cue a few
     times and take the median trigger-to-output latency from the player's onset reports."""
     from robopatient.audio.bank import BankError
@@ -322,7 +322,8 @@ def probe_display() -> int:
     """The child's side: create a window, render it, print platform and screens as JSON."""
     from PySide6.QtWidgets import QApplication, QLabel  # only here: the display check is Qt's
 
-    app = QApplication.instance() or QApplication(["robopatient-selftest"])
+    # A widget needs a QApplication (instance() is typed as the QCoreApplication base).
+    app = cast(QApplication, QApplication.instance() or QApplication(["robopatient-selftest"]))
     window = QLabel("Robopatient self-test")
     window.resize(320, 200)
     window.show()

@@ -31,7 +31,7 @@ import numpy as np
 from robopatient.answers import Answer
 from robopatient.blocks import LinkState
 from robopatient.clock import Clock, RealClock, VirtualClock
-from robopatient.config import Config, ConfigError, LearningConfig
+from robopatient.config import Config, LearningConfig
 from robopatient.learning import StopRule, build_observation, reward_for
 from robopatient.session import checkpoint, logs
 from robopatient.session.events import EventFeed
@@ -45,7 +45,7 @@ from robopatient.sources.base import Source
 
 def default_agent_factory(learning_config: LearningConfig, seed: int, name: str | None = None) -> SessionAgent:
     """learning.make_agent, a PPO agent built on first use (torch loads off the start-up path)."""
-    from robopatient.learning.agents import deferred_agent
+    from robopatient.learning.factory import deferred_agent
     return deferred_agent(learning_config, seed, name)
 
 
@@ -81,9 +81,6 @@ class SessionEngine:
         self.player = player
         learn = config.learning
         self._act_at_crossing = learn.observation != "target"
-        if self._act_at_crossing and learn.action_space == "continuous":
-            raise ConfigError("learning.observation needs the trigger force, but continuous actions "
-                              "must be rendered before the trial: use observation = 'target'")
         factory: AgentFactory = agent_factory or default_agent_factory
         self.voices = list(dict.fromkeys(t.voice for t in plan))
         self.agents: dict[str, SessionAgent] = {}

@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import statistics
@@ -71,7 +72,7 @@ def cpu_per_stream_second(rate_hz: float, seconds: float, min_read_interval_s: f
                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     config = SerialConfig()
     if min_read_interval_s is not None:
-        config.min_read_interval_s = min_read_interval_s
+        config = dataclasses.replace(config, min_read_interval_s=min_read_interval_s)
     try:
         assert emu.stdout is not None  # stdout=PIPE
         pty = emu.stdout.readline().split()[1]

@@ -57,8 +57,6 @@ class AbdomenMap:
     @classmethod
     def from_config(cls, config: AbdomenConfig | None = None) -> "AbdomenMap":
         c = config or AbdomenConfig()
-        if len(c.centre_mm) != 2 or len(c.umbilicus) != 2:
-            raise ConfigError("teaching.abdomen: centre_mm and umbilicus take two numbers")
         return cls(c.centre_mm, c.width_mm, c.length_mm, c.head_edge, c.patient_right, c.column_edges,
                    c.row_edges, c.umbilicus)
 

@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     from robopatient.teaching.abdomen import AbdomenMap
     from robopatient.teaching.cases import CaseError, resolve_case
     from robopatient.teaching.exam import new_exam
-    from robopatient.teaching.trainee import TraineeError, make_trainee
+    from robopatient.teaching.scripted_trainee import TraineeError, make_trainee
     from robopatient.teaching.voice_profile import ProfileError
 
     try:

@@ -34,7 +34,7 @@ import numpy as np
 from robopatient import __version__
 from robopatient.blocks import LinkState, Units
 from robopatient.clock import Clock, RealClock, VirtualClock
-from robopatient.config import Config, ConfigError, config_to_dict
+from robopatient.config import Config, ConfigError, check_config, config_to_dict
 from robopatient.session import logs
 from robopatient.session.events import EventFeed
 from robopatient.sources.base import Source
@@ -557,8 +557,7 @@ def new_exam(config: Config, source: Source, case: Case, *, player=None, mode: s
     if mode not in ("practice", "assessment"):
         raise ValueError(f"mode {mode!r}: use 'practice' or 'assessment'")
     # Everything that can be refused is checked before the exam folder exists.
-    AbdomenMap.from_config(config.teaching.abdomen)
-    LevelTracker(config.teaching.levels)
+    check_config(config)  # a configuration built or changed in code has not met the loader
     if player is not None:
         profile = profile or profile_for(exam_voice(config, player), config.teaching.profiles)
     data_dir = Path(data_dir or config.teaching.data_dir)

@@ -217,7 +217,7 @@ class KioskController(QObject, KioskParts):
         self.place_windows(windowed)
         # The agents need torch (~1-2 s to import): load it now, off the UI thread, so that
         # pressing Start does not freeze the windows.
-        threading.Thread(target=importlib.import_module, args=("robopatient.learning.agents",),
+        threading.Thread(target=importlib.import_module, args=("robopatient.learning.factory",),
                          name="warm-up", daemon=True).start()
         if drive_display:
             self._display.start()

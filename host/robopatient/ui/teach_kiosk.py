@@ -70,7 +70,7 @@ def run_teach(args: argparse.Namespace, config: Config, app) -> int:
     if args.trainee:
         from robopatient.teaching.abdomen import AbdomenMap
         from robopatient.teaching.cases import shipped_cases
-        from robopatient.teaching.trainee import TraineeError, make_trainee
+        from robopatient.teaching.scripted_trainee import TraineeError, make_trainee
         amap = AbdomenMap.from_config(config.teaching.abdomen)
         try:  # a bad spec fails here, with its reason, not in the middle of an exam
             make_trainee(args.trainee, next(iter(shipped_cases().values())), amap, config.teaching.seed)

@@ -15,6 +15,7 @@ lines on stdin, each answered with `OK ...` on stdout:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import select
 import sys
@@ -148,11 +149,11 @@ def run(args: argparse.Namespace) -> int:
         if not 10 <= args.rate <= 1000:
             print("emulate: --rate must be between 10 and 1000 Hz", file=sys.stderr)
             return 2
-        config.rate_hz = args.rate
+        config = dataclasses.replace(config, rate_hz=args.rate)
     if args.noise is not None:
-        config.noise_n = args.noise
+        config = dataclasses.replace(config, noise_n=args.noise)
     if args.seed is not None:
-        config.seed = args.seed
+        config = dataclasses.replace(config, seed=args.seed)
     try:
         profile = parse_profile(args.profile)
     except (ValueError, OSError) as exc:

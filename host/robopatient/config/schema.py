@@ -1,104 +1,26 @@
-"""The one typed configuration: dataclasses with the reference study's numbers as defaults.
+"""The settings: one frozen dataclass per section, the reference study's numbers as defaults,
+and the rules that relate several keys.
 
-A TOML file overrides any subset, e.g.::
-
-    [signal]
-    moving_average_s = 0.02
-    [session]
-    trials_per_voice = 120
-
-Every field is declared with `setting(default, help=..., min=..., max=..., unit=...)`: its meaning
-and allowed range sit next to it, and `robopatient config --show` prints them. `load_config(path)`
-checks every key once against these dataclasses: an unknown key, a wrong type, a value outside a
-`Literal`, a non-finite number, a number outside its range or a list of the wrong length fails with
-`ConfigError` naming the key and what is allowed. Checks that relate two fields stay with the code
-that needs them (e.g. a PPO window vs its update interval). Each package owns its section; nothing
-else defines configuration.
+Every field is declared with `setting(default, help=..., min=..., max=..., unit=...)` (fields.py):
+its meaning and allowed range sit next to it, and `robopatient config --show` prints them. A rule
+that relates keys lives with the section that holds them, as its `relations()` method: it yields a
+`Broken(keys, why)` for each combination that cannot work, and the loader (loader.py) refuses the
+file naming those keys, so `robopatient config --config FILE` refuses what any command would.
+Each package owns its section; nothing else defines configuration. Sections are frozen: code that
+needs another value builds a changed copy (`dataclasses.replace`).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import tomllib
-import types
-import typing
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Literal
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Literal
 
+from robopatient.config.fields import Broken, section, setting
 
-class ConfigError(ValueError):
-    """An invalid configuration file or value; the message names the key."""
-
-
-def setting(default: Any = dataclasses.MISSING, *, help: str, min: float | None = None,
-            max: float | None = None, min_exclusive: bool = False, max_exclusive: bool = False,
-            unit: str = "", length: int | tuple[int, ...] | None = None, min_length: int = 0,
-            unique: bool = False, default_factory: Any = dataclasses.MISSING) -> Any:
-    """A configuration field that describes itself: its meaning and allowed range.
-
-    The loader checks every number (and every number in a list) against `min`/`max` once, a
-    list's `length` (one allowed length or several), `min_length` and `unique`, and refuses NaN
-    and infinity everywhere; `robopatient config --show` prints `help`, the default and the range.
-    """
-    meta = {"help": help, "min": min, "max": max, "min_exclusive": min_exclusive,
-            "max_exclusive": max_exclusive, "unit": unit, "length": length, "min_length": min_length,
-            "unique": unique}
-    if default_factory is not dataclasses.MISSING:
-        return field(default_factory=default_factory, metadata=meta)
-    return field(default=default, metadata=meta)
-
-
-def section(cls: Any, help: str = "", factory: Any = None) -> Any:
-    """A nested section: a table of its own (its meaning: `help`, else the class's docstring)."""
-    return field(default_factory=factory or cls, metadata={"help": help or (cls.__doc__ or "").split("\n")[0]})
-
-
-def _check_number(value: Any, meta: Any, key: str) -> None:
-    """Refuse non-finite numbers, and numbers outside the field's declared range."""
-    if isinstance(value, list):
-        for i, v in enumerate(value):
-            _check_number(v, meta, f"{key}[{i}]")
-        return
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return
-    if value != value or value in (float("inf"), float("-inf")):
-        raise ConfigError(f"{key}: {value!r} is not a finite number")
-    lo, hi = meta.get("min"), meta.get("max")
-    too_low = lo is not None and (value <= lo if meta.get("min_exclusive") else value < lo)
-    too_high = hi is not None and (value >= hi if meta.get("max_exclusive") else value > hi)
-    if too_low or too_high:
-        raise ConfigError(f"{key}: {value!r} is out of range; allowed {_range_text(meta)}")
-
-
-def _check_items(value: Any, meta: Any, key: str) -> None:
-    """A list's (or table's) length, and distinct items where the field asks for them."""
-    if not isinstance(value, (list, dict)):
-        return
-    allowed = meta.get("length")
-    allowed = (allowed,) if isinstance(allowed, int) else allowed
-    if (allowed and len(value) not in allowed) or len(value) < meta.get("min_length", 0):
-        raise ConfigError(f"{key}: {value!r} has {len(value)} items; allowed {_length_text(meta)}")
-    if meta.get("unique") and len({repr(v) for v in value}) != len(value):
-        raise ConfigError(f"{key}: {value!r} repeats an item; the items must be distinct")
-
-
-def _range_text(meta: Any) -> str:
-    lo, hi = meta.get("min"), meta.get("max")
-    left = "" if lo is None else (f"> {lo}" if meta.get("min_exclusive") else f">= {lo}")
-    right = "" if hi is None else (f"< {hi}" if meta.get("max_exclusive") else f"<= {hi}")
-    return " and ".join(t for t in (left, right) if t) or "any finite number"
-
-
-def _length_text(meta: Any) -> str:
-    allowed = meta.get("length")
-    if allowed is not None:
-        allowed = (allowed,) if isinstance(allowed, int) else allowed
-        return " or ".join(str(n) for n in allowed) + " items"
-    n = meta.get("min_length", 0)
-    return f"at least {n} item{'' if n == 1 else 's'}"
-
-
+AudioBackend = Literal["sounddevice", "none"]
+AgentName = Literal["paper", "interactive", "thompson", "random"]
 SIGNED_24 = (-(1 << 23), (1 << 23) - 1)
 PITCH_MIN, PITCH_MAX = 0.25, 4.0  # a pitch factor outside this is no longer a voice
 
@@ -106,7 +28,7 @@ PITCH_MIN, PITCH_MAX = 0.25, 4.0  # a pitch factor outside this is no longer a v
 # --------------------------------------------------------------------------- plate and acquisition
 
 
-@dataclass
+@dataclass(frozen=True)
 class PlateConfig:
     """Geometry of the force plate (reference: 250 x 250 mm acrylic, cells 246 mm apart)."""
 
@@ -119,7 +41,7 @@ class PlateConfig:
                                       max=10_000.0, unit="kg")
 
 
-@dataclass
+@dataclass(frozen=True)
 class SerialConfig:
     """The board on a USB serial port (robopatient.sources.serial_source)."""
 
@@ -141,23 +63,23 @@ class SerialConfig:
                                          "(at most this much added latency)", min=0.0, max=1.0, unit="s")
 
 
-@dataclass
+@dataclass(frozen=True)
 class NidaqConfig:
     """The original lab set-up: NI USB-6212, ai1..ai4, +-0.2 V, 1 kHz."""
 
     device: str = setting("Dev1", help="NI-DAQmx device name")
-    channels: list[str] = setting(help="analog input channels, one per cell in channel order", min_length=1,
+    channels: list[str] = setting(help="analog input channels, one per cell in channel order", length=4,
                                   unique=True, default_factory=lambda: ["ai1", "ai2", "ai3", "ai4"])
     range_v: float = setting(0.2, help="input range +-range_v", min=0.0, min_exclusive=True, max=10.0,
                              unit="V")
     rate_hz: float = setting(1000.0, help="sample rate per channel", min=1.0, max=100_000.0, unit="Hz")
     read_block: int = setting(50, help="samples per channel per read (50 ms at 1 kHz)", min=1,
                               max=100_000)
-    scale_n_per_v: list[float] = setting(help="measured per-cell scale of the reference plate", unit="N/V",
+    scale_n_per_v: list[float] = setting(help="measured per-cell scale of the reference plate", unit="N/V", length=4,
                                          default_factory=lambda: [4.019e4, 4.137e4, 4.080e4, 4.049e4])
 
 
-@dataclass
+@dataclass(frozen=True)
 class EmulatorConfig:
     """The built-in board emulator (robopatient.sources.emulator)."""
 
@@ -176,7 +98,7 @@ class EmulatorConfig:
     seed: int = setting(0, help="seed of the emulated noise", min=0)
 
 
-@dataclass
+@dataclass(frozen=True)
 class ReplayConfig:
     """Replay of recorded reference traces (robopatient.sources.replay)."""
 
@@ -186,7 +108,7 @@ class ReplayConfig:
                              unit="Hz")
 
 
-@dataclass
+@dataclass(frozen=True)
 class AcquisitionConfig:
     """Where the force comes from, and each source's settings."""
 
@@ -198,7 +120,7 @@ class AcquisitionConfig:
     replay: ReplayConfig = section(ReplayConfig)
 
 
-@dataclass
+@dataclass(frozen=True)
 class SignalConfig:
     """Reference processing: 2 s tare, 20 ms moving average, +-0.5 N dead-band, floor 1 N."""
 
@@ -220,10 +142,7 @@ class SignalConfig:
 
 # --------------------------------------------------------------------------- learning, audio, face
 
-_POSITIVE = {"min": 0.0, "min_exclusive": True}
-
-
-@dataclass
+@dataclass(frozen=True)
 class PPOConfig:
     """Hyper-parameters of one PPO preset; the defaults are the study's (preset `paper`)."""
 
@@ -235,13 +154,13 @@ class PPOConfig:
     init: Literal["default", "orthogonal"] = setting("default", help="weight init (default: torch's nn.Linear)")
     policy_init_gain: float = setting(0.01, help="orthogonal init gain of the policy output layer "
                                       "(small: a near-uniform start)", min=0.0, max=10.0)
-    lr: float = setting(3e-4, help="Adam learning rate", **_POSITIVE, max=1.0)
+    lr: float = setting(3e-4, help="Adam learning rate", min=0.0, min_exclusive=True, max=1.0)
     critic_lr: float = setting(0.0, help="critic learning rate; 0: same as lr", min=0.0, max=1.0)
     force_lr_scale: float = setting(1.0, help="learning-rate factor of the actor's force-dependent "
                                     "weights (< 1 carries what one force learns to the others)", min=0.0, max=10.0)
     adam_betas: list[float] = setting(help="Adam (beta1, beta2)", min=0.0, max=1.0, max_exclusive=True,
                                       length=2, default_factory=lambda: [0.9, 0.999])
-    clip: float = setting(0.2, help="PPO clip range of the probability ratio", **_POSITIVE, max=1.0,
+    clip: float = setting(0.2, help="PPO clip range of the probability ratio", min=0.0, min_exclusive=True, max=1.0,
                           max_exclusive=True)
     epochs: int = setting(10, help="passes over the batch per update", min=1, max=1000)
     minibatch: int = setting(64, help="minibatch size", min=1, max=100_000)
@@ -271,6 +190,11 @@ class PPOConfig:
     prior_lr: float = setting(0.0, help="with a population prior: the learning rate (actor and critic) "
                               "in place of lr; 0: lr", min=0.0, max=1.0)
 
+    def relations(self) -> Iterator[Broken]:
+        if self.window and self.window < self.update_every:
+            yield Broken(("window", "update_every"), f"a window of {self.window} must be 0 or >= update_every "
+                         f"({self.update_every}), else transitions are never learned from")
+
 
 def interactive_preset() -> PPOConfig:
     """Preset `interactive`: PPO for ~120 noisy answers. Chosen by measuring with
@@ -281,15 +205,16 @@ def interactive_preset() -> PPOConfig:
                      entropy_decay_trials=60, prior_shape_gain=3.0, prior_lr=0.02)
 
 
-@dataclass
+@dataclass(frozen=True)
 class LearningConfig:
     """The agent that learns which sound fits which force (robopatient.learning)."""
 
-    agent: Literal["paper", "interactive", "thompson", "random"] = setting(
+    agent: AgentName = setting(
         "interactive", help="the learner: a PPO preset, Thompson sampling, or random choices")
     action_space: Literal["discrete", "continuous"] = setting(
         "discrete", help="discrete: the amplitude x pitch grid; continuous: a box of them")
-    amplitudes: list[float] = setting(help="amplitude levels of the discrete grid", **_POSITIVE, max=1.0,
+    amplitudes: list[float] = setting(help="amplitude levels of the discrete grid", min=0.0, min_exclusive=True,
+                                      max=1.0,
                                       min_length=1, default_factory=lambda: [1.0, 1 / 3, 1 / 9, 1 / 27])
     pitches: list[float] = setting(help="pitch factors of the discrete grid (playback rate)", min=PITCH_MIN,
                                    max=PITCH_MAX, min_length=1, default_factory=lambda: [0.7, 0.9, 1.1, 1.3])
@@ -302,14 +227,15 @@ class LearningConfig:
         "target", help="what the agent sees of the trial's force")
     force_centre_n: float = setting(12.5, help="forces are normalised as (F - centre) / scale: 5..20 N -> -1..1",
                                     min=0.0, max=200.0, unit="N")
-    force_scale_n: float = setting(7.5, help="see force_centre_n", **_POSITIVE, max=200.0, unit="N")
+    force_scale_n: float = setting(7.5, help="see force_centre_n", min=0.0, min_exclusive=True, max=200.0, unit="N")
     reward_agree: float = setting(1.0, help="reward of an Agree answer")
     reward_disagree: float = setting(0.0, help="reward of a Disagree answer")
     reward_no_answer: float = setting(0.5, help="reward when no answer came in the decision window")
     stop_window: int = setting(10, help="stop rule: over the last N trials", min=1, max=10_000)
     stop_min_agree: int = setting(8, help="stop rule: at least this many Agree (<= stop_window)", min=1,
                                   max=10_000)
-    thompson_prior: list[float] = setting(help="Thompson sampling prior Beta(a, b)", **_POSITIVE, max=1e6,
+    thompson_prior: list[float] = setting(help="Thompson sampling prior Beta(a, b)", min=0.0, min_exclusive=True,
+                                          max=1e6,
                                           length=2, default_factory=lambda: [1.0, 1.0])
     thompson_prior_strength: float = setting(
         0.0, help="with a population prior: pseudo-answers per sound added to Thompson's Beta, split "
@@ -323,19 +249,38 @@ class LearningConfig:
                                      interactive_preset)
     seed: int = setting(0, help="seed of the agents", min=0)
 
+    def relations(self) -> Iterator[Broken]:
+        if self.stop_min_agree > self.stop_window:
+            yield Broken(("stop_min_agree", "stop_window"), f"{self.stop_min_agree} Agree answers can never "
+                         f"come in the last {self.stop_window} trials: stop_min_agree must be <= stop_window")
+        for key, box in (("pitch_range", self.pitch_range), ("amplitude_db_range", self.amplitude_db_range)):
+            if not box[0] < box[1]:
+                yield Broken((key,), f"expected [low, high] with low < high, got {box}")
+        if self.agent == "thompson" and self.action_space != "discrete":
+            yield Broken(("agent", "action_space"), "agent 'thompson' needs learning.action_space = 'discrete'")
+        if self.observation != "target" and self.action_space == "continuous":
+            yield Broken(("observation", "action_space"), f"observation {self.observation!r} needs the trigger "
+                         "force, but continuous actions must be rendered before the trial: use "
+                         "observation = 'target'")
+        if self.prior and self.agent == "random":
+            yield Broken(("agent", "prior"), "agent 'random' cannot start from a population prior")
+        if self.prior and self.action_space != "discrete":
+            yield Broken(("prior", "action_space"), "a population prior needs the discrete action space")
 
-@dataclass
+
+@dataclass(frozen=True)
 class AudioConfig:
     """Pain-sound output (robopatient.audio). The variant grid repeats the study's action values."""
 
-    backend: Literal["sounddevice", "none"] = setting("sounddevice", help="sounddevice: PortAudio; "
+    backend: AudioBackend = setting("sounddevice", help="sounddevice: PortAudio; "
                                                       "none: silent, keeps timing")
     device: str = setting("", help="output device: an index or part of its name; empty: the default")
     samplerate: int = setting(48_000, help="output sample rate", min=8000, max=384_000, unit="Hz")
     blocksize: int = setting(256, help="frames per callback; 0 lets the host API choose", min=0, max=16384)
     channels: int = setting(2, help="output channels (the mono mix is copied to each)", min=1, max=64)
     latency: Literal["low", "high"] | float = setting(
-        "low", help="output latency: 'low', 'high' or seconds", **_POSITIVE, max=2.0, max_exclusive=True,
+        "low", help="output latency: 'low', 'high' or seconds", min=0.0, min_exclusive=True,
+        max=2.0, max_exclusive=True,
         unit="s")
     pitch_mode: Literal["resample", "preserve-duration", "preserve-formants"] = setting(
         "resample", help="how pitch changes: resample (the study; duration changes too), keep the duration, "
@@ -343,7 +288,7 @@ class AudioConfig:
     bank: str = setting("", help="folder of voices; empty: the default voices shipped with the package")
     retrigger: Literal["cut", "mix"] = setting("cut", help="a trigger while a voice plays: fade it out, or overlay")
     fade_ms: float = setting(5.0, help="fade-out of a cut voice (no click)", min=0.0, max=1000.0, unit="ms")
-    amplitudes: list[float] = setting(help="amplitudes rendered in advance", **_POSITIVE, max=1.0,
+    amplitudes: list[float] = setting(help="amplitudes rendered in advance", min=0.0, min_exclusive=True, max=1.0,
                                       min_length=1, default_factory=lambda: [1.0, 1 / 3, 1 / 9, 1 / 27])
     pitches: list[float] = setting(help="pitch factors rendered in advance", min=PITCH_MIN, max=PITCH_MAX,
                                    min_length=1, default_factory=lambda: [0.7, 0.9, 1.1, 1.3])
@@ -351,7 +296,7 @@ class AudioConfig:
                                     min=0, max=1024)
 
 
-@dataclass
+@dataclass(frozen=True)
 class FaceConfig:
     """The pain face (robopatient.face): a pack of frames, or the built-in drawn face."""
 
@@ -363,7 +308,7 @@ class FaceConfig:
                               length=(0, 4), default_factory=list)
     rotation_deg: float = setting(0.0, help="rotation of every frame after the crop", min=-360.0, max=360.0,
                                   unit="deg")
-    scale: float = setting(1.0, help="scale of every frame after the rotation", **_POSITIVE, max=10.0)
+    scale: float = setting(1.0, help="scale of every frame after the rotation", min=0.0, min_exclusive=True, max=10.0)
     intensity_per_n: float = setting(5.0, help="pain intensity per newton (5: 20 N is full pain)", min=0.0,
                                      max=1000.0, unit="1/N")
     max_intensity: int = setting(100, help="full pain intensity (the last frame)", min=1, max=10_000)
@@ -375,7 +320,7 @@ class FaceConfig:
 # --------------------------------------------------------------------------- session and UI
 
 
-@dataclass
+@dataclass(frozen=True)
 class AutopilotConfig:
     """The simulated participant of `session run --autopilot` (robopatient.session.autopilot).
 
@@ -385,24 +330,25 @@ class AutopilotConfig:
     reached the target. Times and forces are log-normal around the medians.
     """
 
-    onset_median_s: float = setting(0.95, help="press onset after the window opens (median)", **_POSITIVE,
+    onset_median_s: float = setting(0.95, help="press onset after the window opens (median)",
+                                    min=0.0, min_exclusive=True,
                                     max=60.0, unit="s")
     onset_log_sd: float = setting(0.35, help="log-normal spread of the onset", min=0.0, max=5.0)
-    rise_median_s: float = setting(0.7, help="onset to peak (median)", **_POSITIVE, max=60.0, unit="s")
+    rise_median_s: float = setting(0.7, help="onset to peak (median)", min=0.0, min_exclusive=True, max=60.0, unit="s")
     rise_log_sd: float = setting(0.3, help="log-normal spread of the rise", min=0.0, max=5.0)
     hold_s: float = setting(0.25, help="time held at the peak", min=0.0, max=60.0, unit="s")
     release_s: float = setting(0.8, help="peak to release", min=0.0, max=60.0, unit="s")
-    peak_median_n: float = setting(41.0, help="peak force (median)", **_POSITIVE, max=500.0, unit="N")
+    peak_median_n: float = setting(41.0, help="peak force (median)", min=0.0, min_exclusive=True, max=500.0, unit="N")
     peak_log_sd: float = setting(0.4, help="log-normal spread of the peak", min=0.0, max=5.0)
     p_short: float = setting(0.013, help="probability that a press stops below the target", min=0.0, max=1.0)
     cop_sd_mm: float = setting(20.0, help="spread of where the hand presses around the plate centre",
                                min=0.0, max=500.0, unit="mm")
     answer_median_s: float = setting(0.8, help="key press after the decision window opens (median)",
-                                     **_POSITIVE, max=60.0, unit="s")
+                                     min=0.0, min_exclusive=True, max=60.0, unit="s")
     answer_log_sd: float = setting(0.35, help="log-normal spread of the answer time", min=0.0, max=5.0)
 
 
-@dataclass
+@dataclass(frozen=True)
 class SessionConfig:
     """The study protocol (robopatient.session); defaults are the reference study's."""
 
@@ -412,7 +358,7 @@ class SessionConfig:
     familiarisation_trials: int = setting(6, help="practice trials per voice; they do not train", min=0,
                                           max=1000)
     familiarisation_amplitude: float = setting(1.0, help="amplitude of the practice sound (the study: "
-                                               "the recorded sound)", **_POSITIVE, max=1.0)
+                                               "the recorded sound)", min=0.0, min_exclusive=True, max=1.0)
     familiarisation_pitch: float = setting(1.0, help="pitch factor of the practice sound", min=PITCH_MIN,
                                            max=PITCH_MAX)
     familiarisation_intro_s: float = setting(3.0, help="'practice' prompt before each voice's practice",
@@ -420,12 +366,12 @@ class SessionConfig:
     trials_per_voice: int = setting(120, help="main trials per voice", min=1, max=10_000)
     block_size: int = setting(10, help="trials with the same target and track", min=1, max=10_000)
     targets_n: list[float] = setting(help="target forces; the sound plays when the force reaches the target",
-                                     **_POSITIVE, max=500.0, unit="N", min_length=1,
+                                     min=0.0, min_exclusive=True, max=500.0, unit="N", min_length=1,
                                      default_factory=lambda: [5.0, 10.0, 15.0, 20.0])
     tracks: int = setting(3, help="pain tracks per voice", min=1, max=100)
     tare_at_start: bool = setting(True, help="no-load tare (signal.tare_s) when a session starts or resumes")
     ready_s: float = setting(1.0, help="'ready' before each palpation", min=0.0, max=600.0, unit="s")
-    palpation_s: float = setting(5.0, help="palpation window (the original code: 3 s)", **_POSITIVE,
+    palpation_s: float = setting(5.0, help="palpation window (the original code: 3 s)", min=0.0, min_exclusive=True,
                                  max=600.0, unit="s")
     decision_s: float = setting(3.0, help="decision window; no answer: reward_no_answer", min=0.0,
                                 max=600.0, unit="s")
@@ -439,13 +385,13 @@ class SessionConfig:
     onset_timeout_s: float = setting(1.0, help="wait for the audio path to report a sound onset", min=0.0,
                                      max=60.0, unit="s")
     virtual_step_s: float = setting(0.25, help="--fast: virtual-clock step (crossings still found per frame)",
-                                    **_POSITIVE, max=60.0, unit="s")
+                                    min=0.0, min_exclusive=True, max=60.0, unit="s")
     data_dir: str = setting("robopatient-data", help="session folders go here")
     seed: int = setting(0, help="seed of the trial schedule", min=0)
     autopilot: AutopilotConfig = section(AutopilotConfig)
 
 
-@dataclass
+@dataclass(frozen=True)
 class KioskConfig:
     """`robopatient kiosk`: the mode it opens in, and the teaching screens (robopatient.ui)."""
 
@@ -461,7 +407,7 @@ class KioskConfig:
                                        "longer it is held)", min=0.05, max=20.0, unit="s")
 
 
-@dataclass
+@dataclass(frozen=True)
 class UIConfig:
     """The kiosk windows (robopatient.ui)."""
 
@@ -471,7 +417,8 @@ class UIConfig:
     rotation_deg: Literal[0, 90, 180, 270, -90, -180, -270] = setting(
         0, help="rotation of the participant window (the reference back-projection: -90)", unit="deg")
     mirror: bool = setting(False, help="horizontal flip, for a projector behind a screen")
-    scale: float = setting(1.0, help="content scale about the window centre (the reference: 2)", **_POSITIVE,
+    scale: float = setting(1.0, help="content scale about the window centre (the reference: 2)",
+                           min=0.0, min_exclusive=True,
                            max=10.0)
     fullscreen: bool = setting(True, help="fullscreen participant window")
     display_hz: float = setting(60.0, help="UI refresh rate", min=1.0, max=500.0, unit="Hz")
@@ -479,7 +426,8 @@ class UIConfig:
                                       min=0.0, max=500.0, unit="N")
     show_touch_buttons: bool = setting(True, help="on-screen Agree / Disagree during the decision window")
     hide_cursor: bool = setting(True, help="hide the cursor over the participant window")
-    plot_window_s: float = setting(10.0, help="operator live plot history", **_POSITIVE, max=3600.0, unit="s")
+    plot_window_s: float = setting(10.0, help="operator live plot history", min=0.0, min_exclusive=True,
+                                   max=3600.0, unit="s")
     # A modifier chord, so a participant cannot hit them by accident.
     shortcut_pause: str = setting("Ctrl+Shift+P", help="operator shortcut: pause")
     shortcut_resume: str = setting("Ctrl+Shift+R", help="operator shortcut: resume")
@@ -488,7 +436,7 @@ class UIConfig:
     shortcut_operator: str = setting("Ctrl+Shift+O", help="operator shortcut: show / raise the operator window")
     demo_press_key: str = setting("Space", help="demo: hold to press the emulated plate (or hold the mouse)")
     calibration_capture_s: float = setting(2.0, help="averaging time of each calibration reading",
-                                           **_POSITIVE, max=60.0, unit="s")
+                                           min=0.0, min_exclusive=True, max=60.0, unit="s")
     calibration_min_r2: float = setting(0.98, help="a cell fit below this is refused (weight missing or "
                                         "misplaced)", min=0.0, max=1.0)
     # `robopatient kiosk --demo`: every phase of the study, shortened for a visitor (--full: the study's).
@@ -505,14 +453,14 @@ class UIConfig:
 # --------------------------------------------------------------------------- teaching
 
 
-@dataclass
+@dataclass(frozen=True)
 class AbdomenConfig:
     """Where the phantom lies on the plate and how it is oriented (robopatient.teaching.abdomen).
 
     Plate coordinates are those of `plate.cell_positions_mm` (mm from the plate centre)."""
 
     centre_mm: list[float] = setting(default_factory=lambda: [0.0, 0.0], help="phantom centre on the plate (x, y)",
-                                     min=-500.0, max=500.0, unit="mm")
+                                     min=-500.0, max=500.0, unit="mm", length=2)
     width_mm: float = setting(200.0, help="phantom size across the body (patient's right to left)", min=10.0,
                               max=1000.0, unit="mm")
     length_mm: float = setting(200.0, help="phantom size along the body (head to feet)", min=10.0, max=1000.0,
@@ -520,15 +468,30 @@ class AbdomenConfig:
     head_edge: Literal["+y", "-y", "+x", "-x"] = setting("+y", help="plate edge toward the patient's head")
     # Supine, head at +y, seen from above: the patient's right is at -x.
     patient_right: Literal["+y", "-y", "+x", "-x"] = setting("-x", help="plate edge on the patient's right")
-    column_edges: list[float] = setting(default_factory=lambda: [1 / 3, 2 / 3], min=0.0, max=1.0,
+    column_edges: list[float] = setting(default_factory=lambda: [1 / 3, 2 / 3], min=0.0, max=1.0, length=2,
+                                        min_exclusive=True, max_exclusive=True,
                                         help="the two mid-clavicular lines, as fractions from the patient's right")
-    row_edges: list[float] = setting(default_factory=lambda: [1 / 3, 2 / 3], min=0.0, max=1.0,
+    row_edges: list[float] = setting(default_factory=lambda: [1 / 3, 2 / 3], min=0.0, max=1.0, length=2,
+                                     min_exclusive=True, max_exclusive=True,
                                      help="subcostal and intertubercular lines, as fractions from the head")
-    umbilicus: list[float] = setting(default_factory=lambda: [0.5, 0.5], min=0.0, max=1.0,
+    umbilicus: list[float] = setting(default_factory=lambda: [0.5, 0.5], min=0.0, max=1.0, length=2,
                                      help="umbilicus (quadrant centre) as fractions (across, along)")
 
+    def footprint_mm(self) -> tuple[float, float]:
+        """The phantom's extent along the plate's x and y axes."""
+        along_x = self.head_edge in ("+x", "-x")
+        return (self.length_mm, self.width_mm) if along_x else (self.width_mm, self.length_mm)
 
-@dataclass
+    def relations(self) -> Iterator[Broken]:
+        if (self.head_edge in ("+x", "-x")) == (self.patient_right in ("+x", "-x")):
+            yield Broken(("head_edge", "patient_right"), f"head_edge {self.head_edge!r} and patient_right "
+                         f"{self.patient_right!r} must be perpendicular edges")
+        for key, edges in (("column_edges", self.column_edges), ("row_edges", self.row_edges)):
+            if not edges[0] < edges[1]:
+                yield Broken((key,), f"two increasing fractions strictly between 0 and 1, got {list(edges)}")
+
+
+@dataclass(frozen=True)
 class TeachingConfig:
     """The teaching mode (robopatient.teaching): force bands, pain levels, debrief score."""
 
@@ -548,7 +511,7 @@ class TeachingConfig:
     safe_limit_n: float = setting(45.0, help="more force than a trainee should use", min=1.0, max=200.0, unit="N")
     dwell_s: float = setting(0.3, help="time in a force band over a region for it to count as examined",
                              min=0.0, max=10.0, unit="s")
-    levels: list[float] = setting(default_factory=lambda: [20.0, 45.0, 70.0], min=0.0, max=100.0,
+    levels: list[float] = setting(default_factory=lambda: [20.0, 45.0, 70.0], min=0.0, max=100.0, length=3,
                                   help="pain at which the mild, moderate and severe sounds play")
     rearm_drop: float = setting(10.0, help="a level sounds again only after pain fell this far below it",
                                 min=0.0, max=100.0)
@@ -566,54 +529,65 @@ class TeachingConfig:
     virtual_step_s: float = setting(0.05, help="--fast: virtual-clock step", min=0.001, max=1.0, unit="s")
     seed: int = setting(0, help="seed of the random trainee")
 
+    def relations(self) -> Iterator[Broken]:
+        if any(b <= a for a, b in zip(self.levels, self.levels[1:])):
+            yield Broken(("levels",), f"3 increasing pain values (mild, moderate, severe), got {self.levels}")
+        # Light palpation is touch_min_n..light_max_n, deep from deep_min_n, and the safe limit above.
+        bands = ("touch_min_n", "light_max_n", "deep_min_n", "safe_limit_n")
+        for low, high in zip(bands, bands[1:]):
+            if not getattr(self, low) < getattr(self, high):
+                yield Broken((low, high), f"the force bands must not overlap: {low} ({getattr(self, low)} N) "
+                             f"must be below {high} ({getattr(self, high)} N)")
+
 
 # --------------------------------------------------------------------------- analysis
 
 
-@dataclass
+@dataclass(frozen=True)
 class AnalysisConfig:
     """`robopatient analyze`: windows and data-quality thresholds (floor: signal.floor_n)."""
 
     window_trials: int = setting(24, help="compare the first and the last N main trials of each voice",
                                  min=1, max=10_000)
     rest_window_s: float = setting(0.1, help="resting level = median force over the trace's first ...",
-                                   **_POSITIVE, max=10.0, unit="s")
+                                   min=0.0, min_exclusive=True, max=10.0, unit="s")
     floor_tolerance_n: float = setting(0.5, help="'at the floor' = within this of signal.floor_n",
                                        min=0.0, max=50.0, unit="N")
     mostly_missing_fraction: float = setting(0.5, help="warn when more answers than this are missing",
                                              min=0.0, max=1.0)
     short_trace_fraction: float = setting(0.95, help="warn below this fraction of the session's median "
                                           "trace length", min=0.0, max=1.0)
-    alpha: float = setting(0.05, help="significance level of the report's sentences", **_POSITIVE,
+    alpha: float = setting(0.05, help="significance level of the report's sentences", min=0.0, min_exclusive=True,
                            max=1.0, max_exclusive=True)
 
 
 # --------------------------------------------------------------------------- selftest
 
 
-@dataclass
+@dataclass(frozen=True)
 class SelftestConfig:
     """`robopatient selftest`: how long each check runs and what counts as a pass."""
 
     source_s: float = setting(2.5, help="board check: long enough for two DIAG reports (1 s period)",
-                              **_POSITIVE, max=600.0, unit="s")
+                              min=0.0, min_exclusive=True, max=600.0, unit="s")
     rate_tolerance: float = setting(0.05, help="measured sample rate within this fraction of the "
                                     "configured one", min=0.0, max=1.0)
-    audio_latency_max_ms: float = setting(50.0, help="cue trigger to first sample at the DAC", **_POSITIVE,
+    audio_latency_max_ms: float = setting(50.0, help="cue trigger to first sample at the DAC",
+                                          min=0.0, min_exclusive=True,
                                           max=10_000.0, unit="ms")
     audio_timeout_s: float = setting(2.0, help="a stream that has not called back by then is not running",
-                                     **_POSITIVE, max=600.0, unit="s")
+                                     min=0.0, min_exclusive=True, max=600.0, unit="s")
     display_timeout_s: float = setting(30.0, help="Qt start-up in a child process (a bundle's first start "
-                                       "is slow)", **_POSITIVE, max=600.0, unit="s")
+                                       "is slow)", min=0.0, min_exclusive=True, max=600.0, unit="s")
     # A 1 kHz session (252 trials, traces as text) takes ~200 MB; leave room for several.
     min_free_mb: float = setting(1000.0, help="free space needed in the data folder", min=0.0, unit="MB")
     session_trials: int = setting(5, help="autopilot trials run headless on a virtual clock", min=1,
                                   max=10_000)
-    session_timeout_s: float = setting(120.0, help="time allowed for those trials", **_POSITIVE,
+    session_timeout_s: float = setting(120.0, help="time allowed for those trials", min=0.0, min_exclusive=True,
                                        max=3600.0, unit="s")
 
 
-@dataclass
+@dataclass(frozen=True)
 class Config:
     """Every setting of the program; a TOML file overrides any subset."""
 
@@ -630,125 +604,26 @@ class Config:
     teaching: TeachingConfig = section(TeachingConfig)
     selftest: SelftestConfig = section(SelftestConfig)
 
-
-# --------------------------------------------------------------------------- loading and validation
-
-
-def _describe(tp: Any) -> str:
-    origin = typing.get_origin(tp)
-    if origin is Literal:
-        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
-    if origin in (list, dict):
-        return str(tp).replace("typing.", "")
-    if origin in (typing.Union, types.UnionType):
-        return " or ".join(_describe(a) for a in typing.get_args(tp))
-    return getattr(tp, "__name__", str(tp))
-
-
-def allowed_text(tp: Any, meta: Any) -> str:
-    """What a field accepts, in words: its choices or type, its range, its list length."""
-    parts = [_describe(tp)]
-    if meta.get("min") is not None or meta.get("max") is not None:
-        parts.append(("items " if typing.get_origin(tp) is list else "") + _range_text(meta))
-    if meta.get("length") is not None or meta.get("min_length"):
-        parts.append(_length_text(meta))
-    if meta.get("unique"):
-        parts.append("distinct")
-    return "; ".join(parts)
-
-
-def _coerce(value: Any, tp: Any, key: str) -> Any:
-    """Check `value` against the annotation `tp`; return it (ints accepted for floats)."""
-    origin = typing.get_origin(tp)
-    if origin is Literal:
-        if value not in typing.get_args(tp):
-            raise ConfigError(f"{key}: {value!r} is not allowed; expected {_describe(tp)}")
-        return value
-    if origin is list:
-        (item_tp,) = typing.get_args(tp)
-        if not isinstance(value, list):
-            raise ConfigError(f"{key}: expected a list ({_describe(tp)}), got {value!r}")
-        return [_coerce(v, item_tp, f"{key}[{i}]") for i, v in enumerate(value)]
-    if origin is dict:
-        k_tp, v_tp = typing.get_args(tp)
-        if not isinstance(value, dict):
-            raise ConfigError(f"{key}: expected a table ({_describe(tp)}), got {value!r}")
-        return {_coerce(k, k_tp, key): _coerce(v, v_tp, f"{key}.{k}") for k, v in value.items()}
-    if origin in (typing.Union, types.UnionType):
-        for option in typing.get_args(tp):
-            try:
-                return _coerce(value, option, key)
-            except ConfigError:
-                pass
-        raise ConfigError(f"{key}: {value!r} is not allowed; expected {_describe(tp)}")
-    if tp is float and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    if tp is type(None) and value is None:
-        return None
-    if isinstance(tp, type) and isinstance(value, tp) and not (tp is int and isinstance(value, bool)):
-        return value
-    raise ConfigError(f"{key}: expected {_describe(tp)}, got {value!r}")
-
-
-def _build(cls: type, values: dict[str, Any], prefix: str = "", base: Any = None) -> Any:
-    """`cls` from a TOML table: `base` (else the class's defaults) with the table's keys overridden,
-    each checked against its type (ranges: `check_config`)."""
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    base = cls() if base is None else base
-    kwargs = {}
-    for key, value in values.items():
-        full = f"{prefix}.{key}" if prefix else key
-        if key not in fields:
-            raise ConfigError(f"{full}: unknown key; allowed keys: {', '.join(fields)}")
-        if dataclasses.is_dataclass(hints[key]):
-            if not isinstance(value, dict):
-                raise ConfigError(f"{full}: expected a table, got {type(value).__name__}")
-            kwargs[key] = _build(hints[key], value, full, getattr(base, key))
-            continue
-        kwargs[key] = _coerce(value, hints[key], full)
-    return dataclasses.replace(base, **kwargs)
-
-
-def check_config(section: Any, prefix: str = "") -> None:
-    """ConfigError naming the first value of `section` (a config dataclass, e.g. a whole `Config`)
-    outside its field's declared range or length. The loader runs it on every file; code that
-    builds or changes a configuration itself runs it before use (the session engine does)."""
-    for f in dataclasses.fields(section):
-        value, key = getattr(section, f.name), f"{prefix}.{f.name}" if prefix else f.name
-        if dataclasses.is_dataclass(value):
-            check_config(value, key)
-        else:
-            _check_number(value, f.metadata, key)
-            _check_items(value, f.metadata, key)
-
-
-def config_from_dict(values: dict[str, Any]) -> Config:
-    """A `Config` from plain data (a parsed TOML file, a session's saved configuration), checked."""
-    config = _build(Config, values)
-    check_config(config)
-    return config
-
-
-def load_config(path: str | Path | None = None) -> Config:
-    """The defaults, overridden by the TOML file at `path` if given."""
-    if path is None:
-        return Config()
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read config file {path}: {exc.strerror or exc}") from exc
-    try:
-        values = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
-    try:
-        return config_from_dict(values)
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from exc
-
-
-def config_to_dict(config: Any) -> dict[str, Any]:
-    """Plain data (for session.json and for writing TOML back)."""
-    return dataclasses.asdict(config)
+    def relations(self) -> Iterator[Broken]:
+        abdomen, half = self.teaching.abdomen, self.plate.plate_size_mm / 2
+        for axis, centre, extent in zip("xy", abdomen.centre_mm, abdomen.footprint_mm()):
+            if abs(centre) + extent / 2 > half:
+                yield Broken(("teaching.abdomen.centre_mm", "teaching.abdomen.width_mm", "teaching.abdomen.length_mm",
+                              "plate.plate_size_mm"), f"the phantom reaches {centre:+g} +- {extent / 2:g} mm "
+                             f"along {axis}, off the {self.plate.plate_size_mm:g} mm plate (+-{half:g} mm)")
+                return
+        learning, audio = self.learning, self.audio
+        if audio.continuous_slots == 0:
+            if learning.action_space == "continuous":
+                yield Broken(("learning.action_space", "audio.continuous_slots"),
+                             "continuous actions are rendered on demand: audio.continuous_slots must be > 0")
+            # The session plays the discrete grid and the practice sound; off the audio grid needs a slot.
+            for key, practice in (("amplitudes", "amplitude"), ("pitches", "pitch")):
+                values = [*getattr(learning, key), getattr(self.session, f"familiarisation_{practice}")]
+                grid = getattr(audio, key)
+                off = [v for v in dict.fromkeys(values) if not any(math.isclose(v, g, rel_tol=1e-4) for g in grid)]
+                if off:
+                    yield Broken((f"learning.{key}", f"session.familiarisation_{practice}", f"audio.{key}",
+                                  "audio.continuous_slots"),
+                                 f"{off} not rendered in advance, and no slot to render them on demand: add them "
+                                 f"to audio.{key} or set audio.continuous_slots > 0")

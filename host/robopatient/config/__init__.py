@@ -1,0 +1,53 @@
+"""The one typed configuration: frozen dataclasses with the reference study's numbers as defaults.
+
+A TOML file overrides any subset, e.g.::
+
+    [signal]
+    moving_average_s = 0.02
+    [session]
+    trials_per_voice = 120
+
+`schema` declares every section, its settings (meaning, default, range) and the rules that relate
+several keys; `loader` reads a file into those dataclasses and checks it whole, so a file that
+`robopatient config --config` accepts is one every command accepts. `fields` is how a setting is
+declared.
+"""
+
+from robopatient.config.fields import Broken, ConfigError, section, setting
+from robopatient.config.loader import allowed_text, check_config, config_from_dict, config_to_dict, load_config
+from robopatient.config.schema import (
+    PITCH_MAX,
+    PITCH_MIN,
+    SIGNED_24,
+    AbdomenConfig,
+    AcquisitionConfig,
+    AgentName,
+    AnalysisConfig,
+    AudioBackend,
+    AudioConfig,
+    AutopilotConfig,
+    Config,
+    EmulatorConfig,
+    FaceConfig,
+    KioskConfig,
+    LearningConfig,
+    NidaqConfig,
+    PlateConfig,
+    PPOConfig,
+    ReplayConfig,
+    SelftestConfig,
+    SerialConfig,
+    SessionConfig,
+    SignalConfig,
+    TeachingConfig,
+    UIConfig,
+    interactive_preset,
+)
+
+__all__ = [
+    "PITCH_MAX", "PITCH_MIN", "SIGNED_24", "AbdomenConfig", "AcquisitionConfig", "AgentName", "AnalysisConfig",
+    "AudioBackend", "AudioConfig", "AutopilotConfig", "Broken", "Config", "ConfigError", "EmulatorConfig",
+    "FaceConfig", "KioskConfig", "LearningConfig", "NidaqConfig", "PPOConfig", "PlateConfig", "ReplayConfig",
+    "SelftestConfig", "SerialConfig", "SessionConfig", "SignalConfig", "TeachingConfig", "UIConfig", "allowed_text",
+    "check_config", "config_from_dict", "config_to_dict", "interactive_preset", "load_config", "section", "setting",
+]
