@@ -31,9 +31,11 @@ from robopatient.config.schema import (
     FaceConfig,
     KioskConfig,
     LearningConfig,
+    LslConfig,
     NidaqConfig,
     PlateConfig,
     PPOConfig,
+    RecordsConfig,
     ReplayConfig,
     SelftestConfig,
     SerialConfig,
@@ -41,13 +43,15 @@ from robopatient.config.schema import (
     SignalConfig,
     TeachingConfig,
     UIConfig,
+    XapiConfig,
     interactive_preset,
 )
 
 __all__ = [
     "PITCH_MAX", "PITCH_MIN", "SIGNED_24", "AbdomenConfig", "AcquisitionConfig", "AgentName", "AnalysisConfig",
     "AudioBackend", "AudioConfig", "AutopilotConfig", "Broken", "Config", "ConfigError", "EmulatorConfig",
-    "FaceConfig", "KioskConfig", "LearningConfig", "NidaqConfig", "PPOConfig", "PlateConfig", "ReplayConfig",
-    "SelftestConfig", "SerialConfig", "SessionConfig", "SignalConfig", "TeachingConfig", "UIConfig", "allowed_text",
-    "check_config", "config_from_dict", "config_to_dict", "interactive_preset", "load_config", "section", "setting",
+    "FaceConfig", "KioskConfig", "LearningConfig", "LslConfig", "NidaqConfig", "PPOConfig", "PlateConfig",
+    "RecordsConfig", "ReplayConfig", "SelftestConfig", "SerialConfig", "SessionConfig", "SignalConfig",
+    "TeachingConfig", "UIConfig", "XapiConfig", "allowed_text", "check_config", "config_from_dict",
+    "config_to_dict", "interactive_preset", "load_config", "section", "setting",
 ]

@@ -6,8 +6,9 @@ its meaning and allowed range sit next to it, and `robopatient config --show` pr
 that relates keys lives with the section that holds them, as its `relations()` method: it yields a
 `Broken(keys, why)` for each combination that cannot work, and the loader (loader.py) refuses the
 file naming those keys, so `robopatient config --config FILE` refuses what any command would.
-Each package owns its section; nothing else defines configuration. Sections are frozen: code that
-needs another value builds a changed copy (`dataclasses.replace`).
+Each package owns its section (exported by robopatient.config, __init__.py); nothing else defines
+configuration. Sections are frozen: code that needs another value builds a changed copy
+(`dataclasses.replace`).
 """
 
 from __future__ import annotations
@@ -275,6 +276,9 @@ class AudioConfig:
     backend: AudioBackend = setting("sounddevice", help="sounddevice: PortAudio; "
                                                       "none: silent, keeps timing")
     device: str = setting("", help="output device: an index or part of its name; empty: the default")
+    missing: Literal["silent", "refuse"] = setting(
+        "silent", help="no sound card (backend sounddevice finds no output): every command runs silent and says "
+                       "so (stderr; the kiosk's operator window), or every command refuses to start (exit 2)")
     samplerate: int = setting(48_000, help="output sample rate", min=8000, max=384_000, unit="Hz")
     blocksize: int = setting(256, help="frames per callback; 0 lets the host API choose", min=0, max=16384)
     channels: int = setting(2, help="output channels (the mono mix is copied to each)", min=1, max=64)
@@ -587,6 +591,55 @@ class SelftestConfig:
                                        max=3600.0, unit="s")
 
 
+# --------------------------------------------------------------------------- records (external systems)
+
+
+@dataclass(frozen=True)
+class XapiConfig:
+    """Exam records as xAPI 1.0.3 statements to the school's learning record store (off while
+    `endpoint` is empty). The password comes from `password_file`, else the environment variable
+    ROBOPATIENT_XAPI_PASSWORD; it is never written to a log."""
+
+    endpoint: str = setting("", help="the LRS's xAPI base URL, e.g. \"http://127.0.0.1:8100/xAPI/\"; empty: off")
+    username: str = setting("", help="HTTP basic auth user at the LRS")
+    password_file: str = setting("", help="a file holding the LRS password (first line); empty: the environment "
+                                 "variable ROBOPATIENT_XAPI_PASSWORD")
+    account_home_page: str = setting("https://robopatient.example/trainees",
+                                     help="the actor: an account named by the trainee id under this home page")
+    activity_base: str = setting("https://robopatient.example/xapi/",
+                                 help="activity ids: <base>case/<case name>; extensions: <base>extension/<name>")
+    timeout_s: float = setting(10.0, help="one request to the LRS gives up after this long", min=0.0,
+                               min_exclusive=True, max=600.0, unit="s")
+    batch: int = setting(50, help="statements sent in one request", min=1, max=1000)
+    retry_min_s: float = setting(5.0, help="background sending: first wait after a failure (doubling)",
+                                 min=0.0, min_exclusive=True, max=3600.0, unit="s")
+    retry_max_s: float = setting(600.0, help="background sending: longest wait between attempts", min=0.0,
+                                 min_exclusive=True, max=86_400.0, unit="s")
+
+    def relations(self) -> Iterator[Broken]:
+        if self.retry_min_s > self.retry_max_s:
+            yield Broken(("retry_min_s", "retry_max_s"), f"the first wait ({self.retry_min_s:g} s) is longer than "
+                         f"the longest ({self.retry_max_s:g} s)")
+
+
+@dataclass(frozen=True)
+class LslConfig:
+    """Lab Streaming Layer outlets (robopatient-force, robopatient-markers) for lab recorders."""
+
+    enabled: bool = setting(False, help="publish the force and marker streams in monitor, session run, "
+                            "teach run and the kiosk")
+    source_id: str = setting("robopatient", help="stream source id (a recorder re-finds a restarted stream by it); "
+                             "suffixed -force / -markers")
+
+
+@dataclass(frozen=True)
+class RecordsConfig:
+    """What the kiosk sends to its users' systems: xAPI statements, LSL streams (both off by default)."""
+
+    xapi: XapiConfig = section(XapiConfig)
+    lsl: LslConfig = section(LslConfig)
+
+
 @dataclass(frozen=True)
 class Config:
     """Every setting of the program; a TOML file overrides any subset."""
@@ -603,6 +656,7 @@ class Config:
     analysis: AnalysisConfig = section(AnalysisConfig)
     teaching: TeachingConfig = section(TeachingConfig)
     selftest: SelftestConfig = section(SelftestConfig)
+    records: RecordsConfig = section(RecordsConfig)
 
     def relations(self) -> Iterator[Broken]:
         abdomen, half = self.teaching.abdomen, self.plate.plate_size_mm / 2

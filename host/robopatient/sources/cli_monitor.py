@@ -84,15 +84,23 @@ def run(args: argparse.Namespace) -> int:
         source = open_source(config, args.source, port=args.port, path=args.path, profile=profile)
         source.start()
     except (ConfigError, OSError, ValueError, RuntimeError) as exc:
-        print(f"monitor: {exc}", file=sys.stderr)
+        print(f"robopatient monitor: {exc}", file=sys.stderr)
         return 2
     try:
         ensure_open(source)
     except SourceUnavailable as exc:
         source.close()
-        print(f"monitor: {exc}", file=sys.stderr)
+        print(f"robopatient monitor: {exc}", file=sys.stderr)
         return 2
-    pipeline = make_pipeline(config, source)
+    from robopatient.records.lsl import open_streams, tapped_pipeline
+
+    try:
+        streams = open_streams(config, source, "monitor")  # [records.lsl]: the force stream; None when off
+    except (OSError, RuntimeError) as exc:
+        source.close()
+        print(f"robopatient monitor: LSL: {exc}", file=sys.stderr)
+        return 2
+    pipeline = tapped_pipeline(config, source, streams) if streams else make_pipeline(config, source)
     if args.tare:
         pipeline.start_tare()
     stats = RunningStats()
@@ -136,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         print("\n" + " ".join(f"{k}={v}" for k, v in summary.items()))
     if stats.frames == 0:
-        print(f"monitor: {_silent_line(status, elapsed)}", file=sys.stderr)
+        print(f"robopatient monitor: {_silent_line(status, elapsed)}", file=sys.stderr)
         return 2
     return 0
 
