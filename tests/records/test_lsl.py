@@ -19,12 +19,12 @@ from robopatient.audio.player import open_player  # noqa: E402
 from robopatient.clock import VirtualClock  # noqa: E402
 from robopatient.config import config_from_dict  # noqa: E402
 from robopatient.records import lsl  # noqa: E402
-from robopatient.session import logs  # noqa: E402
+from robopatient.records.samples import read_samples  # noqa: E402
 from robopatient.sources import open_source  # noqa: E402
 from robopatient.teaching.abdomen import AbdomenMap  # noqa: E402
 from robopatient.teaching.cases import resolve_case  # noqa: E402
-from robopatient.teaching.exam import new_exam  # noqa: E402
-from robopatient.teaching.trainee import make_trainee  # noqa: E402
+from robopatient.teaching.create import new_exam  # noqa: E402
+from robopatient.teaching.scripted_trainee import make_trainee  # noqa: E402
 
 
 def _inlet(name: str, source_id: str):
@@ -87,7 +87,7 @@ def test_a_teaching_exam_streams_force_and_markers(tmp_path):
         player.close()
 
     # Force: every sample the exam logged, with its values, at its device time mapped to LSL time.
-    logged = logs.read_samples(engine.folder / "samples.csv")
+    logged = read_samples(engine.folder / "samples.csv")
     data = np.array(samples)
     t_dev = ts - streams.clock.offset
     idx = np.searchsorted(t_dev, logged["t_device_s"] - 1e-6)
@@ -179,3 +179,13 @@ def test_the_clock_map_takes_the_least_delayed_block():
     fixed.update(10.0, 0.0)
     fixed.update(10.5, 100.0)  # a virtual clock runs ahead of real time: the first offset stays
     assert fixed.offset == 10.0
+
+
+def test_bench_ingest_measures_the_outlets_side_by_side():
+    from robopatient.sources.cli_bench import _lsl_side_by_side
+
+    r = _lsl_side_by_side(1.0)
+    for name in ("80hz", "1khz"):
+        assert 0 < r[f"cpu_fraction_{name}_no_lsl"] < 2 and 0 < r[f"cpu_fraction_{name}_lsl"] < 2
+        cost = r[f"cpu_fraction_{name}_lsl"] - r[f"cpu_fraction_{name}_no_lsl"]
+        assert r[f"cpu_lsl_cost_{name}"] == pytest.approx(cost, abs=1e-4)
