@@ -65,7 +65,7 @@ RULES = [  # (values, the keys and reason the message must give)
      "learning.prior, learning.action_space: a population prior needs the discrete action space"),
     ({"teaching": {"touch_min_n": 16.0}},
      "teaching.touch_min_n, teaching.light_max_n: the force bands must not overlap"),
-    ({"teaching": {"light_max_n": 20.0}}, "teaching.light_max_n, teaching.deep_min_n: "),
+    ({"teaching": {"light_max_n": 20.5}}, "teaching.light_max_n, teaching.deep_min_n: "),
     ({"teaching": {"deep_min_n": 45.0}}, "teaching.deep_min_n, teaching.safe_limit_n: "),
     ({"teaching": {"levels": [20.0, 20.0, 70.0]}}, "teaching.levels: 3 increasing pain values"),
     ({"teaching": {"levels": [20.0, 70.0]}}, "teaching.levels: [20.0, 70.0] has 2 items; allowed 3 items"),
@@ -100,6 +100,7 @@ def test_each_rule_relating_keys_is_refused_by_the_loader(values, message):
 
 @pytest.mark.parametrize("values", [
     {"learning": {"stop_window": 5, "stop_min_agree": 5}},
+    {"teaching": {"light_max_n": 20.0}},  # light up to where deep begins: no intermediate band
     {"teaching": {"abdomen": {"centre_mm": [25.0, -25.0]}}},  # 200 mm phantom, 250 mm plate: 25 mm to spare
     {"teaching": {"abdomen": {"head_edge": "+x", "patient_right": "+y", "width_mm": 120.0, "length_mm": 240.0}}},
     {"learning": {"pitches": [0.7, 1.3]}, "session": {"familiarisation_pitch": 1.1},
