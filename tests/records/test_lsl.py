@@ -24,7 +24,7 @@ from robopatient.sources import open_source  # noqa: E402
 from robopatient.teaching.abdomen import AbdomenMap  # noqa: E402
 from robopatient.teaching.cases import resolve_case  # noqa: E402
 from robopatient.teaching.create import new_exam  # noqa: E402
-from robopatient.teaching.trainee import make_trainee  # noqa: E402
+from robopatient.teaching.scripted_trainee import make_trainee  # noqa: E402
 
 
 def _inlet(name: str, source_id: str):
