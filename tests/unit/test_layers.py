@@ -29,6 +29,7 @@ LEAVES = {"robopatient", "robopatient.config", "robopatient.clock", "robopatient
           "robopatient.blocks", "robopatient.answers", "robopatient.progress",
           "robopatient.hardware", "robopatient.verdicts", "robopatient.transitions", "robopatient.errors",
           "robopatient.files"}
+LEAF_PACKAGES = {"robopatient.config"}  # every module inside them is a leaf
 LAYERS: dict[str, int] = {
     "protocol": 1,
     "sources": 2,

@@ -11,6 +11,8 @@ from robopatient.errors import InputError, RobopatientError
 class RecordError(RobopatientError):
     """A file or folder that cannot be used as it is; the message names the file (and line)."""
 
+    path: Path
+
     def __init__(self, path: str | Path, message: str):
         self.path = Path(path)
         super().__init__(f"{path}: {message}")
