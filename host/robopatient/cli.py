@@ -42,6 +42,8 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("learn", "prior"): ("robopatient.session.cli_prior", "a population prior from study data"),
     ("teach", "run"): ("robopatient.teaching.cli_run", "one teaching exam, headless, and its debrief"),
     ("teach", "cases"): ("robopatient.teaching.cli_cases", "list the clinical cases"),
+    ("teach", "cohort"): ("robopatient.teaching.cli_cohort", "a simulated cohort of novices and experts sits "
+                                                             "every case (the assessment's own test)"),
     ("teach", "history"): ("robopatient.records.cli_history", "each trainee's exams over time, items missed most"),
     ("records", "sync"): ("robopatient.records.cli_sync", "send the exam records waiting for the learning "
                                                           "record store"),
@@ -54,7 +56,8 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("bench", "ui"): ("robopatient.ui.cli_bench", "frame time and UI-thread blocking"),
     ("bench", "soak"): ("robopatient.session.cli_soak", "the kiosk engine for N minutes under injected faults"),
     ("bench", "history"): ("robopatient.records.cli_bench", "trainee index: build and query over many exams"),
-    ("bench", "teach"): ("robopatient.teaching.cli_bench", "frame -> sound call latency, pain model throughput"),
+    ("bench", "teach"): ("robopatient.teaching.cli_bench", "frame -> sound call latency, pain model throughput; "
+                                                           "--cohort DIR: the verdict's psychometrics"),
 }
 
 GROUPS: dict[str, str] = {

@@ -16,6 +16,7 @@ import argparse
 import dataclasses
 import json
 import statistics
+import sys
 import tempfile
 import time
 from typing import Any
@@ -37,8 +38,20 @@ JUDGED = [
 ]
 
 
+COHORT_JUDGED = [
+    Target("auc_trainee", ">=", 0.95, "", "the score separates the simulated experts from the novices (per trainee, "
+           "mean over the cases); published simulator tests could not (AbSim, Jucheng: BMC Med Educ 2023)"),
+    Target("cronbach_alpha", ">=", 0.7, "", "the checklist items measure one skill: 0.7 is the usual floor for an "
+           "assessment (Nunnally); the published simulators reached 0.35 and -0.41"),
+    Target("cohort_minutes", "<", 5.0, "min", "judgement call: 200 + 200 trainees x every case re-run in a coffee "
+           "break when a setting changes"),
+]
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--cohort", help="a `teach cohort` folder: report its psychometrics instead (pass rates, "
+                                         "AUC, Cronbach's alpha, each item's discrimination)")
     parser.add_argument("--presses", type=int, default=30, help="presses through the levels (default 30)")
     parser.add_argument("--block", type=int, default=100_000, help="frames per block for the throughput")
     parser.add_argument("--repeats", type=int, default=7, help="throughput runs; the median is reported")
@@ -154,7 +167,58 @@ def measure_throughput(block: int, repeats: int) -> dict[str, Any]:
     return out
 
 
+def cohort_report(folder: str) -> dict[str, Any]:
+    """The psychometrics of a `teach cohort` folder, with how long the cohort took to run."""
+    from pathlib import Path
+
+    from robopatient.teaching.psychometrics import analyse
+    path = Path(folder)
+    try:
+        meta = json.loads((path / "cohort.json").read_text(encoding="utf-8"))
+        with open(path / "exams.jsonl", encoding="utf-8") as f:
+            rows = [json.loads(line) for line in f if line.strip()]
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: not a readable cohort folder (cohort.json, exams.jsonl): {exc}") from exc
+    if not rows or not isinstance(meta, dict):
+        raise ValueError(f"{path}: the cohort holds no exams")
+    result = analyse(rows)
+    minutes = round(float(meta.get("elapsed_s", 0)) / 60, 3)
+    result.update(cohort=str(path), seed=meta.get("seed"), cohort_minutes=minutes,
+                  cohort_load_average=meta.get("load_average"))
+    return result
+
+
+def _print_cohort(r: dict[str, Any]) -> None:
+    print(f"cohort {r['cohort']}: {r['exams']} exams, trainees {r['trainees']}, cases {', '.join(r['cases'])}; "
+          f"ran in {r['cohort_minutes']:.2f} min (load {r['cohort_load_average']})")
+    print(f"pass rate per exam: {r['pass_rate']}; passed every case: {r['passed_every_case']}")
+    print(f"mean score: {r['mean_score']}; AUC per trainee {r['auc_trainee']:.3f}, per exam {r['auc_exam']:.3f}")
+    print(f"Cronbach's alpha {r['cronbach_alpha']} over {len(r['alpha_items'])} items: {', '.join(r['alpha_items'])}")
+    print(f"{'item':<18} {'exams':>6} {'r_pb(group)':>11} {'r(item,rest)':>12}  pass rate novice / expert")
+    for i in r["items"]:
+        rate = i["pass_rate"]
+        print(f"{i['id']:<18} {i['applied']:>6} {i['r_pb_group'] if i['r_pb_group'] is not None else '-':>11} "
+              f"{i.get('r_item_rest') if i.get('r_item_rest') is not None else '-':>12}  "
+              f"{rate.get('novice')} / {rate.get('expert')}")
+    for c, rates in r["pass_rate_by_case"].items():
+        print(f"  {c}: {rates}")
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.cohort:
+        try:
+            result = cohort_report(args.cohort)
+        except ValueError as exc:
+            print(f"robopatient bench teach: {exc}", file=sys.stderr)
+            return 2
+        verdicts = judge(result, COHORT_JUDGED)
+        attach(result, verdicts)
+        if args.json:
+            print(json.dumps(result, indent=1))
+        else:
+            _print_cohort(result)
+            print("\n".join(["", *lines(verdicts)]))
+        return exit_status(verdicts, args)
     result = measure_latency(args.presses) | measure_throughput(args.block, args.repeats)
     verdicts = judge(result, JUDGED)
     attach(result, verdicts)

@@ -42,16 +42,18 @@ class LevelTracker:
         # Fast path (most frames): nothing above an unlatched level, nothing to re-arm.
         if not (pain.max() >= self.thresholds[~self.latched]).any() and not (pain.min() < rearm[self.latched]).any():
             return out
-        for i in range(len(pain)):
-            p = pain[i]
-            self.latched &= ~(p < rearm)
-            due = np.flatnonzero((p >= self.thresholds) & ~self.latched)
-            if len(due) and (t[i] - self.last_sound_t >= self.refractory_s or due[-1] > self.last_level):
-                top = int(due[-1])
-                self.latched[: top + 1] = True
-                self.last_sound_t = float(t[i])
+        # Frame by frame in plain Python: a few levels, and numpy's per-call cost would dominate.
+        th, re, latched = self.thresholds.tolist(), rearm.tolist(), self.latched.tolist()
+        levels = range(len(th) - 1, -1, -1)
+        for i, (ti, p) in enumerate(zip(t.tolist(), pain.tolist())):
+            latched = [lat and p >= r for lat, r in zip(latched, re)]
+            top = next((k for k in levels if p >= th[k] and not latched[k]), -1)
+            if top >= 0 and (ti - self.last_sound_t >= self.refractory_s or top > self.last_level):
+                latched[: top + 1] = [True] * (top + 1)
+                self.last_sound_t = ti
                 self.last_level = top
                 out.append((i, top))
+        self.latched = np.array(latched, dtype=bool)
         return out
 
     def rebound(self, t: float) -> int:
