@@ -13,7 +13,7 @@ from robopatient.clock import VirtualClock
 from robopatient.config import Config, XapiConfig
 from robopatient.records.outbox import Outbox
 from robopatient.sources import open_source
-from robopatient.teaching.trainee import make_trainee
+from robopatient.teaching.scripted_trainee import make_trainee
 from robopatient.ui.teach.controller import TeachController
 from robopatient.ui.teach.flow import Screen
 
