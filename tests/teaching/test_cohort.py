@@ -14,7 +14,7 @@ from robopatient.teaching.abdomen import AbdomenMap
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.cohort import Planned, SimulatedExam, draw_skills, sit_exam
 from robopatient.teaching.psychometrics import auc, cronbach_alpha
-from robopatient.teaching.trainee import make_trainee
+from robopatient.teaching.scripted_trainee import make_trainee
 
 from .conftest import teach
 from .test_assessment import run_exam

@@ -36,7 +36,7 @@ from robopatient.teaching.conclusion import SIGNS, Conclusion, truth
 from robopatient.teaching.debrief import Debrief, ExamFrames, compute_debrief, neighbourhood
 from robopatient.teaching.pain import PainModel
 from robopatient.teaching.reactions import LevelTracker, due_sounds, pain_event
-from robopatient.teaching.trainee import away_order
+from robopatient.teaching.scripted_trainee import away_order
 
 SCHEMA = "robopatient.cohort/1"
 GROUPS = ("novice", "expert")
