@@ -22,6 +22,7 @@ from PySide6.QtWidgets import QApplication
 from robopatient.answers import Answer
 from robopatient.blocks import LinkState
 from robopatient.config import Config, ConfigError, load_config
+from robopatient.records import lsl
 from robopatient.signal import make_pipeline
 from robopatient.ui.kiosk.feed import ForceFeed, IdleReader, TappedPipeline
 from robopatient.ui.kiosk.input import KioskInput, add_shortcut
@@ -69,6 +70,7 @@ class KioskController(QObject, KioskParts):
         self.config = config
         self.source, self.player, self.clock = source, player, clock
         self.virtual = bool(clock is not None and clock.virtual)
+        self.streams: lsl.LslStreams | None = None  # LSL outlets, only with [records.lsl] enabled
         self.live_profile = live_profile  # demo: LiveProfile driven by mouse / space bar
         self.data_dir = data_dir
         self.speed = speed
@@ -174,6 +176,10 @@ class KioskController(QObject, KioskParts):
         from robopatient.session.create import new_session
         self._stop_idle()
         pipeline = TappedPipeline(make_pipeline(config, self.source), self.feed)
+        if self.streams is None:  # [records.lsl]: opened with the first session, kept for the next ones
+            self.streams = lsl.open_streams(config, self.source, "study", virtual=self.virtual)
+        if self.streams is not None:
+            pipeline = lsl.TappedPipeline(pipeline, self.streams.push_block)
         try:
             engine = new_session(config, self.source, participant_id, data_dir=self.data_dir, player=self.player,
                                  clock=self.clock, pipeline=pipeline, voices=voices,
@@ -184,6 +190,8 @@ class KioskController(QObject, KioskParts):
             self._start_idle()
             return False
         self.engine = engine
+        if self.streams is not None:
+            engine.add_listener(lsl.session_listener(self.streams))
         self._mappings.clear()
         self._ended_reported = False
         self.operator.clear_session()
@@ -373,6 +381,8 @@ class KioskController(QObject, KioskParts):
         if self._closing is not None:
             self._closing.join(timeout=5.0)
         self._stop_idle()
+        if self.streams is not None:
+            self.streams.close()
         close_kiosk_windows(self.input, self._screens_changed, self.participant, self.operator)
 
     def dispose(self) -> None:
