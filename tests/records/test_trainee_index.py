@@ -78,6 +78,23 @@ def test_incremental_update_and_rebuild(tmp_path):
         assert index.rebuild() == 1
 
 
+def test_an_unchanged_data_folder_is_not_scanned_again(tmp_path, monkeypatch):
+    monkeypatch.setattr(ti, "MTIME_RESOLUTION_S", 0.0)
+    _exam(tmp_path, "a1", "alice", "normal", "2026-03-01T10:00:00", NEW)
+    running = _exam(tmp_path, "b1", "bob", "normal", "2026-03-01T11:00:00", None)
+    with ti.TraineeIndex(tmp_path) as index:
+        index.update()
+        old = tmp_path / "a1" / ti.DEBRIEF
+        (tmp_path / "a1" / "new.json").write_text(json.dumps({**NEW, "score": 99.0}))
+        os.replace(tmp_path / "a1" / "new.json", old)  # a finished exam's debrief replaced in place
+        (running / ti.DEBRIEF).write_text(json.dumps(OLD))
+        assert index.update() == 1  # the data folder is unchanged: only the running exam is read
+        assert index.exams("bob")[0].status == "finished" and index.exams("alice")[0].score == 55.0
+        assert index.update(full=True) == 1 and index.exams("alice")[0].score == 99.0
+        _exam(tmp_path, "c1", "carol", "normal", "2026-03-02T10:00:00", NEW)  # a new folder: a full scan
+        assert index.update() == 1 and index.exams("carol")
+
+
 def test_bad_folders_and_files(tmp_path, monkeypatch):
     _exam(tmp_path, "a1", "alice", "normal", "2026-03-01T10:00:00", NEW)
     (_exam(tmp_path, "a2", "alice", "normal", "2026-03-02T10:00:00", None) / ti.DEBRIEF).write_text("{torn")
@@ -99,6 +116,7 @@ def test_bad_folders_and_files(tmp_path, monkeypatch):
 
 def test_a_damaged_index_is_rebuilt(tmp_path):
     _exam(tmp_path, "a1", "alice", "normal", "2026-03-01T10:00:00", NEW)
+    (tmp_path / ti.INDEX_FILE).parent.mkdir()
     (tmp_path / ti.INDEX_FILE).write_bytes(b"this is not a database" * 100)
     with ti.TraineeIndex(tmp_path) as index:
         assert index.update() == 1

@@ -4,7 +4,9 @@ Writes `--exams` synthetic exam folders (exam.json and a debrief of the current 
 score, checklist) for `--trainees` trainees into a temporary data folder (or `--dir`), then
 measures side by side in one run:
 - the first build of the index (every folder read);
-- an update with nothing changed (what every query does first), median of repeats;
+- an update with nothing changed (what every query does first: the data folder unchanged, so only
+  running exams are looked at), median of repeats; and a full scan (every folder's stamp, done at
+  least once a minute and whenever an exam folder is added or removed);
 - an update after `--added` new exams (only those are read);
 - a trainee's history query (update + select + recurring misses), median and worst of repeats;
 - the whole folder's history (every trainee).
@@ -24,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from robopatient.progress import progress
-from robopatient.records.trainee_index import DEBRIEF, META, TraineeIndex
+from robopatient.records.trainee_index import DEBRIEF, META, MTIME_RESOLUTION_S, TraineeIndex
 from robopatient.verdicts import Target, attach, exit_status, judge, lines
 
 TARGET_QUERY_S = 0.5
@@ -73,12 +75,16 @@ def _time(fn: Any) -> float:
 
 def measure(data_dir: Path, exams: int, trainees: int, added: int, repeats: int) -> dict[str, Any]:
     write_exams(data_dir, exams, trainees)
+    # The data folder as a kiosk's is between exams: last changed more than its mtime resolution ago.
+    time.sleep(MTIME_RESOLUTION_S + 0.1)
     index = TraineeIndex(data_dir)
     try:
         build = _time(index.update)
         n_rows = len(index.exams())
         warm = [_time(index.update) for _ in range(repeats)]
+        full = [_time(lambda: index.update(full=True)) for _ in range(max(3, repeats // 3))]
         write_exams(data_dir, added, trainees, start=exams)
+        time.sleep(MTIME_RESOLUTION_S + 0.1)
         incremental = _time(index.update)
         rng = random.Random(1)
         picks = [f"t{rng.randrange(trainees):04d}" for _ in range(repeats)]
@@ -94,6 +100,7 @@ def measure(data_dir: Path, exams: int, trainees: int, added: int, repeats: int)
         index.close()
     return {"exams": exams, "trainees": trainees, "rows": n_rows, "build_s": round(build, 4),
             "update_unchanged_s_median": round(statistics.median(warm), 4),
+            "full_scan_s_median": round(statistics.median(full), 4),
             "update_after_added_s": round(incremental, 4), "added": added,
             "query_trainee_s_median": round(statistics.median(query), 4), "query_trainee_s_max": round(max(query), 4),
             "exams_per_trainee": per_trainee, "query_all_s_median": round(statistics.median(everyone), 4),
@@ -124,6 +131,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"  build (every folder read)        {result['build_s']:.3f} s")
     print(f"  update, nothing changed (median) {result['update_unchanged_s_median']:.3f} s "
           f"(build / update = {result['build_vs_update_ratio']:.1f})")
+    print(f"  full scan, every folder's stamp   {result['full_scan_s_median']:.3f} s (at least every minute)")
     print(f"  update after {result['added']} new exams       {result['update_after_added_s']:.3f} s")
     print(f"  a trainee's history ({result['exams_per_trainee']} exams, update + query): median "
           f"{result['query_trainee_s_median']:.3f} s, worst {result['query_trainee_s_max']:.3f} s "

@@ -1,6 +1,6 @@
 """The trainee index: every exam of a data folder by trainee, for progress over time.
 
-The exam folders stay the record; the index (`<data_dir>/.trainee-index.sqlite3`, SQLite from the
+The exam folders stay the record; the index (`<data_dir>/.trainee-index/`, SQLite from the
 standard library) is a cache of what their `exam.json` and `debrief.json` say. `update()` reads
 only folders that are new or whose files changed since the last look (by size and mtime) and drops
 rows of folders that are gone; `rebuild()` throws the cache away and reads every folder again. A
@@ -17,19 +17,25 @@ from __future__ import annotations
 import json
 import os
 import sqlite3
+import stat
 import statistics
+import time
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-INDEX_FILE = ".trainee-index.sqlite3"
+# In a folder of its own: SQLite's journal files come and go beside the database, and in the data
+# folder itself they would change its mtime at every write (update() trusts that mtime).
+INDEX_FILE = ".trainee-index/index.sqlite3"
 # The exam folder's files (written by teaching.exam_log; a test checks the names agree).
 META = "exam.json"
 DEBRIEF = "debrief.json"
 INTERRUPTED = "interrupted.json"
 MAX_FILE_BYTES = 16 * 1024 * 1024  # a debrief is tens of kB; a larger file is not an exam's
 SCHEMA_VERSION = 1
+FULL_SCAN_S = 60.0  # at least this often every folder's stamp is compared (a debrief replaced in place)
+MTIME_RESOLUTION_S = 2.0  # FAT's; a folder changed more recently than this is scanned again next time
 
 _COLUMNS = ("folder", "trainee", "case_name", "case_title", "mode", "created", "status", "verdict", "score",
             "duration_s", "missed", "stamp", "error")
@@ -89,6 +95,13 @@ def _stamp(entry: os.DirEntry) -> str:
     interrupted.json arrive by rename, which updates it). One stat per folder keeps an update of
     10,000 unchanged exams fast; a file edited in place needs `rebuild()`."""
     st = entry.stat(follow_symlinks=False)
+    return f"{st.st_mtime_ns}:{st.st_ino}"
+
+
+def _stamp_path(folder: Path) -> str:
+    st = os.stat(folder, follow_symlinks=False)
+    if not stat.S_ISDIR(st.st_mode):
+        raise NotADirectoryError(folder)
     return f"{st.st_mtime_ns}:{st.st_ino}"
 
 
@@ -167,7 +180,7 @@ class TraineeIndex:
         self._db = self._open()
 
     def _open(self) -> sqlite3.Connection:
-        self.data_dir.mkdir(parents=True, exist_ok=True)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
         if self.path.is_symlink() or (self.path.exists() and not self.path.is_file()):
             raise OSError(f"{self.path}: not a regular file; remove it (the index is rebuilt from the exam folders)")
         try:
@@ -200,9 +213,52 @@ class TraineeIndex:
     def __exit__(self, *exc: Any) -> None:
         self.close()
 
-    def update(self) -> int:
-        """Read the folders that are new or changed; drop rows of folders that are gone. Returns
-        how many folders were (re)read."""
+    def update(self, full: bool = False) -> int:
+        """Bring the index up to date; returns how many folders were (re)read.
+
+        When the data folder itself has not changed since the last full scan (no exam folder
+        added or removed: its mtime, older than MTIME_RESOLUTION_S then) and that scan is less
+        than FULL_SCAN_S old, only exams that were still running are looked at again; otherwise,
+        or with `full`, every folder's stamp is compared."""
+        info = dict(self._db.execute("SELECT key, value FROM info").fetchall())
+        dir_stamp = self._dir_stamp()
+        fresh = time.time() - float(info.get("scanned") or 0) < FULL_SCAN_S
+        if not full and dir_stamp and info.get("dir_stamp") == dir_stamp and fresh:
+            return self._update_running()
+        n = self._scan()
+        with self._db:
+            self._db.executemany("INSERT OR REPLACE INTO info VALUES (?, ?)",
+                                 [("dir_stamp", dir_stamp), ("scanned", repr(time.time()))])
+        return n
+
+    def _dir_stamp(self) -> str:
+        """The data folder's mtime, or "" while it is too recent to tell a later change apart."""
+        try:
+            st = os.stat(self.data_dir)
+        except OSError:
+            return ""
+        if time.time() - st.st_mtime < MTIME_RESOLUTION_S:
+            return ""
+        return f"{st.st_mtime_ns}:{st.st_ino}"
+
+    def _update_running(self) -> int:
+        rows = [r[0] for r in self._db.execute("SELECT folder FROM exams WHERE stamp = ''")]
+        changed, gone = [], []
+        for name in rows:
+            folder = self.data_dir / name
+            try:
+                stamp = _stamp_path(folder)
+            except OSError:
+                gone.append((name,))
+                continue
+            rec = read_exam(folder)
+            changed.append(_row(rec, "" if rec.status == "running" else stamp))
+        with self._db:
+            self._db.executemany(f"INSERT OR REPLACE INTO exams VALUES ({', '.join('?' * len(_COLUMNS))})", changed)
+            self._db.executemany("DELETE FROM exams WHERE folder = ?", gone)
+        return len(changed)
+
+    def _scan(self) -> int:
         known = dict(self._db.execute("SELECT folder, stamp FROM exams").fetchall())
         seen: set[str] = set()
         changed: list[tuple[Any, ...]] = []
@@ -231,7 +287,7 @@ class TraineeIndex:
     def rebuild(self) -> int:
         with self._db:
             self._db.execute("DELETE FROM exams")
-        return self.update()
+        return self.update(full=True)
 
     def trainees(self) -> list[str]:
         return [r[0] for r in self._db.execute("SELECT DISTINCT trainee FROM exams ORDER BY trainee")]
