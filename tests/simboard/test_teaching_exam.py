@@ -16,7 +16,7 @@ from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.create import new_exam
 from robopatient.teaching.machine import ExamState
-from robopatient.teaching.trainee import systematic
+from robopatient.teaching.scripted_trainee import systematic
 
 pytestmark = pytest.mark.simboard
 

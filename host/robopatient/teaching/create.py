@@ -12,13 +12,11 @@ import numpy as np
 
 from robopatient import __version__
 from robopatient.clock import Clock
-from robopatient.config import Config, config_to_dict
+from robopatient.config import Config, check_config, config_to_dict
 from robopatient.sources.base import Source
-from robopatient.teaching.abdomen import AbdomenMap
 from robopatient.teaching.cases import Case
 from robopatient.teaching.engine import ExamEngine, exam_voice
 from robopatient.teaching.exam_log import ExamLog, recover_exams
-from robopatient.teaching.reactions import LevelTracker
 from robopatient.teaching.voice_profile import VoiceProfile, profile_for
 
 
@@ -37,8 +35,7 @@ def new_exam(config: Config, source: Source, case: Case, *, player=None, mode: s
     if mode not in ("practice", "assessment"):
         raise ValueError(f"mode {mode!r}: use 'practice' or 'assessment'")
     # Everything that can be refused is checked before the exam folder exists.
-    AbdomenMap.from_config(config.teaching.abdomen)
-    LevelTracker(config.teaching.levels)
+    check_config(config)  # a configuration built or changed in code has not met the loader
     if player is not None:
         profile = profile or profile_for(exam_voice(config, player), config.teaching.profiles)
     data_dir = Path(data_dir or config.teaching.data_dir)
