@@ -16,6 +16,7 @@ from robopatient.analysis.report import write_report
 from robopatient.analysis.summary import headline, summarise
 from robopatient.analysis.teaching import find_exams, has_study_data, trainee_rows
 from robopatient.config import ConfigError, load_config
+from robopatient.errors import InputError
 from robopatient.reference_format import ReferenceFormatError
 
 
@@ -57,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     teaching = {"exams": exams, "trainees": trainee_rows(exams)} if exams else None
     try:
         report = write_report(summary, out, [str(p) for p in args.paths], teaching)
-    except OSError as exc:
+    except (OSError, InputError) as exc:  # InputError: a table that could not be written, named
         print(f"robopatient analyze: cannot write the report to {out}: {exc}",
               file=sys.stderr)
         return 2

@@ -39,6 +39,7 @@ from PySide6.QtWidgets import (
 
 from robopatient import files
 from robopatient.config import Config
+from robopatient.errors import InputError
 from robopatient.records.trainee_index import TraineeIndex
 from robopatient.teaching.exam_log import load_debrief
 from robopatient.ui.kiosk.device_status import DeviceStatusBox
@@ -377,8 +378,8 @@ class InstructorConsole(QMainWindow):
     def export_csv(self, path: str | Path) -> bool:
         try:
             write_exams_csv(path, self.rows)
-        except OSError as exc:
-            self.show_message(f"cannot write {path}: {exc.strerror or exc}", error=True)
+        except InputError as exc:  # names the path: "<path>: cannot write: <why>; ... unchanged"
+            self.show_message(str(exc), error=True)
             return False
         self.show_message(f"Exported {len(self.rows)} exams to {path}")
         return True
