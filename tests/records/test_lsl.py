@@ -189,3 +189,20 @@ def test_bench_ingest_measures_the_outlets_side_by_side():
         assert 0 < r[f"cpu_fraction_{name}_no_lsl"] < 2 and 0 < r[f"cpu_fraction_{name}_lsl"] < 2
         cost = r[f"cpu_fraction_{name}_lsl"] - r[f"cpu_fraction_{name}_no_lsl"]
         assert r[f"cpu_lsl_cost_{name}"] == pytest.approx(cost, abs=1e-4)
+
+
+def test_marker_payloads_are_json_at_any_depth():
+    payload = lsl._plain({"a": float("nan"), "b": [np.float32(1.5), {"c": float("inf")}], "d": np.int64(3),
+                          "e": (1, "x"), "f": object})
+    assert payload == {"a": None, "b": [1.5, {"c": None}], "d": 3, "e": [1, "x"], "f": str(object)}
+
+
+def test_a_failing_outlet_never_reaches_the_engine():
+    streams = lsl.LslStreams(lsl.LslConfig(enabled=True, source_id=f"rp-fail-{os.getpid()}"), "study")
+
+    class Broken:
+        def push_sample(self, *a):
+            raise RuntimeError("liblsl refused")
+    streams.markers = Broken()
+    lsl.session_listener(streams)(type("Ev", (), {"kind": "answer", "data": {"seq": 1}})())
+    assert list(streams.errors) == ["marker: RuntimeError('liblsl refused')"]

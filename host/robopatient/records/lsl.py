@@ -95,6 +95,7 @@ class LslStreams:
         self.mode = mode
         self._rate = rate_hz
         self.clock = ClockMap(fixed=virtual)
+        self.errors: deque[str] = deque(maxlen=100)  # pushes that failed (the engines never see them)
         self.force: Any = None
         info = pylsl.StreamInfo(MARKER_NAME, "Markers", 1, pylsl.IRREGULAR_RATE, pylsl.cf_string,
                                 config.source_id + "-markers")
@@ -129,14 +130,20 @@ class LslStreams:
             self._open_force()
         offset = self.clock.update(self._lsl.local_clock(), float(block.t_device_s[-1]))
         data = np.column_stack([block.filtered_n, block.cells_n, block.cop_mm]).astype(np.float32)
-        self.force.push_chunk(data, (block.t_device_s + offset).tolist())
+        try:
+            self.force.push_chunk(data, (block.t_device_s + offset).tolist())
+        except Exception as exc:  # as for markers: the acquisition goes on
+            self.errors.append(f"force: {exc!r}")
 
     def marker(self, event: str, data: dict[str, Any] | None = None, when: float | None = None) -> None:
         """One marker, stamped now (or at `when`, LSL time); `app` and `event` name it."""
         if self.markers is None:
             return
-        text = json.dumps({**(data or {}), "app": self.mode, "event": event}, default=_plain, allow_nan=False)
-        self.markers.push_sample([text], self._lsl.local_clock() if when is None else when)
+        text = json.dumps(_plain({**(data or {}), "app": self.mode, "event": event}), allow_nan=False)
+        try:  # called in the engine's thread: a failing outlet must not stop a session or an exam
+            self.markers.push_sample([text], self._lsl.local_clock() if when is None else when)
+        except Exception as exc:
+            self.errors.append(f"marker: {exc!r}")
 
     def device_time(self, t_device_s: float) -> float | None:
         """A device time as LSL time (None before the first block)."""
@@ -148,15 +155,18 @@ class LslStreams:
 
 
 def _plain(o: Any) -> Any:
+    """JSON-ready at any depth: numpy scalars as numbers, NaN and infinity as null, the rest as text."""
+    if isinstance(o, dict):
+        return {str(k): _plain(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_plain(v) for v in o]
     if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, float) and not math.isfinite(o):
-        return None
+        o = o.item()
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if o is None or isinstance(o, (str, int, bool)):
+        return o
     return str(o)
-
-
-def _finite(data: dict[str, Any]) -> dict[str, Any]:
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in data.items()}
 
 
 def open_streams(config: Config, source: Any, mode: str, virtual: bool = False) -> LslStreams | None:
@@ -211,14 +221,14 @@ def exam_listener(streams: LslStreams, sounds: dict[str, Any]) -> Callable[[Any]
             else:
                 streams.marker("answer", {"t_s": ev.t_s, "region": value})
             return
-        streams.marker(ev.kind, {"t_s": ev.t_s, **_finite(data)})
+        streams.marker(ev.kind, {"t_s": ev.t_s, **data})
     return on_event
 
 
 def session_listener(streams: LslStreams) -> Callable[[Any], None]:
     """Markers from a study session's events (SessionEvent: t, kind, data)."""
     def on_event(ev: Any) -> None:
-        data = _finite(dict(ev.data))
+        data = dict(ev.data)
         if ev.kind == "trigger":  # the sound call: stamped now; the crossing at its frame's device time
             streams.marker("sound", {k: data.get(k) for k in ("seq", "attempt", "amplitude", "pitch", "force_n")})
             t_dev = data.get("t_device_s")
