@@ -8,9 +8,13 @@ from pathlib import Path
 
 from robopatient.records.durable import fsync_dir, write_atomic
 
+STAGING_PREFIX = ".creating-"  # a folder being created (renamed into place when whole)
+
 
 def safe_name(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_") or "participant"
+    """A file-name part of an id; never starting with '.' (a hidden folder would be skipped by
+    listings) nor '-' (read as an option)."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", text).lstrip("._-").rstrip("_") or "participant"
 
 
 def create_folder(data_dir: str | Path, base: str, files: dict[str, bytes], dirs: tuple[str, ...] = ()) -> Path:
@@ -20,7 +24,7 @@ def create_folder(data_dir: str | Path, base: str, files: dict[str, bytes], dirs
     folder to resume or list."""
     data_dir = Path(data_dir)
     data_dir.mkdir(parents=True, exist_ok=True)
-    staging = data_dir / f".creating-{base}-{os.getpid()}"
+    staging = data_dir / f"{STAGING_PREFIX}{base}-{os.getpid()}"
     staging.mkdir()
     for d in dirs:
         (staging / d).mkdir()

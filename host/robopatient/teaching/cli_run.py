@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 import threading
 
+from robopatient import files
 from robopatient.clock import RealClock, VirtualClock
 from robopatient.config import ConfigError, load_config
 from robopatient.sources import SOURCE_NAMES
@@ -123,6 +123,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"EXAM {engine.folder}", file=notes, flush=True)
         for folder in engine.recovered:  # what a crash or power cut cut short, kept and marked
             print(f"earlier exam interrupted, kept and marked: {folder}", file=notes, flush=True)
+        for line in engine.skipped:
+            print(f"warning: {line}", file=sys.stderr, flush=True)
         status = _drive(engine, trainee, source_name, args.json)
         if lrs is not None:
             _deliver(engine.folder, config, lrs)
@@ -174,7 +176,7 @@ def _drive(engine, trainee, source_name: str, as_json: bool) -> int:
               f"folder={engine.folder}", file=sys.stderr if as_json else sys.stdout, flush=True)
         return 1
     if as_json:
-        print(json.dumps(snap.debrief.to_dict(), indent=1))
+        print(files.to_json(snap.debrief.to_dict(), indent=1))  # strict JSON: non-finite -> null
     else:
         print(snap.debrief.summary_text())
     return 0
