@@ -65,3 +65,29 @@ def test_the_study_kiosk_streams_markers_and_force(qtbot, tmp_path):
     kinds = [e["event"] for e in events]
     assert kinds.count("sound") == kinds.count("crossing") >= 1 and kinds.count("trial") == 6, kinds
     assert {e["app"] for e in events} == {"study"} and len(samples) > 100
+
+
+def test_between_exams_the_teaching_kiosk_still_streams_the_force(qtbot, tmp_path):
+    from robopatient.audio import open_player
+    from robopatient.ui.teach.controller import TeachController
+
+    cfg = Config()
+    source_id = f"rp-idle-{os.getpid()}"
+    config = dataclasses.replace(cfg, audio=dataclasses.replace(cfg.audio, backend="none"),
+                                 records=dataclasses.replace(cfg.records, lsl=LslConfig(enabled=True,
+                                                                                        source_id=source_id)))
+    source = open_source(config, "emulator")  # the real clock: the idle reader runs
+    source.start()
+    player = open_player(config.audio)
+    c = TeachController(config, source, player, data_dir=tmp_path, kiosk=True)
+    try:
+        force = pylsl.StreamInlet(pylsl.resolve_bypred(f"source_id='{source_id}-force'", 1, 10.0)[0])
+        force.open_stream(10.0)
+        c.show(windowed=True)
+        assert c.engine is None and c.idle is not None
+        got: list = []
+        qtbot.waitUntil(lambda: got.extend(force.pull_chunk(timeout=0.2)[0]) or len(got) > 40, timeout=20_000)
+    finally:
+        c.dispose()
+        source.close()
+        player.close()

@@ -14,6 +14,7 @@ from PySide6.QtWidgets import QApplication
 
 from robopatient.config import Config
 from robopatient.face import load_face
+from robopatient.records import lsl
 from robopatient.signal import make_pipeline
 from robopatient.ui.kiosk.feed import ForceFeed, IdleReader
 from robopatient.ui.kiosk.screens import place_kiosk_windows
@@ -89,7 +90,11 @@ class KioskParts:
         if self.virtual or self.idle is not None:
             return
         self._pipeline = make_pipeline(self.config, self.source)
-        self.idle = IdleReader(self.source, self._pipeline, self.feed).start()
+        pipeline = self._pipeline
+        streams = getattr(self, "streams", None)  # [records.lsl]: the force stream between sessions too
+        if streams is not None:
+            pipeline = lsl.TappedPipeline(pipeline, streams.push_block)
+        self.idle = IdleReader(self.source, pipeline, self.feed).start()
 
     def _stop_idle(self) -> None:
         if self.idle is not None:

@@ -70,7 +70,8 @@ class KioskController(QObject, KioskParts):
         self.config = config
         self.source, self.player, self.clock = source, player, clock
         self.virtual = bool(clock is not None and clock.virtual)
-        self.streams: lsl.LslStreams | None = None  # LSL outlets, only with [records.lsl] enabled
+        # LSL outlets, only with [records.lsl] enabled: fed by every session and, between them, the idle reader.
+        self.streams = lsl.open_streams(config, source, "study", virtual=self.virtual)
         self.live_profile = live_profile  # demo: LiveProfile driven by mouse / space bar
         self.data_dir = data_dir
         self.speed = speed
@@ -176,8 +177,6 @@ class KioskController(QObject, KioskParts):
         from robopatient.session.create import new_session
         self._stop_idle()
         pipeline = TappedPipeline(make_pipeline(config, self.source), self.feed)
-        if self.streams is None:  # [records.lsl]: opened with the first session, kept for the next ones
-            self.streams = lsl.open_streams(config, self.source, "study", virtual=self.virtual)
         if self.streams is not None:
             pipeline = lsl.TappedPipeline(pipeline, self.streams.push_block)
         try:
