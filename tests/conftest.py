@@ -24,6 +24,16 @@ def _on_ci() -> bool:
     return os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
 
 
+# A test with one of these markers is slow too: `pytest -m "not slow"` (the fast loop) leaves it out.
+SLOW_KINDS = ("packaging", "simboard", "jack", "crash", "realtime")
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if any(item.get_closest_marker(kind) for kind in SLOW_KINDS):
+            item.add_marker(pytest.mark.slow)
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item, call):
     outcome = yield

@@ -27,10 +27,14 @@ class TableError(ValueError):
 
 @dataclass(frozen=True)
 class Choice(Generic[S]):
-    """Several possible targets of one row: `rule` says, in words, which one is taken."""
+    """Several possible targets of one row, under a `name`: `rule` says, in words, which one is taken."""
 
+    name: str
     rule: str
     targets: tuple[S, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "targets", tuple(dict.fromkeys(self.targets)))  # each once, in order
 
 
 @dataclass(frozen=True)
@@ -89,7 +93,7 @@ class Table(Generic[S, E]):
         if row is None:
             return None
         if isinstance(row.target, Choice):
-            raise TableError(f"{source.name} on {event.name}: a choice ({row.target.rule}), not one target")
+            raise TableError(f"{source.name} on {event.name}: a choice ({row.target.name}), not one target")
         return row.target
 
     def check(self, source: S, event: E, target: S) -> None:
@@ -99,14 +103,20 @@ class Table(Generic[S, E]):
             raise TableError(f"{source.name} on {event.name} -> {target.name} is not in the table")
 
     def markdown(self) -> str:
-        """The table as docs/architecture.md shows it: rows with the same event and target share
-        a line, their sources listed in the table's order."""
-        groups: dict[tuple[E, S | Choice[S]], list[S]] = {}
+        """The table as docs/architecture.md shows it: rows with the same event and target share a
+        line (their sources in the table's order; "(stays)": the state does not change), and each
+        choice's rule follows the table."""
+        groups: dict[tuple[E, S | Choice[S] | None], list[S]] = {}  # target None: stays
         for r in self.rows:
-            groups.setdefault((r.event, r.target), []).append(r.source)
+            groups.setdefault((r.event, None if r.target is r.source else r.target), []).append(r.source)
         lines = ["| from | event | to |", "|---|---|---|"]
+        choices: dict[str, Choice[S]] = {}
         for (event, target), sources in groups.items():
-            to = (" / ".join(t.name for t in target.targets) + f" ({target.rule})"
-                  if isinstance(target, Choice) else target.name)
+            if isinstance(target, Choice):
+                choices[target.name] = target
+                to = f"{target.name}: {', '.join(t.name for t in target.targets)}"
+            else:
+                to = "(stays)" if target is None else target.name
             lines.append(f"| {', '.join(s.name for s in sources)} | {event.name} | {to} |")
+        lines += [""] + [f"- {c.name}: {c.rule}." for c in choices.values()] if choices else []
         return "\n".join(lines) + "\n"

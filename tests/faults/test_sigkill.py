@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from robopatient.config import LearningConfig
 from robopatient.learning.prior import Member, build_prior, save_prior
@@ -43,6 +44,7 @@ def _n_rows(folder) -> int:
         return 0
 
 
+@pytest.mark.crash
 def test_sigkill_at_random_moments_loses_and_changes_nothing(faults, tmp_path):
     config = tmp_path / "c.toml"
     config.write_text(CONFIG)

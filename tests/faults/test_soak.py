@@ -5,7 +5,10 @@ from __future__ import annotations
 
 import json
 
+import pytest
 
+
+@pytest.mark.crash
 def test_a_short_soak_loses_nothing_outside_the_injected_faults(faults, tmp_path):
     res = faults.robopatient("bench", "soak", "--minutes", "0.5", "--unplug-every", "10", "--unplug-s", "1",
                              "--drop", "2e-3", "--corrupt", "1e-3", "--out", tmp_path, "--json", timeout=180)

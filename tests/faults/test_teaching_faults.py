@@ -98,6 +98,7 @@ def test_bad_replay_trace(tmp_path: Path):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.crash
 def test_sigkill_during_a_real_time_exam(tmp_path: Path):
     out = tmp_path / "exams"
     proc = subprocess.Popen([sys.executable, "-m", "robopatient", "teach", "run", "--case", "appendicitis",

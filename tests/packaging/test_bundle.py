@@ -28,7 +28,7 @@ EXE = BUNDLE / ("robopatient.exe" if sys.platform == "win32" else "robopatient")
 MAX_BYTES = 1_000_000_000  # the target: < 1 GB
 REPORT: dict = {}
 
-pytestmark = [pytest.mark.slow, pytest.mark.skipif(sys.platform != "linux", reason="the Linux bundle")]
+pytestmark = [pytest.mark.packaging, pytest.mark.skipif(sys.platform != "linux", reason="the Linux bundle")]
 
 
 def _folder_bytes(folder: Path) -> int:

@@ -14,6 +14,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from robopatient.records.samples import read_samples
 from robopatient.session import logs
 
@@ -75,6 +77,7 @@ def digests(folder: Path) -> dict[str, str]:
             for r in logs.read_trials(folder).rows}
 
 
+@pytest.mark.crash
 def test_sigkill_at_random_moments_then_resume(tmp_path):
     rng = random.Random(20240612)
     config = tmp_path / "crash.toml"

@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from robopatient.audio.player import open_player
 from robopatient.clock import RealClock
@@ -17,6 +18,7 @@ from robopatient.session.create import new_session
 from robopatient.sources import open_source
 
 
+@pytest.mark.realtime
 def test_trigger_on_the_crossing_frame_and_onset_within_the_audio_latency(tmp_path, helpers):
     config = helpers.short_config(voices=["male"], familiarisation_trials=0, trials_per_voice=4,
                                   break_after_trial=0, ready_s=0.3, palpation_s=1.6, decision_s=0.6)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from robopatient.ui.teach.flow import TRANSITIONS, IdleTimer, Screen, TraineeFlow
+from robopatient.ui.teach.flow import HANDLERS, TABLE, IdleTimer, Screen, TraineeFlow
 
 
 class Effects:
@@ -86,10 +86,11 @@ def test_an_aborted_exam_returns_to_start():
 
 def test_every_transition_lands_on_a_screen():
     fx = Effects()
-    for (screen, event), handler in TRANSITIONS.items():
+    for (screen, event), handler in HANDLERS.items():
         flow = TraineeFlow(fx)
         flow.screen = screen
-        assert isinstance(handler(flow), Screen), (screen, event)
+        target = handler(flow)
+        assert isinstance(target, Screen) and target in TABLE.row(screen, event).targets, (screen, event)
 
 
 def test_idle_timer():

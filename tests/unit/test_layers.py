@@ -27,7 +27,7 @@ CLI = "cli"
 # Top-level module or package -> layer rank. A new top-level module must be given a row here.
 LEAVES = {"robopatient", "robopatient.config", "robopatient.clock", "robopatient.reference_format",
           "robopatient.blocks", "robopatient.answers", "robopatient.progress",
-          "robopatient.hardware", "robopatient.transitions"}
+          "robopatient.hardware", "robopatient.transitions", "robopatient.engine_threads"}
 LAYERS: dict[str, int] = {
     "protocol": 1,
     "sources": 2,

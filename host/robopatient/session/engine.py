@@ -21,7 +21,6 @@ from __future__ import annotations
 import dataclasses
 import queue
 import threading
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from datetime import datetime
 from typing import Any, Callable
@@ -32,12 +31,13 @@ from robopatient.answers import Answer
 from robopatient.blocks import LinkState
 from robopatient.clock import Clock, RealClock, VirtualClock
 from robopatient.config import Config, ConfigError, LearningConfig
+from robopatient.engine_threads import EngineThreads, LinkWatch, drain
 from robopatient.learning import StopRule, build_observation, reward_for
 from robopatient.records.events import EventFeed
 from robopatient.records.mapping import write_mapping
 from robopatient.records.samples import SAMPLE_COLUMNS, samples_csv
 from robopatient.session import checkpoint, logs
-from robopatient.session.machine import Attempt, Input, Machine, Planned, State
+from robopatient.session.machine import Attempt, Event, Input, Machine, Planned, State
 from robopatient.session.schedule import MAIN, PlannedTrial
 from robopatient.session.seams import AgentFactory, SessionAgent, SessionPipeline, SessionPlayer, SoundHandle
 from robopatient.session.snapshot import LearningView, SessionSnapshot, build_snapshot
@@ -105,18 +105,15 @@ class SessionEngine:
         self.completed = completed
         self.machine = Machine(config.session, plan, self, start)
         self._inputs: queue.SimpleQueue[Input] = queue.SimpleQueue()
-        self._results: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
+        self._results: queue.SimpleQueue[tuple[Event, Any]] = queue.SimpleQueue()
         self._feed: EventFeed[SessionEvent] = EventFeed()
         self._log_batch: list[dict[str, Any]] = []
         self._last_flush = self.clock.now()
         self._taring = False
-        self._link_lost = False
+        self._link = LinkWatch()
         self._view = LearningView()
         self._lock = threading.Lock()  # the event batch: events come from the caller's thread too
-        self._executor = None if self.virtual else ThreadPoolExecutor(1, thread_name_prefix="session-worker")
-        self._thread: threading.Thread | None = None
-        self._stop = threading.Event()
-        self._ended = threading.Event()
+        self._threads = EngineThreads("session", self.virtual)
         self._snapshot: SessionSnapshot | None = None
         self.machine.link_up = source.status().state == LinkState.CONNECTED
         self._started = False
@@ -133,11 +130,10 @@ class SessionEngine:
                    virtual=self.virtual, position=list(self.machine.position or []),
                    source=self.source.name, calibration=_calibration(self.pipeline),
                    started=datetime.now().isoformat(timespec="seconds"))
-        self.machine.handle("start", now)
+        self.machine.handle(Event.START, now)
         self._publish(now)
         if not self.virtual:
-            self._thread = threading.Thread(target=self._run, name="session-acquisition", daemon=True)
-            self._thread.start()
+            self._threads.start(self._run)
 
     def step(self) -> bool:
         """One iteration (virtual clock, or a caller driving a real clock itself). False at the end."""
@@ -173,19 +169,17 @@ class SessionEngine:
         """A key press (any thread). Unknown keys are logged and ignored."""
         t = self.clock.now() if t is None else float(t)
         value = self.config.session.answer_keys.get(str(key))
-        if value is None:
-            self._inputs.put(Input(t, "key", key=str(key)))
-            return
-        self._inputs.put(Input(t, "answer", key=str(key), value=Answer(value)))
+        # value None: not an answer key (logged, never given to the machine)
+        self._inputs.put(Input(t, Event.ANSWER, key=str(key), value=Answer(value) if value is not None else None))
 
     def pause(self, message: str = "") -> None:
-        self._inputs.put(Input(self.clock.now(), "pause", message=message))
+        self._inputs.put(Input(self.clock.now(), Event.PAUSE, message=message))
 
     def resume(self) -> None:
-        self._inputs.put(Input(self.clock.now(), "resume"))
+        self._inputs.put(Input(self.clock.now(), Event.RESUME))
 
     def abort(self) -> None:
-        self._inputs.put(Input(self.clock.now(), "abort"))
+        self._inputs.put(Input(self.clock.now(), Event.ABORT))
 
     def snapshot(self) -> SessionSnapshot:
         return self._snapshot or self._publish(self.clock.now())
@@ -207,16 +201,13 @@ class SessionEngine:
         return self.machine.state
 
     def wait(self, timeout: float | None = None) -> bool:
-        return self._ended.wait(timeout)
+        return self._threads.ended.wait(timeout)
 
     def close(self) -> None:
         """Stop the threads and flush the event log; the source and a given player stay open."""
-        self._stop.set()
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=5.0)
+        self._threads.stop_acquisition()
         self._flush_events(force=True)
-        if self._executor is not None:
-            self._executor.shutdown(wait=True)
+        self._threads.shutdown()
         if self._owns_player:
             self.player.close()
         self.log.close()  # other processes may open the folder now
@@ -231,11 +222,11 @@ class SessionEngine:
 
     def _run(self) -> None:
         try:
-            while not self._stop.is_set() and self.machine.state != State.END:
+            while not self._threads.stop.is_set() and self.machine.state != State.END:
                 self._iteration(0.005)
             self._publish(self.clock.now())
         finally:
-            self._ended.set()
+            self._threads.ended.set()
 
     def _iteration(self, timeout: float) -> None:
         # "now" is taken before the read: a frame stamped during the read is then never judged
@@ -254,7 +245,7 @@ class SessionEngine:
                 now = max(now, float(block.t_host_s[-1]))
             if self._taring and not self.pipeline.taring:
                 self._taring = False
-                inputs.append(Input(float(block.t_host_s[-1]), "tared"))
+                inputs.append(Input(float(block.t_host_s[-1]), Event.TARED))
                 self.event("tared", float(block.t_host_s[-1]), calibration=_calibration(self.pipeline))
         self.machine.feed(block, inputs, now)
         while True:  # worker results (inline jobs on a virtual clock finish within this step)
@@ -268,16 +259,12 @@ class SessionEngine:
         self._publish(now)
         if self.machine.state == State.END:
             self._flush_events(force=True)
-            self._ended.set()
+            self._threads.ended.set()
 
     def _drain_inputs(self) -> list[Input]:
         out = []
-        while True:
-            try:
-                inp = self._inputs.get_nowait()
-            except queue.Empty:
-                break
-            if inp.kind == "key":
+        for inp in drain(self._inputs):
+            if inp.kind is Event.ANSWER and inp.value is None:
                 self.event("key", inp.t, key=inp.key, message="not an answer key")
             else:
                 out.append(inp)
@@ -285,35 +272,26 @@ class SessionEngine:
 
     def _link_inputs(self) -> list[Input]:
         out = []
-        for ev in self.source.events():
+        for ev, change in self._link.poll(self.source, self.pipeline, was_down=not self.machine.link_up):
             self.event("link", ev.t_host_s, state=ev.state.value, message=ev.message, gap_s=ev.gap_s)
-            if ev.state in (LinkState.DISCONNECTED, LinkState.CLOSED):
-                self._link_lost = True
-                out.append(Input(ev.t_host_s, "link_lost", message=ev.message))
-            elif ev.state == LinkState.CONNECTED and (self._link_lost or not self.machine.link_up):
-                self._link_lost = False
-                self.pipeline.reset_filters()
-                out.append(Input(ev.t_host_s, "link_back", message=ev.message))
+            if change:
+                out.append(Input(ev.t_host_s, Event.LINK_LOST if change == "lost" else Event.LINK_BACK,
+                                 message=ev.message))
         return out
 
-    def _deliver(self, kind: str, payload: Any, now: float) -> None:
-        if kind == "failed":
+    def _deliver(self, kind: Event, payload: Any, now: float) -> None:
+        if kind is Event.FAIL:
             self.event("error", now, message=payload)
-            self.machine.handle("fail", now, message=payload)
-        elif kind == "committed":
+            self.machine.handle(Event.FAIL, now, message=payload)
+        elif kind is Event.COMMITTED:
             planned, row = payload
             self.event("trial", now, **row)
-            self.machine.handle("committed", now, planned=planned)
+            self.machine.handle(Event.COMMITTED, now, planned=planned)
         else:
             self.machine.handle(kind, now, planned=payload)
 
-    def _drain_results(self) -> list[tuple[str, Any]]:
-        out = []
-        while True:
-            try:
-                out.append(self._results.get_nowait())
-            except queue.Empty:
-                return out
+    def _drain_results(self) -> list[tuple[Event, Any]]:
+        return drain(self._results)
 
     # ================================================================ Effects (called by the machine)
 
@@ -344,12 +322,12 @@ class SessionEngine:
         self.event("tare", t, seconds=self.config.signal.tare_s)
 
     def prepare(self, index: int, attempt: int) -> None:
-        self._submit("planned", lambda: self._job_plan(index, attempt))
+        self._submit(Event.PLANNED, lambda: self._job_plan(index, attempt))
 
     def commit(self, record: Attempt, next_pos: tuple[int, int] | None) -> None:
         with self._lock:
             batch, self._log_batch = self._log_batch, []
-        self._submit("committed", lambda: self._job_commit(record, next_pos, batch))
+        self._submit(Event.COMMITTED, lambda: self._job_commit(record, next_pos, batch))
 
     def event(self, kind: str, t: float, **data: Any) -> None:
         ev = SessionEvent(t, kind, data)
@@ -359,19 +337,16 @@ class SessionEngine:
 
     # ================================================================ worker jobs
 
-    def _submit(self, kind: str, job: Callable[[], Any]) -> None:
+    def _submit(self, kind: Event, job: Callable[[], Any]) -> None:
         def run() -> None:
             try:
                 result = job()
             except Exception as exc:  # reported to the machine and the log; the session stops
-                self._results.put(("failed", f"{type(exc).__name__}: {exc}"))
+                self._results.put((Event.FAIL, f"{type(exc).__name__}: {exc}"))
                 return
             self._results.put((kind, result))
 
-        if self._executor is None:
-            run()
-        else:
-            self._executor.submit(run)
+        self._threads.submit(run)
 
     def _flush_events(self, force: bool = False) -> None:
         with self._lock:
@@ -379,13 +354,10 @@ class SessionEngine:
         if not batch:
             return
         self._last_flush = self.clock.now()
-        if self._executor is None or force:
-            if self._executor is not None:
-                self._executor.submit(self.log.append_events, batch).result()
-            else:
-                self.log.append_events(batch)
+        if force:
+            self._threads.run(lambda: self.log.append_events(batch))
         else:
-            self._executor.submit(self.log.append_events, batch)
+            self._threads.submit(lambda: self.log.append_events(batch))
 
     def _job_plan(self, index: int, attempt: int) -> Planned:
         trial = self.plan[index]

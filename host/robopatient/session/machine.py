@@ -1,13 +1,15 @@
 """The trial protocol as an explicit state machine, driven by force frames, inputs and a clock.
 
-States (State) and transitions (TRANSITIONS: (state, event) -> handler function, at the end of
-this module) are data; a handler does the side work of one transition and enters the next
-state. Events:
+States (State), events (Event) and transitions (TABLE: rows of (state, event, target), at the end
+of this module, checked when it loads: robopatient.transitions) are data; each row's handler does
+the side work of one transition and enters its target (a `Choice` when what happened decides;
+entering a state the row does not name is refused). Events:
 
-- "timeout": the state's deadline passed (timed states: tare has none, learn and paused wait);
-- "cross": a frame of the palpation window reached the target (found per frame, in `feed`);
-- "answer", "pause", "resume", "abort", "link_lost", "link_back", "tared": `Input`s;
-- "planned" / "committed": the worker finished preparing the next attempt / committing one.
+- TIMEOUT: the state's deadline passed (timed states: tare has none, learn and paused wait);
+- CROSS: a frame of the palpation window reached the target (found per frame, in `feed`);
+- ANSWER, PAUSE, RESUME, ABORT, LINK_LOST, LINK_BACK, TARED: `Input`s;
+- PLANNED / COMMITTED: the worker finished preparing the next attempt / committing one;
+- START (the engine begins), FAIL (a worker job failed: the session ends).
 
 One trial: ready (ready_s) -> palpate (palpation_s; the sound fires on the first frame whose
 filtered total reaches the target -> trigger, bar red, until the window ends) -> select
@@ -36,6 +38,7 @@ from robopatient.answers import Answer
 from robopatient.config import SessionConfig
 from robopatient.session.schedule import MAIN, PlannedTrial
 from robopatient.session.seams import SoundHandle
+from robopatient.transitions import Choice, Table
 
 if TYPE_CHECKING:
     from robopatient.learning import Decision
@@ -55,6 +58,22 @@ class State(str, enum.Enum):
     VOICE_SWITCH = "voice_switch"
     PAUSED = "paused"
     END = "end"
+
+
+class Event(str, enum.Enum):
+    START = "start"
+    TARED = "tared"
+    PLANNED = "planned"
+    COMMITTED = "committed"
+    TIMEOUT = "timeout"
+    CROSS = "cross"
+    ANSWER = "answer"
+    PAUSE = "pause"
+    RESUME = "resume"
+    ABORT = "abort"
+    LINK_LOST = "link_lost"
+    LINK_BACK = "link_back"
+    FAIL = "fail"
 
 
 TRIAL_STATES = (State.READY, State.PALPATE, State.TRIGGER, State.SELECT)
@@ -78,7 +97,7 @@ class Input:
     """Something that happened at host time `t`: an answer key, an operator command, a link change."""
 
     t: float
-    kind: str  # "answer", "pause", "resume", "abort", "link_lost", "link_back", "tared"
+    kind: Event  # ANSWER, PAUSE, RESUME, ABORT, LINK_LOST, LINK_BACK, TARED
     key: str = ""  # answer: the key as typed
     value: Answer | None = None  # answer: agree or disagree (None for other inputs)
     message: str = ""
@@ -173,6 +192,7 @@ class Machine:
         self._tared = False
         self._before: list[str] = []  # resting states still due before the next trial
         self._resume_to: tuple[State, float | None] | None = None  # paused resting state, time left
+        self._row: tuple[State, Event] | None = None  # the transition being handled
 
     # ---------------------------------------------------------------- driving
 
@@ -189,26 +209,31 @@ class Machine:
             return self.record.trial
         return self.plan[self.position[0]] if self.position is not None else None
 
-    def handle(self, event: str, t: float, **data: Any) -> None:
+    def handle(self, event: Event | str, t: float, **data: Any) -> None:
         """Fire `event` at host time t (after any timeouts due by then)."""
         self.advance_time(t)
-        self._dispatch(event, t, **data)
+        self._dispatch(Event(event), t, **data)
 
-    def _dispatch(self, event: str, t: float, **data: Any) -> None:
-        if event == "link_lost":
+    def _dispatch(self, event: Event, t: float, **data: Any) -> None:
+        if event is Event.LINK_LOST:
             self.link_up = False
-        elif event == "link_back":
+        elif event is Event.LINK_BACK:
             self.link_up = True
-        handler = TRANSITIONS.get((self.state, event)) or DEFAULTS.get(event)
-        if handler is not None:
+        handler = HANDLERS.get((self.state, event))
+        if handler is None:  # not handled in this state (a link change only updates the flag above)
+            return
+        outer, self._row = self._row, (self.state, event)
+        try:
             handler(self, t, **data)
+        finally:
+            self._row = outer
 
     def advance_time(self, t: float) -> None:
         """Fire every timeout due by t, in order."""
         while self.deadline is not None and t >= self.deadline:
             d = self.deadline
             self.deadline = None
-            self._dispatch("timeout", d)
+            self._dispatch(Event.TIMEOUT, d)
 
     def feed(self, block: ForceBlock | None, inputs: list[Input], now: float) -> None:
         """Process a ForceBlock (or None) and inputs, merged in time order, then time up to now."""
@@ -239,7 +264,7 @@ class Machine:
                     if len(hits):
                         c = i + int(hits[0])
                         rec.samples.append((block, i, c + 1, PHASES[State.PALPATE]))
-                        self._dispatch("cross", float(block.t_host_s[c]), crossing=Crossing(
+                        self._dispatch(Event.CROSS, float(block.t_host_s[c]), crossing=Crossing(
                             int(block.seq[c]), float(block.t_device_s[c]), float(block.t_host_s[c]),
                             float(block.filtered_n[c])))
                         i = c + 1
@@ -250,6 +275,8 @@ class Machine:
     # ---------------------------------------------------------------- state entry
 
     def _enter(self, state: State, t: float, duration: float | None = None) -> None:
+        if self._row is not None:
+            TABLE.check(*self._row, state)
         self.state = state
         self.entered = t
         self.deadline = None if duration is None else t + duration
@@ -297,11 +324,11 @@ class Machine:
         self._begin_tare(t)
 
     def _begin_tare(self, t: float) -> None:
-        self._tared = not self.config.tare_at_start
-        if not self._tared:
+        self._tared = False
+        if self.config.tare_at_start:
             self.fx.tare(t)
-        elif self.planned is not None or self.position is None:
-            self._go_next(t)
+        else:  # no tare to wait for: as if it were done
+            self._dispatch(Event.TARED, t)
 
     def _on_tared(self, t: float, **_: Any) -> None:
         self._tared = True
@@ -346,6 +373,8 @@ class Machine:
         self.fx.event("trigger", t, seq=rec.trial.seq, attempt=rec.attempt, frame=crossing.seq,
                       t_device_s=crossing.t_device_s, force_n=crossing.force_n, amplitude=rec.amplitude,
                       pitch=rec.pitch)
+        if self._row is not None:
+            TABLE.check(*self._row, State.TRIGGER)
         self.state = State.TRIGGER  # the same palpation window: the deadline stays
         self.fx.event("state", t, state=State.TRIGGER.value, seq=rec.trial.seq, attempt=rec.attempt)
 
@@ -403,11 +432,11 @@ class Machine:
         self._go_next(t)
 
     def _on_interrupt(self, t: float, inp: Input | None = None, **_: Any) -> None:
-        kind = inp.kind if inp is not None else "abort"
-        reason = {"link_lost": "disconnect", "pause": "paused", "abort": "aborted"}[kind]
-        if inp is not None and kind == "pause":
+        kind = Event(inp.kind) if inp is not None else Event.ABORT
+        reason = {Event.LINK_LOST: "disconnect", Event.PAUSE: "paused", Event.ABORT: "aborted"}[kind]
+        if inp is not None and kind is Event.PAUSE:
             self.hold = inp.message or "paused by the operator"
-        if kind == "abort":
+        if kind is Event.ABORT:
             self.aborted = True
         rec = self._running()
         rec.valid = False
@@ -419,7 +448,7 @@ class Machine:
 
     def _on_suspend(self, t: float, inp: Input | None = None, **_: Any) -> None:
         """A link loss or pause in a resting state: keep the time left and wait."""
-        if inp is not None and inp.kind == "pause":
+        if inp is not None and inp.kind == Event.PAUSE:
             self.hold = inp.message or "paused by the operator"
         remaining = None if self.deadline is None else max(0.0, self.deadline - t)
         self._resume_to = (self.state, remaining)
@@ -427,7 +456,7 @@ class Machine:
         self._enter(State.PAUSED, t)
 
     def _on_unpause(self, t: float, inp: Input | None = None, **_: Any) -> None:
-        if inp is not None and inp.kind == "resume":
+        if inp is not None and inp.kind == Event.RESUME:
             self.hold = ""
         if self.hold or not self.link_up:
             self.paused_reason = self.hold or "link lost"
@@ -468,37 +497,54 @@ class Machine:
         self.record = None
         self._enter(State.END, t)
 
-    # link_lost / link_back / tared with no transition only update the flags (in _dispatch);
-    # the engine logs link changes as events.
+    # LINK_LOST / LINK_BACK / TARED with no row only update the flags (in _dispatch); the engine
+    # logs link changes as events.
 
 
-# (state, event) -> handler: a Machine method, called as handler(machine, t, **data). Events with
-# no entry go to DEFAULTS[event]; an event in neither only updates the link flag (in _dispatch).
+# Where the session goes after a commit, a tare or a pause (Machine._go_next).
+NEXT = (State.END, State.PAUSED, State.LEARN, State.BREAK, State.VOICE_SWITCH, State.FAMILIARISATION, State.READY)
+NEXT_RULE = ("end when the plan is done or aborted; paused while the link is down or the operator holds; "
+             "learn until the next attempt is prepared; a break, voice switch or familiarisation due; else ready")
+GO_ON = Choice("NEXT", NEXT_RULE, NEXT)
+AFTER_TARE = Choice("AFTER_TARE", "stays until the next attempt is prepared (and the tare done), then NEXT",
+                    (State.TARE, *NEXT))
+UNPAUSE = Choice("UNPAUSE", "stays while still held or without the link; else back to the paused tare or "
+                 "resting state (with the time it had left), else NEXT", (State.PAUSED, State.TARE, *NEXT))
 Handler = Callable[..., None]
-TRANSITIONS: dict[tuple[State, str], Handler] = {
-    (State.IDLE, "start"): Machine._on_start,
-    (State.TARE, "tared"): Machine._on_tared,
-    (State.TARE, "planned"): Machine._on_tare_planned,
-    (State.FAMILIARISATION, "timeout"): Machine._on_rest_over,
-    (State.BREAK, "timeout"): Machine._on_rest_over,
-    (State.VOICE_SWITCH, "timeout"): Machine._on_rest_over,
-    (State.READY, "timeout"): Machine._on_palpation_start,
-    (State.PALPATE, "cross"): Machine._on_cross,
-    (State.PALPATE, "timeout"): Machine._on_unreached,
-    (State.TRIGGER, "timeout"): Machine._on_select_start,
-    (State.SELECT, "answer"): Machine._on_answer,
-    (State.SELECT, "timeout"): Machine._on_decided,
-    (State.LEARN, "committed"): Machine._on_committed,
-    (State.LEARN, "planned"): Machine._on_committed,
-    (State.PAUSED, "resume"): Machine._on_unpause,
-    (State.PAUSED, "link_back"): Machine._on_unpause,
-}
-for _s in TRIAL_STATES:
-    for _e in ("link_lost", "pause", "abort"):
-        TRANSITIONS[(_s, _e)] = Machine._on_interrupt
-for _s in RESTING_STATES:
-    for _e in ("link_lost", "pause"):
-        TRANSITIONS[(_s, _e)] = Machine._on_suspend
-DEFAULTS: dict[str, Handler] = {"answer": Machine._on_stray_answer, "abort": Machine._on_abort,
-                                "pause": Machine._on_hold, "resume": Machine._on_release,
-                                "fail": Machine._on_fail, "planned": Machine._on_planned}
+_S, _E, _M = State, Event, Machine
+# (state, event, target, handler): the handler is a Machine method, called as handler(machine, t, **data).
+ROWS: list[tuple[State, Event, State | Choice[State], Handler]] = [
+    (_S.IDLE, _E.START, _S.TARE, _M._on_start),
+    (_S.TARE, _E.TARED, AFTER_TARE, _M._on_tared),
+    (_S.TARE, _E.PLANNED, AFTER_TARE, _M._on_tare_planned),
+    (_S.FAMILIARISATION, _E.TIMEOUT, GO_ON, _M._on_rest_over),
+    (_S.BREAK, _E.TIMEOUT, GO_ON, _M._on_rest_over),
+    (_S.VOICE_SWITCH, _E.TIMEOUT, GO_ON, _M._on_rest_over),
+    (_S.READY, _E.TIMEOUT, _S.PALPATE, _M._on_palpation_start),
+    (_S.PALPATE, _E.CROSS, _S.TRIGGER, _M._on_cross),
+    (_S.PALPATE, _E.TIMEOUT, _S.LEARN, _M._on_unreached),
+    (_S.TRIGGER, _E.TIMEOUT, _S.SELECT, _M._on_select_start),
+    (_S.SELECT, _E.ANSWER, _S.SELECT, _M._on_answer),
+    (_S.SELECT, _E.TIMEOUT, _S.LEARN, _M._on_decided),
+    (_S.LEARN, _E.COMMITTED, GO_ON, _M._on_committed),
+    (_S.LEARN, _E.PLANNED, GO_ON, _M._on_committed),
+    (_S.PAUSED, _E.RESUME, UNPAUSE, _M._on_unpause),
+    (_S.PAUSED, _E.LINK_BACK, UNPAUSE, _M._on_unpause),
+]
+ROWS += [(s, e, _S.LEARN, _M._on_interrupt) for s in TRIAL_STATES for e in (_E.LINK_LOST, _E.PAUSE, _E.ABORT)]
+ROWS += [(s, e, _S.PAUSED, _M._on_suspend) for s in RESTING_STATES for e in (_E.LINK_LOST, _E.PAUSE)]
+# Events handled alike in every other state: a stray answer is logged, a pause outside a trial or
+# a resting state holds before what comes next, a resume releases that hold, an abort ends the
+# session (in learn: once the commit in progress is done), a failed job ends it, and an attempt
+# prepared early is kept.
+_ANY: list[tuple[Event, Handler]] = [(_E.ANSWER, _M._on_stray_answer), (_E.ABORT, _M._on_abort),
+                                     (_E.PAUSE, _M._on_hold), (_E.RESUME, _M._on_release),
+                                     (_E.FAIL, _M._on_fail), (_E.PLANNED, _M._on_planned)]
+_HANDLED = {(r[0], r[1]) for r in ROWS}
+for _event, _handler in _ANY:
+    for _s in State:
+        if (_s, _event) not in _HANDLED:
+            _to = _S.END if _event is _E.FAIL or (_event is _E.ABORT and _s not in (_S.LEARN, _S.END)) else _s
+            ROWS.append((_s, _event, _to, _handler))
+TABLE: Table[State, Event] = Table([r[:3] for r in ROWS], initial=State.IDLE, final=(State.END,))
+HANDLERS: dict[tuple[State, Event], Handler] = {(r[0], r[1]): r[3] for r in ROWS}

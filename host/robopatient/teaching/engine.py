@@ -17,7 +17,6 @@ from __future__ import annotations
 import dataclasses
 import queue
 import threading
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
@@ -25,9 +24,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from robopatient.blocks import LinkState, Units
+from robopatient.blocks import Units
 from robopatient.clock import Clock, RealClock, VirtualClock
 from robopatient.config import Config, ConfigError
+from robopatient.engine_threads import EngineThreads, LinkWatch, drain
 from robopatient.records.events import EventFeed
 from robopatient.records.samples import samples_csv
 from robopatient.sources.base import Source
@@ -107,12 +107,9 @@ class ExamEngine:
         self._covered: tuple[set[str], set[str]] = (set(), set())  # region names palpated light, deep
         # force, cop, region index, raw pain
         self._latest: tuple[float, tuple[float, float] | None, int | None, float] = (1.0, None, None, 0.0)
-        self._link_lost = False
-        self._executor = None if self.virtual else ThreadPoolExecutor(1, thread_name_prefix="exam-writer")
+        self._link = LinkWatch()
+        self._threads = EngineThreads("exam", self.virtual, worker_name="writer")
         self._pending: list[Any] = []  # writes in flight on the writer thread
-        self._thread: threading.Thread | None = None
-        self._stop = threading.Event()
-        self._ended = threading.Event()
         self._started = False
         self._taring = False
         self._snapshot: ExamSnapshot | None = None
@@ -147,8 +144,7 @@ class ExamEngine:
             self._taring = True
         self._publish()
         if not self.virtual:
-            self._thread = threading.Thread(target=self._run, name="exam-acquisition", daemon=True)
-            self._thread.start()
+            self._threads.start(self._run)
 
     def step(self) -> bool:
         """One iteration (virtual clock, or a caller driving a real clock). False at the end."""
@@ -172,18 +168,15 @@ class ExamEngine:
                 break
 
     def wait(self, timeout: float | None = None) -> bool:
-        return self._ended.wait(timeout)
+        return self._threads.ended.wait(timeout)
 
     def close(self) -> None:
         """Stop the thread, write what is pending; an exam that did not end is marked interrupted."""
-        self._stop.set()
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=5.0)
+        self._threads.stop_acquisition()
         self._write(self._flush_job(), wait=True)
         if self.state not in TERMINAL:
             self.log.mark_interrupted("the exam was closed before it ended", state=self.state.value)
-        if self._executor is not None:
-            self._executor.shutdown(wait=True)
+        self._threads.shutdown()
         if self._owns_player:
             self.player.close()
 
@@ -214,7 +207,7 @@ class ExamEngine:
 
     def _run(self) -> None:
         try:
-            while not self._stop.is_set() and self.state not in TERMINAL:
+            while not self._threads.stop.is_set() and self.state not in TERMINAL:
                 self._iteration(0.005)
         except Exception as exc:  # reported, logged; the exam is marked, never silently lost
             self.error = f"{type(exc).__name__}: {exc}"
@@ -223,7 +216,7 @@ class ExamEngine:
             self._finish_aborted(self.error)
         finally:
             self._publish()
-            self._ended.set()
+            self._threads.ended.set()
 
     def _iteration(self, timeout: float) -> None:
         raw = self.source.read(timeout)
@@ -247,7 +240,7 @@ class ExamEngine:
             self._write(self._flush_job(), wait=self.state in TERMINAL)
         self._publish()
         if self.state in TERMINAL:
-            self._ended.set()
+            self._threads.ended.set()
 
     def _frames_in(self, block) -> None:
         if self.state == ExamState.READY:
@@ -310,7 +303,7 @@ class ExamEngine:
                     self._covered[band].add(REGIONS[r])
 
     def _inputs_in(self) -> None:
-        pending = self._held + _drain(self._inputs)
+        pending = self._held + drain(self._inputs)
         self._held = []
         for inp in pending:
             if self._taring and inp.kind is ExamInput.BEGIN:
@@ -333,13 +326,8 @@ class ExamEngine:
             self.event("state", state=target.value)
 
     def _link_events(self) -> None:
-        for ev in self.source.events():
+        for ev, _ in self._link.poll(self.source, self.pipeline):
             self.event("link", state=ev.state.value, message=ev.message, gap_s=ev.gap_s)
-            if ev.state in (LinkState.DISCONNECTED, LinkState.CLOSED):
-                self._link_lost = True
-            elif ev.state == LinkState.CONNECTED and self._link_lost:
-                self._link_lost = False
-                self.pipeline.reset_filters()
 
     # ================================================================ transitions
 
@@ -410,12 +398,10 @@ class ExamEngine:
         """Run a disk write (inline on a virtual clock, else on the writer thread). A write that
         fails (disk full, drive gone) ends the exam with the error shown: it is never silent."""
         try:
-            if self._executor is None:
-                job()
-            elif wait:
-                self._executor.submit(job).result()
-            else:
-                self._pending.append(self._executor.submit(job))
+            if wait:
+                self._threads.run(job)
+            elif (future := self._threads.submit(job)) is not None:
+                self._pending.append(future)
         except OSError as exc:
             self._fail(f"cannot write the exam log: {exc}")
 
@@ -456,15 +442,6 @@ def _finished(source: Source) -> bool:
 
 def _slice(block, keep: np.ndarray):
     return dataclasses.replace(block, **{f.name: getattr(block, f.name)[keep] for f in dataclasses.fields(block)})
-
-
-def _drain(q: queue.SimpleQueue) -> list:
-    out = []
-    while True:
-        try:
-            out.append(q.get_nowait())
-        except queue.Empty:
-            return out
 
 
 def exam_voice(config: Config, player) -> str:

@@ -33,7 +33,7 @@ teach/:
 - controller: TeachController(config, source, player, clock=, live_profile=, data_dir=, kiosk=,
   speed=, trainee_factory=, wall=): the trainee screen and the instructor console around one exam
   engine per exam; `tick()`, `tick_slow()`, `begin_exam(choice)`, `end_exam()`, `abort()`, `quit()`.
-- flow: Screen, TRANSITIONS, TraineeFlow (start -> exam -> answer -> debrief -> start), IdleTimer.
+- flow: Screen, FlowEvent, TABLE, TraineeFlow (start -> exam -> answer -> debrief -> start), IdleTimer.
 - trainee_window: TraineeWindow (touch targets, the demo's palpation surface), TraineeView.
 - console: InstructorConsole (next exam, live map, today's exams, CSV, past debriefs), ExamRow.
 - abdomen_paint (MapGeometry, MapView, paint_map), gauge_paint (Bands, paint_gauge), debrief_paint

@@ -199,6 +199,7 @@ def measure_teach(config, seconds: float) -> dict[str, Any]:
     from robopatient.sources.emulator.profiles import LiveProfile
     from robopatient.teaching.abdomen import REGIONS
     from robopatient.ui.teach.controller import TeachController
+    from robopatient.ui.teach.flow import FlowEvent
 
     app = QApplication.instance()
     live = LiveProfile(press_target_n=30.0, rise_tau_s=0.15, cell_positions_mm=config.plate.cell_positions_mm)
@@ -212,7 +213,7 @@ def measure_teach(config, seconds: float) -> dict[str, Any]:
     paints = [0]
     c.trainee.painted.connect(lambda _t: paints.__setitem__(0, paints[0] + 1))
     try:
-        if not c.flow.handle("choose", choice="appendicitis") or c.engine is None:
+        if not c.flow.handle(FlowEvent.CHOOSE, choice="appendicitis") or c.engine is None:
             raise RuntimeError(c.console.message.text())
         c.trainee.prepare_frames()
         loop = QEventLoop()

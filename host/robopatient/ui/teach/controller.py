@@ -42,12 +42,12 @@ from robopatient.ui.kiosk.shell import (
 )
 from robopatient.ui.teach.abdomen_paint import MapView
 from robopatient.ui.teach.console import CHOOSE, SURPRISE, InstructorConsole, exam_row
-from robopatient.ui.teach.flow import IdleTimer, Screen, TraineeFlow
+from robopatient.ui.teach.flow import FlowEvent, IdleTimer, Screen, TraineeFlow
 from robopatient.ui.teach.gauge_paint import Bands
 from robopatient.ui.teach.trainee_window import TraineeView, TraineeWindow
 
-ENGINE_EVENTS = {ExamState.ANSWERING: "engine_answering", ExamState.DEBRIEF: "engine_debrief",
-                 ExamState.ABORTED: "engine_aborted"}
+ENGINE_EVENTS = {ExamState.ANSWERING: FlowEvent.ENGINE_ANSWERING, ExamState.DEBRIEF: FlowEvent.ENGINE_DEBRIEF,
+                 ExamState.ABORTED: FlowEvent.ENGINE_ABORTED}
 
 
 def today_rows(data_dir: str | Path, day: str) -> list:
@@ -117,10 +117,10 @@ class TeachController(QObject, KioskParts):
         QApplication.instance().installEventFilter(self.input)
         self.input.press.connect(self._press_key)
         tw = self.trainee
-        tw.chosen.connect(lambda choice: self.flow.handle("choose", choice=choice))
-        tw.done.connect(lambda: self.flow.handle("done"))
-        tw.answered.connect(lambda region: self.flow.handle("answer", region=region))
-        tw.finished.connect(lambda: self.flow.handle("finish"))
+        tw.chosen.connect(lambda choice: self.flow.handle(FlowEvent.CHOOSE, choice=choice))
+        tw.done.connect(lambda: self.flow.handle(FlowEvent.DONE))
+        tw.answered.connect(lambda region: self.flow.handle(FlowEvent.ANSWER, region=region))
+        tw.finished.connect(lambda: self.flow.handle(FlowEvent.FINISH))
         tw.touched.connect(self._touched)
         tw.surface.connect(self._surface)
         self.console.abort_requested.connect(self.abort)
@@ -298,7 +298,7 @@ class TeachController(QObject, KioskParts):
         if force > self.config.kiosk.activity_force_n:
             self.idle_timer.touch(now)
         if self.flow.screen != Screen.START and self.idle_timer.expired(now):
-            self.flow.handle("idle")
+            self.flow.handle(FlowEvent.IDLE)
             snap = None
         self.trainee.show_view(self._view(snap, force, now))
 

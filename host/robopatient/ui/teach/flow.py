@@ -1,11 +1,12 @@
 """The trainee screen's flow as an explicit state machine (no Qt, no engine: effects do the work).
 
 Screens: START (choose a case or "surprise me") -> EXAM (face, gauge, map in practice) -> ANSWER
-("where does it hurt?") -> DEBRIEF -> START. Events come from the trainee's touches ("choose",
-"done", "answer", "finish"), from the exam engine's state ("engine_answering", "engine_debrief",
-"engine_aborted") and from the idle timer ("idle"). TRANSITIONS maps (screen, event) to a handler
-that asks the effects (the controller) to act on the engine and returns the next screen; an event
-with no entry is ignored (a late tap, a stale engine state), so no screen can be left half-done.
+("where does it hurt?") -> DEBRIEF -> START. Events (FlowEvent) come from the trainee's touches
+(CHOOSE, DONE, ANSWER, FINISH), from the exam engine's state (ENGINE_ANSWERING, ENGINE_DEBRIEF,
+ENGINE_ABORTED) and from the idle timer (IDLE). TABLE (robopatient.transitions) names the target
+of each (screen, event); its handler (HANDLERS) asks the effects (the controller) to act on the
+engine and returns the screen the table allows; an event with no row is ignored (a late tap, a
+stale engine state), so no screen can be left half-done.
 """
 
 from __future__ import annotations
@@ -14,12 +15,25 @@ import enum
 from collections.abc import Callable
 from typing import Any, Protocol
 
+from robopatient.transitions import Choice, Table
+
 
 class Screen(str, enum.Enum):
     START = "start"
     EXAM = "exam"
     ANSWER = "answer"
     DEBRIEF = "debrief"
+
+
+class FlowEvent(str, enum.Enum):
+    CHOOSE = "choose"  # a case, or "" for the surprise
+    DONE = "done"
+    ANSWER = "answer"  # the region that hurts (None: no tenderness)
+    FINISH = "finish"  # the trainee leaves the debrief
+    ENGINE_ANSWERING = "engine_answering"
+    ENGINE_DEBRIEF = "engine_debrief"
+    ENGINE_ABORTED = "engine_aborted"
+    IDLE = "idle"  # nobody at the kiosk for kiosk.idle_return_s
 
 
 class FlowEffects(Protocol):
@@ -64,19 +78,24 @@ def _leave(flow: "TraineeFlow", **_: Any) -> Screen:
 
 
 Handler = Callable[..., Screen]
-TRANSITIONS: dict[tuple[Screen, str], Handler] = {
-    (Screen.START, "choose"): _on_choose,
-    (Screen.EXAM, "done"): _on_done,
-    (Screen.EXAM, "engine_answering"): _to_answer,  # e.g. the scripted trainee said done
-    (Screen.EXAM, "engine_debrief"): _to_debrief,
-    (Screen.ANSWER, "answer"): _on_answer,
-    (Screen.ANSWER, "engine_debrief"): _to_debrief,
-    (Screen.DEBRIEF, "finish"): _leave,
-    (Screen.EXAM, "engine_aborted"): _leave,  # the instructor aborted, or the engine failed
-    (Screen.ANSWER, "engine_aborted"): _leave,
-}
-for _s in (Screen.EXAM, Screen.ANSWER, Screen.DEBRIEF):
-    TRANSITIONS[(_s, "idle")] = _leave  # an unattended kiosk must not stay on someone's exam
+_S, _E = Screen, FlowEvent
+BEGIN = Choice("BEGIN", "the exam if it starts, else the start screen", (_S.EXAM, _S.START))
+# (screen, event, target, handler)
+ROWS: list[tuple[Screen, FlowEvent, Screen | Choice[Screen], Handler]] = [
+    (_S.START, _E.CHOOSE, BEGIN, _on_choose),
+    (_S.EXAM, _E.DONE, _S.ANSWER, _on_done),
+    (_S.EXAM, _E.ENGINE_ANSWERING, _S.ANSWER, _to_answer),  # e.g. the scripted trainee said done
+    (_S.EXAM, _E.ENGINE_DEBRIEF, _S.DEBRIEF, _to_debrief),
+    (_S.ANSWER, _E.ANSWER, _S.DEBRIEF, _on_answer),
+    (_S.ANSWER, _E.ENGINE_DEBRIEF, _S.DEBRIEF, _to_debrief),
+    (_S.DEBRIEF, _E.FINISH, _S.START, _leave),
+    (_S.EXAM, _E.ENGINE_ABORTED, _S.START, _leave),  # the instructor aborted, or the engine failed
+    (_S.ANSWER, _E.ENGINE_ABORTED, _S.START, _leave),
+]
+# An unattended kiosk must not stay on someone's exam.
+ROWS += [(s, _E.IDLE, _S.START, _leave) for s in (_S.EXAM, _S.ANSWER, _S.DEBRIEF)]
+TABLE: Table[Screen, FlowEvent] = Table([r[:3] for r in ROWS], initial=Screen.START)
+HANDLERS: dict[tuple[Screen, FlowEvent], Handler] = {(r[0], r[1]): r[3] for r in ROWS}
 
 
 class TraineeFlow:
@@ -84,12 +103,15 @@ class TraineeFlow:
         self.effects = effects
         self.screen = Screen.START
 
-    def handle(self, event: str, **data: Any) -> bool:
+    def handle(self, event: FlowEvent | str, **data: Any) -> bool:
         """Apply one event; True if it had a transition (the screen may be the same)."""
-        handler = TRANSITIONS.get((self.screen, event))
+        source, event = self.screen, FlowEvent(event)
+        handler = HANDLERS.get((source, event))
         if handler is None:
             return False
-        self.screen = handler(self, **data)
+        target = handler(self, **data)
+        TABLE.check(source, event, target)
+        self.screen = target
         return True
 
 

@@ -56,6 +56,7 @@ def run_teach(args: argparse.Namespace, config: Config, app) -> int:
     from robopatient.sources import open_source
     from robopatient.ui.kiosk.start import open_player_or_silent, write_pair
     from robopatient.ui.teach.controller import TeachController
+    from robopatient.ui.teach.flow import FlowEvent
 
     demo = args.demo or bool(args.trainee)
     clock = VirtualClock() if args.trainee else RealClock()
@@ -98,7 +99,7 @@ def run_teach(args: argparse.Namespace, config: Config, app) -> int:
             controller.console.show_message(m, error=True)
             print(f"robopatient kiosk: {m}", file=sys.stderr)
         if args.trainee:  # the scripted trainee taps its case (or the instructor's) at once
-            QTimer.singleShot(0, lambda: controller.flow.handle("choose", choice=case if case != "*" else ""))
+            QTimer.singleShot(0, lambda: controller.flow.handle(FlowEvent.CHOOSE, choice=case if case != "*" else ""))
         if data_dir and demo:
             print(f"robopatient kiosk: exam logs in {data_dir}")
         result = {"code": 0}
