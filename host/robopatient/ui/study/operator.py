@@ -24,7 +24,6 @@ from PySide6.QtWidgets import (
     QHeaderView,
     QLabel,
     QLineEdit,
-    QMainWindow,
     QPlainTextEdit,
     QPushButton,
     QSplitter,
@@ -37,7 +36,7 @@ from PySide6.QtWidgets import (
 from robopatient.analysis.measures import cumulative_agree  # no scipy: fast kiosk start
 from robopatient.answers import Answer
 from robopatient.config import Config
-from robopatient.ui.kiosk.device_status import DeviceStatusBox
+from robopatient.ui.kiosk.console import ConsoleWindow
 from robopatient.ui.kiosk.feed import FeedWindow
 from robopatient.ui.study.view import MappingLine
 
@@ -118,22 +117,16 @@ class PolicyHeatmaps(pg.GraphicsLayoutWidget):
         return True
 
 
-class OperatorWindow(QMainWindow):
+class OperatorWindow(ConsoleWindow):
     start_requested = Signal(str, str, str)  # participant id, first voice ("" = counterbalanced), config path
     pause_requested = Signal()
     resume_requested = Signal()
-    abort_requested = Signal()
-    calibrate_requested = Signal()
-    close_requested = Signal()  # the window's close button: the controller decides
 
     def __init__(self, config: Config):
-        super().__init__()
-        self.setWindowTitle("Robopatient - operator")
-        self.config = config
+        super().__init__("Robopatient - operator", config, "idle")
         s = config.session
         self._choices: dict[str, list[str]] = {}
         self._plot_target: float | None = None
-        self.guard_close = False  # the kiosk: closing asks the controller (which may refuse)
 
         # ---- set-up and control
         self.participant = QLineEdit()
@@ -173,18 +166,11 @@ class OperatorWindow(QMainWindow):
             buttons.addWidget(b, i // 2, i % 2)
         sv.addLayout(buttons)
         sv.addWidget(self.calibrate_button)
-        self.state_label = QLabel("idle")
-        self.state_label.setWordWrap(True)
-        bold = QFont()
-        bold.setBold(True)
-        self.state_label.setFont(bold)
-        self.message = QLabel("")
-        self.message.setWordWrap(True)
         sv.addWidget(self.state_label)
         sv.addWidget(self.message)
 
         # ---- device status
-        self.device = device = DeviceStatusBox()
+        device = self.device
         self.status_labels = device.labels
 
         left = QWidget()
@@ -258,19 +244,12 @@ class OperatorWindow(QMainWindow):
         split.setStretchFactor(2, 3)
         self.setCentralWidget(split)
         ui = config.ui
-        self.statusBar().addWidget(QLabel(  # permanent: a temporary message is cleared by any status tip
+        self.show_shortcuts(
             f"Shortcuts: pause {ui.shortcut_pause}, resume {ui.shortcut_resume}, abort {ui.shortcut_abort}, "
-            f"quit {ui.shortcut_quit}; answers {', '.join(f'{k} = {v}' for k, v in s.answer_keys.items())}"))
+            f"quit {ui.shortcut_quit}; answers {', '.join(f'{k} = {v}' for k, v in s.answer_keys.items())}")
         self.set_running(False)
 
     # ------------------------------------------------------------------ requests
-
-    def closeEvent(self, event) -> None:  # noqa: N802 (Qt name)
-        if self.guard_close:
-            event.ignore()
-            self.close_requested.emit()
-            return
-        super().closeEvent(event)
 
     def _browse(self) -> None:
         path, _ = QFileDialog.getOpenFileName(self, "Session config", "", "TOML (*.toml);;All files (*)")
@@ -289,16 +268,6 @@ class OperatorWindow(QMainWindow):
         self.pause_button.setEnabled(running and not paused)
         self.resume_button.setEnabled(running and paused)
         self.abort_button.setEnabled(running)
-
-    def show_message(self, text: str, error: bool = False) -> None:
-        self.message.setText(f"<span style='color:#c0392b'>{text}</span>" if error else text)
-
-    def show_state(self, text: str) -> None:
-        self.state_label.setText(text)
-
-    def show_status(self, st) -> None:
-        """A sources.SourceStatus."""
-        self.device.show_status(st)
 
     def show_plot(self, window: FeedWindow, target_n: float | None) -> None:
         if len(window.t_device_s):

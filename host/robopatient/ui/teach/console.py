@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pyqtgraph as pg
-from PySide6.QtCore import QRectF, Qt, Signal
+from PySide6.QtCore import QRectF, Qt
 from PySide6.QtGui import QFont, QPainter
 from PySide6.QtWidgets import (
     QComboBox,
@@ -27,7 +27,6 @@ from PySide6.QtWidgets import (
     QHeaderView,
     QLabel,
     QLineEdit,
-    QMainWindow,
     QPushButton,
     QSplitter,
     QTableWidget,
@@ -38,7 +37,7 @@ from PySide6.QtWidgets import (
 
 from robopatient.config import Config
 from robopatient.teaching.exam_log import load_debrief
-from robopatient.ui.kiosk.device_status import DeviceStatusBox
+from robopatient.ui.kiosk.console import ConsoleWindow
 from robopatient.ui.kiosk.feed import FeedWindow
 from robopatient.ui.kiosk.painted import BACKGROUND, FontCache
 from robopatient.ui.teach.abdomen_paint import MapGeometry, MapView, paint_map
@@ -157,18 +156,11 @@ def read_debrief(path: str | Path) -> dict:
     return data
 
 
-class InstructorConsole(QMainWindow):
-    abort_requested = Signal()
-    close_requested = Signal()  # the window's close button: the controller decides
-    calibrate_requested = Signal()
-
+class InstructorConsole(ConsoleWindow):
     def __init__(self, config: Config, abdomen, cases: list[tuple[str, str]], bands: Bands) -> None:
-        super().__init__()
-        self.setWindowTitle("Robopatient - instructor")
-        self.config = config
+        super().__init__("Robopatient - instructor", config, "waiting for a trainee")
         self.abdomen = abdomen
         self.bands = bands
-        self.guard_close = False
         self.rows: list[ExamRow] = []
         self.dialogs: list[DebriefDialog] = []
 
@@ -196,20 +188,12 @@ class InstructorConsole(QMainWindow):
         self.calibrate_button.clicked.connect(self.calibrate_requested)
         sv.addWidget(self.abort_button)
         sv.addWidget(self.calibrate_button)
-        self.state_label = QLabel("waiting for a trainee")
-        self.state_label.setWordWrap(True)
-        bold = QFont()
-        bold.setBold(True)
-        self.state_label.setFont(bold)
-        self.message = QLabel("")
-        self.message.setWordWrap(True)
         # Word-wrapped labels in their own box: inside a form's group they get a wrong height.
         now = QGroupBox("Now")
         nv = QVBoxLayout(now)
         nv.addWidget(self.state_label)
         nv.addWidget(self.message)
         self.message.setMinimumHeight(48)
-        self.device = DeviceStatusBox()
         left = QWidget()
         lv = QVBoxLayout(left)
         lv.addWidget(setup)
@@ -272,20 +256,15 @@ class InstructorConsole(QMainWindow):
         split.setSizes([320, 560, 620])
         self.setCentralWidget(split)
         ui = config.ui
-        self.statusBar().addWidget(QLabel(
+        self.show_shortcuts(
             f"Shortcuts: abort exam {ui.shortcut_abort}, quit {ui.shortcut_quit}, "
-            f"this window {ui.shortcut_operator}"))
+            f"this window {ui.shortcut_operator}")
 
     # ------------------------------------------------------------------ requests
 
-    def closeEvent(self, event) -> None:  # noqa: N802 (Qt name)
-        if self.guard_close:
-            event.ignore()
-            self.close_requested.emit()
-            return
+    def _before_close(self) -> None:
         for d in self.dialogs:
             d.close()
-        super().closeEvent(event)
 
     def add_case(self, name: str, title: str) -> None:
         if self.case.findData(name) < 0:
@@ -352,18 +331,9 @@ class InstructorConsole(QMainWindow):
 
     # ------------------------------------------------------------------ display
 
-    def show_message(self, text: str, error: bool = False) -> None:
-        self.message.setText(f"<span style='color:#c0392b'>{text}</span>" if error else text)
-
-    def show_state(self, text: str) -> None:
-        self.state_label.setText(text)
-
     def set_running(self, running: bool) -> None:
         self.abort_button.setEnabled(running)
         self.calibrate_button.setEnabled(not running)
-
-    def show_status(self, st) -> None:
-        self.device.show_status(st)
 
     def show_live(self, view: MapView, pain: float | None, level: str | None) -> None:
         self.map.show_map(view)
