@@ -36,6 +36,7 @@ from PySide6.QtWidgets import (
 )
 
 from robopatient.config import Config
+from robopatient.records.trainee_index import TraineeIndex
 from robopatient.teaching.exam_log import load_debrief
 from robopatient.ui.kiosk.console import ConsoleWindow
 from robopatient.ui.kiosk.feed import FeedWindow
@@ -43,6 +44,7 @@ from robopatient.ui.kiosk.painted import BACKGROUND, FontCache
 from robopatient.ui.teach.abdomen_paint import MapGeometry, MapView, paint_map
 from robopatient.ui.teach.debrief_paint import Ink, case_title, paint_debrief, score_text
 from robopatient.ui.teach.gauge_paint import Bands
+from robopatient.ui.teach.trainee_page import TraineePage
 
 CHOOSE = ""  # the trainee chooses the case on the start screen
 SURPRISE = "*"  # a random case, its name hidden until the debrief
@@ -162,7 +164,8 @@ class InstructorConsole(ConsoleWindow):
         self.abdomen = abdomen
         self.bands = bands
         self.rows: list[ExamRow] = []
-        self.dialogs: list[DebriefDialog] = []
+        self.dialogs: list[QDialog] = []
+        self.data_dir = Path(config.teaching.data_dir)  # the controller's data folder (trainee pages)
 
         # ---- next exam
         self.trainee = QLineEdit()
@@ -240,8 +243,10 @@ class InstructorConsole(ConsoleWindow):
         file_button.clicked.connect(self._browse_debrief)
         export_button = QPushButton("Export CSV...")
         export_button.clicked.connect(self._browse_export)
+        trainee_button = QPushButton("Trainee's progress...")
+        trainee_button.clicked.connect(self._trainee_of_selection)
         buttons = QHBoxLayout()
-        for b in (open_button, file_button, export_button):
+        for b in (open_button, file_button, export_button, trainee_button):
             buttons.addWidget(b)
         right = QWidget()
         rv = QVBoxLayout(right)
@@ -319,6 +324,31 @@ class InstructorConsole(ConsoleWindow):
         self.dialogs.append(dialog)
         dialog.show()
         return dialog
+
+    def _trainee_of_selection(self) -> None:
+        row = self.table.currentRow()
+        who = self.rows[row].trainee if 0 <= row < len(self.rows) else self.trainee.text().strip()
+        if not who:
+            self.show_message("Select an exam of the trainee, or type the trainee id under Next exam.", error=True)
+            return
+        self.open_trainee(who)
+
+    def open_trainee(self, trainee: str) -> TraineePage | None:
+        """The trainee's page: score over time, recurring misses, every past debrief a double click away."""
+        try:
+            with TraineeIndex(self.data_dir) as index:
+                index.update()
+                found = index.history(trainee)
+        except OSError as exc:
+            self.show_message(f"cannot read the exams in {self.data_dir}: {exc}", error=True)
+            return None
+        if not found:
+            self.show_message(f"No exams of trainee {trainee!r} in {self.data_dir}.", error=True)
+            return None
+        page = TraineePage(found[0], self.data_dir, self.open_debrief, self)
+        self.dialogs.append(page)
+        page.show()
+        return page
 
     def export_csv(self, path: str | Path) -> bool:
         try:
