@@ -51,6 +51,7 @@ def test_sigkill_at_random_moments_loses_and_changes_nothing(faults, tmp_path):
     _kill_and_resume(faults, tmp_path, config, KILLS)
 
 
+@pytest.mark.crash
 def test_a_session_started_from_a_population_prior_resumes_with_the_same_decisions(faults, tmp_path):
     """The resumed agents are built without the prior file; their checkpoints carry what it gave."""
     prior = build_prior([_member("A", 1), _member("B", 2)], GRID)

@@ -13,6 +13,7 @@ from robopatient.session import logs
 from robopatient.session.export import ExportError, export_reference, import_reference
 
 
+@pytest.mark.slow
 def test_study_participant_round_trips_byte_for_byte(study_data, tmp_path):
     """Import S5 (both voices, main and practice), export it again: the study's files exactly."""
     folder = import_reference(study_data / "S5", tmp_path / "sessions")

@@ -18,6 +18,8 @@ from robopatient.session import logs
 from robopatient.session.export import export_reference, palpation_trace
 from robopatient.session.schedule import build_plan
 
+pytestmark = pytest.mark.slow  # one whole study-length session (two voices, every block)
+
 PARTICIPANT = "S5"
 
 

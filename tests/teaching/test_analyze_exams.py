@@ -8,9 +8,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from robopatient.teaching import exam_log
 
 from .conftest import teach_json
+
+pytestmark = pytest.mark.slow  # exams and a study session run as commands, then analysed
 
 
 def analyze(*args: str) -> subprocess.CompletedProcess:

@@ -14,6 +14,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from robopatient.teaching import exam_log
 
 KILLS = 6
@@ -68,6 +70,7 @@ def digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+@pytest.mark.crash
 def test_sigkill_during_exams_loses_nothing_committed(tmp_path: Path):
     rng = random.Random(7)
     out = tmp_path / "exams"

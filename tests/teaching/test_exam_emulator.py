@@ -70,6 +70,7 @@ def test_careless_trainee_scores_clearly_lower_with_reasons(systematic, tmp_path
     assert d["score_parts"]["force"] < 0.5 and d["score_parts"]["order"] == 0.0
 
 
+@pytest.mark.slow
 def test_normal_case_no_pain_event_under_light_palpation(tmp_path: Path):
     presses = tmp_path / "light.toml"
     presses.write_text('answer = "none"\n' + "".join(

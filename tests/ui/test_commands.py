@@ -14,6 +14,7 @@ from PySide6.QtGui import QImage
 from robopatient.ui import cli_bench, cli_kiosk
 
 
+@pytest.mark.realtime
 def test_demo_screenshot_and_exit(tmp_path, px):
     shot = tmp_path / "shots" / "demo.png"
     env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
@@ -63,6 +64,7 @@ def test_operator_screenshot_path():
     assert cli_kiosk.operator_path("shot").as_posix() == "shot-operator.png"
 
 
+@pytest.mark.realtime
 def test_bench_ui_runs_and_reports(qapp, capsys):
     parser = argparse.ArgumentParser()
     cli_bench.add_arguments(parser)

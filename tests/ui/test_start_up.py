@@ -9,6 +9,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 # Runs the real `robopatient kiosk --demo` and records which thread imports torch, whether torch
 # was loaded (or loading) when the participant window drew its first frame, and that the session ran.
 PROBE = r"""
@@ -33,6 +35,7 @@ sys.exit(code)
 """
 
 
+@pytest.mark.realtime
 def test_torch_loads_after_the_first_frame_off_the_ui_thread(tmp_path):
     env = {**os.environ, "QT_QPA_PLATFORM": "offscreen"}
     out = subprocess.run([sys.executable, "-c", PROBE, "kiosk", "--demo", "--data-dir", str(tmp_path),

@@ -20,6 +20,7 @@ def _kiosk(*argv: str, timeout: float = 120) -> subprocess.CompletedProcess:
                           timeout=timeout, env=env)
 
 
+@pytest.mark.realtime
 def test_scripted_trainee_screenshot_of_the_debrief_and_the_console(tmp_path, px, screenshots):
     shot = tmp_path / "teach.png"
     proc = _kiosk("--mode", "teach", "--demo", "--trainee", "systematic", "--case", "appendicitis",
@@ -36,6 +37,7 @@ def test_scripted_trainee_screenshot_of_the_debrief_and_the_console(tmp_path, px
     assert d["case"] == "appendicitis" and d["answer"]["correct"]
 
 
+@pytest.mark.realtime
 def test_kiosk_mode_in_the_config_opens_the_teaching_kiosk(tmp_path):
     cfg = tmp_path / "teach.toml"
     cfg.write_text('[kiosk]\nmode = "teach"\n')
@@ -78,6 +80,7 @@ def test_bad_kiosk_mode_in_the_config(tmp_path, capsys):
     assert "kiosk.mode: 'exam' is not allowed" in capsys.readouterr().err
 
 
+@pytest.mark.realtime
 def test_bench_ui_reports_the_teaching_screen(qapp, capsys):
     from robopatient.ui import cli_bench as bench
     parser = argparse.ArgumentParser()
