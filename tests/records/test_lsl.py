@@ -24,7 +24,7 @@ from robopatient.sources import open_source  # noqa: E402
 from robopatient.teaching.abdomen import AbdomenMap  # noqa: E402
 from robopatient.teaching.cases import resolve_case  # noqa: E402
 from robopatient.teaching.create import new_exam  # noqa: E402
-from robopatient.teaching.trainee import make_trainee  # noqa: E402
+from robopatient.teaching.scripted_trainee import make_trainee  # noqa: E402
 
 
 def _inlet(name: str, source_id: str):
@@ -48,7 +48,7 @@ def _drain(inlet, quiet_s: float = 1.0):
 def test_a_teaching_exam_streams_force_and_markers(tmp_path):
     source_id = f"rp-test-{os.getpid()}"
     config = config_from_dict({"records": {"lsl": {"enabled": True, "source_id": source_id}}})
-    case = resolve_case("appendicitis")
+    case = resolve_case("cholecystitis")  # the systematic trainee's brief deep press there hurts: several sounds
     trainee = make_trainee("systematic", case, AbdomenMap.from_config(config.teaching.abdomen), 0)
     clock = VirtualClock()
     player = open_player(config_from_dict({"audio": {"backend": "none"}}).audio)

@@ -15,12 +15,13 @@ from pathlib import Path
 from PySide6.QtCore import QRect, Qt
 from PySide6.QtGui import QImage, QImageReader, QTransform
 
+from robopatient.errors import RobopatientError
 from robopatient.face.units import frame_index
 
 _FRAME = re.compile(r"^(\d+)\.png$", re.IGNORECASE)
 
 
-class FacePackError(ValueError):
+class FacePackError(RobopatientError):
     """A face pack that cannot be used; the message names the folder or frame."""
 
 
@@ -110,11 +111,11 @@ class FacePack:
         if self.crop:
             img = img.copy(QRect(*self.crop))
         if self.rotation_deg:
-            img = img.transformed(QTransform().rotate(self.rotation_deg), Qt.SmoothTransformation)
+            img = img.transformed(QTransform().rotate(self.rotation_deg), Qt.TransformationMode.SmoothTransformation)
         if self.scale != 1.0:
             img = img.scaled(round(img.width() * self.scale), round(img.height() * self.scale),
-                             Qt.IgnoreAspectRatio, Qt.SmoothTransformation)
-        return img.convertToFormat(QImage.Format_ARGB32_Premultiplied)
+                             Qt.AspectRatioMode.IgnoreAspectRatio, Qt.TransformationMode.SmoothTransformation)
+        return img.convertToFormat(QImage.Format.Format_ARGB32_Premultiplied)
 
     def level(self, intensity: float) -> int:
         return frame_index(intensity, self.levels)

@@ -13,7 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from robopatient.records.errors import RecordError
+from robopatient import files
+from robopatient.errors import InputError
+from robopatient.records.errors import RecordError, gated
 
 SAMPLE_COLUMNS = ("seq", "t_device_s", "t_host_s", "cell1_n", "cell2_n", "cell3_n", "cell4_n",
                   "total_n", "filtered_n", "status", "phase")
@@ -56,10 +58,10 @@ def samples_csv(seq: np.ndarray, t_device: np.ndarray, t_host: np.ndarray, cells
 
 def read_samples(path: Path) -> dict[str, np.ndarray]:
     """A samples file as arrays (numbers as float64; phase as str)."""
-    try:
-        lines = Path(path).read_text(encoding="ascii").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RecordError(path, f"cannot read samples: {exc}") from exc
+    try:  # a regular file, never through a link, within the size limit
+        lines = files.read_text(path, "samples", no_follow=True, encoding="ascii").splitlines()
+    except InputError as exc:
+        raise gated(exc) from exc
     names = tuple(lines[0].split(",")) if lines else ()
     # The study's columns, optionally more numeric ones before `phase` (teaching exams).
     if names[:len(SAMPLE_COLUMNS) - 1] != SAMPLE_COLUMNS[:-1] or names[-1:] != SAMPLE_COLUMNS[-1:]:
