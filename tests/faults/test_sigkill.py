@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from robopatient.config import LearningConfig
 from robopatient.learning.prior import Member, build_prior, save_prior
@@ -43,12 +44,14 @@ def _n_rows(folder) -> int:
         return 0
 
 
+@pytest.mark.crash
 def test_sigkill_at_random_moments_loses_and_changes_nothing(faults, tmp_path):
     config = tmp_path / "c.toml"
     config.write_text(CONFIG)
     _kill_and_resume(faults, tmp_path, config, KILLS)
 
 
+@pytest.mark.crash
 def test_a_session_started_from_a_population_prior_resumes_with_the_same_decisions(faults, tmp_path):
     """The resumed agents are built without the prior file; their checkpoints carry what it gave."""
     prior = build_prior([_member("A", 1), _member("B", 2)], GRID)

@@ -28,7 +28,7 @@ CLI = "cli"
 LEAVES = {"robopatient", "robopatient.config", "robopatient.clock", "robopatient.reference_format",
           "robopatient.blocks", "robopatient.answers", "robopatient.progress",
           "robopatient.hardware", "robopatient.verdicts", "robopatient.transitions", "robopatient.errors",
-          "robopatient.files"}
+          "robopatient.files", "robopatient.engine_threads"}
 LEAF_PACKAGES = {"robopatient.config"}  # every module inside them is a leaf
 LAYERS: dict[str, int] = {
     "protocol": 1,
