@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -92,3 +93,17 @@ def test_an_unreachable_lrs_keeps_everything_waiting(tmp_path):
     (tmp_path / "e2" / "debrief.json").write_text(json.dumps(NEW))
     assert box.collect(CFG) == 2
     assert len(box.waiting()) == 4
+
+
+def test_two_senders_on_one_outbox_do_not_trip_over_each_other(tmp_path):
+    _folder(tmp_path, "e1", "alice", NEW)
+    box, other = ob.Outbox(tmp_path), ob.Outbox(tmp_path)
+    box.collect(CFG)
+
+    class TakesOneAway:  # the other sender (records sync beside the kiosk) moves a statement first
+        def post(self, statements):
+            first = box.waiting()[0]
+            os.replace(first, other.sent / first.name)
+    result = box.send(TakesOneAway())
+    assert (result.sent, result.waiting, result.rejected) == (2, 0, 0)
+    assert len(list(box.sent.iterdir())) == 2 and not list(box.rejected.iterdir())

@@ -32,6 +32,14 @@ OUTBOX = ".xapi-outbox"
 ENQUEUED = "enqueued.txt"
 
 
+def _move(path: Path, folder: Path) -> None:
+    """Into sent/ or rejected/; gone already means another sender moved it (the LRS keeps it once)."""
+    try:
+        os.replace(path, folder / path.name)
+    except FileNotFoundError:
+        pass
+
+
 @dataclass(frozen=True)
 class SyncResult:
     sent: int  # accepted by the LRS in this run
@@ -118,6 +126,8 @@ class Outbox:
                 try:
                     statements.append(json.loads(p.read_bytes()))
                     chunk.append(p)
+                except FileNotFoundError:  # another sender (records sync beside the kiosk) took it
+                    continue
                 except (OSError, ValueError) as exc:  # a damaged outbox file: kept aside, never sent
                     self._reject(p, f"unreadable outbox file: {exc}")
                     rejected += 1
@@ -135,7 +145,7 @@ class Outbox:
                     break
             else:
                 for p in chunk:
-                    os.replace(p, self.sent / p.name)
+                    _move(p, self.sent)
                 sent += len(chunk)
             if on_progress is not None:
                 on_progress(len(files[i:i + batch]))
@@ -152,13 +162,13 @@ class Outbox:
                 self._reject(p, str(exc))
                 rejected += 1
             else:
-                os.replace(p, self.sent / p.name)
+                _move(p, self.sent)
                 sent += 1
         return sent, rejected, ""
 
     def _reject(self, path: Path, reason: str) -> None:
         self._ensure()
-        os.replace(path, self.rejected / path.name)
+        _move(path, self.rejected)
         (self.rejected / (path.stem + ".reason.txt")).write_text(reason + "\n", encoding="utf-8")
 
 
