@@ -26,7 +26,7 @@ def test_demo_screenshot_and_exit(tmp_path, px):
     p, o = QImage(str(shot)), QImage(str(operator))
     assert (p.width(), p.height()) == (1280, 800) and (o.width(), o.height()) == (1500, 900)
     assert px.distinct_colours(px.image_array(p)) > 50 and px.distinct_colours(px.image_array(o)) > 50
-    sessions = list((tmp_path / "data").iterdir())
+    sessions = [p for p in (tmp_path / "data").iterdir() if p.is_dir()]  # beside them: kiosk.lock
     assert len(sessions) == 1 and (sessions[0] / "session.json").is_file()  # the demo session ran
 
 

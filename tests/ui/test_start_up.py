@@ -1,6 +1,6 @@
-"""A fast kiosk start: the demo's session (and with it torch, seconds to import) starts only after
-the participant window has drawn its first frame, and torch then loads on the session's worker
-thread, never on the UI thread."""
+"""No freeze in the participant's time: torch (seconds to import, and it holds the interpreter while
+its libraries load, on whichever thread) is loaded before the kiosk's windows open, so neither the
+first frame nor the first trial waits for it (learning.agents.preload)."""
 
 from __future__ import annotations
 
@@ -33,13 +33,13 @@ sys.exit(code)
 """
 
 
-def test_torch_loads_after_the_first_frame_off_the_ui_thread(tmp_path):
+def test_torch_is_loaded_before_the_first_frame_and_not_by_the_session(tmp_path):
     env = {**os.environ, "QT_QPA_PLATFORM": "offscreen"}
     out = subprocess.run([sys.executable, "-c", PROBE, "kiosk", "--demo", "--data-dir", str(tmp_path),
                           "--screenshot", str(tmp_path / "kiosk.png"), "--exit-after", "3"],
                          env=env, capture_output=True, text=True, timeout=180)
     assert out.returncode == 0, out.stderr[-3000:]
     probe = json.loads(out.stdout.split("PROBE ", 1)[1])
-    assert probe["torch_at_first_frame"] is False, probe
-    assert probe.get("thread") not in (None, "MainThread"), probe  # the session's worker loaded it
+    assert probe["torch_at_first_frame"] is True, probe
+    assert probe.get("thread") == "MainThread", probe  # at start, not by the session's worker mid-session
     assert list(tmp_path.glob("D1_*/session.json"))  # and the demo session did start

@@ -3,7 +3,9 @@ the same agent, built on first use so that torch loads off the kiosk's start-up 
 
 from __future__ import annotations
 
+import dataclasses
 import threading
+import time
 from typing import Any
 
 import numpy as np
@@ -54,6 +56,21 @@ def make_agent(config: LearningConfig, seed: int, name: str | None = None,
     if name == "thompson":
         return ThompsonAgent(config, seed, prior=prior)
     return RandomAgent(config, seed)
+
+
+def preload(config: LearningConfig) -> float:
+    """Import what the configured agent needs (torch for the PPO presets) here and now; the seconds it took.
+
+    The kiosk calls this before its windows open. Importing torch takes seconds (2.5 s from the
+    bundle) and, on whatever thread it runs, holds the interpreter for most of that time (its
+    shared libraries load with the GIL held): done by the session's worker when the first trial
+    is planned, it froze the participant window for 250-330 ms on a quiet machine (bench ui) and
+    for seconds on a loaded one, deaf to Ctrl+C; done first, nobody is waiting for a frame."""
+    if config.agent not in TORCH_AGENTS:
+        return 0.0
+    t0 = time.perf_counter()
+    make_agent(dataclasses.replace(config, prior=""), 0)  # one throw-away agent: torch imports more on first use
+    return time.perf_counter() - t0
 
 
 class DeferredAgent:

@@ -125,20 +125,43 @@ def run(args: argparse.Namespace) -> int:
         print(f"robopatient kiosk: {no_display}; {NO_DISPLAY_HINT}", file=sys.stderr)
         return 2
 
-    from PySide6.QtCore import QTimer
     from PySide6.QtWidgets import QApplication
 
+    from robopatient.records.instance import InstanceLock, KioskRunning
+    lock = None
+    if args.data_dir or not (args.demo or args.autopilot or args.trainee):  # a demo's temporary folder is its own
+        try:
+            lock = InstanceLock(args.data_dir or (config.teaching.data_dir if mode == "teach"
+                                                  else config.session.data_dir)).acquire()
+        except KioskRunning as exc:
+            print(f"robopatient kiosk: {exc}", file=sys.stderr)
+            return 2
     app = QApplication.instance() or QApplication([sys.argv[0]])
     app.setApplicationName("Robopatient")
-    if mode == "teach":
-        from robopatient.ui.teach.kiosk import run_teach
-        return run_teach(args, config, app)
+    try:
+        if mode == "teach":
+            from robopatient.ui.teach.kiosk import run_teach
+            return run_teach(args, config, app)
+        return _run_study(args, config, app)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _run_study(args: argparse.Namespace, config, app) -> int:
+    from PySide6.QtCore import QTimer
 
     from robopatient.clock import RealClock, VirtualClock
+    from robopatient.learning.agents import preload
     from robopatient.sources import open_source
     from robopatient.sources.emulator.profiles import LiveProfile
+    from robopatient.ui.kiosk.signals import INTERRUPTED_EXIT, EarlySignals, SignalQuit
     from robopatient.ui.study.controller import KioskController
-
+    early = EarlySignals()  # until SignalQuit takes over: Ctrl+C is noted, not raised inside an import
+    preload(config.learning)  # before any window: torch's import would freeze them (learning.agents.preload)
+    if early.received is not None:
+        early.close()
+        return INTERRUPTED_EXIT
     autopilot_specs = args.autopilot or []
     demo = args.demo or bool(autopilot_specs)
     clock = VirtualClock() if args.speed else RealClock()
@@ -201,13 +224,15 @@ def run(args: argparse.Namespace) -> int:
                 result["code"] = 0 if save_screenshots(controller, args.screenshot) else 1
             controller.quit()
         QTimer.singleShot(int(args.exit_after * 1000), finish)
+    stop = SignalQuit(controller.quit, early)  # Ctrl+C / SIGTERM: the operator's quit, then exit 130
     try:
         app.exec()
     finally:
         controller.dispose()
+        stop.close()
         source.close()
         player.close()
-    return controller.exit_code if result["code"] is None else result["code"]
+    return stop.exit_code(controller.exit_code if result["code"] is None else result["code"])
 
 
 def save_screenshots(controller, path: str | Path) -> bool:

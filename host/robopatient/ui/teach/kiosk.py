@@ -54,6 +54,7 @@ def run_teach(args: argparse.Namespace, config: Config, app) -> int:
 
     from robopatient.clock import RealClock, VirtualClock
     from robopatient.sources import open_source
+    from robopatient.ui.kiosk.signals import SignalQuit
     from robopatient.ui.kiosk.start import open_player_or_silent, write_pair
     from robopatient.ui.teach.controller import TeachController
 
@@ -87,6 +88,7 @@ def run_teach(args: argparse.Namespace, config: Config, app) -> int:
     controller = TeachController(config, source, player, clock=clock, live_profile=live, data_dir=data_dir,
                                  kiosk=not args.windowed, speed=args.speed or TRAINEE_SPEED,
                                  trainee_factory=trainee_factory)
+    stop: SignalQuit | None = None
     try:
         case = _resolve_case_option(controller, args.case) if args.case else ""
         if case is None:
@@ -111,9 +113,13 @@ def run_teach(args: argparse.Namespace, config: Config, app) -> int:
                     result["code"] = 0 if write_pair(controller.trainee, controller.console, args.screenshot) else 1
                 controller.quit()
             QTimer.singleShot(int(args.exit_after * 1000), finish)
-        app.exec()
+        stop = SignalQuit(controller.quit)  # Ctrl+C / SIGTERM: the exam is ended and logged, then exit 130
+        try:
+            app.exec()
+        finally:
+            stop.close()
     finally:
         controller.dispose()
         source.close()
         player.close()
-    return result["code"]
+    return stop.exit_code(result["code"]) if stop is not None else result["code"]
