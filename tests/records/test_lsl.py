@@ -24,7 +24,7 @@ from robopatient.sources import open_source  # noqa: E402
 from robopatient.teaching.abdomen import AbdomenMap  # noqa: E402
 from robopatient.teaching.cases import resolve_case  # noqa: E402
 from robopatient.teaching.create import new_exam  # noqa: E402
-from robopatient.teaching.trainee import make_trainee  # noqa: E402
+from robopatient.teaching.scripted_trainee import make_trainee  # noqa: E402
 
 
 def _inlet(name: str, source_id: str):
@@ -48,7 +48,7 @@ def _drain(inlet, quiet_s: float = 1.0):
 def test_a_teaching_exam_streams_force_and_markers(tmp_path):
     source_id = f"rp-test-{os.getpid()}"
     config = config_from_dict({"records": {"lsl": {"enabled": True, "source_id": source_id}}})
-    case = resolve_case("appendicitis")
+    case = resolve_case("cholecystitis")  # the systematic trainee's brief deep press there hurts: several sounds
     trainee = make_trainee("systematic", case, AbdomenMap.from_config(config.teaching.abdomen), 0)
     clock = VirtualClock()
     player = open_player(config_from_dict({"audio": {"backend": "none"}}).audio)
@@ -189,3 +189,20 @@ def test_bench_ingest_measures_the_outlets_side_by_side():
         assert 0 < r[f"cpu_fraction_{name}_no_lsl"] < 2 and 0 < r[f"cpu_fraction_{name}_lsl"] < 2
         cost = r[f"cpu_fraction_{name}_lsl"] - r[f"cpu_fraction_{name}_no_lsl"]
         assert r[f"cpu_lsl_cost_{name}"] == pytest.approx(cost, abs=1e-4)
+
+
+def test_marker_payloads_are_json_at_any_depth():
+    payload = lsl._plain({"a": float("nan"), "b": [np.float32(1.5), {"c": float("inf")}], "d": np.int64(3),
+                          "e": (1, "x"), "f": object})
+    assert payload == {"a": None, "b": [1.5, {"c": None}], "d": 3, "e": [1, "x"], "f": str(object)}
+
+
+def test_a_failing_outlet_never_reaches_the_engine():
+    streams = lsl.LslStreams(lsl.LslConfig(enabled=True, source_id=f"rp-fail-{os.getpid()}"), "study")
+
+    class Broken:
+        def push_sample(self, *a):
+            raise RuntimeError("liblsl refused")
+    streams.markers = Broken()
+    lsl.session_listener(streams)(type("Ev", (), {"kind": "answer", "data": {"seq": 1}})())
+    assert list(streams.errors) == ["marker: RuntimeError('liblsl refused')"]
