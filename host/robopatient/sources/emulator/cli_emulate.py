@@ -179,11 +179,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"robopatient emulate: {exc}", file=sys.stderr)
         return 2
     board = PtyBoard(BoardModel(config, profile), args.link)
-    print(f"PTY {board.open()}", flush=True)
     stdin_fd: int | None = sys.stdin.fileno() if sys.stdin is not None else None
     stdin_buf = ""
     end = time.monotonic() + args.duration if args.duration > 0 else None
-    try:
+    try:  # from the first PTY line on, a stop (Ctrl+C, SIGTERM) goes through the finally below
+        print(f"PTY {board.open()}", flush=True)
         while end is None or time.monotonic() < end:
             new_path = board.step(0.005)
             if new_path:
