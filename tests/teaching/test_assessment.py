@@ -136,3 +136,19 @@ def test_presses_in_the_debrief(tmp_path: Path):
         assert p["hold_s"] >= CONFIG.teaching.dwell_s and p["rise_n_per_s"] < CONFIG.teaching.jab_rate_n_per_s
     for item in d["checklist"]:
         assert {"id", "passed", "critical", "detail", "tip"} <= set(item)
+
+
+def test_an_old_exam_folder_still_loads(tmp_path: Path):
+    """A finished exam whose debrief predates the checklist ids and the verdict: listed, analysed."""
+    from robopatient.analysis.teaching import find_exams, trainee_rows
+    from robopatient.teaching.exam_log import ExamLog, list_exams
+    log = ExamLog.create(tmp_path, "T-1", "appendicitis", {"trainee": "T-1", "mode": "practice",
+                                                           "case": shipped_cases()["appendicitis"].to_dict()})
+    log.write_debrief({"case": "appendicitis", "score": 84.4, "coverage": {"light": list(REGIONS), "deep": [],
+                                                                           "fraction": 0.5},
+                       "answer": {"named": "right_iliac", "answered": True, "correct": True}, "duration_s": 30.0,
+                       "checklist": [{"item": "All regions palpated lightly", "passed": True, "tip": ""}]})
+    rows = list_exams(tmp_path)
+    assert [(r["status"], r["score"], r["correct"]) for r in rows] == [("finished", 84.4, True)]
+    table = trainee_rows(find_exams([tmp_path]))
+    assert table[0]["trainee"] == "T-1" and table[0]["mean_score"] == 84.4 and table[0]["correct"] == 1

@@ -115,8 +115,9 @@ def test_a_demo_exam_played_with_the_mouse_on_the_map(qtbot, teach, screenshots,
     assert c.flow.screen is Screen.ANSWER
     answer = render(c.trainee)
     answer.save(str(screenshots / "teach-answer.png"))
-    assert "Where does it hurt?" in c.trainee.texts
+    assert "Where did you find the abdomen tender?" in c.trainee.texts
     tap(qtbot, c.trainee, "region:right_iliac")
+    tap(qtbot, c.trainee, "confirm")
     step(c, 0.2)
     assert c.flow.screen is Screen.DEBRIEF
     d = c.engine.snapshot().debrief.to_dict()

@@ -14,6 +14,7 @@ from robopatient.face import load_face
 from robopatient.sources import open_source
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import shipped_cases
+from robopatient.teaching.conclusion import Conclusion
 from robopatient.teaching.create import new_exam
 from robopatient.teaching.scripted_trainee import make_trainee
 from robopatient.ui.kiosk.painted import BACKGROUND
@@ -93,8 +94,10 @@ def test_the_debrief_colours_exactly_the_covered_regions_and_says_the_json_numbe
         assert text in w.texts, text
     assert f"{careless['max_force_n']:.1f} N" in lines["force"] and f"{careless['score']:.0f} / 100" in lines["score"]
     assert f"{careless['time_above_limit_s']:.1f} s above" in lines["force"]
+    assert lines["score"].startswith("NOT PASSED") and careless["verdict"] == "fail"
     for item in careless["checklist"]:
-        assert item["item"] in w.texts
+        critical = item["critical"] and not item["passed"]
+        assert (item["item"] + (" (critical: fails the exam)" if critical else "")) in w.texts
         if not item["passed"] and item["tip"]:
             assert item["tip"] in w.texts
     assert ("\u2718" in w.texts) and careless["time_above_limit_s"] > 0  # 60 N presses: a cross for the force
@@ -122,16 +125,30 @@ def test_practice_shows_the_live_map_and_assessment_hides_it(qtbot, screenshots,
 
 
 @pytest.mark.parametrize("rotation, mirror", [(0, False), (90, True), (180, False)])
-def test_a_tap_on_a_region_answers_that_region(qtbot, rotation, mirror):
+def test_taps_on_regions_mark_them_and_the_buttons_conclude(qtbot, rotation, mirror, screenshots):
     w = window(qtbot, rotation_deg=rotation, mirror=mirror)
     w.show_view(TraineeView(Screen.ANSWER, bands=BANDS))
     got = []
     w.answered.connect(got.append)
-    for name in REGIONS:
-        pos = w.centre_of(f"region:{name}").toPoint()
-        qtbot.mouseClick(w, Qt.LeftButton, pos=pos)
+    qtbot.mouseClick(w, Qt.LeftButton, pos=w.centre_of("confirm").toPoint())
+    assert got == []  # nothing marked: nothing to confirm
+    for name in REGIONS:  # each tap marks a region; a second tap unmarks it
+        qtbot.mouseClick(w, Qt.LeftButton, pos=w.centre_of(f"region:{name}").toPoint())
+    assert w.picked == set(REGIONS)
+    for name in REGIONS[1:]:
+        qtbot.mouseClick(w, Qt.LeftButton, pos=w.centre_of(f"region:{name}").toPoint())
+    qtbot.mouseClick(w, Qt.LeftButton, pos=w.centre_of(f"region:{REGIONS[-1]}").toPoint())
+    qtbot.mouseClick(w, Qt.LeftButton, pos=w.centre_of("sign:rovsing").toPoint())
+    img = grab(w)
+    if rotation == 0 and not mirror:
+        img.save(str(screenshots / "teach-answer-marked.png"))
+    assert "Where did you find the abdomen tender?" in w.texts
+    qtbot.mouseClick(w, Qt.LeftButton, pos=w.centre_of("confirm").toPoint())
+    qtbot.mouseClick(w, Qt.LeftButton, pos=w.centre_of("generalised").toPoint())
+    qtbot.mouseClick(w, Qt.LeftButton, pos=w.centre_of("sign:rovsing").toPoint())  # unmarked again
     qtbot.mouseClick(w, Qt.LeftButton, pos=w.centre_of("none").toPoint())
-    assert got == list(REGIONS) + [None]
+    assert got == [Conclusion("regions", (REGIONS[0], REGIONS[-1]), ("rovsing",)),
+                   Conclusion("generalised", (), ("rovsing",)), Conclusion("none")]
 
 
 def test_start_screen_offers_every_case_and_the_surprise(qtbot):
@@ -168,3 +185,36 @@ def test_the_demo_map_presses_where_it_is_touched(qtbot):
     presses.clear()
     qtbot.mouseClick(w, Qt.LeftButton, pos=w.centre_of("done").toPoint())  # a button is not a press
     assert presses == []
+
+
+# A debrief.json as exams finished before the checklist had ids and a verdict wrote it.
+OLD_DEBRIEF = {
+    "case": "appendicitis", "case_title": "Acute appendicitis",
+    "coverage": {"light": list(REGIONS), "deep": ["epigastric"], "fraction": 0.5556},
+    "tender_regions": ["right_iliac"], "tender_examined_last": True, "max_force_n": 28.5, "time_above_limit_s": 0.0,
+    "pain_events": [{"t_s": 3.0, "kind": "level", "level": "mild", "pain": 24.0, "region": "right_iliac",
+                     "felt_in": "right_iliac", "x_mm": -60.0, "y_mm": -60.0}],
+    "pain_summary": {"count": 1, "peak": 24.0, "by_region": {"right_iliac": 1}},
+    "answer": {"named": "right_iliac", "answered": True, "correct": True}, "duration_s": 30.0, "score": 84.4,
+    "score_parts": {"light": 1.0}, "checklist": [{"item": "All regions palpated lightly", "passed": True, "tip": ""},
+                                                 {"item": "All regions palpated deeply", "passed": False,
+                                                  "tip": "Also palpate deeply: Umbilical"}],
+    "path": [[0.0, -60.0, -60.0], [0.1, -59.0, -60.0]], "force": [[0.0, 1.0], [0.1, 9.0]],
+    "bands": {"touch_min_n": 3.0, "light_max_n": 15.0, "deep_min_n": 20.0, "safe_limit_n": 45.0},
+}
+
+
+def test_an_old_debrief_still_draws_and_fills_the_instructors_table(qtbot, tmp_path):
+    from robopatient.ui.teach.console import exam_row, write_exams_csv
+    w = window(qtbot)
+    w.show_view(TraineeView(Screen.DEBRIEF, debrief=OLD_DEBRIEF, bands=BANDS))
+    grab(w)
+    lines = debrief_lines(OLD_DEBRIEF)
+    assert lines["score"] == "Score 84 / 100"  # no verdict: none claimed
+    assert "You named: Right iliac fossa - correct" in w.texts and "All regions palpated deeply" in w.texts
+    assert "Also palpate deeply: Umbilical" in w.texts
+    row = exam_row(tmp_path / "old", OLD_DEBRIEF)
+    assert row.verdict == "" and row.correct is True and row.pain_events == 1
+    assert row.cells()[4] == "-" and row.cells()[6] == "right"
+    write_exams_csv(tmp_path / "t.csv", [row])
+    assert "84.4" in (tmp_path / "t.csv").read_text() or "84 / 100" in (tmp_path / "t.csv").read_text()

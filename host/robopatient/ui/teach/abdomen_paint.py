@@ -25,7 +25,7 @@ EDGE = QColor(150, 158, 176)
 HAND = QColor(255, 214, 10)
 TAPPED = QColor(46, 204, 113)
 TENDER = QColor(231, 76, 60)
-EVENT = {"level": QColor(231, 76, 60), "rebound": QColor(255, 140, 0)}
+EVENT = {"level": QColor(231, 76, 60), "rebound": QColor(255, 140, 0), "referred": QColor(155, 89, 182)}
 
 
 @dataclass(frozen=True)
@@ -39,9 +39,11 @@ class MapView:
     hand_uv: tuple[float, float] | None = None
     pressing: bool = False
     path_uv: tuple[tuple[tuple[float, float], ...], ...] = ()  # strokes (one per press) of (u, v)
-    events: tuple[tuple[float, float, str], ...] = ()  # (u, v, kind)
+    events: tuple[tuple[float, float, str], ...] = ()  # (u, v, kind: level, rebound, referred)
+    links: tuple[tuple[float, float, float, float], ...] = ()  # referred pain: (hand u, v) -> (felt u, v)
     tender: frozenset[str] = frozenset()  # outlined (debrief)
-    selected: str | None = None  # the region named
+    selected: str | frozenset[str] | None = None  # the region(s) named
+    orient: bool = False  # "head" and "patient's right" marked on the map
 
 
 @dataclass
@@ -153,10 +155,11 @@ def paint_map(p: QPainter, geo: MapGeometry, view: MapView, font: QFont | None =
             p.setPen(QPen(TENDER, line * 2.5, Qt.DashLine))
             p.setBrush(Qt.NoBrush)
             p.drawRect(geo.box(name).adjusted(line * 2, line * 2, -line * 2, -line * 2))
-        if view.selected:
+        picked = {view.selected} if isinstance(view.selected, str) else set(view.selected or ())
+        for name in picked & set(REGIONS):
             p.setPen(QPen(TAPPED, line * 3))
             p.setBrush(Qt.NoBrush)
-            p.drawRect(geo.box(view.selected).adjusted(line * 4, line * 4, -line * 4, -line * 4))
+            p.drawRect(geo.box(name).adjusted(line * 4, line * 4, -line * 4, -line * 4))
     if not view.labels:  # the umbilicus, a landmark (the labels' map names the region instead)
         p.setPen(QPen(EDGE, line))
         p.setBrush(Qt.NoBrush)
@@ -170,6 +173,9 @@ def paint_map(p: QPainter, geo: MapGeometry, view: MapView, font: QFont | None =
                 path.lineTo(geo.point(u, v))
             p.drawPath(path)
     dot = r.width() * 0.025
+    for u0, v0, u1, v1 in view.links:  # where the hand was -> where the pain was felt (Rovsing's sign)
+        p.setPen(QPen(EVENT["referred"], line * 1.5, Qt.DashLine))
+        p.drawLine(geo.point(u0, v0), geo.point(u1, v1))
     for u, v, kind in view.events:
         p.setPen(QPen(QColor(20, 20, 20), line))
         p.setBrush(EVENT.get(kind, TENDER))
@@ -185,6 +191,18 @@ def paint_map(p: QPainter, geo: MapGeometry, view: MapView, font: QFont | None =
         p.setPen(QPen(QColor(20, 20, 20), line * 1.5))
         p.setBrush(HAND)
         p.drawEllipse(c, size, size)
+    if view.orient and font is not None:  # where the head is and which side is the patient's right
+        small = QFont(font)
+        small.setPixelSize(max(int(r.height() * 0.035), 8))
+        p.setFont(small)
+        p.setPen(QColor(250, 250, 250))
+        h = r.height() * 0.06
+        # Along the head edge, and along the bottom of the patient's right column (wherever they are drawn).
+        head, right = geo.point(0.5, 0.03), geo.point(0.17, 0.965)
+        p.drawText(QRectF(head.x() - r.width() * 0.3, head.y() - h / 2, r.width() * 0.6, h), Qt.AlignCenter,
+                   "\u25b2 head")
+        p.drawText(QRectF(right.x() - r.width() * 0.17, right.y() - h / 2, r.width() * 0.34, h), Qt.AlignCenter,
+                   "patient's right")
     p.restore()
     p.setPen(QPen(EDGE, line * 1.5))
     p.setBrush(Qt.NoBrush)

@@ -49,7 +49,8 @@ from robopatient.ui.teach.trainee_page import TraineePage
 
 CHOOSE = ""  # the trainee chooses the case on the start screen
 SURPRISE = "*"  # a random case, its name hidden until the debrief
-EXAM_COLUMNS = ("time", "trainee", "case", "mode", "score", "light", "deep", "duration")
+EXAM_COLUMNS = ("time", "trainee", "case", "mode", "verdict", "score", "answer", "light", "deep", "max N",
+                "above limit", "pain events", "duration")
 
 
 @dataclass(frozen=True)
@@ -65,10 +66,19 @@ class ExamRow:
     light: int
     deep: int
     duration_s: float
+    verdict: str = ""  # pass, fail; "" for an older debrief
+    correct: bool | None = None  # the conclusion
+    max_force_n: float | None = None
+    above_limit_s: float | None = None
+    pain_events: int | None = None
 
     def cells(self) -> tuple[str, ...]:
         t = self.started[11:16] if len(self.started) >= 16 else self.started
-        return (t, self.trainee, self.case, self.mode, self.score, f"{self.light}/9", f"{self.deep}/9",
+        return (t, self.trainee, self.case, self.mode, self.verdict.upper() or "-", self.score,
+                "-" if self.correct is None else ("right" if self.correct else "wrong"), f"{self.light}/9",
+                f"{self.deep}/9", "-" if self.max_force_n is None else f"{self.max_force_n:.0f}",
+                "-" if self.above_limit_s is None else f"{self.above_limit_s:.1f} s",
+                "-" if self.pain_events is None else str(self.pain_events),
                 f"{int(self.duration_s // 60)}:{int(round(self.duration_s % 60)):02d}")
 
 
@@ -77,7 +87,14 @@ def exam_row(folder: str | Path, debrief: dict, started: str = "", trainee: str 
     return ExamRow(str(folder), started or str(debrief.get("finished", "")).replace("T", " "),
                    trainee or str(debrief.get("trainee", "")), case_title(debrief),
                    mode or str(debrief.get("mode", "")), score_text(debrief.get("score")),
-                   len(cov.get("light") or ()), len(cov.get("deep") or ()), float(debrief.get("duration_s") or 0.0))
+                   len(cov.get("light") or ()), len(cov.get("deep") or ()), float(debrief.get("duration_s") or 0.0),
+                   str(debrief.get("verdict") or ""), (debrief.get("answer") or {}).get("correct"),
+                   _num(debrief.get("max_force_n")), _num(debrief.get("time_above_limit_s")),
+                   len(debrief["pain_events"]) if isinstance(debrief.get("pain_events"), list) else None)
+
+
+def _num(x) -> float | None:
+    return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else None
 
 
 def write_exams_csv(path: str | Path, rows: list[ExamRow]) -> None:
@@ -85,10 +102,14 @@ def write_exams_csv(path: str | Path, rows: list[ExamRow]) -> None:
     with open(path, "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)
         w.writerow(("started", "trainee", "case", "mode", "score", "light_regions", "deep_regions",
-                    "duration_s", "folder"))
+                    "duration_s", "folder", "verdict", "answer_correct", "max_force_n", "time_above_limit_s",
+                    "pain_events"))
         for r in rows:
             w.writerow((r.started, r.trainee, r.case, r.mode, r.score, r.light, r.deep, f"{r.duration_s:.1f}",
-                        r.folder))
+                        r.folder, r.verdict, "" if r.correct is None else r.correct,
+                        "" if r.max_force_n is None else r.max_force_n,
+                        "" if r.above_limit_s is None else r.above_limit_s,
+                        "" if r.pain_events is None else r.pain_events))
 
 
 class MapWidget(QWidget):
@@ -110,7 +131,7 @@ class MapWidget(QWidget):
         p.setRenderHint(QPainter.Antialiasing, True)
         p.fillRect(self.rect(), BACKGROUND)
         self.geo.fit(QRectF(self.rect()).adjusted(8, 8, -8, -8))
-        paint_map(p, self.geo, self.view)
+        paint_map(p, self.geo, self.view, self.font())
         p.end()
 
 

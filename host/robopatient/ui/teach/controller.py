@@ -360,7 +360,11 @@ class TeachController(QObject, KioskParts):
                 con.show_message(f"exam stopped: {self.pacer.error}", error=True)
         else:
             con.show_state(f"waiting for a trainee ({self.flow.screen.value} screen)")
-        con.show_live(self._map_view(snap), snap.pain if snap is not None else None,
+        live = self._map_view(snap)
+        if self.engine is not None:  # the instructor sees the case's tender sites; the trainee never does
+            live = dataclasses.replace(live, tender=frozenset(self.engine.case.tender_regions), labels=True,
+                                       orient=True)
+        con.show_live(live, snap.pain if snap is not None else None,
                       snap.level if snap is not None else None)
         con.show_plot(self.feed.window(self.config.ui.plot_window_s))
 

@@ -52,10 +52,20 @@ def debrief_lines(d: dict) -> dict[str, str]:
     named = answer.get("named")
     correct = answer.get("correct")
     said = region_title(named) if answer.get("answered", True) else "nothing (not answered)"
+    if answer.get("kind") and answer.get("answered", True):  # a conclusion: none, regions, generalised, signs
+        said = {"none": "no tenderness", "generalised": "generalised tenderness"}.get(
+            answer["kind"], ", ".join(region_title(r) for r in answer.get("regions") or ()))
+        if answer.get("signs"):
+            said += "; signs: " + ", ".join(answer["signs"])
     duration = float(d.get("duration_s") or 0.0)
+    verdict = {"pass": "PASS  ", "fail": "NOT PASSED  "}.get(str(d.get("verdict")), "")
+    ps = d.get("pain_summary") or {}
+    excess = (ps.get("by_cause") or {}).get("excess_force", 0)
     return {
         "title": f"Debrief: {case_title(d)}",
-        "score": f"Score {score_text(d.get('score'))}",
+        "score": f"{verdict}Score {score_text(d.get('score'))}",
+        "pain": (f"Pain: peak {float(ps.get('peak') or 0):.0f}, {float(ps.get('severe_s') or 0):.1f} s severe"
+                 + (f"; {excess} from excess force (not tenderness)" if excess else "")) if ps else "",
         "coverage": f"Regions touched lightly {len(light)} of {len(REGIONS)}, deeply {len(deep)} of {len(REGIONS)}",
         "force": f"Maximum force {float(d.get('max_force_n') or 0.0):.1f} N, "
                  f"{float(d.get('time_above_limit_s') or 0.0):.1f} s above the limit",
@@ -95,20 +105,27 @@ def strokes(path: list, gap_factor: float = 4.0) -> list[list]:
     return out
 
 
-def map_view_of(d: dict, to_body: Callable[[float, float], tuple[float, float]]) -> MapView:
+def map_view_of(d: dict, to_body: Callable[[float, float], tuple[float, float]],
+                felt_at: Callable[[str], tuple[float, float]] | None = None) -> MapView:
     cov = d.get("coverage") or {}
     path = tuple(tuple(to_body(x, y) for _, x, y in stroke) for stroke in strokes(d.get("path") or []))
-    events = []
+    events, links = [], []
     for e in d.get("pain_events") or ():
         x, y = e.get("x_mm"), e.get("y_mm")
         if x is None or y is None or not (math.isfinite(x) and math.isfinite(y)):
             continue
         u, v = to_body(x, y)
-        events.append((float(u), float(v), str(e.get("kind", "level"))))
-    named = (d.get("answer") or {}).get("named")
+        if e.get("cause") == "referred" and e.get("felt_in") in REGIONS and felt_at is not None:
+            fu, fv = felt_at(e["felt_in"])  # drawn where it was felt, linked to where the hand was
+            events.append((fu, fv, "referred"))
+            links.append((float(u), float(v), fu, fv))
+        else:
+            events.append((float(u), float(v), str(e.get("kind", "level"))))
+    answer = d.get("answer") or {}
+    named = frozenset(answer["regions"]) if answer.get("kind") == "regions" else answer.get("named")
     return MapView(regions=True, light=frozenset(cov.get("light") or ()), deep=frozenset(cov.get("deep") or ()),
-                   path_uv=path, events=tuple(events), tender=frozenset(d.get("tender_regions") or ()),
-                   selected=named or None)
+                   path_uv=path, events=tuple(events), links=tuple(links),
+                   tender=frozenset(d.get("tender_regions") or ()), selected=named or None, orient=True, labels=True)
 
 
 def paint_force(p: QPainter, ink: Ink, rect: QRectF, d: dict, bands: Bands | None, px: float) -> None:
@@ -169,7 +186,7 @@ def paint_debrief(p: QPainter, ink: Ink, rect: QRectF, d: dict, geo: MapGeometry
     top = head.bottom() + px * 0.4
     legend_font = ink.font("db-legend", px * 0.75, False)
     keys = ("light blue ring: light", "dark blue square: deep", "red dashes: tender",
-            "dots: pain on pressing", "diamonds: pain on release")
+            "dots: pain on pressing", "diamonds: pain on release", "purple: pain felt elsewhere (Rovsing)")
     legend = tuple("   ".join(keys[i:i + 2]) for i in range(0, len(keys), 2))  # fits under the map
     if portrait:
         geo.fit(QRectF(rect.left() + px, top, w * 0.58, h * 0.36))
@@ -190,7 +207,8 @@ def paint_debrief(p: QPainter, ink: Ink, rect: QRectF, d: dict, geo: MapGeometry
         right = QRectF(body.left() + body.width() * 0.42, body.top(), body.width() * 0.56, body.height())
         force = QRectF(right.left(), right.top(), right.width(), right.height() * 0.28)
         column = QRectF(right.left(), right.top() + right.height() * 0.31, right.width(), right.height() * 0.69)
-    paint_map(p, geo, map_view_of(d, geo.abdomen.to_body))
+    paint_map(p, geo, map_view_of(d, geo.abdomen.to_body, geo.abdomen.region_centre_uv),
+              ink.font("db-map", px * 0.55, False))
     paint_force(p, ink, force, d, bands, px)
     # Long tips (every region missed) must not run off the screen: measure, then shrink to fit.
     size = px
@@ -206,7 +224,9 @@ def _checklist(ink: Ink, box: QRectF, d: dict, lines: dict[str, str], px: float)
     """The numbers and the checklist with ticks, crosses and tips; returns the height used."""
     y = box.top()
     small = ink.font(f"db-small{px:.0f}", px * 0.85, False)
-    for key in ("coverage", "force", "answer", "tender", "time"):
+    for key in ("coverage", "force", "pain", "answer", "tender", "time"):
+        if not lines.get(key):
+            continue
         ink.text(QRectF(box.left(), y, box.width(), px * 1.3), Qt.AlignLeft | Qt.AlignVCenter, lines[key], DIM, small)
         y += px * 1.3
     y += px * 0.4
@@ -217,7 +237,8 @@ def _checklist(ink: Ink, box: QRectF, d: dict, lines: dict[str, str], px: float)
         ink.text(QRectF(box.left(), y, px * 1.6, px * 1.5), Qt.AlignCenter, "\u2714" if ok else "\u2718",
                  PASS if ok else FAIL, mark_font)
         ink.text(QRectF(box.left() + px * 1.9, y, box.width() - px * 1.9, px * 1.5), Qt.AlignLeft | Qt.AlignVCenter,
-                 str(item.get("item", "")), TEXT, row_font)
+                 str(item.get("item", "")) + (" (critical: fails the exam)" if item.get("critical") and not ok else ""),
+                 TEXT, row_font)
         y += px * 1.5
         tip = str(item.get("tip") or "")
         if not ok and tip:

@@ -73,15 +73,15 @@ def paint_gauge(p: QPainter, bar: QRectF, bands: Bands, force_n: float, label_px
     f = p.font()
     f.setPixelSize(max(int(label_px), 8))
     p.setFont(f)
-    for value, name, colour in ((bands.light_max_n, "light", LIGHT_BAND), (bands.deep_min_n, "deep", DEEP_BAND),
-                                (bands.safe_limit_n, "limit", OVER)):
+    for value, name, colour in ((bands.light_max_n, "light up to", LIGHT_BAND),
+                                (bands.deep_min_n, "deep from", DEEP_BAND), (bands.safe_limit_n, "limit", OVER)):
         y = bar_y(bar, bands, value)
         p.setPen(QPen(colour if name != "limit" else MARK, max(label_px * 0.15, 2)))
         p.drawLine(QPointF(bar.left() - bar.width() * 0.25, y), QPointF(bar.right() + bar.width() * 0.25, y))
         p.setPen(colour)
         text = f"{name} {value:g} N"
         # Left of the bar: room between the bar and the face in any orientation.
-        p.drawText(QRectF(bar.left() - bar.width() * 0.35 - label_px * 7, y - label_px, label_px * 7, label_px * 2),
+        p.drawText(QRectF(bar.left() - bar.width() * 0.35 - label_px * 9, y - label_px, label_px * 9, label_px * 2),
                    Qt.AlignRight | Qt.AlignVCenter, text)
         texts.append(text)
     return texts

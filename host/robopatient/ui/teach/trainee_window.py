@@ -17,6 +17,7 @@ from PySide6.QtGui import QColor, QPainter
 
 from robopatient.config import UIConfig
 from robopatient.face import Face
+from robopatient.teaching.conclusion import Conclusion
 from robopatient.ui.kiosk.face_frames import FaceFrames
 from robopatient.ui.kiosk.painted import BACKGROUND, DIM, GREEN, RED, TEXT, PaintedScreen
 from robopatient.ui.teach.abdomen_paint import MapGeometry, MapView, paint_map
@@ -51,10 +52,16 @@ EXAM_BOXES = {
 }
 ANSWER_BOXES = {
     "title": ((0.0, 0.02, 1.0, 0.10), (0.0, 0.01, 1.0, 0.07)),
-    "map": ((0.04, 0.14, 0.58, 0.83), (0.04, 0.09, 0.92, 0.62)),
-    "hint": ((0.66, 0.20, 0.31, 0.16), (0.05, 0.72, 0.90, 0.06)),
-    "none": ((0.66, 0.42, 0.31, 0.16), (0.15, 0.80, 0.70, 0.10)),
+    "map": ((0.04, 0.14, 0.58, 0.83), (0.04, 0.09, 0.92, 0.52)),
+    "hint": ((0.66, 0.13, 0.31, 0.10), (0.05, 0.615, 0.90, 0.045)),
+    "none": ((0.66, 0.25, 0.15, 0.11), (0.05, 0.665, 0.44, 0.07)),
+    "generalised": ((0.82, 0.25, 0.15, 0.11), (0.51, 0.665, 0.44, 0.07)),
+    "signs_title": ((0.66, 0.38, 0.31, 0.05), (0.05, 0.74, 0.90, 0.035)),
+    "signs": ((0.66, 0.43, 0.31, 0.30), (0.05, 0.775, 0.90, 0.11)),
+    "confirm": ((0.66, 0.80, 0.31, 0.13), (0.15, 0.895, 0.70, 0.085)),
 }
+SIGN_LABELS = {"rebound": "Rebound", "rovsing": "Rovsing's", "murphy": "Murphy's", "cough": "Cough",
+               "percussion": "Percussion", "guarding": "Guarding"}
 DEBRIEF_BOXES = {
     "body": ((0.0, 0.02, 1.0, 0.84), (0.0, 0.01, 1.0, 0.87)),
     "idle": ((0.03, 0.88, 0.50, 0.08), (0.03, 0.93, 0.45, 0.05)),
@@ -91,7 +98,7 @@ class TraineeView:
 class TraineeWindow(PaintedScreen):
     chosen = Signal(str)  # start: a case name, or "" for "surprise me" / the instructor's preset
     done = Signal()
-    answered = Signal(object)  # a region name, or None for "no tenderness"
+    answered = Signal(object)  # the conclusion (teaching.conclusion.Conclusion)
     finished = Signal()  # debrief: the trainee is through
     touched = Signal()  # any touch (keeps the screen from going idle)
     surface = Signal(bool, float, float)  # demo: pressed / released at plate (x_mm, y_mm)
@@ -104,6 +111,8 @@ class TraineeWindow(PaintedScreen):
         self.geo = MapGeometry(abdomen)  # where the map was last drawn (for hits)
         self.texts: list[str] = []  # what the last paint said
         self._pressing = False
+        self.picked: set[str] = set()  # the answer screen: the regions tapped, and the signs
+        self.signs: set[str] = set()
 
     # ------------------------------------------------------------------ state
 
@@ -112,6 +121,8 @@ class TraineeWindow(PaintedScreen):
         self.update()
 
     def show_view(self, view: TraineeView) -> None:
+        if view.screen == Screen.ANSWER and self.view.screen != Screen.ANSWER:
+            self.picked, self.signs = set(), set()  # a new answer
         self.view = view
         self.update()
 
@@ -167,7 +178,21 @@ class TraineeWindow(PaintedScreen):
         elif v.screen == Screen.ANSWER:
             boxes = _rects(ANSWER_BOXES, portrait, lw, lh)
             live = True
-            buttons["none"] = (boxes.pop("none"), "No tenderness", BUTTON, u * 0.045)
+            buttons["none"] = (boxes.pop("none"), "No tenderness", BUTTON, u * 0.032)
+            buttons["generalised"] = (boxes.pop("generalised"), "Generalised tenderness", BUTTON, u * 0.032)
+            area = boxes.pop("signs")
+            cols = 3 if portrait else 2
+            rows = (len(SIGN_LABELS) + cols - 1) // cols
+            gap = u * 0.012
+            w, h = (area.width() - gap * (cols - 1)) / cols, (area.height() - gap * (rows - 1)) / rows
+            for i, (sign, label) in enumerate(SIGN_LABELS.items()):
+                r, c = divmod(i, cols)
+                rect = QRectF(area.left() + c * (w + gap), area.top() + r * (h + gap), w, h)
+                buttons[f"sign:{sign}"] = (rect, label, ACCENT if sign in self.signs else BUTTON, u * 0.03)
+            ready = bool(self.picked)
+            buttons["confirm"] = (boxes.pop("confirm"), "Confirm: tender where marked" if ready else
+                                  "Tap the tender region(s)", GREEN.darker(140) if ready else BUTTON.darker(130),
+                                  u * 0.038)
         elif v.screen == Screen.DEBRIEF:
             boxes = _rects(DEBRIEF_BOXES, portrait, lw, lh)
             buttons["finish"] = (boxes.pop("finish"), "Finish", ACCENT, u * 0.05)
@@ -230,7 +255,8 @@ class TraineeWindow(PaintedScreen):
         ink.text(box["head"], Qt.AlignLeft | Qt.AlignVCenter, head, DIM, self._font("head", u * 0.04, True))
         if layout.map_shown:
             # Assessment in the demo: the phantom outline only, as the surface to press on.
-            paint_map(p, self.geo, v.map if v.show_map else MapView(regions=False))
+            paint_map(p, self.geo, dataclasses.replace(v.map, labels=True, orient=True) if v.show_map
+                      else MapView(regions=False), self._font("exam-region", u * 0.022, False))
             if v.surface:
                 r = self.geo.rect
                 ink.text(QRectF(r.left(), r.bottom() + u * 0.01, r.width(), u * 0.05), Qt.AlignCenter,
@@ -253,12 +279,15 @@ class TraineeWindow(PaintedScreen):
         ink.text(box["prompt"], Qt.AlignCenter, prompt, RED if said else TEXT, self._font("prompt", u * 0.055, True))
 
     def _paint_answer(self, ink: Ink, layout: Layout, lw: float, lh: float) -> None:
-        v, u, box = self.view, layout.u, layout.boxes
-        ink.text(box["title"], Qt.AlignCenter, "Where does it hurt?", TEXT, self._font("title", u * 0.075, True))
-        paint_map(ink.p, self.geo, MapView(regions=True, labels=True, selected=v.map.selected),
+        u, box = layout.u, layout.boxes
+        ink.text(box["title"], Qt.AlignCenter, "Where did you find the abdomen tender?", TEXT,
+                 self._font("title", u * 0.06, True))
+        paint_map(ink.p, self.geo, MapView(regions=True, labels=True, selected=frozenset(self.picked), orient=True),
                   self._font("region", u * 0.028, True))
-        ink.text(box["hint"], Qt.AlignCenter | Qt.TextWordWrap, "Tap the region the patient showed you", DIM,
-                 self._font("hint2", u * 0.034))
+        ink.text(box["hint"], Qt.AlignCenter | Qt.TextWordWrap, "Tap each tender region, or say there is no "
+                 "tenderness, or that it is generalised", DIM, self._font("hint2", u * 0.03))
+        ink.text(box["signs_title"], Qt.AlignLeft | Qt.AlignVCenter, "Signs you elicited (tap to mark):", DIM,
+                 self._font("hint3", u * 0.028))
 
     def _paint_debrief(self, ink: Ink, layout: Layout, lw: float, lh: float) -> None:
         v, u, box = self.view, layout.u, layout.boxes
@@ -320,14 +349,21 @@ class TraineeWindow(PaintedScreen):
             self.chosen.emit(key.split(":", 1)[1])
         elif key == "done":
             self.done.emit()
-        elif key == "none":
-            self.answered.emit(None)
+        elif key in ("none", "generalised"):
+            self.answered.emit(Conclusion.parse(key, sorted(self.signs)))
+        elif key and key.startswith("sign:"):
+            self.signs ^= {key.split(":", 1)[1]}
+            self.update()
+        elif key == "confirm":
+            if self.picked:
+                self.answered.emit(Conclusion.parse(sorted(self.picked), sorted(self.signs)))
         elif key == "finish":
             self.finished.emit()
         elif layout.map_live and screen == Screen.ANSWER:
             region = self.region_at(pos)
             if region is not None:
-                self.answered.emit(region)
+                self.picked ^= {region}
+                self.update()
         elif layout.map_live and screen == Screen.EXAM:
             self._press_at(pos)
 
