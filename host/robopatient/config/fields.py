@@ -9,8 +9,10 @@ import dataclasses
 from dataclasses import field
 from typing import Any, NamedTuple
 
+from robopatient.errors import RobopatientError
 
-class ConfigError(ValueError):
+
+class ConfigError(RobopatientError):
     """An invalid configuration file or value; the message names the key."""
 
 

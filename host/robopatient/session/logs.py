@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import shutil
 from dataclasses import astuple, dataclass, field, fields
 from datetime import datetime
@@ -44,7 +43,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from robopatient import files
 from robopatient.answers import Answer
+from robopatient.errors import InputError
+from robopatient.records import errors as record_errors
 from robopatient.records import lock
 from robopatient.records.durable import append_durable, fsync_dir, json_default, write_atomic
 from robopatient.records.errors import RecordError
@@ -122,6 +124,18 @@ TRIAL_COLUMNS = tuple(f.name for f in fields(LoggedTrial))
 
 class SessionLogError(RecordError):
     """A session folder that cannot be used as it is; the message names the file (and line)."""
+
+
+def gated(exc: InputError) -> SessionLogError:
+    """The input gate's error as the session folder's own (callers catch SessionLogError)."""
+    return record_errors.gated(exc, SessionLogError)
+
+
+def _read_events(path: Path) -> bytes:
+    try:
+        return files.read_bytes(path, "events", no_follow=True)
+    except InputError as exc:
+        raise gated(exc) from exc
 
 
 # --------------------------------------------------------------------------- writing
@@ -216,9 +230,9 @@ def read_meta(folder: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise SessionLogError(folder, f"not a session folder: no {META}")
     try:
-        meta = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise SessionLogError(path, f"cannot read: {exc}") from exc
+        meta = files.read_json(path, "meta", no_follow=True)
+    except InputError as exc:
+        raise gated(exc) from exc
     if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
         raise SessionLogError(path, f"expected a JSON object with schema {SCHEMA!r}")
     for key in ("participant", "plan", "config"):
@@ -239,9 +253,9 @@ def read_trials(folder: str | Path) -> TrialsFile:
     A complete line that does not parse is corruption (SessionLogError with the line)."""
     path = Path(folder) / TRIALS
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise SessionLogError(path, f"cannot read: {exc.strerror or exc}") from exc
+        data = files.read_bytes(path, "trials", no_follow=True)
+    except InputError as exc:
+        raise gated(exc) from exc
     end = data.rfind(b"\n") + 1
     complete, partial = data[:end], data[end:]
     try:
@@ -289,7 +303,10 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
 
 
 def _count_lines(path: Path) -> int:
-    data = path.read_bytes()
+    try:
+        data = files.read_bytes(path, "samples", no_follow=True)
+    except InputError as exc:
+        raise gated(exc) from exc
     if data and not data.endswith(b"\n"):
         return -1
     return data.count(b"\n")
@@ -303,6 +320,7 @@ class ResumePoint:
     state: dict[str, Any]  # the last checkpoint
     run: int  # the number of the run that resumes
     discarded: list[str] = field(default_factory=list)  # what was moved to discarded/
+    checkpoint: str = ""  # the file `state` was read from, relative to the folder
 
 
 def check_rows(folder: Path, rows: list[dict[str, str]], plan: list[dict[str, Any]]) -> tuple[int, int] | None:
@@ -359,6 +377,10 @@ def recover(folder: str | Path) -> ResumePoint:
 def _recover(folder: Path, meta: dict[str, Any]) -> ResumePoint:
     if "imported_from" in meta:
         raise SessionLogError(folder, "an imported session is complete as it is and cannot be resumed")
+    try:  # a link among them would make the resume move, write or truncate files elsewhere
+        files.check_folder(folder, (TRIALS, EVENTS, SAMPLES_DIR, CHECKPOINTS_DIR, DISCARDED_DIR, lock.OWNER))
+    except InputError as exc:
+        raise gated(exc) from exc
     trials = read_trials(folder)
     next_pos = check_rows(folder, trials.rows, meta["plan"])
     state, kept = _last_intact_checkpoint(folder, trials.rows)
@@ -381,14 +403,12 @@ def _recover(folder: Path, meta: dict[str, Any]) -> ResumePoint:
             discarded.append(str(dest.relative_to(folder)))
         if trials.partial:
             write_atomic(target / "trials-partial-line.txt", trials.partial)
-            with open(folder / TRIALS, "r+b") as f:
-                f.truncate(trials.complete_bytes)
-                f.flush()
-                os.fsync(f.fileno())
+            files.truncate(folder / TRIALS, trials.complete_bytes)
             discarded.append(str((target / "trials-partial-line.txt").relative_to(folder)))
         fsync_dir(folder)
     _repair_events(folder, run, discarded)
-    return ResumePoint(meta, trials.rows, next_pos, state, run, discarded)
+    return ResumePoint(meta, trials.rows, next_pos, state, run, discarded,
+                       trials.rows[kept - 1]["checkpoint"] if kept else f"{CHECKPOINTS_DIR}/{START_CHECKPOINT}")
 
 
 def _last_intact_checkpoint(folder: Path, rows: list[dict[str, str]]) -> tuple[dict[str, Any], int]:
@@ -411,16 +431,13 @@ def _drop_rows_after(folder: Path, trials: TrialsFile, kept: int, run: int,
                      discarded: list[str]) -> TrialsFile:
     """Move the trials.csv rows after `kept` to discarded/run<k>/ (their files follow as
     leftovers), so that their trials are run again from the intact checkpoint."""
-    data = (folder / TRIALS).read_bytes()[: trials.complete_bytes]
+    data = files.read_bytes(folder / TRIALS, "trials", no_follow=True)[: trials.complete_bytes]
     lines = data.splitlines(keepends=True)
     cut = sum(len(line) for line in lines[: kept + 1])  # the header, then one line per row
     target = fresh_dir(folder / DISCARDED_DIR / f"run{run}-after-damaged-checkpoint")
     write_atomic(target / "trials-rows.csv", lines[0] + data[cut:])
     discarded.append(str((target / "trials-rows.csv").relative_to(folder)))
-    with open(folder / TRIALS, "r+b") as f:
-        f.truncate(cut)
-        f.flush()
-        os.fsync(f.fileno())
+    files.truncate(folder / TRIALS, cut)
     return TrialsFile(trials.rows[:kept], trials.partial, cut)
 
 
@@ -430,10 +447,10 @@ def _last_run(folder: Path) -> int:
     if not path.is_file():
         return 1
     best = 1
-    for line in path.read_bytes().splitlines():
+    for line in _read_events(path).splitlines():
         try:
             best = max(best, int(json.loads(line).get("run", 1)))
-        except (ValueError, AttributeError, TypeError):
+        except (ValueError, AttributeError, TypeError, RecursionError, OverflowError):
             continue  # a half-written line; _repair_events moves it away
     return best
 
@@ -443,14 +460,12 @@ def _repair_events(folder: Path, run: int, discarded: list[str]) -> None:
     path = folder / EVENTS
     if not path.is_file():
         return
-    data = path.read_bytes()
+    data = _read_events(path)
     end = data.rfind(b"\n") + 1
     if end < len(data):
         target = fresh_dir(folder / DISCARDED_DIR / f"run{run}-events")
         write_atomic(target / "events-partial-line.txt", data[end:])
-        with open(path, "r+b") as f:
-            f.truncate(end)
-            os.fsync(f.fileno())
+        files.truncate(path, end)
         discarded.append(str((target / "events-partial-line.txt").relative_to(folder)))
 
 

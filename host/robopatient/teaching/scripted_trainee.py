@@ -24,13 +24,14 @@
 from __future__ import annotations
 
 import random as _random
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from robopatient import files
 from robopatient.config import PlateConfig
+from robopatient.errors import InputError, RobopatientError
 from robopatient.sources.emulator.profiles import Presses, press_at
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import Case
@@ -40,7 +41,7 @@ from robopatient.teaching.pain import PainModel
 TRAINEE_NAMES = ("systematic", "careless", "random")
 
 
-class TraineeError(ValueError):
+class TraineeError(RobopatientError):
     """A trainee file that cannot be used; the message names the file and the key."""
 
 
@@ -178,14 +179,26 @@ def _num(d: dict, key: str, path: Path, where: str, default: float | None = None
     return float(v)
 
 
+# A trainee file: `answer` and [[press]] tables of these keys; at most MAX_PRESSES presses (an
+# exam of 10 minutes at one press a second is 600; the exam engine's time per frame grows with them).
+PRESS_KEYS = frozenset({"region", "u", "v", "x_mm", "y_mm", "start_s", "force_n", "rise_s", "hold_s", "release_s",
+                        "gap_s"})
+MAX_PRESSES = 2000
+
+
 def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TraineeError(f"{path}: cannot read the trainee file: {exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise TraineeError(f"{path}: not valid TOML: {exc}") from exc
+        text = files.read_text(path, "trainee")
+    except InputError as exc:
+        raise TraineeError(f"{path}: cannot read the trainee file: {exc.detail()}") from exc
+    try:
+        data = files.loads_toml(text, path)
+    except InputError as exc:
+        raise TraineeError(str(exc)) from exc
+    unknown = sorted(set(data) - {"answer", "signs", "press"})
+    if unknown:
+        raise TraineeError(f"{path}: {unknown[0]}: unknown key; allowed keys: answer, signs, press")
     try:
         answer = Conclusion.parse(data.get("answer", "none"), data.get("signs", ()))
     except ConclusionError as exc:
@@ -193,11 +206,17 @@ def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
     raw = data.get("press")
     if not isinstance(raw, list) or not raw:
         raise TraineeError(f"{path}: press: expected at least one [[press]] table")
+    if len(raw) > MAX_PRESSES:
+        raise TraineeError(f"{path}: press: {len(raw)} presses, more than the {MAX_PRESSES} a trainee file may hold")
     presses, t = [], 0.5
     for i, d in enumerate(raw):
         where = f"press[{i}]"
         if not isinstance(d, dict):
             raise TraineeError(f"{path}: {where}: expected a table")
+        extra = sorted(set(d) - PRESS_KEYS)
+        if extra:
+            raise TraineeError(f"{path}: {where}.{extra[0]}: unknown key; allowed keys: "
+                               f"{', '.join(sorted(PRESS_KEYS))}")
         if "region" in d:
             if d["region"] not in REGIONS:
                 raise TraineeError(f"{path}: {where}.region: {d['region']!r} is not a region; "
