@@ -39,6 +39,7 @@ from PySide6.QtWidgets import (
 
 from robopatient import files
 from robopatient.config import Config
+from robopatient.errors import RobopatientError
 from robopatient.records.trainee_index import TraineeIndex
 from robopatient.teaching.exam_log import load_debrief
 from robopatient.ui.kiosk.device_status import DeviceStatusBox
@@ -399,6 +400,9 @@ class InstructorConsole(QMainWindow):
             write_exams_csv(path, self.rows)
         except OSError as exc:
             self.show_message(f"cannot write {path}: {exc.strerror or exc}", error=True)
+            return False
+        except RobopatientError as exc:  # the atomic writer's refusal, which names the file and the cause
+            self.show_message(str(exc), error=True)
             return False
         self.show_message(f"Exported {len(self.rows)} exams to {path}")
         return True
