@@ -204,6 +204,62 @@ def test_assessment_hides_the_map_and_the_case_until_the_debrief(qtbot, teach):
     assert c.flow.screen is Screen.DEBRIEF and "Debrief: Acute cholecystitis" in c.trainee.texts
 
 
+@pytest.mark.parametrize("known", [False, True])
+def test_a_practice_exam_names_its_case_only_when_the_instructor_says_known_case(qtbot, teach, screenshots, known):
+    c = teach()
+    title = c.cases["appendicitis"].title
+    assert not c.console.known.isChecked()  # off unless the instructor ticks it
+    c.console.set_next_exam(case="appendicitis", known_case=known)
+    c.tick()
+    render(c.trainee)
+    shown = {"start": " | ".join(c.trainee.texts)}
+    tap(qtbot, c.trainee, "start")
+    step(c, 2.5)  # the tare
+    c.tick()
+    pos = c.trainee.centre_of("region:left_iliac").toPoint()  # one press, so that the exam has begun
+    qtbot.mousePress(c.trainee, Qt.LeftButton, pos=pos)
+    step(c, 1.2)
+    qtbot.mouseRelease(c.trainee, Qt.LeftButton, pos=pos)
+    step(c, 0.6)
+    assert c.flow.screen is Screen.EXAM
+    exam = render(c.trainee)
+    shown["exam"] = " | ".join(c.trainee.texts)
+    tap(qtbot, c.trainee, "done")
+    step(c, 0.2)
+    assert c.flow.screen is Screen.ANSWER
+    answer = render(c.trainee)
+    shown["answer"] = " | ".join(c.trainee.texts)
+    name = "known" if known else "unknown"
+    exam.save(str(screenshots / f"teach-exam-{name}-case.png"))
+    answer.save(str(screenshots / f"teach-answer-{name}-case.png"))
+    if known:
+        assert title in shown["start"] and title in shown["exam"]
+    else:
+        for screen, texts in shown.items():
+            assert title not in texts and "appendic" not in texts.lower(), screen
+        assert "Practice exam" in shown["exam"] and "a practice patient" in shown["start"]
+    c.tick_slow()
+    assert ("hidden from the trainee" in c.console.state_label.text()) is not known
+    tap(qtbot, c.trainee, "region:right_iliac")
+    tap(qtbot, c.trainee, "confirm")
+    step(c, 0.2)
+    c.tick()
+    render(c.trainee)
+    assert c.flow.screen is Screen.DEBRIEF and f"Debrief: {title}" in c.trainee.texts  # revealed after the answer
+
+
+def test_known_case_never_names_an_assessment(qtbot, teach):
+    c = teach(live=False, speed=0.0)
+    c.console.set_next_exam(case="appendicitis", mode="assessment", known_case=True)
+    assert not c.console.known_case() and not c.console.known.isEnabled()
+    c.tick()
+    tap(qtbot, c.trainee, "start")
+    step(c, 3.0)
+    render(c.trainee)
+    assert c.flow.screen is Screen.EXAM and c.trainee.view.case_title == ""
+    assert c.cases["appendicitis"].title not in c.trainee.texts
+
+
 def test_idle_returns_to_start_and_the_next_exam_starts_clean(qtbot, teach):
     wall = Wall()
     c = teach(teach_config(idle_return_s=30.0), wall=wall)

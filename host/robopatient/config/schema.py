@@ -507,6 +507,10 @@ class TeachingConfig:
     abdomen: AbdomenConfig = section(AbdomenConfig)
     case: str = setting("appendicitis", help="default case: a shipped case name or a case file")
     mode: Literal["practice", "assessment"] = setting("practice", help="assessment: the case is hidden")
+    known_case: bool = setting(False, help="practice exams the instructor presets: name the case (its diagnosis) on "
+                               "the trainee's start, exam and answer screens; off, the trainee must find it by "
+                               "examining and it is named only in the debrief. The console's 'Known case' box "
+                               "starts from this; assessments never name it")
     voice: str = setting("female", help="voice of the patient (a voice of the sound bank)")
     profiles: dict[str, str] = setting(default_factory=dict,
                                        help="voice -> voice profile file; a voice not listed uses the preset")

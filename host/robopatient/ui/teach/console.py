@@ -19,6 +19,7 @@ import pyqtgraph as pg
 from PySide6.QtCore import QRectF, Qt
 from PySide6.QtGui import QFont, QPainter
 from PySide6.QtWidgets import (
+    QCheckBox,
     QComboBox,
     QDialog,
     QFileDialog,
@@ -202,12 +203,18 @@ class InstructorConsole(ConsoleWindow):
         self.mode = QComboBox()
         self.mode.addItem("practice (map shown)", "practice")
         self.mode.addItem("assessment (map hidden)", "assessment")
+        # Off: a practice exam does not give the diagnosis away; the trainee finds it by examining.
+        self.known = QCheckBox("Known case (practice: show the diagnosis)")
+        self.known.setChecked(config.teaching.known_case)
+        self.mode.currentIndexChanged.connect(
+            lambda _i: self.known.setEnabled(self.mode.currentData() == "practice"))
         setup = QGroupBox("Next exam")
         sv = QVBoxLayout(setup)
         form = QFormLayout()
         form.addRow("Trainee", self.trainee)
         form.addRow("Case", self.case)
         form.addRow("Mode", self.mode)
+        form.addRow("", self.known)
         sv.addLayout(form)
         self.abort_button = QPushButton("Abort exam")
         self.abort_button.clicked.connect(self.abort_requested)
@@ -303,7 +310,12 @@ class InstructorConsole(ConsoleWindow):
         """(trainee id, case choice: CHOOSE | SURPRISE | a case name, mode)."""
         return self.trainee.text().strip(), self.case.currentData(), self.mode.currentData()
 
-    def set_next_exam(self, case: str | None = None, mode: str | None = None, trainee: str | None = None) -> bool:
+    def known_case(self) -> bool:
+        """The next exam names its case to the trainee: a practice exam with "known case" ticked."""
+        return self.known.isChecked() and self.mode.currentData() == "practice"
+
+    def set_next_exam(self, case: str | None = None, mode: str | None = None, trainee: str | None = None,
+                      known_case: bool | None = None) -> bool:
         """Preset the next exam (command line); False if the case or mode is not offered."""
         ok = True
         if case is not None:
@@ -318,6 +330,8 @@ class InstructorConsole(ConsoleWindow):
                 self.mode.setCurrentIndex(i)
         if trainee is not None:
             self.trainee.setText(trainee)
+        if known_case is not None:
+            self.known.setChecked(known_case)
         return ok
 
     def _browse_debrief(self) -> None:

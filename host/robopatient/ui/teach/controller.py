@@ -196,8 +196,8 @@ class TeachController(QObject, KioskParts):
         if pick in ("", SURPRISE):
             name = self._rng.choice(sorted(self.cases))
             hidden = True
-        else:
-            name, hidden = pick, False
+        else:  # a case the trainee picked by its title is known to them; a preset one only if the instructor says so
+            name, hidden = pick, preset != CHOOSE and not self.console.known_case()
         case = self.cases.get(name)
         if case is None:
             self.console.show_message(f"unknown case {name!r}", error=True)
@@ -336,8 +336,12 @@ class TeachController(QObject, KioskParts):
         _, preset, mode = self.console.next_exam()
         if screen == Screen.START:
             choices = tuple((n, c.title) for n, c in self.cases.items()) if preset == CHOOSE else ()
-            hide = preset == SURPRISE or mode == "assessment"  # the trainee finds out by examining
-            title = "" if hide else getattr(self.cases.get(preset), "title", "")
+            if preset == SURPRISE or mode == "assessment":  # the trainee finds out by examining
+                title = ""
+            elif self.console.known_case():
+                title = getattr(self.cases.get(preset), "title", "")
+            else:  # a preset practice case, not named: no diagnosis before the debrief
+                title = "a practice patient" if preset in self.cases else ""
             return TraineeView(Screen.START, choices=choices, preset=title, mode=mode, bands=self.bands,
                                force_n=force, banner=banner)
         view = TraineeView(

@@ -251,7 +251,7 @@ class TraineeWindow(PaintedScreen):
 
     def _paint_exam(self, ink: Ink, layout: Layout, lw: float, lh: float) -> None:
         v, p, u, box = self.view, ink.p, layout.u, layout.boxes
-        head = v.case_title or ("Assessment" if v.mode == "assessment" else "Practice")
+        head = v.case_title or ("Assessment" if v.mode == "assessment" else "Practice exam")
         ink.text(box["head"], Qt.AlignLeft | Qt.AlignVCenter, head, DIM, self._font("head", u * 0.04, True))
         if layout.map_shown:
             # Assessment in the demo: the phantom outline only, as the surface to press on.
