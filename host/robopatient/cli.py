@@ -26,6 +26,8 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("session", "export"): ("robopatient.session.cli_export", "export a session to another format"),
     ("session", "import"): ("robopatient.session.cli_import", "import reference-format logs as a session"),
     ("learn", "prior"): ("robopatient.session.cli_prior", "a population prior from study data"),
+    ("learn", "participants"): ("robopatient.learning.cli_participants",
+                                "simulated participants outside the fitted (logistic) family"),
     ("teach", "run"): ("robopatient.teaching.cli_run", "one teaching exam, headless, and its debrief"),
     ("teach", "cases"): ("robopatient.teaching.cli_cases", "list the clinical cases"),
     ("teach", "profile"): ("robopatient.teaching.cli_profile", "a study session's learned mapping as voice profiles"),

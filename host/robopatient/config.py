@@ -282,11 +282,30 @@ def interactive_preset() -> PPOConfig:
 
 
 @dataclass
+class BayesConfig:
+    """Agent `bayes`: a Bayesian logistic model of P(Agree | force, sound), Laplace posterior, Bayes-UCB."""
+
+    z: float = setting(1.5, help="optimism: a sound's score is its posterior mean logit + z x its posterior "
+                       "sd (Bayes-UCB); 0: greedy", min=0.0, max=10.0)
+    effect_sd: float = setting(1.0, help="prior sd of the linear amplitude and pitch effects (logit per "
+                               "level-coordinate unit)", **_POSITIVE, max=100.0)
+    curvature_sd: float = setting(0.5, help="prior sd of the curved effects (quadratic and higher per axis, "
+                                  "amplitude x pitch)", min=0.0, max=100.0)
+    interaction_sd: float = setting(0.3, help="prior sd of the force x amplitude and force x pitch effects",
+                                    min=0.0, max=100.0)
+    cover_trials: int = setting(8, help="the first N answers go to sounds whose amplitude and pitch levels "
+                                "have been played least (so middle levels are heard early)", min=0, max=10_000)
+    prior_min_sd: float = setting(0.2, help="with a population prior: each effect's prior sd is "
+                                  "sqrt(population spread^2 + this^2)", min=0.0, max=100.0)
+
+
+@dataclass
 class LearningConfig:
     """The agent that learns which sound fits which force (robopatient.learning)."""
 
-    agent: Literal["paper", "interactive", "thompson", "random"] = setting(
-        "interactive", help="the learner: a PPO preset, Thompson sampling, or random choices")
+    agent: Literal["paper", "interactive", "thompson", "bayes", "random"] = setting(
+        "interactive", help="the learner: a PPO preset, Thompson sampling, a Bayesian logistic model "
+        "(bayes), or random choices")
     action_space: Literal["discrete", "continuous"] = setting(
         "discrete", help="discrete: the amplitude x pitch grid; continuous: a box of them")
     amplitudes: list[float] = setting(help="amplitude levels of the discrete grid", **_POSITIVE, max=1.0,
@@ -321,6 +340,7 @@ class LearningConfig:
     paper: PPOConfig = section(PPOConfig, "PPO preset `paper`: the study's hyper-parameters")
     interactive: PPOConfig = section(PPOConfig, "PPO preset `interactive`: tuned for ~120 noisy answers",
                                      interactive_preset)
+    bayes: BayesConfig = section(BayesConfig)
     seed: int = setting(0, help="seed of the agents", min=0)
 
 

@@ -10,16 +10,18 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from robopatient.session import logs
 
 CONFIG = """[session]
 voices = ["male", "female"]
 familiarisation_trials = 1
-trials_per_voice = 6
+trials_per_voice = {trials}
 block_size = 3
 break_after_trial = 0
 [learning]
-agent = "interactive"
+agent = "{agent}"
 """
 KILLS = 8
 COMPARED = ("seq", "voice", "trial", "target_n", "track", "action", "amplitude", "pitch", "answer")
@@ -37,10 +39,12 @@ def _n_rows(folder) -> int:
         return 0
 
 
-def test_sigkill_at_random_moments_loses_and_changes_nothing(faults, tmp_path):
+# bayes: past its first 8 answers (covering the levels), into Bayes-UCB on the posterior
+@pytest.mark.parametrize("agent, trials", [("interactive", 6), ("bayes", 12)])
+def test_sigkill_at_random_moments_loses_and_changes_nothing(faults, tmp_path, agent, trials):
     rng = random.Random(7)
     config = tmp_path / "c.toml"
-    config.write_text(CONFIG)
+    config.write_text(CONFIG.format(agent=agent, trials=trials))
     ref, ref_folder = faults.run_fast(config, tmp_path / "reference")
     assert ref.returncode == 0, ref.stderr
     common = [sys.executable, "-m", "robopatient", "session"]

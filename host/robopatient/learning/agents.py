@@ -11,12 +11,13 @@ import numpy as np
 from robopatient.config import ConfigError, LearningConfig
 from robopatient.learning.agent import Agent, Decision
 from robopatient.learning.baselines import RandomAgent, ThompsonAgent
+from robopatient.learning.bayes import BayesAgent
 from robopatient.learning.mapping import MappingRow
 from robopatient.learning.prior import Prior, PriorFileError, load_prior
 
-AGENT_NAMES = ("paper", "interactive", "thompson", "random")
+AGENT_NAMES = ("paper", "interactive", "thompson", "bayes", "random")
 TORCH_AGENTS = ("paper", "interactive")
-PRIOR_AGENTS = ("paper", "interactive", "thompson")  # the agents that can start from a prior
+PRIOR_AGENTS = ("paper", "interactive", "thompson", "bayes")  # the agents that can start from a prior
 
 
 def _load_configured_prior(config: LearningConfig) -> Prior:
@@ -53,6 +54,8 @@ def make_agent(config: LearningConfig, seed: int, name: str | None = None,
         return PPOAgent(config, seed, name, getattr(config, name), prior)
     if name == "thompson":
         return ThompsonAgent(config, seed, prior=prior)
+    if name == "bayes":
+        return BayesAgent(config, seed, prior=prior)
     return RandomAgent(config, seed)
 
 
