@@ -184,3 +184,22 @@ def test_learn_participants_bad_input(tmp_path, capsys):
     (tmp_path / "file").write_text("")
     assert cli.main(["learn", "participants", "--family", "peaked", "--out", str(tmp_path / "file")]) == 2
     assert "cannot write" in capsys.readouterr().err
+
+
+def test_a_session_says_it_ran_the_bayes_agent(tmp_path):
+    from robopatient.clock import VirtualClock
+    from robopatient.config import Config
+    from robopatient.session import logs
+    from robopatient.session.create import new_session
+    from robopatient.sources import open_source
+    config, clock = Config(), VirtualClock()
+    config = dataclasses.replace(config, learning=dataclasses.replace(config.learning, agent="bayes"))
+    source = open_source(config, "emulator", clock=clock)
+    source.start()
+    try:
+        engine = new_session(config, source, "P1", data_dir=tmp_path, clock=clock)
+        meta = logs.read_meta(engine.folder)
+    finally:
+        source.close()
+    assert meta["agent"]["name"] == "bayes" and meta["agent"]["class"] == "BayesAgent"
+    assert engine.config.learning.agent == "bayes"  # what the operator console shows

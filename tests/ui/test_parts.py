@@ -204,3 +204,4 @@ def test_mapping_title_says_when_the_agent_started_from_a_prior():
     assert mapping_title(False, 8) == "Stop rule met (8 Agree in the window)"
     label = "population prior p.json (4 persons, sha256 0123456789ab)"
     assert mapping_title(True, 0, label) == f"End of session; the agent started from a {label}"
+    assert mapping_title(True, 0, label, "bayes") == f"End of session, agent bayes; the agent started from a {label}"

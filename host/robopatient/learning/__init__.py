@@ -7,11 +7,13 @@ Public API (what the session engine and the autopilot call)::
 
 Agents (one per participant and voice)
     make_agent(config: LearningConfig, seed: int, name: str | None = None, prior: Prior | None = None) -> Agent
-        name in AGENT_NAMES = ("paper", "interactive", "thompson", "random"); default
+        name in AGENT_NAMES = ("paper", "interactive", "thompson", "bayes", "random"); default
         config.agent. `prior` (else the file config.prior, if set): a population prior the
         agent starts from (PRIOR_AGENTS; agent.prior_source then says which, for the session's
         metadata and the operator). PPO presets take their hyper-parameters from config.paper /
-        config.interactive. Thompson needs the discrete action space (ConfigError otherwise).
+        config.interactive, bayes (bayes.py: a Bayesian logistic model, Laplace posterior,
+        Bayes-UCB) from config.bayes. Thompson and bayes need the discrete action space
+        (ConfigError otherwise).
     agent.act(obs: np.ndarray) -> Decision
         fast (median ~0.2 ms), learns nothing. Decision: obs, amplitude (linear factor),
         pitch (factor), action (index 0..15 = amplitude level * 4 + pitch level; for
@@ -20,7 +22,8 @@ Agents (one per participant and voice)
         baselines). Decision.to_dict() / Decision.from_dict() for logs and resume.
     agent.feedback(decision: Decision, reward: float) -> bool
         stores the transition; True if the agent updated now (paper: every 64 transitions;
-        interactive and thompson: every answer; random: never). Familiarisation trials and
+        interactive and thompson: every answer; bayes: every Agree or Disagree, a no-answer
+        teaches it nothing; random: never). Familiarisation trials and
         trials without a sound simply never call it. Bad input raises and changes nothing.
     agent.state_dict() -> dict / agent.load_state_dict(state)
         networks, optimiser, buffer, random generator and counters; safe for torch.save and
@@ -31,7 +34,8 @@ Agents (one per participant and voice)
     agent.learned_mapping(forces: list[float]) -> list[MappingRow]
         per force the sound it would choose now: action, amplitude, pitch, probability and
         p_agree_est (PPO: the critic's expected reward there, rescaled to P(Agree); baselines:
-        the Beta posterior mean of that action). mapping.format_mapping(rows) prints the table.
+        the Beta posterior mean of that action; bayes: the sound of the highest posterior mean
+        P(Agree) at that force, and that mean). mapping.format_mapping(rows) prints the table.
 
 Observation, reward, stop rule
     build_observation(target_n: float, trigger_force_n: float | None, config) -> np.ndarray

@@ -402,7 +402,8 @@ class KioskController(QObject, KioskParts):
             op.show_policy(snap.policy)
             ended = state == "end"
             if snap.mapping and (snap.stop_rule_met or ended):
-                title = mapping_title(ended, snap.agrees_in_window, engine.prior_label)
+                title = mapping_title(ended, snap.agrees_in_window, engine.prior_label,
+                                      engine.config.learning.agent)
                 op.show_mapping(self._all_mappings() if ended else mapping_lines(snap.mapping), title)
             op.set_running(not ended, paused=state == "paused")
             if snap.error:

@@ -81,10 +81,12 @@ def mapping_lines(rows: Any, voice: str = "") -> tuple[MappingLine, ...]:
                              float(getattr(r, "p_agree_est", math.nan)), voice) for r in (rows or ()))
 
 
-def mapping_title(ended: bool, agrees_in_window: int, prior_label: str = "") -> str:
-    """The operator's heading over the learned mapping; it says when the agent did not start
-    from scratch (the mapping then carries earlier participants' answers too)."""
+def mapping_title(ended: bool, agrees_in_window: int, prior_label: str = "", agent: str = "") -> str:
+    """The operator's heading over the learned mapping; it names the agent that learned it and
+    says when the agent did not start from scratch (the mapping then carries earlier
+    participants' answers too)."""
     title = "End of session" if ended else f"Stop rule met ({agrees_in_window} Agree in the window)"
+    title += f", agent {agent}" if agent else ""
     return f"{title}; the agent started from a {prior_label}" if prior_label else title
 
 
