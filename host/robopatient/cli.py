@@ -22,6 +22,7 @@ import sys
 from typing import Any, NoReturn
 
 from robopatient import __version__
+from robopatient.hardware import HardwareUnavailable
 
 # (command words) -> (module, one-line help). Add a command by adding a row here.
 COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
@@ -41,6 +42,8 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("teach", "run"): ("robopatient.teaching.cli_run", "one teaching exam, headless, and its debrief"),
     ("teach", "cases"): ("robopatient.teaching.cli_cases", "list the clinical cases"),
     ("teach", "history"): ("robopatient.records.cli_history", "each trainee's exams over time, items missed most"),
+    ("records", "sync"): ("robopatient.records.cli_sync", "send the exam records waiting for the learning "
+                                                          "record store"),
     ("teach", "profile"): ("robopatient.teaching.cli_profile", "a study session's learned mapping as voice profiles"),
     ("bench", "ingest"): ("robopatient.sources.cli_bench", "decode + pipeline throughput, latency"),
     ("bench", "learn"): ("robopatient.learning.cli_bench", "agents on simulated participants"),
@@ -57,6 +60,7 @@ GROUPS: dict[str, str] = {
     "session": "study sessions: run, resume, export, import",
     "learn": "learning from study data",
     "teach": "teaching exams: run one, list the cases, voice profiles",
+    "records": "the kiosk's records in its users' systems: xAPI to a learning record store",
     "bench": "benchmarks; each target is judged PASS/FAIL (--check: a miss exits 1)",
 }
 
@@ -186,6 +190,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(module.run(args) or 0)
+    except HardwareUnavailable as exc:  # the same for every command: the cause and the remedy, exit 2
+        print(f"robopatient {_words(args._words)}: {exc.line()}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         return 130
 

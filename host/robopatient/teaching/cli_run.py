@@ -48,11 +48,13 @@ def _fail(message: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from robopatient.audio.player import AudioDeviceError, open_player
-    from robopatient.sources import open_source
+    from robopatient.audio.player import open_output
+    from robopatient.records.lsl import exam_listener, open_streams, tapped_pipeline
+    from robopatient.records.xapi import LrsClient
+    from robopatient.sources import ensure_open, open_source
     from robopatient.teaching.abdomen import AbdomenMap
     from robopatient.teaching.cases import CaseError, resolve_case
-    from robopatient.teaching.exam import new_exam
+    from robopatient.teaching.create import new_exam
     from robopatient.teaching.trainee import TraineeError, make_trainee
     from robopatient.teaching.voice_profile import ProfileError
 
@@ -71,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError("--fast needs a --trainee: nobody can press on a virtual clock")
         amap = AbdomenMap.from_config(config.teaching.abdomen)
         trainee = make_trainee(trainee_spec, case, amap, config.teaching.seed) if trainee_spec else None
+        # [records.xapi]: checked before the exam (a missing password fails now, not after it).
+        lrs = LrsClient.from_config(config.records.xapi) if config.records.xapi.endpoint else None
     except (ConfigError, CaseError, TraineeError, ValueError) as exc:
         return _fail(str(exc))
     fast = args.fast and source_name == "emulator"
@@ -81,10 +85,13 @@ def run(args: argparse.Namespace) -> int:
     if source_name == "replay" and args.fast:
         config = dataclasses.replace(config, acquisition=dataclasses.replace(
             config.acquisition, replay=dataclasses.replace(config.acquisition.replay, speed=0.0)))
+    notices: list[str] = []
     try:
-        player = open_player(audio)
-    except (AudioDeviceError, ConfigError) as exc:
+        player = open_output(audio, notices)  # no sound card: silent with a notice, or refused (audio.missing)
+    except ConfigError as exc:
         return _fail(str(exc))
+    for notice in notices:
+        print(f"robopatient teach run: {notice}", file=sys.stderr, flush=True)
     try:
         source = open_source(config, source_name, port=args.port, path=args.path, clock=clock)
     except (OSError, ValueError) as exc:
@@ -92,20 +99,49 @@ def run(args: argparse.Namespace) -> int:
         return _fail(str(exc))
     source.start()
     try:
+        ensure_open(source)  # a one-shot run names the device and the remedy instead of waiting
+    except OSError:
+        source.close()
+        player.close()
+        raise
+    try:
         try:
+            streams = open_streams(config, source, "teach", virtual=fast)  # [records.lsl]; None when off
             engine = new_exam(config, source, case, player=player, mode=args.mode, trainee_id=args.trainee_id,
-                              data_dir=args.out, clock=clock,
+                              data_dir=args.out, clock=clock, pipeline=tapped_pipeline(config, source, streams)
+                              if streams else None,
                               extra_meta={"run_options": {"trainee": trainee_spec, "source": source_name,
                                                           "path": args.path, "fast": args.fast}})
         except (ConfigError, ProfileError, ValueError, OSError) as exc:
             return _fail(str(exc))
+        if streams is not None:
+            engine.add_listener(exam_listener(streams, engine.sounds))
         print(f"EXAM {engine.folder}", flush=True)
         for folder in engine.recovered:  # what a crash or power cut cut short, kept and marked
             print(f"earlier exam interrupted, kept and marked: {folder}", flush=True)
-        return _drive(engine, trainee, source_name, args.json)
+        status = _drive(engine, trainee, source_name, args.json)
+        if lrs is not None:
+            _deliver(engine.folder, config, lrs)
+        return status
     finally:
         source.close()
         player.close()
+
+
+def _deliver(folder, config, lrs) -> None:
+    """The exam's xAPI statements into the data folder's outbox, then one attempt to send what
+    waits there; what cannot be sent now waits for the next exam or `records sync`."""
+    from robopatient.records.outbox import Outbox
+
+    outbox = Outbox(folder.parent)
+    try:
+        outbox.add(folder, config.records.xapi)
+        result = outbox.send(lrs, config.records.xapi.batch)
+    except (OSError, ValueError) as exc:
+        print(f"records: the exam's statements could not be put in the outbox: {exc}", file=sys.stderr, flush=True)
+        return
+    print(f"records: sent {result.sent} statements to the LRS, {result.waiting} waiting"
+          + (f" ({result.error})" if result.error else ""), file=sys.stderr, flush=True)
 
 
 def _drive(engine, trainee, source_name: str, as_json: bool) -> int:
