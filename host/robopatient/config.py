@@ -289,11 +289,11 @@ class BayesConfig:
                        "sd (Bayes-UCB); 0: greedy", min=0.0, max=10.0)
     effect_sd: float = setting(1.0, help="prior sd of the linear amplitude and pitch effects (logit per "
                                "level-coordinate unit)", **_POSITIVE, max=100.0)
-    curvature_sd: float = setting(0.5, help="prior sd of the curved effects (quadratic and higher per axis, "
+    curvature_sd: float = setting(0.25, help="prior sd of the curved effects (quadratic and higher per axis, "
                                   "amplitude x pitch)", min=0.0, max=100.0)
     interaction_sd: float = setting(0.3, help="prior sd of the force x amplitude and force x pitch effects",
                                     min=0.0, max=100.0)
-    cover_trials: int = setting(8, help="the first N answers go to sounds whose amplitude and pitch levels "
+    cover_trials: int = setting(4, help="the first N answers go to sounds whose amplitude and pitch levels "
                                 "have been played least (so middle levels are heard early)", min=0, max=10_000)
     prior_min_sd: float = setting(0.2, help="with a population prior: each effect's prior sd is "
                                   "sqrt(population spread^2 + this^2)", min=0.0, max=100.0)

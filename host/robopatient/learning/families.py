@@ -2,7 +2,7 @@
 
 The fitted files (../shared/data/participants) are logistic in the level indices, and so is
 the `bayes` agent's model: a check on those files alone would flatter it. These families are
-not logistic, for robustness checks (`robopatient learn participants`, then `bench learn`):
+not logistic, for robustness checks (`robopatient learn family`, then `bench learn`):
 
 - `peaked`: P(Agree) is a bump around a preferred (pitch, amplitude in dB) anywhere in the box,
   the middle included, that moves with force: base + height x exp(-slope x d^2), d the distance

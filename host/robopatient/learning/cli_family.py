@@ -1,4 +1,4 @@
-"""`robopatient learn participants --family peaked|lookup --persons N --out DIR`: simulated
+"""`robopatient learn family --family peaked|lookup --persons N --out DIR`: simulated
 participants outside the logistic family of the fitted files (learning/families.py), written as
 `robopatient.participant/1` files for `robopatient bench learn --participants DIR`."""
 
@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if not 1 <= args.persons <= 1000:
-        print("robopatient learn participants: --persons must be 1..1000", file=sys.stderr)
+        print("robopatient learn family: --persons must be 1..1000", file=sys.stderr)
         return 2
     out = Path(args.out)
     try:
@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
             (out / f"{data['id']}.{args.family}.json").write_text(json.dumps(data, indent=1) + "\n",
                                                                    encoding="utf-8")
     except OSError as exc:
-        print(f"robopatient learn participants: cannot write {out}: {exc.strerror or exc}", file=sys.stderr)
+        print(f"robopatient learn family: cannot write {out}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     print(f"{out}: {2 * args.persons} participants of family {args.family!r} (seed {args.seed})")
     return 0
