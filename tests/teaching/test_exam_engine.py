@@ -15,7 +15,7 @@ from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.create import new_exam
 from robopatient.teaching.machine import ExamState
-from robopatient.teaching.trainee import make_trainee
+from robopatient.teaching.scripted_trainee import make_trainee
 
 
 def make(tmp_path: Path, case: str = "appendicitis"):

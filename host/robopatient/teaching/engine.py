@@ -90,6 +90,7 @@ class ExamEngine:
         self.variants = [player.prepare(*self.sounds[name]) for name in self.levels.names]
         self.state = ExamState.READY
         self.recovered: list[Path] = []  # exams create.new_exam found interrupted and marked
+        self.skipped: list[str] = []  # exam folders create.new_exam could not judge (malformed): why
         self.error = ""
         self.debrief: Debrief | None = None
         self._inputs: queue.SimpleQueue[Input] = queue.SimpleQueue()
