@@ -50,7 +50,8 @@ from robopatient.config.schema import (
 
 __all__ = [
     "PITCH_MAX", "PITCH_MIN", "SIGNED_24", "AbdomenConfig", "AcquisitionConfig", "AgentName", "AnalysisConfig",
-    "AudioBackend", "AudioConfig", "AutopilotConfig", "BayesConfig", "Broken", "Config", "ConfigError", "EmulatorConfig",
+    "AudioBackend", "AudioConfig", "AutopilotConfig", "BayesConfig", "Broken", "Config", "ConfigError",
+    "EmulatorConfig",
     "FaceConfig", "KioskConfig", "LearningConfig", "LslConfig", "NidaqConfig", "PPOConfig", "PlateConfig",
     "RecordsConfig", "ReplayConfig", "SelftestConfig", "SerialConfig", "SessionConfig", "SignalConfig",
     "TeachingConfig", "UIConfig", "XapiConfig", "allowed_text", "check_config", "config_from_dict",
