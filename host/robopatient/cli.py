@@ -43,6 +43,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("learn", "prior"): ("robopatient.session.cli_prior", "a population prior from study data"),
     ("teach", "run"): ("robopatient.teaching.cli_run", "one teaching exam, headless, and its debrief"),
     ("teach", "cases"): ("robopatient.teaching.cli_cases", "list the clinical cases"),
+    ("teach", "report"): ("robopatient.teaching.cli_report", "the debrief pictures of past exams"),
     ("teach", "cohort"): ("robopatient.teaching.cli_cohort", "a simulated cohort of novices and experts sits "
                                                              "every case (the assessment's own test)"),
     ("teach", "history"): ("robopatient.records.cli_history", "each trainee's exams over time, items missed most"),

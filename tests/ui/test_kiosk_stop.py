@@ -48,6 +48,7 @@ def _session_events(data: Path) -> list[dict]:
     return [json.loads(line) for line in files[0].read_text().splitlines() if line.strip()]
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_stop_signal_ends_the_demo_in_order(xvfb, tmp_path, sig):
     data = tmp_path / "data"
@@ -72,6 +73,7 @@ def test_a_stop_signal_ends_the_demo_in_order(xvfb, tmp_path, sig):
     assert last["kind"] == "state" and last["state"] == "end"  # the session's END is in its log
 
 
+@pytest.mark.realtime
 def test_a_second_kiosk_on_the_same_data_folder_is_refused(tmp_path):
     env = {**os.environ, "QT_QPA_PLATFORM": "offscreen"}
     data = tmp_path / "data"

@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 SHORT = """[session]
 voices = ["male"]
 familiarisation_trials = 0
@@ -55,6 +57,7 @@ def _wait_for(proc: subprocess.Popen, prefix: str, timeout: float = 60.0) -> str
     raise AssertionError(f"no {prefix!r} line")
 
 
+@pytest.mark.realtime
 def test_ctrl_c_in_session_resume_ends_with_an_end_line(tmp_path):
     cfg = tmp_path / "short.toml"
     cfg.write_text(SHORT.replace("trials_per_voice = 3", "trials_per_voice = 30"))

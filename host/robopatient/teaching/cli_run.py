@@ -126,12 +126,30 @@ def run(args: argparse.Namespace) -> int:
         for line in engine.skipped:
             print(f"warning: {line}", file=sys.stderr, flush=True)
         status = _drive(engine, trainee, source_name, args.json)
+        if status == 0:
+            picture(engine.folder, amap, sys.stderr if args.json else sys.stdout)
         if lrs is not None:
             _deliver(engine.folder, config, lrs)
         return status
     finally:
         source.close()
         player.close()
+
+
+def picture(folder, amap, notes) -> None:
+    """debrief.png beside debrief.json: the kiosk's own debrief drawing (ui.teach.debrief_paint),
+    rendered offscreen. Wired here, in the command, because `teaching` may not import `ui` (the
+    layers), while a command may use any layer; the drawing stays the kiosk's, so the two cannot drift."""
+    from pathlib import Path
+
+    from robopatient.teaching.exam_log import load_debrief
+    from robopatient.ui.teach.debrief_png import write_debrief_png
+    try:
+        path = write_debrief_png(load_debrief(folder), amap, Path(folder) / "debrief.png")
+    except OSError as exc:  # the exam and its debrief.json are kept; only the picture is missing
+        print(f"robopatient teach run: {exc}", file=sys.stderr, flush=True)
+        return
+    print(f"debrief picture: {path}", file=notes, flush=True)
 
 
 def _deliver(folder, config, lrs) -> None:
