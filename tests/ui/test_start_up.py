@@ -1,6 +1,6 @@
 """No freeze in the participant's time: torch (seconds to import, and it holds the interpreter while
 its libraries load, on whichever thread) is loaded before the kiosk's windows open, so neither the
-first frame nor the first trial waits for it (learning.agents.preload)."""
+first frame nor the first trial waits for it (learning.factory.preload)."""
 
 from __future__ import annotations
 

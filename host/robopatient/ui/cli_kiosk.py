@@ -154,13 +154,13 @@ def _run_study(args: argparse.Namespace, config, app) -> int:
     from PySide6.QtCore import QTimer
 
     from robopatient.clock import RealClock, VirtualClock
-    from robopatient.learning.agents import preload
+    from robopatient.learning.factory import preload
     from robopatient.sources import open_source
     from robopatient.sources.emulator.profiles import LiveProfile
     from robopatient.ui.kiosk.signals import INTERRUPTED_EXIT, EarlySignals, SignalQuit
     from robopatient.ui.study.controller import KioskController
     early = EarlySignals()  # until SignalQuit takes over: Ctrl+C is noted, not raised inside an import
-    preload(config.learning)  # before any window: torch's import would freeze them (learning.agents.preload)
+    preload(config.learning)  # before any window: torch's import would freeze them (learning.factory.preload)
     if early.received is not None:
         early.close()
         return INTERRUPTED_EXIT
@@ -196,6 +196,8 @@ def _run_study(args: argparse.Namespace, config, app) -> int:
     if autopilot_specs and not clock.virtual:
         controller.session_started.connect(autopilot_factory)
     controller.show(windowed=args.windowed)
+    if args.config:  # the console names the file it runs with, not "defaults"
+        controller.operator.config_path.setText(str(Path(args.config).resolve()))
     for m in messages + ([controller.face_error] if controller.face_error else []):
         controller.operator.show_message(m, error=True)
         print(f"robopatient kiosk: {m}", file=sys.stderr)
