@@ -41,8 +41,11 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ("session", "export"): ("robopatient.session.cli_export", "export a session to another format"),
     ("session", "import"): ("robopatient.session.cli_import", "import reference-format logs as a session"),
     ("learn", "prior"): ("robopatient.session.cli_prior", "a population prior from study data"),
+    ("learn", "family"): ("robopatient.learning.cli_family",
+                          "simulated participants outside the fitted (logistic) family"),
     ("teach", "run"): ("robopatient.teaching.cli_run", "one teaching exam, headless, and its debrief"),
     ("teach", "cases"): ("robopatient.teaching.cli_cases", "list the clinical cases"),
+    ("teach", "report"): ("robopatient.teaching.cli_report", "the debrief pictures of past exams"),
     ("teach", "cohort"): ("robopatient.teaching.cli_cohort", "a simulated cohort of novices and experts sits "
                                                              "every case (the assessment's own test)"),
     ("teach", "history"): ("robopatient.records.cli_history", "each trainee's exams over time, items missed most"),
