@@ -52,7 +52,7 @@ def test_progress_line_trainee_page_and_outbox(qtbot, tmp_path, screenshots, mon
     ref.append(c)
     try:
         c.show(windowed=True)
-        assert c.sender is not None and c.streams is None  # xAPI configured, LSL not
+        assert c.xapi_sender is not None and c.streams is None  # xAPI configured, LSL not
         c.console.set_next_exam(case="appendicitis", trainee="T-17")
         c.tick()
         qtbot.mouseClick(c.trainee, Qt.LeftButton, pos=c.trainee.centre_of("start").toPoint())
@@ -79,9 +79,9 @@ def test_progress_line_trainee_page_and_outbox(qtbot, tmp_path, screenshots, mon
 
         # The LRS is not there: every ended exam's statements wait in the outbox.
         qtbot.waitUntil(lambda: len(Outbox(data).waiting()) == 8, timeout=30_000)
-        assert c.sender.last is not None and c.sender.last.waiting == 8 and c.sender.last.error
+        assert c.xapi_sender.last is not None and c.xapi_sender.last.waiting == 8 and c.xapi_sender.last.error
     finally:
         c.dispose()
         source.close()
         player.close()
-    assert not c.sender._thread.is_alive()
+    assert not c.xapi_sender._thread.is_alive()

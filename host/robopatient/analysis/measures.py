@@ -88,7 +88,7 @@ def trial_records(sessions: list[Session], rest_window_s: float) -> list[Analyse
     return out
 
 
-def cumulative_agree(choices: Sequence[str]) -> np.ndarray:
+def cumulative_agree(choices: Sequence[str | None]) -> np.ndarray:
     """P(Agree) after each trial: Agrees so far / answered so far (nan before the first answer)."""
     agree = np.cumsum([c == AGREE for c in choices], dtype=float)
     answered = np.cumsum([c != NO_ANSWER for c in choices], dtype=float)

@@ -106,7 +106,6 @@ def measure(config, seconds: float, presets: dict[str, int]) -> dict[str, Any]:
     from robopatient.ui.cli_kiosk import demo_session
     from robopatient.ui.study.controller import KioskController
 
-    app = QApplication.instance()
     live = LiveProfile()
     source = open_source(config, "emulator", profile=live, clock=RealClock())
     source.start()
@@ -119,7 +118,7 @@ def measure(config, seconds: float, presets: dict[str, int]) -> dict[str, Any]:
     beats: list[float] = []
     updates: list[tuple[str, float, float, bool]] = []
     learned = threading.Event()
-    phase = {"learning_from": None}
+    phase: dict[str, float | None] = {"learning_from": None}
     try:
         if not c.start_session("B1"):
             raise RuntimeError(c.operator.message.text())
@@ -144,7 +143,7 @@ def measure(config, seconds: float, presets: dict[str, int]) -> dict[str, Any]:
         timers = []
         for interval, fn in ((round(1000 / 60), frame), (800, toggle), (1, lambda: beats.append(time.perf_counter()))):
             t = QTimer()
-            t.setTimerType(Qt.PreciseTimer)
+            t.setTimerType(Qt.TimerType.PreciseTimer)
             t.setInterval(interval)
             t.timeout.connect(fn)
             timers.append(t)
@@ -164,16 +163,16 @@ def measure(config, seconds: float, presets: dict[str, int]) -> dict[str, Any]:
         c.dispose()
         source.close()
         player.close()
-        app.processEvents()
+        QApplication.processEvents()
     split = phase["learning_from"] or float("inf")
     quiet = [f for f in frames if f[0] < split]
     busy = [f for f in frames if f[0] >= split]
-    t = np.asarray(beats)
-    gaps = np.diff(t) * 1000
+    beat_t = np.asarray(beats)
+    gaps = np.diff(beat_t) * 1000
     during = np.zeros(len(gaps), dtype=bool)
     for _, s, e, up in updates:
         if up:  # a gap counts if it overlaps an update
-            during |= (t[1:] > s) & (t[:-1] < e)
+            during |= (beat_t[1:] > s) & (beat_t[:-1] < e)
     out: dict[str, Any] = {
         "frames": len(quiet), "updates_per_s": len(quiet) / seconds,
         "frame_ms_median": _pct([f[1] for f in quiet], 50), "frame_ms_p99": _pct([f[1] for f in quiet], 99),
@@ -210,7 +209,6 @@ def measure_teach(config, seconds: float) -> dict[str, Any]:
     from robopatient.teaching.abdomen import REGIONS
     from robopatient.ui.teach.controller import TeachController
 
-    app = QApplication.instance()
     live = LiveProfile(press_target_n=30.0, rise_tau_s=0.15, cell_positions_mm=config.plate.cell_positions_mm)
     source = open_source(config, "emulator", profile=live, clock=RealClock())
     source.start()
@@ -247,7 +245,7 @@ def measure_teach(config, seconds: float) -> dict[str, Any]:
         timers = []
         for interval, fn in ((round(1000 / 60), frame), (800, toggle)):
             t = QTimer()
-            t.setTimerType(Qt.PreciseTimer)
+            t.setTimerType(Qt.TimerType.PreciseTimer)
             t.setInterval(interval)
             t.timeout.connect(fn)
             timers.append(t)
@@ -262,7 +260,7 @@ def measure_teach(config, seconds: float) -> dict[str, Any]:
         c.dispose()
         source.close()
         player.close()
-        app.processEvents()
+        QApplication.processEvents()
     return {"teach_frames": len(frames), "teach_paints": paints[0], "teach_regions_covered": covered,
             "teach_frame_ms_median": _pct([f[0] for f in frames], 50),
             "teach_frame_ms_p99": _pct([f[0] for f in frames], 99),

@@ -194,7 +194,7 @@ def run(args: argparse.Namespace) -> int:
         controller.participant.painted.connect(start_after_first_frame)
     if data_dir and demo:
         print(f"robopatient kiosk: session logs in {data_dir}")
-    result = {"code": None}
+    result: dict[str, int | None] = {"code": None}
     if args.exit_after is not None:
         def finish() -> None:
             if args.screenshot:

@@ -7,6 +7,7 @@ host-side tare and the scales are shown for the config file instead of being sav
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 
 from PySide6.QtCore import QTimer, Signal
@@ -53,7 +54,7 @@ class CalibrationWizard(QDialog):
         self.proc = CalibrationProcedure(signal.calibration_weights_kg, signal.gravity_m_s2, min_r2=min_r2)
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="calibration")
         self._job: Future | None = None
-        self._job_done = None
+        self._job_done: Callable[[], None] | None = None
         self._capture: RawCapture | None = None
         self.fits: list[CellFit] = []
 
@@ -159,7 +160,7 @@ class CalibrationWizard(QDialog):
             exc = job.exception()
             if exc is not None:
                 self.message.setText(f"<span style='color:#c0392b'>{exc}</span>")
-            else:
+            elif then is not None:
                 then()
             self._refresh()
         if self._capture is not None:

@@ -39,13 +39,20 @@ class Step:
     cell: int | None = None  # 0..3
     weight_kg: float | None = None
 
+    def weight_on_cell(self) -> tuple[int, float]:
+        """(cell, weight) of a WEIGHT step."""
+        if self.cell is None or self.weight_kg is None:
+            raise ValueError(f"the {self.kind.value} step puts no weight on a cell")
+        return self.cell, self.weight_kg
+
     def instruction(self) -> str:
         if self.kind is StepKind.TARE:
             return "Remove everything from the plate, then press Tare."
         if self.kind is StepKind.REST:
             return "Leave the plate empty and press Capture to record its rest reading."
         if self.kind is StepKind.WEIGHT:
-            return (f"Place {self.weight_kg:g} kg on cell {self.cell + 1} ({CELL_NAMES[self.cell]} corner), "
+            cell, weight_kg = self.weight_on_cell()
+            return (f"Place {weight_kg:g} kg on cell {cell + 1} ({CELL_NAMES[cell]} corner), "
                     "wait until it is still, then press Capture.")
         if self.kind is StepKind.REVIEW:
             return "Check the fits below, then save the scales to the board."
@@ -86,7 +93,8 @@ class CalibrationProcedure:
         if step.kind is StepKind.REST:
             self.rest = values
         elif step.kind is StepKind.WEIGHT:
-            self.readings[(step.cell, step.weight_kg)] = float(values[step.cell])
+            cell, weight_kg = step.weight_on_cell()
+            self.readings[(cell, weight_kg)] = float(values[cell])
         else:
             raise ValueError(f"nothing to capture in the {step.kind.value} step")
         self.index += 1

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import threading
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 
 from PySide6.QtCore import Qt
 from PySide6.QtGui import QImage
@@ -37,7 +37,7 @@ class FaceFrames:
         self._lock = threading.Lock()
         self._generation = 0
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="face-frames")
-        self._job = None
+        self._job: Future[None] | None = None
 
     # ------------------------------------------------------------------ configuration
 
@@ -77,7 +77,7 @@ class FaceFrames:
         src = face.frame(level)
         if src.width() == side and src.height() == side:
             return src
-        return src.scaled(side, side, Qt.KeepAspectRatio, Qt.SmoothTransformation)
+        return src.scaled(side, side, Qt.AspectRatioMode.KeepAspectRatio, Qt.TransformationMode.SmoothTransformation)
 
     def _prepare_all(self, gen: int, face: Face, side: int, step: int) -> None:
         # From neutral upward: the levels shown at rest are ready first.

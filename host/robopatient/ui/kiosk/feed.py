@@ -41,7 +41,7 @@ class RawCapture:
 
     @property
     def duration_s(self) -> float:
-        return 0.0 if self._t0 is None else float(self._t1 - self._t0)
+        return 0.0 if self._t0 is None or self._t1 is None else float(self._t1 - self._t0)
 
     @property
     def n(self) -> int:

@@ -70,10 +70,10 @@ class PaintedScreen(QWidget):
         self.ui = ui
         self._font = FontCache()
         self.allow_close = True  # the kiosk sets False until it quits
-        self.setAttribute(Qt.WA_OpaquePaintEvent)
+        self.setAttribute(Qt.WidgetAttribute.WA_OpaquePaintEvent)
         self.setMinimumSize(320, 240)
         if ui.hide_cursor:
-            self.setCursor(Qt.BlankCursor)
+            self.setCursor(Qt.CursorShape.BlankCursor)
 
     def _transform(self) -> tuple[QTransform, float, float]:
         return content_transform(self.width(), self.height(), self.ui.rotation_deg, self.ui.mirror, self.ui.scale)

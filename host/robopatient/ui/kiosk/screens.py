@@ -7,6 +7,14 @@ from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import QWidget
 
 
+def gui_app() -> QGuiApplication:
+    """The running Qt application (`instance()` is typed as its QCoreApplication base)."""
+    app = QGuiApplication.instance()
+    if not isinstance(app, QGuiApplication):
+        raise RuntimeError("no Qt GUI application is running")
+    return app
+
+
 def pick_screen(screens: list, index: int, primary=None):
     """The configured screen, or the primary one when that screen is absent (unplugged projector)."""
     if 0 <= index < len(screens):
@@ -16,17 +24,17 @@ def pick_screen(screens: list, index: int, primary=None):
 
 def place_window(window: QWidget, screen_index: int, *, fullscreen: bool, frameless: bool,
                  size: tuple[int, int] = (1280, 800), offset: tuple[int, int] = (0, 0)) -> None:
-    app = QGuiApplication.instance()
-    screen = pick_screen(app.screens(), screen_index, app.primaryScreen())
+    screen = pick_screen(QGuiApplication.screens(), screen_index, QGuiApplication.primaryScreen())
     flags = window.windowFlags()
-    wanted = (flags | Qt.FramelessWindowHint) if frameless else (flags & ~Qt.FramelessWindowHint)
+    wanted = (flags | Qt.WindowType.FramelessWindowHint) if frameless else (flags & ~Qt.WindowType.FramelessWindowHint)
     if wanted != flags:
         window.setWindowFlags(wanted)
     if screen is not None:
         geo = screen.availableGeometry()
         if window.windowHandle() is not None:
             window.windowHandle().setScreen(screen)
-        if app.platformName() == "offscreen":  # headless renders: the asked size, not the dummy 800 px screen
+        # Headless renders: the asked size, not the dummy 800 px screen.
+        if QGuiApplication.platformName() == "offscreen":
             window.resize(*size)
         else:
             window.resize(min(size[0], geo.width()), min(size[1], geo.height()))

@@ -10,13 +10,13 @@ import threading
 import time
 
 from PySide6.QtCore import QCoreApplication, QEvent
-from PySide6.QtWidgets import QApplication
 
 from robopatient.config import Config
 from robopatient.face import load_face
 from robopatient.signal import make_pipeline
+from robopatient.sources.base import Source
 from robopatient.ui.kiosk.feed import ForceFeed, IdleReader
-from robopatient.ui.kiosk.screens import place_kiosk_windows
+from robopatient.ui.kiosk.screens import gui_app, place_kiosk_windows
 
 LINK_BANNER = "Board disconnected - reconnecting..."
 
@@ -65,6 +65,11 @@ class KioskParts:
     """What both kiosk controllers (study, teaching) do alike with their two windows and the idle
     force feed. The controller has config, source, feed, virtual, kiosk and _windows()."""
 
+    config: Config
+    source: Source
+    feed: ForceFeed
+    virtual: bool
+    kiosk: bool
     idle: IdleReader | None = None
     _pipeline = None  # the idle reader's (the calibration wizard works on it)
     _windowed = False
@@ -122,7 +127,7 @@ def open_calibration(config: Config, source, feed: ForceFeed, pipeline, parent, 
 def close_kiosk_windows(input_filter, on_screens, screen_window, operator_window) -> None:
     """The end of a kiosk: the application-wide input filter and screen watch removed, the close
     guards lifted, both windows closed."""
-    app = QApplication.instance()
+    app = gui_app()
     app.removeEventFilter(input_filter)
     app.screenAdded.disconnect(on_screens)
     app.screenRemoved.disconnect(on_screens)
@@ -136,4 +141,4 @@ def delete_windows(*windows) -> None:
     """Delete windows now: Qt objects left for interpreter exit can crash it (pyqtgraph)."""
     for w in windows:
         w.deleteLater()
-    QCoreApplication.sendPostedEvents(None, QEvent.DeferredDelete)
+    QCoreApplication.sendPostedEvents(None, QEvent.Type.DeferredDelete)

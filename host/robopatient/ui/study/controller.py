@@ -14,9 +14,9 @@ import math
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from PySide6.QtCore import QObject, QTimer, Signal
-from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import QApplication
 
 from robopatient.answers import Answer
@@ -25,6 +25,7 @@ from robopatient.config import Config, ConfigError, load_config
 from robopatient.signal import make_pipeline
 from robopatient.ui.kiosk.feed import ForceFeed, IdleReader, TappedPipeline
 from robopatient.ui.kiosk.input import KioskInput, add_shortcut
+from robopatient.ui.kiosk.screens import gui_app
 from robopatient.ui.kiosk.shell import (
     LINK_BANNER,
     KioskParts,
@@ -36,7 +37,10 @@ from robopatient.ui.kiosk.shell import (
 )
 from robopatient.ui.study.operator import ConsoleRow, OperatorWindow
 from robopatient.ui.study.participant import ParticipantWindow
-from robopatient.ui.study.view import ParticipantView, mapping_lines, mapping_title, participant_view
+from robopatient.ui.study.view import MappingLine, ParticipantView, mapping_lines, mapping_title, participant_view
+
+if TYPE_CHECKING:  # the engine loads with the first session, not at kiosk start
+    from robopatient.session.engine import SessionEngine
 
 # The kiosk's exit status for a deliberate stop by the operator: the autostart units restart the
 # kiosk after any other exit (crash, signal, exit 0), so an unattended kiosk comes back by itself.
@@ -76,7 +80,7 @@ class KioskController(QObject, KioskParts):
         self.session_overrides = session_overrides or {}
         self.agent_factory = agent_factory  # None: the engine's default (learning.make_agent)
         self.feed = ForceFeed()
-        self.engine = None
+        self.engine: SessionEngine | None = None
         self.pacer: VirtualPacer | None = None
         self.idle: IdleReader | None = None
         self._pipeline = None
@@ -101,7 +105,7 @@ class KioskController(QObject, KioskParts):
             self.operator.close_requested.connect(self._close_requested)
         self.input = KioskInput(s.answer_keys, ui.demo_press_key if live_profile is not None else "",
                                 (self.participant, self.operator))
-        QApplication.instance().installEventFilter(self.input)
+        gui_app().installEventFilter(self.input)
         self.input.answer.connect(self.answer)
         self.input.press.connect(self.press)
         self.participant.answered.connect(lambda key: self.answer(key, time.monotonic()))
@@ -118,7 +122,7 @@ class KioskController(QObject, KioskParts):
             (ui.shortcut_operator, self.raise_operator))]
         self.exit_code = 0  # MAINTENANCE_EXIT once the operator stopped the kiosk deliberately
         self._armed: dict[str, float] = {}  # chord -> when its first press asked for confirmation
-        app = QGuiApplication.instance()
+        app = gui_app()
         app.screenAdded.connect(self._screens_changed)
         app.screenRemoved.connect(self._screens_changed)
         self._display = QTimer(self)
@@ -293,7 +297,7 @@ class KioskController(QObject, KioskParts):
 
     def _all_mappings(self) -> tuple:
         voices = list(self._mappings)
-        out = []
+        out: list[MappingLine] = []
         for v in voices:
             out.extend(mapping_lines(self._mappings[v], v if len(voices) > 1 else ""))
         return tuple(out)
@@ -335,6 +339,8 @@ class KioskController(QObject, KioskParts):
 
     def _finish_session(self) -> None:
         engine = self.engine
+        if engine is None:
+            return
         if self.pacer is not None:
             self.pacer.stop()
             self.pacer = None
@@ -351,7 +357,7 @@ class KioskController(QObject, KioskParts):
 
     def quit(self) -> None:
         self.shutdown()
-        QApplication.instance().quit()
+        QApplication.quit()
 
     def shutdown(self) -> None:
         if self._shut:

@@ -131,7 +131,7 @@ class OperatorWindow(QMainWindow):
         self.setWindowTitle("Robopatient - operator")
         self.config = config
         s = config.session
-        self._choices: dict[str, list[str]] = {}
+        self._choices: dict[str, list[Answer | None]] = {}
         self._plot_target: float | None = None
         self.guard_close = False  # the kiosk: closing asks the controller (which may refuse)
 
@@ -205,7 +205,7 @@ class OperatorWindow(QMainWindow):
         self.cell_curves = [self.force_plot.plot(pen=pg.mkPen(c, width=1), name=f"cell {i + 1}")
                             for i, c in enumerate(CELL_COLOURS)]
         self.total_curve = self.force_plot.plot(pen=pg.mkPen("k", width=2), name="total")
-        self.target_line = pg.InfiniteLine(angle=0, pen=pg.mkPen("#c0392b", width=2, style=Qt.DashLine))
+        self.target_line = pg.InfiniteLine(angle=0, pen=pg.mkPen("#c0392b", width=2, style=Qt.PenStyle.DashLine))
         self.target_line.setVisible(False)
         self.force_plot.addItem(self.target_line)
         self.curve_plot = pg.PlotWidget(title="Learning curve: cumulative P(Agree), main trials")
@@ -213,7 +213,7 @@ class OperatorWindow(QMainWindow):
         self.curve_plot.setLabel("bottom", "trial")
         self.curve_plot.addLegend(offset=(5, 5))
         self.learning_curves: dict[str, pg.PlotDataItem] = {}
-        centre = QSplitter(Qt.Vertical)
+        centre = QSplitter(Qt.Orientation.Vertical)
         centre.addWidget(self.force_plot)
         centre.addWidget(self.curve_plot)
 
@@ -221,21 +221,21 @@ class OperatorWindow(QMainWindow):
         self.table = QTableWidget(0, len(TABLE_COLUMNS))
         self.table.setHorizontalHeaderLabels(TABLE_COLUMNS)
         self.table.verticalHeader().setVisible(False)
-        self.table.horizontalHeader().setSectionResizeMode(QHeaderView.Interactive)
+        self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Interactive)
         self.table.horizontalHeader().setStretchLastSection(True)
         metrics = QFontMetrics(self.table.font())
         for col, (head, sample) in enumerate(zip(TABLE_COLUMNS, TABLE_SAMPLES)):
             texts = [head, sample] + (list(s.voices) if col == 1 else [])
             self.table.setColumnWidth(col, max(metrics.horizontalAdvance(t) for t in texts) + 16)
-        self.table.setEditTriggers(QTableWidget.NoEditTriggers)
-        self.table.setFocusPolicy(Qt.NoFocus)
+        self.table.setEditTriggers(QTableWidget.EditTrigger.NoEditTriggers)
+        self.table.setFocusPolicy(Qt.FocusPolicy.NoFocus)
         learning = config.learning
         self.heatmaps = PolicyHeatmaps(s.targets_n, learning.amplitudes, learning.pitches)
         self.heatmaps.setMinimumHeight(150)
         self.policy_label = QLabel("Agent policy: P(play) per target force")
         self.mapping_text = QPlainTextEdit()
         self.mapping_text.setReadOnly(True)
-        self.mapping_text.setFocusPolicy(Qt.NoFocus)
+        self.mapping_text.setFocusPolicy(Qt.FocusPolicy.NoFocus)
         self.mapping_text.setPlaceholderText("The learned force-to-sound mapping appears here at the end "
                                              "or when the stop rule is met.")
         mono = QFont("DejaVu Sans Mono")
@@ -250,7 +250,7 @@ class OperatorWindow(QMainWindow):
         rv.addWidget(QLabel("Learned mapping"))
         rv.addWidget(self.mapping_text)
 
-        split = QSplitter(Qt.Horizontal)
+        split = QSplitter(Qt.Orientation.Horizontal)
         split.addWidget(left)
         split.addWidget(centre)
         split.addWidget(right)

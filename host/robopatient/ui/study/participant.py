@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 from PySide6.QtCore import QPointF, QRectF, Qt, Signal
 from PySide6.QtGui import QColor, QImage, QPainter, QPen
@@ -30,7 +30,7 @@ class ParticipantWindow(PaintedScreen):
     painted = Signal(float)  # perf_counter() at the end of each paint (benchmark hook)
 
     def __init__(self, ui: UIConfig, face_config: FaceConfig, face: Face | None = None,
-                 answer_keys: dict[str, str] | None = None, full_scale_n: float = 20.0,
+                 answer_keys: Mapping[str, str] | None = None, full_scale_n: float = 20.0,
                  clock: Callable[[], float] = time.monotonic):
         super().__init__(ui)
         self.face_config = face_config
@@ -90,7 +90,7 @@ class ParticipantWindow(PaintedScreen):
         t, lw, lh = self._transform()
         self._fonts_for(lh)
         p.setTransform(t)
-        p.setRenderHint(QPainter.Antialiasing, True)
+        p.setRenderHint(QPainter.RenderHint.Antialiasing, True)
         box = self._layout(lw, lh)
         v = self.view
         if v.state == "end" and v.mapping:
@@ -106,7 +106,7 @@ class ParticipantWindow(PaintedScreen):
             p.fillRect(box["banner"], RED)
             p.setPen(TEXT)
             p.setFont(self._font("banner", lh * 0.035, True))
-            p.drawText(box["banner"], Qt.AlignCenter, v.banner)
+            p.drawText(box["banner"], Qt.AlignmentFlag.AlignCenter, v.banner)
         p.end()
         self.painted.emit(time.perf_counter())
 
@@ -134,7 +134,7 @@ class ParticipantWindow(PaintedScreen):
 
     def _paint_bar(self, p: QPainter, bar: QRectF, lh: float) -> None:
         v = self.view
-        p.setPen(Qt.NoPen)
+        p.setPen(Qt.PenStyle.NoPen)
         p.setBrush(QColor(52, 58, 72))
         p.drawRect(bar)
         top = self._bar_y(bar, v.force_n)
@@ -142,7 +142,7 @@ class ParticipantWindow(PaintedScreen):
             p.setBrush(RED if v.reached else GREEN)
             p.drawRect(QRectF(bar.left(), top, bar.width(), bar.bottom() - top))
         p.setPen(QPen(DIM, 2))
-        p.setBrush(Qt.NoBrush)
+        p.setBrush(Qt.BrushStyle.NoBrush)
         p.drawRect(bar)
         if v.target_n is not None:
             y = self._bar_y(bar, v.target_n)
@@ -151,33 +151,33 @@ class ParticipantWindow(PaintedScreen):
             p.setFont(self._font("target", lh * 0.03))
             # Left of the bar: there is room between the bar and the face in any orientation.
             p.drawText(QRectF(bar.left() - bar.width() * 0.45 - lh * 0.2, y - lh * 0.03, lh * 0.2, lh * 0.06),
-                       Qt.AlignRight | Qt.AlignVCenter, f"{v.target_n:g} N")
+                       Qt.AlignmentFlag.AlignRight | Qt.AlignmentFlag.AlignVCenter, f"{v.target_n:g} N")
 
     def _paint_texts(self, p: QPainter, box: dict[str, QRectF], lh: float) -> None:
         v = self.view
         prompt, detail = v.texts()
         p.setPen(RED if v.answer == Answer.DISAGREE else GREEN if v.answer == Answer.AGREE else TEXT)
         p.setFont(self._font("prompt", lh * 0.075, True))
-        p.drawText(box["prompt"], Qt.AlignCenter, prompt)
+        p.drawText(box["prompt"], Qt.AlignmentFlag.AlignCenter, prompt)
         p.setPen(DIM)
         p.setFont(self._font("detail", lh * 0.032))
         if v.countdown_s is not None and v.state == "select" and v.answer is None:
             detail = f"{detail}   {math.ceil(max(v.countdown_s, 0)):d} s".strip()
-        p.drawText(box["detail"], Qt.AlignCenter, detail)
+        p.drawText(box["detail"], Qt.AlignmentFlag.AlignCenter, detail)
         if v.trial_text:
             p.setFont(self._font("counter", lh * 0.035))
-            p.drawText(box["counter"], Qt.AlignLeft | Qt.AlignVCenter, v.trial_text)
+            p.drawText(box["counter"], Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignVCenter, v.trial_text)
 
     def _paint_buttons(self, p: QPainter, box: dict[str, QRectF], lh: float) -> None:
         p.setFont(self._font("button", lh * 0.04, True))
         for name, key, colour, label in (("agree", self.agree_key, GREEN, "Agree"),
                                          ("disagree", self.disagree_key, RED, "Disagree")):
             r = box[name]
-            p.setPen(Qt.NoPen)
+            p.setPen(Qt.PenStyle.NoPen)
             p.setBrush(colour.darker(130))
             p.drawRoundedRect(r, r.height() * 0.2, r.height() * 0.2)
             p.setPen(TEXT)
-            p.drawText(r, Qt.AlignCenter, f"{label}  ({key})")
+            p.drawText(r, Qt.AlignmentFlag.AlignCenter, f"{label}  ({key})")
             self._buttons[key] = r
 
     def _paint_mapping(self, p: QPainter, rect: QRectF, lw: float, lh: float) -> None:
@@ -185,7 +185,7 @@ class ParticipantWindow(PaintedScreen):
         rows = self.view.mapping
         p.setPen(TEXT)
         p.setFont(self._font("map-title", lh * 0.045, True))
-        p.drawText(QRectF(0, rect.top(), lw, lh * 0.07), Qt.AlignCenter, "Learned sound for each force")
+        p.drawText(QRectF(0, rect.top(), lw, lh * 0.07), Qt.AlignmentFlag.AlignCenter, "Learned sound for each force")
         with_voice = any(r.voice for r in rows)
         header = (("Voice",) if with_voice else ()) + ("Force", "Loudness", "Pitch", "P(Agree)")
         xs = [0.14, 0.32, 0.50, 0.66, 0.82] if with_voice else [0.22, 0.42, 0.60, 0.78]
@@ -194,7 +194,7 @@ class ParticipantWindow(PaintedScreen):
         y = rect.top() + lh * 0.09
         p.setPen(DIM)
         for x, h in zip(xs, header):
-            p.drawText(QRectF(lw * x - 120, y, 240, line_h), Qt.AlignCenter, h)
+            p.drawText(QRectF(lw * x - 120, y, 240, line_h), Qt.AlignmentFlag.AlignCenter, h)
         p.setPen(TEXT)
         for r in rows:
             y += line_h
@@ -203,7 +203,7 @@ class ParticipantWindow(PaintedScreen):
                 f"{r.force_n:g} N", f"{db:.1f} dB", f"x{r.pitch:.2f}",
                 "-" if math.isnan(r.p_agree) else f"{r.p_agree:.2f}")
             for x, c in zip(xs, cells):
-                p.drawText(QRectF(lw * x - 120, y, 240, line_h), Qt.AlignCenter, c)
+                p.drawText(QRectF(lw * x - 120, y, 240, line_h), Qt.AlignmentFlag.AlignCenter, c)
 
     def _closing(self) -> None:
         self.frames.close()

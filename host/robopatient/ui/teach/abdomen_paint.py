@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from PySide6.QtCore import QPointF, QRectF, Qt
 from PySide6.QtGui import QColor, QFont, QPainter, QPainterPath, QPen
 
-from robopatient.teaching.abdomen import REGION_TITLES, REGIONS
+from robopatient.teaching.abdomen import REGION_TITLES, REGIONS, AbdomenMap
 
 SKIN = QColor(72, 78, 96)
 UNCOVERED = QColor(58, 64, 80)
@@ -48,7 +48,7 @@ class MapView:
 class MapGeometry:
     """Where the map sits on screen, from an AbdomenMap (teaching.abdomen) and a bounding rect."""
 
-    abdomen: object  # teaching.abdomen.AbdomenMap
+    abdomen: AbdomenMap
     rect: QRectF = field(default_factory=QRectF)
     _boxes: dict = field(default_factory=dict, repr=False)  # region -> on-screen box, for self.rect
     _aspect: tuple[float, float] | None = field(default=None, repr=False)
@@ -148,21 +148,22 @@ def paint_map(p: QPainter, geo: MapGeometry, view: MapView, font: QFont | None =
             p.setFont(font)
             p.setPen(QColor(235, 235, 240))
             for name in REGIONS:
-                p.drawText(geo.box(name).adjusted(4, 4, -4, -4), Qt.AlignCenter | Qt.TextWordWrap, _label(name))
+                p.drawText(geo.box(name).adjusted(4, 4, -4, -4),
+                           Qt.AlignmentFlag.AlignCenter | Qt.TextFlag.TextWordWrap, _label(name))
         for name in view.tender:
-            p.setPen(QPen(TENDER, line * 2.5, Qt.DashLine))
-            p.setBrush(Qt.NoBrush)
+            p.setPen(QPen(TENDER, line * 2.5, Qt.PenStyle.DashLine))
+            p.setBrush(Qt.BrushStyle.NoBrush)
             p.drawRect(geo.box(name).adjusted(line * 2, line * 2, -line * 2, -line * 2))
         if view.selected:
             p.setPen(QPen(TAPPED, line * 3))
-            p.setBrush(Qt.NoBrush)
+            p.setBrush(Qt.BrushStyle.NoBrush)
             p.drawRect(geo.box(view.selected).adjusted(line * 4, line * 4, -line * 4, -line * 4))
     if not view.labels:  # the umbilicus, a landmark (the labels' map names the region instead)
         p.setPen(QPen(EDGE, line))
-        p.setBrush(Qt.NoBrush)
+        p.setBrush(Qt.BrushStyle.NoBrush)
         p.drawEllipse(geo.point(*geo.abdomen.umbilicus), r.width() * 0.018, r.width() * 0.018)
     p.setPen(QPen(QColor(250, 250, 250, 170), line * 1.2))
-    p.setBrush(Qt.NoBrush)
+    p.setBrush(Qt.BrushStyle.NoBrush)
     for stroke in view.path_uv:
         if len(stroke) > 1:
             path = QPainterPath(geo.point(*stroke[0]))
@@ -187,5 +188,5 @@ def paint_map(p: QPainter, geo: MapGeometry, view: MapView, font: QFont | None =
         p.drawEllipse(c, size, size)
     p.restore()
     p.setPen(QPen(EDGE, line * 1.5))
-    p.setBrush(Qt.NoBrush)
+    p.setBrush(Qt.BrushStyle.NoBrush)
     p.drawPath(outline)

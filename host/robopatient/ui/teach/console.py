@@ -107,7 +107,7 @@ class MapWidget(QWidget):
 
     def paintEvent(self, event) -> None:  # noqa: N802 (Qt name)
         p = QPainter(self)
-        p.setRenderHint(QPainter.Antialiasing, True)
+        p.setRenderHint(QPainter.RenderHint.Antialiasing, True)
         p.fillRect(self.rect(), BACKGROUND)
         self.geo.fit(QRectF(self.rect()).adjusted(8, 8, -8, -8))
         paint_map(p, self.geo, self.view)
@@ -128,7 +128,7 @@ class DebriefWidget(QWidget):
     def paintEvent(self, event) -> None:  # noqa: N802
         self._font.follow(self.height())
         p = QPainter(self)
-        p.setRenderHint(QPainter.Antialiasing, True)
+        p.setRenderHint(QPainter.RenderHint.Antialiasing, True)
         p.fillRect(self.rect(), BACKGROUND)
         ink = Ink(p, self._font)
         paint_debrief(p, ink, QRectF(self.rect()).adjusted(6, 6, -6, -6), self.debrief, self.geo)
@@ -236,7 +236,8 @@ class InstructorConsole(QMainWindow):
         self.force_curve = self.force_plot.plot(pen=pg.mkPen("k", width=2))
         for value, colour in ((bands.light_max_n, "#27ae60"), (bands.deep_min_n, "#2980b9"),
                               (bands.safe_limit_n, "#c0392b")):
-            self.force_plot.addItem(pg.InfiniteLine(value, angle=0, pen=pg.mkPen(colour, width=2, style=Qt.DashLine)))
+            self.force_plot.addItem(pg.InfiniteLine(value, angle=0, pen=pg.mkPen(colour, width=2,
+                                                                                 style=Qt.PenStyle.DashLine)))
         centre = QWidget()
         cv = QVBoxLayout(centre)
         cv.addWidget(QLabel("Live: hand position and regions covered"))
@@ -248,10 +249,10 @@ class InstructorConsole(QMainWindow):
         self.table = QTableWidget(0, len(EXAM_COLUMNS))
         self.table.setHorizontalHeaderLabels(EXAM_COLUMNS)
         self.table.verticalHeader().setVisible(False)
-        self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeToContents)
+        self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.ResizeToContents)
         self.table.horizontalHeader().setStretchLastSection(True)
-        self.table.setEditTriggers(QTableWidget.NoEditTriggers)
-        self.table.setSelectionBehavior(QTableWidget.SelectRows)
+        self.table.setEditTriggers(QTableWidget.EditTrigger.NoEditTriggers)
+        self.table.setSelectionBehavior(QTableWidget.SelectionBehavior.SelectRows)
         self.table.cellDoubleClicked.connect(lambda r, _c: self.open_row(r))
         open_button = QPushButton("Open debrief")
         open_button.clicked.connect(lambda: self.open_row(self.table.currentRow()))
@@ -270,7 +271,7 @@ class InstructorConsole(QMainWindow):
         rv.addWidget(self.table, 1)
         rv.addLayout(buttons)
 
-        split = QSplitter(Qt.Horizontal)
+        split = QSplitter(Qt.Orientation.Horizontal)
         split.addWidget(left)
         split.addWidget(centre)
         split.addWidget(right)

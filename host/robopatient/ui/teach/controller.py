@@ -18,7 +18,6 @@ import time
 from pathlib import Path
 
 from PySide6.QtCore import QObject, QTimer, Signal
-from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import QApplication
 
 from robopatient.blocks import LinkState
@@ -30,10 +29,12 @@ from robopatient.signal import make_pipeline
 from robopatient.teaching.abdomen import AbdomenMap
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.create import new_exam
+from robopatient.teaching.engine import ExamEngine
 from robopatient.teaching.exam_log import list_exams, load_debrief, recover_exams
 from robopatient.teaching.machine import TERMINAL, ExamState
 from robopatient.ui.kiosk.feed import ForceFeed, TappedPipeline
 from robopatient.ui.kiosk.input import KioskInput, add_shortcut
+from robopatient.ui.kiosk.screens import gui_app
 from robopatient.ui.kiosk.shell import (
     LINK_BANNER,
     KioskParts,
@@ -92,11 +93,11 @@ class TeachController(QObject, KioskParts):
         self.cases = shipped_cases()
         self.bands = Bands(t.light_max_n, t.deep_min_n, t.safe_limit_n)
         self.feed = ForceFeed()
-        self.engine = None
+        self.engine: ExamEngine | None = None
         self.pacer: VirtualPacer | None = None
         self.wizard = None
         self.hidden = False  # this exam's case is not named until the debrief
-        self.exam_mode = t.mode
+        self.exam_mode: str = t.mode
         self.debrief: dict | None = None
         self.progress_line = ""  # the trainee screen's comparison with earlier exams (set off the UI thread)
         self.shown_sample_t: float | None = None  # host arrival time of the force last shown (bench)
@@ -116,10 +117,10 @@ class TeachController(QObject, KioskParts):
         self.flow = TraineeFlow(self)
         # [records]: LSL outlets and the xAPI sender exist only when configured.
         self.streams = lsl.open_streams(config, source, "teach", virtual=self.virtual)
-        self.sender: BackgroundSender | None = None
+        self.xapi_sender: BackgroundSender | None = None
         if config.records.xapi.endpoint:
             try:
-                self.sender = BackgroundSender(self.data_dir, config.records.xapi).start()
+                self.xapi_sender = BackgroundSender(self.data_dir, config.records.xapi).start()
             except ConfigError as exc:  # the kiosk runs on; the exams wait in the outbox for `records sync`
                 self.console.show_message(f"xAPI: {exc}", error=True)
         self.console.data_dir = self.data_dir
@@ -127,7 +128,7 @@ class TeachController(QObject, KioskParts):
         ui = config.ui
         self.input = KioskInput({}, ui.demo_press_key if live_profile is not None else "",
                                 (self.trainee, self.console))
-        QApplication.instance().installEventFilter(self.input)
+        gui_app().installEventFilter(self.input)
         self.input.press.connect(self._press_key)
         tw = self.trainee
         tw.chosen.connect(lambda choice: self.flow.handle("choose", choice=choice))
@@ -141,7 +142,7 @@ class TeachController(QObject, KioskParts):
         self.shortcuts = [add_shortcut(self.console, seq, fn) for seq, fn in (
             (ui.shortcut_abort, self.abort), (ui.shortcut_quit, self.quit),
             (ui.shortcut_operator, self.raise_operator))]
-        app = QGuiApplication.instance()
+        app = gui_app()
         app.screenAdded.connect(self._screens_changed)
         app.screenRemoved.connect(self._screens_changed)
         self._display = QTimer(self)
@@ -196,9 +197,8 @@ class TeachController(QObject, KioskParts):
             self.console.show_message(f"unknown case {name!r}", error=True)
             return False
         self._stop_idle()
-        pipeline = TappedPipeline(make_pipeline(self.config, self.source), self.feed)
-        if self.streams is not None:
-            pipeline = lsl.TappedPipeline(pipeline, self.streams.push_block)
+        tapped = TappedPipeline(make_pipeline(self.config, self.source), self.feed)
+        pipeline = tapped if self.streams is None else lsl.TappedPipeline(tapped, self.streams.push_block)
         try:
             engine = new_exam(self.config, self.source, case, player=self.player, mode=mode, trainee_id=trainee_id,
                               data_dir=self.data_dir, clock=self.clock, pipeline=pipeline)
@@ -350,7 +350,7 @@ class TeachController(QObject, KioskParts):
         con.show_status(self.source.status())
         engine = self.engine
         snap = engine.snapshot() if engine is not None else None
-        if engine is not None:
+        if engine is not None and snap is not None:
             for ev in engine.events():
                 if ev.kind == "error":
                     con.show_message(str(ev.data.get("message", "")), error=True)
@@ -374,8 +374,8 @@ class TeachController(QObject, KioskParts):
         self._reported = True
         d = self.debrief or snap.debrief.to_dict()
         self.console.add_exam(exam_row(engine.folder, d, time.strftime("%Y-%m-%d %H:%M:%S")))
-        if self.sender is not None:
-            self.sender.notify()  # its statements go to the outbox and out, off the UI thread
+        if self.xapi_sender is not None:
+            self.xapi_sender.notify()  # its statements go to the outbox and out, off the UI thread
         if engine.trainee_id:
             threading.Thread(target=self._compare, args=(engine.trainee_id, Path(engine.folder)),
                              name="trainee-progress", daemon=True).start()
@@ -396,7 +396,7 @@ class TeachController(QObject, KioskParts):
 
     def quit(self) -> None:
         self.shutdown()
-        QApplication.instance().quit()
+        QApplication.quit()
 
     def shutdown(self) -> None:
         if self._shut:
@@ -409,8 +409,8 @@ class TeachController(QObject, KioskParts):
         for t in self._closing:
             t.join(timeout=5.0)
         self._stop_idle()
-        if self.sender is not None:
-            self.sender.stop()
+        if self.xapi_sender is not None:
+            self.xapi_sender.stop()
         if self.streams is not None:
             self.streams.close()
         close_kiosk_windows(self.input, self._screens_changed, self.trainee, self.console)

@@ -72,6 +72,12 @@ class Ink:
         self.p, self.font = p, font  # p None: a dry run that only measures
         self.texts: list[str] = []
 
+    def painter(self) -> QPainter:
+        """The painter, where only a real paint reaches (a dry run measures texts only)."""
+        if self.p is None:
+            raise RuntimeError("a dry run paints nothing")
+        return self.p
+
     def text(self, rect: QRectF, flags, s: str, colour: QColor, font: QFont) -> None:
         if self.p is not None:
             self.p.setPen(colour)
@@ -135,7 +141,8 @@ def paint_force(p: QPainter, ink: Ink, rect: QRectF, d: dict, bands: Bands | Non
         for v in (bands.safe_limit_n, bands.deep_min_n, bands.light_max_n):
             y = at(0, v).y()
             if last_y is None or abs(y - last_y) > px:  # labels that would overlap: the higher one only
-                ink.text(QRectF(rect.left(), y - px, px * 3.0, px * 2), Qt.AlignRight | Qt.AlignVCenter, f"{v:g}",
+                ink.text(QRectF(rect.left(), y - px, px * 3.0, px * 2),
+                         Qt.AlignmentFlag.AlignRight | Qt.AlignmentFlag.AlignVCenter, f"{v:g}",
                          DIM, small)
                 last_y = y
     if len(t) > 1:
@@ -143,7 +150,7 @@ def paint_force(p: QPainter, ink: Ink, rect: QRectF, d: dict, bands: Bands | Non
         for ti, fi in zip(t[1:], f[1:]):
             path.lineTo(at(ti, fi))
         p.setPen(QPen(TEXT, max(px * 0.15, 1.5)))
-        p.setBrush(Qt.NoBrush)
+        p.setBrush(Qt.BrushStyle.NoBrush)
         p.drawPath(path)
     for e in d.get("pain_events") or ():
         x = at(float(e.get("t_s", 0.0)), 0).x()
@@ -151,7 +158,7 @@ def paint_force(p: QPainter, ink: Ink, rect: QRectF, d: dict, bands: Bands | Non
         p.drawLine(QPointF(x, plot.top()), QPointF(x, plot.top() + px * 0.8))
     p.setPen(QPen(DIM, 1))
     p.drawRect(plot)
-    ink.text(QRectF(plot.left(), plot.bottom(), plot.width(), px * 1.6), Qt.AlignCenter,
+    ink.text(QRectF(plot.left(), plot.bottom(), plot.width(), px * 1.6), Qt.AlignmentFlag.AlignCenter,
              f"force (N) over {t_end:.0f} s", DIM, small)
 
 
@@ -164,8 +171,10 @@ def paint_debrief(p: QPainter, ink: Ink, rect: QRectF, d: dict, geo: MapGeometry
     lines = debrief_lines(d)
     bands = Bands.from_dict(d["bands"]) if d.get("bands") else None
     head = QRectF(rect.left() + px, rect.top(), w - 2 * px, px * 2.6)
-    ink.text(head, Qt.AlignLeft | Qt.AlignVCenter, lines["title"], TEXT, ink.font("db-title", px * 1.5, True))
-    ink.text(head, Qt.AlignRight | Qt.AlignVCenter, lines["score"], TEXT, ink.font("db-score", px * 1.6, True))
+    ink.text(head, Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignVCenter, lines["title"], TEXT,
+             ink.font("db-title", px * 1.5, True))
+    ink.text(head, Qt.AlignmentFlag.AlignRight | Qt.AlignmentFlag.AlignVCenter, lines["score"], TEXT,
+             ink.font("db-score", px * 1.6, True))
     top = head.bottom() + px * 0.4
     legend_font = ink.font("db-legend", px * 0.75, False)
     keys = ("light blue ring: light", "dark blue square: deep", "red dashes: tender",
@@ -174,7 +183,8 @@ def paint_debrief(p: QPainter, ink: Ink, rect: QRectF, d: dict, geo: MapGeometry
     if portrait:
         geo.fit(QRectF(rect.left() + px, top, w * 0.58, h * 0.36))
         box = QRectF(geo.rect.right() + px, geo.rect.top(), rect.right() - geo.rect.right() - 2 * px, geo.rect.height())
-        ink.text(box, Qt.AlignLeft | Qt.AlignVCenter | Qt.TextWordWrap, "\n\n".join(t.replace("   ", "\n")
+        ink.text(box, Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignVCenter | Qt.TextFlag.TextWordWrap,
+                 "\n\n".join(t.replace("   ", "\n")
                                                                                   for t in legend), DIM, legend_font)
         below = geo.rect.bottom() + px
         force = QRectF(rect.left() + px, below, w - 2 * px, h * 0.16)
@@ -184,7 +194,8 @@ def paint_debrief(p: QPainter, ink: Ink, rect: QRectF, d: dict, geo: MapGeometry
         geo.fit(QRectF(body.left() + px, body.top(), body.width() * 0.36, body.height() * 0.78))
         y = geo.rect.bottom() + px * 0.4
         for text in legend:
-            ink.text(QRectF(geo.rect.left() - px, y, geo.rect.width() + 2 * px, px * 1.4), Qt.AlignCenter, text, DIM,
+            ink.text(QRectF(geo.rect.left() - px, y, geo.rect.width() + 2 * px, px * 1.4),
+                     Qt.AlignmentFlag.AlignCenter, text, DIM,
                      legend_font)
             y += px * 1.4
         right = QRectF(body.left() + body.width() * 0.42, body.top(), body.width() * 0.56, body.height())
@@ -207,22 +218,24 @@ def _checklist(ink: Ink, box: QRectF, d: dict, lines: dict[str, str], px: float)
     y = box.top()
     small = ink.font(f"db-small{px:.0f}", px * 0.85, False)
     for key in ("coverage", "force", "answer", "tender", "time"):
-        ink.text(QRectF(box.left(), y, box.width(), px * 1.3), Qt.AlignLeft | Qt.AlignVCenter, lines[key], DIM, small)
+        ink.text(QRectF(box.left(), y, box.width(), px * 1.3),
+                 Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignVCenter, lines[key], DIM, small)
         y += px * 1.3
     y += px * 0.4
     row_font, tip_font = ink.font(f"db-row{px:.0f}", px, True), ink.font(f"db-tip{px:.0f}", px * 0.8, False)
     mark_font = ink.font(f"db-mark{px:.0f}", px * 1.2, True)
     for item in d.get("checklist") or ():
         ok = bool(item.get("passed"))
-        ink.text(QRectF(box.left(), y, px * 1.6, px * 1.5), Qt.AlignCenter, "\u2714" if ok else "\u2718",
+        ink.text(QRectF(box.left(), y, px * 1.6, px * 1.5), Qt.AlignmentFlag.AlignCenter, "\u2714" if ok else "\u2718",
                  PASS if ok else FAIL, mark_font)
-        ink.text(QRectF(box.left() + px * 1.9, y, box.width() - px * 1.9, px * 1.5), Qt.AlignLeft | Qt.AlignVCenter,
+        ink.text(QRectF(box.left() + px * 1.9, y, box.width() - px * 1.9, px * 1.5),
+                 Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignVCenter,
                  str(item.get("item", "")), TEXT, row_font)
         y += px * 1.5
         tip = str(item.get("tip") or "")
         if not ok and tip:
             tip_box = QRectF(box.left() + px * 1.9, y, box.width() - px * 1.9, 10_000)
-            flags = Qt.AlignLeft | Qt.AlignTop | Qt.TextWordWrap
+            flags = Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignTop | Qt.TextFlag.TextWordWrap
             height = QFontMetricsF(tip_font).boundingRect(tip_box, flags, tip).height()
             ink.text(QRectF(tip_box.left(), y, tip_box.width(), height), flags, tip, DIM, tip_font)
             y += height + px * 0.2

@@ -51,7 +51,7 @@ def bar_y(bar: QRectF, bands: Bands, force_n: float) -> float:
 
 def paint_gauge(p: QPainter, bar: QRectF, bands: Bands, force_n: float, label_px: float) -> list[str]:
     """Draw the gauge; returns the texts drawn (the band names beside the bar)."""
-    p.setPen(Qt.NoPen)
+    p.setPen(Qt.PenStyle.NoPen)
     p.setBrush(TRACK)
     p.drawRect(bar)
     # Faint band areas on the track, so the target zones are visible before pressing.
@@ -67,7 +67,7 @@ def paint_gauge(p: QPainter, bar: QRectF, bands: Bands, force_n: float, label_px
         p.setBrush(ZONE_COLOURS[bands.zone(force_n)])
         p.drawRect(QRectF(bar.left() + bar.width() * 0.18, top, bar.width() * 0.64, bar.bottom() - top))
     p.setPen(QPen(QColor(170, 176, 190), 2))
-    p.setBrush(Qt.NoBrush)
+    p.setBrush(Qt.BrushStyle.NoBrush)
     p.drawRect(bar)
     texts = []
     f = p.font()
@@ -82,6 +82,6 @@ def paint_gauge(p: QPainter, bar: QRectF, bands: Bands, force_n: float, label_px
         text = f"{name} {value:g} N"
         # Left of the bar: room between the bar and the face in any orientation.
         p.drawText(QRectF(bar.left() - bar.width() * 0.35 - label_px * 7, y - label_px, label_px * 7, label_px * 2),
-                   Qt.AlignRight | Qt.AlignVCenter, text)
+                   Qt.AlignmentFlag.AlignRight | Qt.AlignmentFlag.AlignVCenter, text)
         texts.append(text)
     return texts

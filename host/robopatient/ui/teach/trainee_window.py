@@ -176,12 +176,12 @@ class TraineeWindow(PaintedScreen):
         return Layout(u, boxes, buttons, "map" in boxes, live)
 
     def _paint_buttons(self, ink: Ink, layout: Layout) -> None:
-        p = ink.p
+        p = ink.painter()
         for key, (rect, label, colour, px) in layout.buttons.items():
-            p.setPen(Qt.NoPen)
+            p.setPen(Qt.PenStyle.NoPen)
             p.setBrush(colour)
             p.drawRoundedRect(rect, rect.height() * 0.18, rect.height() * 0.18)
-            ink.text(rect.adjusted(8, 4, -8, -4), Qt.AlignCenter | Qt.TextWordWrap, label, TEXT,
+            ink.text(rect.adjusted(8, 4, -8, -4), Qt.AlignmentFlag.AlignCenter | Qt.TextFlag.TextWordWrap, label, TEXT,
                      self._font(f"btn{int(px)}", px, True))
 
     # ------------------------------------------------------------------ painting
@@ -192,7 +192,7 @@ class TraineeWindow(PaintedScreen):
         t, lw, lh = self._transform()
         self._fonts_for(lh)
         p.setTransform(t)
-        p.setRenderHint(QPainter.Antialiasing, True)
+        p.setRenderHint(QPainter.RenderHint.Antialiasing, True)
         ink = Ink(p, self._font)
         v = self.view
         layout = self._layout(v, lw, lh)
@@ -202,7 +202,7 @@ class TraineeWindow(PaintedScreen):
         if v.banner:
             box = QRectF(0, 0, lw, layout.u * 0.07)
             p.fillRect(box, RED)
-            ink.text(box, Qt.AlignCenter, v.banner, TEXT, self._font("banner", layout.u * 0.035, True))
+            ink.text(box, Qt.AlignmentFlag.AlignCenter, v.banner, TEXT, self._font("banner", layout.u * 0.035, True))
         p.end()
         self.texts = ink.texts
         self.painted.emit(time.perf_counter())
@@ -210,30 +210,33 @@ class TraineeWindow(PaintedScreen):
     def _paint_start(self, ink: Ink, layout: Layout, lw: float, lh: float) -> None:
         v, u = self.view, layout.u
         top = lh * 0.03 if lw < lh else lh * 0.05
-        ink.text(QRectF(0, top, lw, u * 0.11), Qt.AlignCenter, "Abdominal examination", TEXT,
+        ink.text(QRectF(0, top, lw, u * 0.11), Qt.AlignmentFlag.AlignCenter, "Abdominal examination", TEXT,
                  self._font("title", u * 0.075, True))
         sub = ("Practice: the map shows where you have examined" if v.mode == "practice"
                else "Assessment: examine as you would a real patient")
-        ink.text(QRectF(0, top + u * 0.11, lw, u * 0.06), Qt.AlignCenter | Qt.TextWordWrap, sub, DIM,
+        ink.text(QRectF(0, top + u * 0.11, lw, u * 0.06), Qt.AlignmentFlag.AlignCenter | Qt.TextFlag.TextWordWrap,
+                 sub, DIM,
                  self._font("sub", u * 0.035))
         if v.choices:
-            ink.text(QRectF(0, top + u * 0.19, lw, u * 0.06), Qt.AlignCenter, "Choose a patient", TEXT,
+            ink.text(QRectF(0, top + u * 0.19, lw, u * 0.06), Qt.AlignmentFlag.AlignCenter, "Choose a patient", TEXT,
                      self._font("choose", u * 0.04, True))
         else:
             what = v.preset or "a surprise patient"
-            ink.text(QRectF(0, lh * 0.5 - u * 0.16, lw, u * 0.08), Qt.AlignCenter, f"Your patient: {what}", TEXT,
+            ink.text(QRectF(0, lh * 0.5 - u * 0.16, lw, u * 0.08), Qt.AlignmentFlag.AlignCenter,
+                     f"Your patient: {what}", TEXT,
                      self._font("preset", u * 0.045))
 
     def _paint_exam(self, ink: Ink, layout: Layout, lw: float, lh: float) -> None:
-        v, p, u, box = self.view, ink.p, layout.u, layout.boxes
+        v, p, u, box = self.view, ink.painter(), layout.u, layout.boxes
         head = v.case_title or ("Assessment" if v.mode == "assessment" else "Practice")
-        ink.text(box["head"], Qt.AlignLeft | Qt.AlignVCenter, head, DIM, self._font("head", u * 0.04, True))
+        ink.text(box["head"], Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignVCenter, head, DIM,
+                 self._font("head", u * 0.04, True))
         if layout.map_shown:
             # Assessment in the demo: the phantom outline only, as the surface to press on.
             paint_map(p, self.geo, v.map if v.show_map else MapView(regions=False))
             if v.surface:
                 r = self.geo.rect
-                ink.text(QRectF(r.left(), r.bottom() + u * 0.01, r.width(), u * 0.05), Qt.AlignCenter,
+                ink.text(QRectF(r.left(), r.bottom() + u * 0.01, r.width(), u * 0.05), Qt.AlignmentFlag.AlignCenter,
                          "Press and hold here to palpate", DIM, self._font("hint", u * 0.03))
         face = box["face"]
         self.frames.set_side(self._face_px(face))
@@ -245,19 +248,22 @@ class TraineeWindow(PaintedScreen):
         bar = box["bar"]
         ink.texts.extend(paint_gauge(p, bar, v.bands, v.force_n, u * 0.026))
         ink.text(QRectF(bar.center().x() - u * 0.1, bar.bottom() + u * 0.01, u * 0.2, u * 0.05),
-                 Qt.AlignCenter, f"{v.force_n:.0f} N", TEXT, self._font("force", u * 0.035, True))
+                 Qt.AlignmentFlag.AlignCenter, f"{v.force_n:.0f} N", TEXT, self._font("force", u * 0.035, True))
         prompt = LEVEL_TEXT.get(v.level or "", "") if v.pain > 5 else ""  # what the patient says
         said = bool(prompt)
         if not said:
             prompt = "Examine the abdomen" if v.examining else "Begin when you are ready"
-        ink.text(box["prompt"], Qt.AlignCenter, prompt, RED if said else TEXT, self._font("prompt", u * 0.055, True))
+        ink.text(box["prompt"], Qt.AlignmentFlag.AlignCenter, prompt, RED if said else TEXT,
+                 self._font("prompt", u * 0.055, True))
 
     def _paint_answer(self, ink: Ink, layout: Layout, lw: float, lh: float) -> None:
         v, u, box = self.view, layout.u, layout.boxes
-        ink.text(box["title"], Qt.AlignCenter, "Where does it hurt?", TEXT, self._font("title", u * 0.075, True))
-        paint_map(ink.p, self.geo, MapView(regions=True, labels=True, selected=v.map.selected),
+        ink.text(box["title"], Qt.AlignmentFlag.AlignCenter, "Where does it hurt?", TEXT, self._font("title",
+                                                                                                     u * 0.075, True))
+        paint_map(ink.painter(), self.geo, MapView(regions=True, labels=True, selected=v.map.selected),
                   self._font("region", u * 0.028, True))
-        ink.text(box["hint"], Qt.AlignCenter | Qt.TextWordWrap, "Tap the region the patient showed you", DIM,
+        ink.text(box["hint"], Qt.AlignmentFlag.AlignCenter | Qt.TextFlag.TextWordWrap,
+                 "Tap the region the patient showed you", DIM,
                  self._font("hint2", u * 0.034))
 
     def _paint_debrief(self, ink: Ink, layout: Layout, lw: float, lh: float) -> None:
@@ -268,13 +274,14 @@ class TraineeWindow(PaintedScreen):
                 line_h = lh * 0.045
                 body = QRectF(body.x(), body.y(), body.width(), body.height() - line_h)
                 ink.text(QRectF(body.x() + lw * 0.03, body.bottom(), body.width() - lw * 0.06, line_h),
-                         Qt.AlignLeft | Qt.AlignVCenter, v.progress, TEXT, self._font("progress", u * 0.032, True))
-            paint_debrief(ink.p, ink, body, v.debrief, self.geo)
+                         Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignVCenter, v.progress, TEXT,
+                         self._font("progress", u * 0.032, True))
+            paint_debrief(ink.painter(), ink, body, v.debrief, self.geo)
         else:
-            ink.text(box["body"], Qt.AlignCenter, "Preparing your debrief...", TEXT,
+            ink.text(box["body"], Qt.AlignmentFlag.AlignCenter, "Preparing your debrief...", TEXT,
                      self._font("waiting", u * 0.05, True))
         if v.idle_left_s is not None:
-            ink.text(box["idle"], Qt.AlignLeft | Qt.AlignVCenter,
+            ink.text(box["idle"], Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignVCenter,
                      f"Back to the start in {max(int(v.idle_left_s), 0)} s", DIM, self._font("idle", u * 0.03))
 
     def _closing(self) -> None:
