@@ -19,6 +19,8 @@ BAD = {
     "non-finite": ("[signal]\ndead_band_n = nan\n", r"signal\.dead_band_n"),
     "unknown key": ("[session]\ntrials = 3\n", r"session\.trials: unknown key"),
     "not TOML": ("[session\n", r"bad\.toml"),
+    "keys that cannot work together": ("[learning]\nstop_window = 8\nstop_min_agree = 9\n",
+                                       r"learning\.stop_min_agree, learning\.stop_window: 9 Agree answers can never"),
 }
 
 
