@@ -14,6 +14,7 @@ from PySide6.QtGui import QImage
 from robopatient.ui import cli_bench, cli_kiosk
 
 
+@pytest.mark.realtime
 def test_demo_screenshot_and_exit(tmp_path, px):
     shot = tmp_path / "shots" / "demo.png"
     env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
@@ -26,7 +27,7 @@ def test_demo_screenshot_and_exit(tmp_path, px):
     p, o = QImage(str(shot)), QImage(str(operator))
     assert (p.width(), p.height()) == (1280, 800) and (o.width(), o.height()) == (1500, 900)
     assert px.distinct_colours(px.image_array(p)) > 50 and px.distinct_colours(px.image_array(o)) > 50
-    sessions = list((tmp_path / "data").iterdir())
+    sessions = [p for p in (tmp_path / "data").iterdir() if p.is_dir()]  # beside them: kiosk.lock
     assert len(sessions) == 1 and (sessions[0] / "session.json").is_file()  # the demo session ran
 
 
@@ -63,6 +64,7 @@ def test_operator_screenshot_path():
     assert cli_kiosk.operator_path("shot").as_posix() == "shot-operator.png"
 
 
+@pytest.mark.realtime
 def test_bench_ui_runs_and_reports(qapp, capsys):
     parser = argparse.ArgumentParser()
     cli_bench.add_arguments(parser)

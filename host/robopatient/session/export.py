@@ -28,13 +28,14 @@ import numpy as np
 from robopatient import reference_format as rf
 from robopatient.answers import Answer
 from robopatient.config import Config, config_to_dict
+from robopatient.errors import RobopatientError
 from robopatient.records.durable import append_durable
 from robopatient.records.samples import csv_line, read_samples, samples_csv
 from robopatient.session import logs
 from robopatient.session.schedule import FAMILIARISATION, MAIN, PlannedTrial
 
 
-class ExportError(ValueError):
+class ExportError(RobopatientError):
     """A session that cannot be exported or imported; the message names the file."""
 
 

@@ -17,7 +17,7 @@ from robopatient.sources.base import Source
 from robopatient.teaching.cases import Case
 from robopatient.teaching.engine import ExamEngine, exam_voice
 from robopatient.teaching.exam_log import ExamLog, recover_exams
-from robopatient.teaching.voice_profile import VoiceProfile, profile_for
+from robopatient.teaching.voice_profile import ProfileError, VoiceProfile, profile_for
 
 
 def _software() -> dict[str, str]:
@@ -38,8 +38,15 @@ def new_exam(config: Config, source: Source, case: Case, *, player=None, mode: s
     check_config(config)  # a configuration built or changed in code has not met the loader
     if player is not None:
         profile = profile or profile_for(exam_voice(config, player), config.teaching.profiles)
+        n_tracks = len(player.bank.tracks(profile.voice))
+        for level, track in profile.tracks.items():  # else the engine fails after the folder exists
+            if not 0 <= track < n_tracks:
+                raise ProfileError(config.teaching.profiles.get(profile.voice) or profile.source,
+                                   f"tracks.{level}: track {track} is outside 0..{n_tracks - 1}, "
+                                   f"the tracks of voice {profile.voice!r}")
     data_dir = Path(data_dir or config.teaching.data_dir)
-    recovered = recover_exams(data_dir)
+    skipped: list[str] = []
+    recovered = recover_exams(data_dir, skipped)
     status = source.status()
     meta = {"trainee": trainee_id, "mode": mode, "case": case.to_dict(), "software": _software(),
             "source": {"name": source.name, "info": status.info, "state": status.state.value},
@@ -52,5 +59,5 @@ def new_exam(config: Config, source: Source, case: Case, *, player=None, mode: s
     except Exception as exc:
         log.mark_interrupted(f"the exam could not start: {exc}")
         raise
-    engine.recovered = recovered
+    engine.recovered, engine.skipped = recovered, skipped
     return engine

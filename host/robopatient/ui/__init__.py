@@ -10,6 +10,8 @@ Three folders; study and teach never import each other, kiosk imports neither
 kiosk/ (shared by both kiosks):
 - shell: KioskParts (both windows on their screens, the idle reader, recalibration), VirtualPacer
   (steps a VirtualClock engine), face_or_drawn, open_calibration, close_kiosk_windows, delete_windows.
+- console: ConsoleWindow, the base of both consoles (state and message lines, device status,
+  the kiosk's close guard, abort and calibrate requests).
 - feed: ForceFeed (ring buffer filled on the acquisition thread), TappedPipeline, IdleReader.
 - calibration: CalibrationWizard (tare, weights per cell, save to the board); calibration_steps:
   the procedure as steps, no Qt.
@@ -33,7 +35,7 @@ teach/:
 - controller: TeachController(config, source, player, clock=, live_profile=, data_dir=, kiosk=,
   speed=, trainee_factory=, wall=): the trainee screen and the instructor console around one exam
   engine per exam; `tick()`, `tick_slow()`, `begin_exam(choice)`, `end_exam()`, `abort()`, `quit()`.
-- flow: Screen, TRANSITIONS, TraineeFlow (start -> exam -> answer -> debrief -> start), IdleTimer.
+- flow: Screen, FlowEvent, TABLE, TraineeFlow (start -> exam -> answer -> debrief -> start), IdleTimer.
 - trainee_window: TraineeWindow (touch targets, the demo's palpation surface), TraineeView.
 - console: InstructorConsole (next exam, live map, today's exams, CSV, past debriefs), ExamRow.
 - abdomen_paint (MapGeometry, MapView, paint_map), gauge_paint (Bands, paint_gauge), debrief_paint

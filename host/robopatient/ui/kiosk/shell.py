@@ -13,6 +13,7 @@ from PySide6.QtCore import QCoreApplication, QEvent
 
 from robopatient.config import Config
 from robopatient.face import load_face
+from robopatient.records import lsl
 from robopatient.signal import make_pipeline
 from robopatient.sources.base import Source
 from robopatient.ui.kiosk.feed import ForceFeed, IdleReader
@@ -94,7 +95,9 @@ class KioskParts:
         if self.virtual or self.idle is not None:
             return
         self._pipeline = make_pipeline(self.config, self.source)
-        self.idle = IdleReader(self.source, self._pipeline, self.feed).start()
+        streams = getattr(self, "streams", None)  # [records.lsl]: the force stream between sessions too
+        pipeline = self._pipeline if streams is None else lsl.TappedPipeline(self._pipeline, streams.push_block)
+        self.idle = IdleReader(self.source, pipeline, self.feed).start()
 
     def _stop_idle(self) -> None:
         if self.idle is not None:

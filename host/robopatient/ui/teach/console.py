@@ -10,12 +10,13 @@ commands stay on the configured chords.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import pyqtgraph as pg
-from PySide6.QtCore import QRectF, Qt, Signal
+from PySide6.QtCore import QRectF, Qt
 from PySide6.QtGui import QFont, QPainter
 from PySide6.QtWidgets import (
     QComboBox,
@@ -27,7 +28,6 @@ from PySide6.QtWidgets import (
     QHeaderView,
     QLabel,
     QLineEdit,
-    QMainWindow,
     QPushButton,
     QSplitter,
     QTableWidget,
@@ -36,10 +36,12 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from robopatient import files
 from robopatient.config import Config
+from robopatient.errors import RobopatientError
 from robopatient.records.trainee_index import TraineeIndex
 from robopatient.teaching.exam_log import load_debrief
-from robopatient.ui.kiosk.device_status import DeviceStatusBox
+from robopatient.ui.kiosk.console import ConsoleWindow
 from robopatient.ui.kiosk.feed import FeedWindow
 from robopatient.ui.kiosk.painted import BACKGROUND, FontCache
 from robopatient.ui.teach.abdomen_paint import MapGeometry, MapView, paint_map
@@ -49,7 +51,8 @@ from robopatient.ui.teach.trainee_page import TraineePage
 
 CHOOSE = ""  # the trainee chooses the case on the start screen
 SURPRISE = "*"  # a random case, its name hidden until the debrief
-EXAM_COLUMNS = ("time", "trainee", "case", "mode", "score", "light", "deep", "duration")
+EXAM_COLUMNS = ("time", "trainee", "case", "mode", "verdict", "score", "answer", "light", "deep", "max N",
+                "above limit", "pain events", "duration")
 
 
 @dataclass(frozen=True)
@@ -65,10 +68,19 @@ class ExamRow:
     light: int
     deep: int
     duration_s: float
+    verdict: str = ""  # pass, fail; "" for an older debrief
+    correct: bool | None = None  # the conclusion
+    max_force_n: float | None = None
+    above_limit_s: float | None = None
+    pain_events: int | None = None
 
     def cells(self) -> tuple[str, ...]:
         t = self.started[11:16] if len(self.started) >= 16 else self.started
-        return (t, self.trainee, self.case, self.mode, self.score, f"{self.light}/9", f"{self.deep}/9",
+        return (t, self.trainee, self.case, self.mode, self.verdict.upper() or "-", self.score,
+                "-" if self.correct is None else ("right" if self.correct else "wrong"), f"{self.light}/9",
+                f"{self.deep}/9", "-" if self.max_force_n is None else f"{self.max_force_n:.0f}",
+                "-" if self.above_limit_s is None else f"{self.above_limit_s:.1f} s",
+                "-" if self.pain_events is None else str(self.pain_events),
                 f"{int(self.duration_s // 60)}:{int(round(self.duration_s % 60)):02d}")
 
 
@@ -77,18 +89,29 @@ def exam_row(folder: str | Path, debrief: dict, started: str = "", trainee: str 
     return ExamRow(str(folder), started or str(debrief.get("finished", "")).replace("T", " "),
                    trainee or str(debrief.get("trainee", "")), case_title(debrief),
                    mode or str(debrief.get("mode", "")), score_text(debrief.get("score")),
-                   len(cov.get("light") or ()), len(cov.get("deep") or ()), float(debrief.get("duration_s") or 0.0))
+                   len(cov.get("light") or ()), len(cov.get("deep") or ()), float(debrief.get("duration_s") or 0.0),
+                   str(debrief.get("verdict") or ""), (debrief.get("answer") or {}).get("correct"),
+                   _num(debrief.get("max_force_n")), _num(debrief.get("time_above_limit_s")),
+                   len(debrief["pain_events"]) if isinstance(debrief.get("pain_events"), list) else None)
+
+
+def _num(x) -> float | None:
+    return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else None
 
 
 def write_exams_csv(path: str | Path, rows: list[ExamRow]) -> None:
     """The table as CSV: one row per exam, full start time, seconds, the folder for reference."""
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        w = csv.writer(f)
-        w.writerow(("started", "trainee", "case", "mode", "score", "light_regions", "deep_regions",
-                    "duration_s", "folder"))
-        for r in rows:
-            w.writerow((r.started, r.trainee, r.case, r.mode, r.score, r.light, r.deep, f"{r.duration_s:.1f}",
-                        r.folder))
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(("started", "trainee", "case", "mode", "score", "light_regions", "deep_regions",
+                "duration_s", "folder", "verdict", "answer_correct", "max_force_n", "time_above_limit_s",
+                "pain_events"))
+    for r in rows:  # an id like =HYPERLINK(...) is shown as text by a spreadsheet, never run
+        w.writerow([files.csv_cell(v) for v in (
+            r.started, r.trainee, r.case, r.mode, r.score, r.light, r.deep, f"{r.duration_s:.1f}", r.folder,
+            r.verdict, "" if r.correct is None else r.correct, "" if r.max_force_n is None else r.max_force_n,
+            "" if r.above_limit_s is None else r.above_limit_s, "" if r.pain_events is None else r.pain_events)])
+    files.save(path, buf.getvalue().encode("utf-8"))  # atomic: an earlier export stays whole on a full disk
 
 
 class MapWidget(QWidget):
@@ -110,7 +133,7 @@ class MapWidget(QWidget):
         p.setRenderHint(QPainter.RenderHint.Antialiasing, True)
         p.fillRect(self.rect(), BACKGROUND)
         self.geo.fit(QRectF(self.rect()).adjusted(8, 8, -8, -8))
-        paint_map(p, self.geo, self.view)
+        paint_map(p, self.geo, self.view, self.font())
         p.end()
 
 
@@ -159,18 +182,11 @@ def read_debrief(path: str | Path) -> dict:
     return data
 
 
-class InstructorConsole(QMainWindow):
-    abort_requested = Signal()
-    close_requested = Signal()  # the window's close button: the controller decides
-    calibrate_requested = Signal()
-
+class InstructorConsole(ConsoleWindow):
     def __init__(self, config: Config, abdomen, cases: list[tuple[str, str]], bands: Bands) -> None:
-        super().__init__()
-        self.setWindowTitle("Robopatient - instructor")
-        self.config = config
+        super().__init__("Robopatient - instructor", config, "waiting for a trainee")
         self.abdomen = abdomen
         self.bands = bands
-        self.guard_close = False
         self.rows: list[ExamRow] = []
         self.dialogs: list[QDialog] = []
         self.data_dir = Path(config.teaching.data_dir)  # the controller's data folder (trainee pages)
@@ -199,20 +215,12 @@ class InstructorConsole(QMainWindow):
         self.calibrate_button.clicked.connect(self.calibrate_requested)
         sv.addWidget(self.abort_button)
         sv.addWidget(self.calibrate_button)
-        self.state_label = QLabel("waiting for a trainee")
-        self.state_label.setWordWrap(True)
-        bold = QFont()
-        bold.setBold(True)
-        self.state_label.setFont(bold)
-        self.message = QLabel("")
-        self.message.setWordWrap(True)
         # Word-wrapped labels in their own box: inside a form's group they get a wrong height.
         now = QGroupBox("Now")
         nv = QVBoxLayout(now)
         nv.addWidget(self.state_label)
         nv.addWidget(self.message)
         self.message.setMinimumHeight(48)
-        self.device = DeviceStatusBox()
         left = QWidget()
         lv = QVBoxLayout(left)
         lv.addWidget(setup)
@@ -278,20 +286,15 @@ class InstructorConsole(QMainWindow):
         split.setSizes([320, 560, 620])
         self.setCentralWidget(split)
         ui = config.ui
-        self.statusBar().addWidget(QLabel(
+        self.show_shortcuts(
             f"Shortcuts: abort exam {ui.shortcut_abort}, quit {ui.shortcut_quit}, "
-            f"this window {ui.shortcut_operator}"))
+            f"this window {ui.shortcut_operator}")
 
     # ------------------------------------------------------------------ requests
 
-    def closeEvent(self, event) -> None:  # noqa: N802 (Qt name)
-        if self.guard_close:
-            event.ignore()
-            self.close_requested.emit()
-            return
+    def _before_close(self) -> None:
         for d in self.dialogs:
             d.close()
-        super().closeEvent(event)
 
     def add_case(self, name: str, title: str) -> None:
         if self.case.findData(name) < 0:
@@ -375,26 +378,17 @@ class InstructorConsole(QMainWindow):
     def export_csv(self, path: str | Path) -> bool:
         try:
             write_exams_csv(path, self.rows)
-        except OSError as exc:
-            self.show_message(f"cannot write {path}: {exc.strerror or exc}", error=True)
+        except RobopatientError as exc:  # the atomic writer's refusal, which names the file and the cause
+            self.show_message(str(exc), error=True)
             return False
         self.show_message(f"Exported {len(self.rows)} exams to {path}")
         return True
 
     # ------------------------------------------------------------------ display
 
-    def show_message(self, text: str, error: bool = False) -> None:
-        self.message.setText(f"<span style='color:#c0392b'>{text}</span>" if error else text)
-
-    def show_state(self, text: str) -> None:
-        self.state_label.setText(text)
-
     def set_running(self, running: bool) -> None:
         self.abort_button.setEnabled(running)
         self.calibrate_button.setEnabled(not running)
-
-    def show_status(self, st) -> None:
-        self.device.show_status(st)
 
     def show_live(self, view: MapView, pain: float | None, level: str | None) -> None:
         self.map.show_map(view)

@@ -46,12 +46,12 @@ from robopatient.ui.kiosk.shell import (
 )
 from robopatient.ui.teach.abdomen_paint import MapView
 from robopatient.ui.teach.console import CHOOSE, SURPRISE, InstructorConsole, exam_row
-from robopatient.ui.teach.flow import IdleTimer, Screen, TraineeFlow
+from robopatient.ui.teach.flow import FlowEvent, IdleTimer, Screen, TraineeFlow
 from robopatient.ui.teach.gauge_paint import Bands
 from robopatient.ui.teach.trainee_window import TraineeView, TraineeWindow
 
-ENGINE_EVENTS = {ExamState.ANSWERING: "engine_answering", ExamState.DEBRIEF: "engine_debrief",
-                 ExamState.ABORTED: "engine_aborted"}
+ENGINE_EVENTS = {ExamState.ANSWERING: FlowEvent.ENGINE_ANSWERING, ExamState.DEBRIEF: FlowEvent.ENGINE_DEBRIEF,
+                 ExamState.ABORTED: FlowEvent.ENGINE_ABORTED}
 
 
 def today_rows(data_dir: str | Path, day: str) -> list:
@@ -131,10 +131,10 @@ class TeachController(QObject, KioskParts):
         gui_app().installEventFilter(self.input)
         self.input.press.connect(self._press_key)
         tw = self.trainee
-        tw.chosen.connect(lambda choice: self.flow.handle("choose", choice=choice))
-        tw.done.connect(lambda: self.flow.handle("done"))
-        tw.answered.connect(lambda region: self.flow.handle("answer", region=region))
-        tw.finished.connect(lambda: self.flow.handle("finish"))
+        tw.chosen.connect(lambda choice: self.flow.handle(FlowEvent.CHOOSE, choice=choice))
+        tw.done.connect(lambda: self.flow.handle(FlowEvent.DONE))
+        tw.answered.connect(lambda region: self.flow.handle(FlowEvent.ANSWER, region=region))
+        tw.finished.connect(lambda: self.flow.handle(FlowEvent.FINISH))
         tw.touched.connect(self._touched)
         tw.surface.connect(self._surface)
         self.console.abort_requested.connect(self.abort)
@@ -152,16 +152,23 @@ class TeachController(QObject, KioskParts):
         self._slow.setInterval(200)
         self._slow.timeout.connect(self.tick_slow)
         if self.data_dir.is_dir():  # a restart: exams cut off are marked, the day's table is back
-            recovered = recover_exams(self.data_dir)
+            skipped: list[str] = []
+            recovered = recover_exams(self.data_dir, skipped)
             self.console.set_exams(today_rows(self.data_dir, time.strftime("%Y-%m-%d")))
-            self._say_recovered(recovered)
+            self._say_recovered(recovered, skipped)
 
-    def _say_recovered(self, folders) -> None:
-        """Exams cut off by a crash or a power cut: kept and marked; the instructor is told."""
+    def _say_recovered(self, folders, skipped: list[str] | None = None) -> None:
+        """Exams cut off by a crash or a power cut: kept and marked; folders that could not be
+        judged (malformed, links): left as they are. The instructor is told of both."""
+        lines = []
         if folders:
             names = ", ".join(Path(f).name for f in folders)
-            self.console.show_message(f"{len(folders)} exam(s) were interrupted (crash or power cut) and are "
-                                      f"kept, marked: {names}", error=True)
+            lines.append(f"{len(folders)} exam(s) were interrupted (crash or power cut) and are kept, marked: {names}")
+        if skipped:
+            lines.append(f"{len(skipped)} exam folder(s) could not be read and were left as they are: "
+                         + "; ".join(skipped))
+        if lines:
+            self.console.show_message("\n".join(lines), error=True)
 
     def add_case(self, case) -> None:
         """A case from a file (kiosk --case FILE): offered like the shipped ones."""
@@ -215,7 +222,7 @@ class TeachController(QObject, KioskParts):
         self.console.set_running(True)
         self.console.trainee.clear()  # the id was for this exam; the next trainee gives their own
         self.console.show_message(f"Exam folder: {engine.folder}")
-        self._say_recovered(engine.recovered)
+        self._say_recovered(engine.recovered, engine.skipped)
         self.exam_started.emit(engine)
         engine.start()
         if self.virtual and self.speed > 0:
@@ -316,7 +323,7 @@ class TeachController(QObject, KioskParts):
         if force > self.config.kiosk.activity_force_n:
             self.idle_timer.touch(now)
         if self.flow.screen != Screen.START and self.idle_timer.expired(now):
-            self.flow.handle("idle")
+            self.flow.handle(FlowEvent.IDLE)
             snap = None
         self.trainee.show_view(self._view(snap, force, now))
 
@@ -360,7 +367,11 @@ class TeachController(QObject, KioskParts):
                 con.show_message(f"exam stopped: {self.pacer.error}", error=True)
         else:
             con.show_state(f"waiting for a trainee ({self.flow.screen.value} screen)")
-        con.show_live(self._map_view(snap), snap.pain if snap is not None else None,
+        live = self._map_view(snap)
+        if self.engine is not None:  # the instructor sees the case's tender sites; the trainee never does
+            live = dataclasses.replace(live, tender=frozenset(self.engine.case.tender_regions), labels=True,
+                                       orient=True)
+        con.show_live(live, snap.pain if snap is not None else None,
                       snap.level if snap is not None else None)
         con.show_plot(self.feed.window(self.config.ui.plot_window_s))
 
