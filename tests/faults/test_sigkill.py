@@ -61,6 +61,17 @@ def test_a_session_started_from_a_population_prior_resumes_with_the_same_decisio
     _kill_and_resume(faults, tmp_path, config, 3)
 
 
+def test_a_bayes_session_resumes_with_the_same_decisions(faults, tmp_path):
+    """12 trials per voice: past the bayes agent's first 8 answers (covering the levels), into
+    Bayes-UCB on its posterior; started from a population prior, which sets its prior sds."""
+    save_prior(build_prior([_member("A", 1), _member("B", 2)], GRID), tmp_path / "prior.json")
+    config = tmp_path / "c.toml"
+    config.write_text(CONFIG.replace('agent = "interactive"', 'agent = "bayes"')
+                      .replace("trials_per_voice = 6", "trials_per_voice = 12")
+                      + f'prior = "{tmp_path / "prior.json"}"\n')
+    _kill_and_resume(faults, tmp_path, config, 5)
+
+
 def _member(person: str, best_amp: int) -> Member:
     table = np.full((4, 4, 4), 0.3)
     table[:, best_amp, :] = 0.8

@@ -196,6 +196,8 @@ def _run_study(args: argparse.Namespace, config, app) -> int:
     if autopilot_specs and not clock.virtual:
         controller.session_started.connect(autopilot_factory)
     controller.show(windowed=args.windowed)
+    if args.config:  # the console names the file it runs with, not "defaults"
+        controller.operator.config_path.setText(str(Path(args.config).resolve()))
     for m in messages + ([controller.face_error] if controller.face_error else []):
         controller.operator.show_message(m, error=True)
         print(f"robopatient kiosk: {m}", file=sys.stderr)
