@@ -22,12 +22,12 @@ def write_debrief_png(debrief: dict, abdomen, path: str | Path, size: tuple[int,
 
     app = QGuiApplication.instance() or QGuiApplication(["robopatient"])  # noqa: F841 (fonts need one)
     w, h = size
-    image = QImage(w, h, QImage.Format_ARGB32)
+    image = QImage(w, h, QImage.Format.Format_ARGB32)
     image.fill(BACKGROUND)
     fonts = FontCache()
     fonts.follow(h)
     p = QPainter(image)
-    p.setRenderHint(QPainter.Antialiasing, True)
+    p.setRenderHint(QPainter.RenderHint.Antialiasing, True)
     paint_debrief(p, Ink(p, fonts), QRectF(6, 6, w - 12, h - 12), debrief, MapGeometry(abdomen))
     p.end()
     path = Path(path)
