@@ -10,14 +10,14 @@ import threading
 import time
 
 from PySide6.QtCore import QCoreApplication, QEvent
-from PySide6.QtWidgets import QApplication
 
 from robopatient.config import Config
 from robopatient.face import load_face
 from robopatient.records import lsl
 from robopatient.signal import make_pipeline
+from robopatient.sources.base import Source
 from robopatient.ui.kiosk.feed import ForceFeed, IdleReader
-from robopatient.ui.kiosk.screens import place_kiosk_windows
+from robopatient.ui.kiosk.screens import gui_app, place_kiosk_windows
 
 LINK_BANNER = "Board disconnected - reconnecting..."
 
@@ -66,6 +66,11 @@ class KioskParts:
     """What both kiosk controllers (study, teaching) do alike with their two windows and the idle
     force feed. The controller has config, source, feed, virtual, kiosk and _windows()."""
 
+    config: Config
+    source: Source
+    feed: ForceFeed
+    virtual: bool
+    kiosk: bool
     idle: IdleReader | None = None
     _pipeline = None  # the idle reader's (the calibration wizard works on it)
     _windowed = False
@@ -90,10 +95,8 @@ class KioskParts:
         if self.virtual or self.idle is not None:
             return
         self._pipeline = make_pipeline(self.config, self.source)
-        pipeline = self._pipeline
         streams = getattr(self, "streams", None)  # [records.lsl]: the force stream between sessions too
-        if streams is not None:
-            pipeline = lsl.TappedPipeline(pipeline, streams.push_block)
+        pipeline = self._pipeline if streams is None else lsl.TappedPipeline(self._pipeline, streams.push_block)
         self.idle = IdleReader(self.source, pipeline, self.feed).start()
 
     def _stop_idle(self) -> None:
@@ -127,7 +130,7 @@ def open_calibration(config: Config, source, feed: ForceFeed, pipeline, parent, 
 def close_kiosk_windows(input_filter, on_screens, screen_window, operator_window) -> None:
     """The end of a kiosk: the application-wide input filter and screen watch removed, the close
     guards lifted, both windows closed."""
-    app = QApplication.instance()
+    app = gui_app()
     app.removeEventFilter(input_filter)
     app.screenAdded.disconnect(on_screens)
     app.screenRemoved.disconnect(on_screens)
@@ -141,4 +144,4 @@ def delete_windows(*windows) -> None:
     """Delete windows now: Qt objects left for interpreter exit can crash it (pyqtgraph)."""
     for w in windows:
         w.deleteLater()
-    QCoreApplication.sendPostedEvents(None, QEvent.DeferredDelete)
+    QCoreApplication.sendPostedEvents(None, QEvent.Type.DeferredDelete)
