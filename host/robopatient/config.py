@@ -540,16 +540,25 @@ class TeachingConfig:
                                        help="voice -> voice profile file; a voice not listed uses the preset")
     data_dir: str = setting("robopatient-exams", help="folder of exam folders")
     tare_at_start: bool = setting(True, help="no-load tare (signal.tare_s) before each exam (board sources)")
-    touch_min_n: float = setting(3.0, help="below this the hand is not examining (centre of pressure unreliable)",
+    # The force bands: textbooks give light and deep palpation as depth (about 1 cm, 4-5 cm), not
+    # force, and the force for a depth depends on the phantom: `teach calibrate` derives them from
+    # an experienced examiner on the phantom in use. These defaults are for an uncalibrated phantom.
+    touch_min_n: float = setting(3.0, help="below this the hand is not examining (centre of pressure unreliable); "
+                                 "judgement call: the plate's centre of pressure settles above ~3 N",
                                  min=0.0, max=50.0, unit="N")
-    light_max_n: float = setting(15.0, help="light (superficial) palpation: touch_min_n up to this", min=1.0,
-                                 max=100.0, unit="N")
-    deep_min_n: float = setting(20.0, help="deep palpation: at least this", min=1.0, max=150.0, unit="N")
-    safe_limit_n: float = setting(45.0, help="more force than a trainee should use", min=1.0, max=200.0, unit="N")
+    light_max_n: float = setting(15.0, help="light (superficial) palpation: touch_min_n up to this; default for "
+                                 "an uncalibrated phantom, a judgement call (about 1 cm on a soft phantom)",
+                                 min=1.0, max=100.0, unit="N")
+    deep_min_n: float = setting(20.0, help="deep palpation: at least this; default for an uncalibrated phantom, "
+                                "a judgement call (about 4-5 cm on a soft phantom)", min=1.0, max=150.0, unit="N")
+    safe_limit_n: float = setting(45.0, help="more force than a trainee should use; default for an uncalibrated "
+                                  "phantom, a judgement call just above the reference study's 42-46 N mean "
+                                  "maximum (a pressing habit, not a pain threshold)", min=1.0, max=200.0, unit="N")
     dwell_s: float = setting(0.3, help="time in a force band over a region for it to count as examined",
                              min=0.0, max=10.0, unit="s")
     levels: list[float] = setting(default_factory=lambda: [20.0, 45.0, 70.0], min=0.0, max=100.0,
-                                  help="pain at which the mild, moderate and severe sounds play")
+                                  help="pain at which the mild, moderate and severe sounds play; judgement "
+                                  "call: thirds of the 0-100 scale above a painless fifth")
     rearm_drop: float = setting(10.0, help="a level sounds again only after pain fell this far below it",
                                 min=0.0, max=100.0)
     refractory_s: float = setting(1.0, help="least time between two level sounds", min=0.0, max=30.0, unit="s")
@@ -565,6 +574,25 @@ class TeachingConfig:
     debrief_points: int = setting(400, help="points of the debrief's path and force curves", min=10, max=100_000)
     virtual_step_s: float = setting(0.05, help="--fast: virtual-clock step", min=0.001, max=1.0, unit="s")
     seed: int = setting(0, help="seed of the random trainee")
+    # The patient's signs (robopatient.teaching.pain). Judgement calls, each with its reason.
+    breath_s: float = setting(2.0, help="a deep breath in (Murphy's sign) takes this long; judgement call: an "
+                              "adult's deep inspiration lasts about 2 s", min=0.2, max=10.0, unit="s")
+    tap_max_n: float = setting(12.0, help="percussion: a tap peaks at no more than this; judgement call: light "
+                               "finger percussion is a few newtons, a press twice that", min=1.0, max=100.0,
+                               unit="N")
+    tap_max_s: float = setting(0.25, help="percussion: a tap stays above touch_min_n no longer than this; "
+                               "judgement call: a percussion stroke is brief, a light press lasts over 0.5 s",
+                               min=0.02, max=2.0, unit="s")
+    sign_near_spreads: float = setting(1.5, help="a sign is tested at its site within this many of the site's "
+                                       "spreads; judgement call: a hand is about 1.5 spreads of a 20 mm site wide",
+                                       min=0.1, max=10.0)
+    force_scale: float = setting(1.0, help="the phantom's stiffness against the one the cases were written for: "
+                                 "every case force times this (teach calibrate writes it); 1 = uncalibrated",
+                                 min=0.1, max=10.0)
+    calibration: str = setting("", help="a file written by `teach calibrate` whose bands, dwell, limit and "
+                               "force scale replace these settings (relative to the config file); '' = none")
+    history_in_assessment: bool = setting(True, help="show the case's history at the start of an assessment "
+                                          "exam (false: the trainee examines without it)")
 
 
 # --------------------------------------------------------------------------- analysis
@@ -744,9 +772,40 @@ def load_config(path: str | Path | None = None) -> Config:
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
     try:
-        return config_from_dict(values)
+        return with_calibration(config_from_dict(values), path.parent)
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from exc
+
+
+# The settings a `teach calibrate` file may set (robopatient.teaching.calibration writes them).
+CALIBRATED_KEYS = ("light_max_n", "deep_min_n", "safe_limit_n", "dwell_s", "force_scale")
+
+
+def with_calibration(config: Config, base_dir: str | Path = ".") -> Config:
+    """`config` with the bands of its `teaching.calibration` file (relative to base_dir), if any."""
+    name = config.teaching.calibration
+    if not name:
+        return config
+    path = Path(base_dir) / name
+    try:
+        values = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"teaching.calibration: cannot read {path}: {getattr(exc, 'strerror', None) or exc}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"teaching.calibration: {path}: not valid TOML: {exc}") from exc
+    table = values.get("teaching")
+    if set(values) != {"teaching"} or not isinstance(table, dict):
+        raise ConfigError(f"teaching.calibration: {path}: expected one [teaching] table")
+    for key in table:
+        if key not in CALIBRATED_KEYS:
+            raise ConfigError(f"teaching.calibration: {path}: teaching.{key}: not a calibrated setting; allowed: "
+                              f"{', '.join(CALIBRATED_KEYS)}")
+    try:
+        teaching = _build(TeachingConfig, table, "teaching", config.teaching)
+        check_config(teaching, "teaching")
+    except ConfigError as exc:
+        raise ConfigError(f"teaching.calibration: {path}: {exc}") from exc
+    return dataclasses.replace(config, teaching=dataclasses.replace(teaching, calibration=str(path)))
 
 
 def config_to_dict(config: Any) -> dict[str, Any]:

@@ -10,7 +10,8 @@ import pytest
 from robopatient.teaching.abdomen import REGIONS
 from robopatient.teaching.cases import CaseError, cases_dir, load_case, parse_case, resolve_case, shipped_cases
 
-SHIPPED = ("normal", "appendicitis", "cholecystitis", "diverticulitis", "peritonitis")
+SHIPPED = ("normal", "appendicitis", "appendicitis_cough", "appendicitis_guarding", "cholecystitis", "cystitis",
+           "diverticulitis", "mesenteric_ischaemia", "pancreatitis", "peritonitis")
 
 
 def test_every_shipped_case_parses_and_says_what_it_models():
@@ -28,7 +29,8 @@ def test_shipped_cases_model_their_signs():
     assert c["appendicitis"].rebound is not None and c["appendicitis"].rebound.site == "mcburney"
     assert c["appendicitis"].referred[0].region == "left_iliac"  # Rovsing's sign
     assert c["cholecystitis"].tender_regions == ("right_hypochondrium",)
-    assert c["cholecystitis"].sites[0].onset_n > 10  # deep press only (Murphy's sign)
+    gb = c["cholecystitis"].sites[0]  # Murphy's sign is the inspiratory catch, not deep tenderness
+    assert gb.inspiration is not None and gb.landmark == "right_costal_mcl" and gb.onset_n > 5
     assert c["diverticulitis"].tender_regions == ("left_iliac",)
     assert c["peritonitis"].tender_regions == REGIONS and c["peritonitis"].rebound.site is None
     assert c["normal"].tender_regions == () and c["normal"].abdomen.threshold_n >= 30
@@ -61,8 +63,8 @@ def test_the_good_base_parses():
 
 @pytest.mark.parametrize("text,key,words", [
     ("name = ", "", "not valid TOML"),
-    ("colour = 1\n" + GOOD, "colour", "unknown key; allowed keys: abdomen, name"),
-    (GOOD + "colour = 1\n", "site[0].colour", "unknown key; allowed keys: centre_mm, gain"),
+    ("colour = 1\n" + GOOD, "colour", "unknown key; allowed keys: abdomen, history, judgement, name"),
+    (GOOD + "colour = 1\n", "site[0].colour", "unknown key; allowed keys: centre_mm, cough, gain"),
     (GOOD.replace('title = "T"\n', ""), "title", "missing"),
     (GOOD.replace('name = "t"', 'name = "Bad Name"'), "name", "lower-case"),
     (GOOD.replace('region = "right_iliac"', 'region = "appendix"'), "site[0].region",

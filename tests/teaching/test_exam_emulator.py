@@ -34,9 +34,8 @@ def test_systematic_trainee_on_appendicitis(systematic):
     assert d["tender_examined_last"] is True
     assert d["answer"] == {"named": "right_iliac", "answered": True, "correct": True}
     severe = [e for e in d["pain_events"] if e["level"] == "severe"]
-    rebounds = [e for e in d["pain_events"] if e["kind"] == "rebound"]
-    assert severe and rebounds
-    for e in severe + rebounds:  # all at positions inside the right iliac fossa
+    assert severe and not [e for e in d["pain_events"] if e["kind"] == "rebound"]  # gentle tests, no rapid release
+    for e in severe:  # all at positions inside the right iliac fossa
         assert AMAP.region_at(e["x_mm"], e["y_mm"]) == "right_iliac" == e["region"]
     assert all(c["passed"] for c in d["checklist"])
     assert d["score"] >= 90

@@ -28,6 +28,17 @@ REGION_TITLES: dict[str, str] = {
     "left_iliac": "Left iliac fossa",
 }
 QUADRANTS: tuple[str, ...] = ("RUQ", "LUQ", "RLQ", "LLQ")
+# Points of the map a case site or a press can name; they follow the lab's own boundaries.
+# *_costal_mcl: where a mid-clavicular line meets the costal margin, where the hand rests for
+# Murphy's sign (the gallbladder fundus lies under the tip of the right ninth costal cartilage,
+# on the right mid-clavicular line; McGee, Evidence-Based Physical Diagnosis). The costal margin
+# at that line lies above the subcostal line (which passes through its lowest point, the tenth
+# rib): COSTAL_ABOVE_SUBCOSTAL_MM above it, a judgement call for the 200 mm phantom. The point
+# lies MCL_INSIDE_MM to the lateral side of the line, so that a hand held there counts in the
+# hypochondrium rather than on the region boundary (a fingertip's width is ~15 mm).
+LANDMARKS: tuple[str, ...] = ("right_costal_mcl", "left_costal_mcl", "umbilicus")
+COSTAL_ABOVE_SUBCOSTAL_MM = 10.0
+MCL_INSIDE_MM = 3.0
 
 _EDGES = {"+x": (1.0, 0.0), "-x": (-1.0, 0.0), "+y": (0.0, 1.0), "-y": (0.0, -1.0)}
 
@@ -126,6 +137,22 @@ class AbdomenMap:
     def region_centre_mm(self, name: str) -> tuple[float, float]:
         """Centre of a region in plate mm."""
         return self.to_plate(*self.region_centre_uv(name))
+
+    def landmark_body_mm(self, name: str) -> tuple[float, float]:
+        """A landmark (LANDMARKS) in body mm, from this map's lines."""
+        if name == "umbilicus":
+            u, v = float(self.umbilicus[0]), float(self.umbilicus[1])
+            return (u - 0.5) * float(self.size[0]), (v - 0.5) * float(self.size[1])
+        if name not in ("right_costal_mcl", "left_costal_mcl"):
+            raise ValueError(f"unknown landmark {name!r}; landmarks: {', '.join(LANDMARKS)}")
+        right = name.startswith("right")
+        u = float(self.columns[0] if right else self.columns[1])
+        y = (float(self.rows[0]) - 0.5) * float(self.size[1]) - COSTAL_ABOVE_SUBCOSTAL_MM
+        return (u - 0.5) * float(self.size[0]) + (-MCL_INSIDE_MM if right else MCL_INSIDE_MM), y
+
+    def landmark_mm(self, name: str) -> tuple[float, float]:
+        """A landmark in plate mm."""
+        return self.body_mm_to_plate(*self.landmark_body_mm(name))
 
     def region_centre_body_mm(self, name: str) -> tuple[float, float]:
         u, v = self.region_centre_uv(name)

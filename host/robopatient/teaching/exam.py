@@ -39,11 +39,12 @@ from robopatient.session import logs
 from robopatient.session.events import EventFeed
 from robopatient.sources.base import Source
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
-from robopatient.teaching.cases import Case
+from robopatient.teaching.cases import Case, scale_forces
 from robopatient.teaching.debrief import Debrief, ExamFrames, compute_debrief, frame_durations
 from robopatient.teaching.exam_log import ExamLog, recover_exams
-from robopatient.teaching.pain import PainModel
+from robopatient.teaching.pain import PainModel, SignParams
 from robopatient.teaching.reactions import Follower, LevelTracker
+from robopatient.teaching.signs import asked_first, manoeuvres, sign_summary
 from robopatient.teaching.voice_profile import VoiceProfile, profile_for
 
 FLUSH_S = 0.5  # samples reach the disk (fsync'd) at least this often
@@ -79,6 +80,9 @@ class ExamSnapshot:
     covered_light: frozenset[str]
     covered_deep: frozenset[str]
     level: str | None  # the highest level latched (sounded and not yet re-armed)
+    caption: str  # what the patient just did (caught the breath, coughed, pointed), or ""
+    caption_t_s: float  # exam time of that caption
+    pointing: tuple[str, ...]  # where the patient pointed when asked (regions), () before asking
     case_name: str
     case_title: str
     mode: str
@@ -92,7 +96,7 @@ class ExamSnapshot:
 
 @dataclass
 class _Input:
-    kind: str  # begin, done, answer, abort
+    kind: str  # begin, done, answer, abort, inspire, cough, ask
     value: Any = None
 
 
@@ -115,7 +119,9 @@ class ExamEngine:
             pipeline = make_pipeline(config, source)
         self.pipeline = pipeline
         self.map = AbdomenMap.from_config(self.teaching.abdomen)
-        self.model = PainModel(case, self.map)
+        # A stiffer phantom needs more force for the same depth: the case's forces follow it.
+        self.model = PainModel(scale_forces(case, self.teaching.force_scale), self.map,
+                               SignParams.from_config(self.teaching))
         self.levels = LevelTracker(self.teaching.levels, self.teaching.rearm_drop, self.teaching.refractory_s)
         self.face = Follower(config.face.smoothing_s)
         self._owns_player = player is None
@@ -148,6 +154,10 @@ class ExamEngine:
         self._frames: list[tuple[np.ndarray, ...]] = []
         self.pain_events: list[dict[str, Any]] = []
         self.triggers: list[Any] = []  # audio Triggers of the pain events, in order
+        self.sign_records: list[dict[str, Any]] = []  # every test of a sign (pain.py), with exam time
+        self.asks: list[float] = []  # exam times the trainee asked where it hurts
+        self._caption: tuple[str, float] = ("", 0.0)
+        self._pointing: tuple[str, ...] = ()
         self._dwell = np.zeros((2, len(REGIONS)))  # light, deep seconds per region
         self._covered: tuple[set[str], set[str]] = (set(), set())  # region names palpated light, deep
         # force, cop, region index, raw pain
@@ -177,6 +187,18 @@ class ExamEngine:
 
     def abort(self) -> None:
         self._inputs.put(_Input("abort"))
+
+    def inspire(self) -> None:
+        """Ask the patient to breathe in (Murphy's sign: with a hand held under the costal margin)."""
+        self._inputs.put(_Input("inspire"))
+
+    def cough(self) -> None:
+        """Ask the patient to cough (cough tenderness: no press needed)."""
+        self._inputs.put(_Input("cough"))
+
+    def ask(self) -> None:
+        """Ask the patient where it hurts (before touching, as taught); begins the exam if need be."""
+        self._inputs.put(_Input("ask"))
 
     # ================================================================ running
 
@@ -316,6 +338,7 @@ class ExamEngine:
         if self.state == ExamState.EXAMINING:
             self._react(t, frames, cop)  # sounds first: nothing below delays them
             self._cover(t, force, frames.region)
+            self._signs_in(t, force, frames)
         self.face.feed(t, frames.pain)
         self._t_last = float(t[-1])
         i = len(t) - 1
@@ -331,6 +354,8 @@ class ExamEngine:
         due = [(i, lvl, "level") for i, lvl in self.levels.feed(t, frames.pain)]
         for i in frames.rebounds.tolist():
             due.append((i, self.levels.rebound(float(t[i])), "rebound"))
+        for i in frames.catches:  # the catch of the breath: a short cry at once
+            due.append((i, self.levels.force(float(t[i]), min(1, len(self.levels.names) - 1)), "catch"))
         due.sort()
         for i, lvl, kind in due:
             self.triggers.append(self.player.trigger(self.variants[lvl]))
@@ -342,6 +367,17 @@ class ExamEngine:
                   "felt_in": REGIONS[felt] if felt >= 0 else None, "x_mm": x, "y_mm": y}
             self.pain_events.append(ev)
             self.event("pain", event=ev)
+
+    def _signs_in(self, t, force, frames) -> None:
+        for r in frames.signs:
+            i = r["i"]
+            region = int(frames.region[i])
+            rec = {**{k: v for k, v in r.items() if k != "i"}, "t_s": round(float(t[i]), 4),
+                   "region": REGIONS[region] if region >= 0 else None, "force_n": round(float(force[i]), 2)}
+            self.sign_records.append(rec)
+            self.event("sign", record=rec)
+            if rec["caption"]:
+                self._caption = (rec["caption"], float(t[i]))
 
     def _cover(self, t, force, region) -> None:
         c = self.teaching
@@ -358,7 +394,7 @@ class ExamEngine:
         pending = self._held + _drain(self._inputs)
         self._held = []
         for inp in pending:
-            if self._taring and inp.kind == "begin":
+            if self._taring and inp.kind in ("begin", "ask"):
                 self._held.append(inp)  # begins when the tare is done
                 continue
             self._handle(inp)
@@ -398,6 +434,24 @@ class ExamEngine:
     def _on_unanswered(self, inp: _Input) -> ExamState:
         return self._finish(answered=False, named=None, ended_by=inp.kind)
 
+    def _on_inspire(self, inp: _Input) -> ExamState:
+        self.model.inspire(self._t_last)
+        return self.state
+
+    def _on_cough(self, inp: _Input) -> ExamState:
+        self.model.cough(self._t_last)
+        return self.state
+
+    def _on_ask(self, inp: _Input) -> ExamState:
+        history = self.case.history
+        self._pointing = history.points_to if history is not None else ()
+        says = (history.says if history is not None and history.says else
+                "It hurts here" if self._pointing else "It doesn't really hurt anywhere")
+        self.asks.append(self._t_last)
+        self._caption = (f'"{says}"', self._t_last)
+        self.event("ask", points_to=list(self._pointing), says=says)
+        return ExamState.EXAMINING
+
     def _on_abort(self, inp: _Input) -> ExamState:
         self._finish_aborted("aborted")
         return ExamState.ABORTED
@@ -420,13 +474,20 @@ class ExamEngine:
         frames = self._examining_frames()
         d = compute_debrief(self.case, frames, self.pain_events, answered=answered, named=named,
                             config=self.teaching, duration_s=self._t_done if self._t_done is not None else self._t_last)
-        extra = {"trainee": self.trainee_id, "mode": self.mode, "voice": self.voice, "profile": self.profile.source,
+        extra = {**self.patient_findings(frames),
+                 "trainee": self.trainee_id, "mode": self.mode, "voice": self.voice, "profile": self.profile.source,
                  "ended_by": ended_by, "folder": str(self.folder),
                  "finished": datetime.now().isoformat(timespec="seconds")}
         debrief = self.debrief = dataclasses.replace(d, extra=extra)
         self._write(self._flush_job(), wait=True)
         self._write(lambda: self.log.write_debrief(debrief.to_dict()), wait=True)
         return ExamState.ABORTED if self.error else ExamState.DEBRIEF
+
+    def patient_findings(self, frames: ExamFrames) -> dict[str, Any]:
+        """The debrief's account of the patient: the signs, the manoeuvres, asking first."""
+        return {"signs": sign_summary(self.case, self.sign_records), "manoeuvres": manoeuvres(self.sign_records),
+                "asked_first": asked_first(self.asks, frames.t_s, frames.force_n, self.teaching.touch_min_n),
+                "asked_s": [round(a, 3) for a in self.asks]}
 
     def _finish_aborted(self, reason: str) -> None:
         self._write(self._flush_job(), wait=True)
@@ -495,6 +556,7 @@ class ExamEngine:
             region=REGIONS[region] if region is not None and region >= 0 else None,
             covered_light=frozenset(self._covered[0]), covered_deep=frozenset(self._covered[1]),
             level=self.levels.names[latched[-1]] if len(latched) else None,
+            caption=self._caption[0], caption_t_s=self._caption[1], pointing=self._pointing,
             case_name=self.case.name, case_title=self.case.title, mode=self.mode, link=status.state.value,
             link_message=status.message, taring=self._taring, folder=str(self.folder), error=self.error,
             debrief=self.debrief)
@@ -524,6 +586,10 @@ def _drain(q: queue.SimpleQueue) -> list:
 TRANSITIONS: dict[tuple[ExamState, str], Callable[[ExamEngine, _Input], ExamState]] = {
     (ExamState.READY, "begin"): ExamEngine._on_begin,
     (ExamState.READY, "abort"): ExamEngine._on_abort,
+    (ExamState.READY, "ask"): ExamEngine._on_ask,  # asking first begins the exam
+    (ExamState.EXAMINING, "ask"): ExamEngine._on_ask,
+    (ExamState.EXAMINING, "inspire"): ExamEngine._on_inspire,
+    (ExamState.EXAMINING, "cough"): ExamEngine._on_cough,
     (ExamState.EXAMINING, "done"): ExamEngine._on_done,
     (ExamState.EXAMINING, "abort"): ExamEngine._on_abort,
     (ExamState.EXAMINING, "source_ended"): ExamEngine._on_unanswered,

@@ -52,10 +52,14 @@ class LevelTracker:
 
     def rebound(self, t: float) -> int:
         """A rebound: the severe level, sounded now."""
-        top = len(self.names) - 1
-        self.latched[:] = True
+        return self.force(t, len(self.names) - 1)
+
+    def force(self, t: float, level: int) -> int:
+        """A sign the trainee is testing (a rebound, an inspiratory catch): `level` sounded now,
+        whatever the latches and the refractory time; the levels up to it latch."""
+        self.latched[: level + 1] = True
         self.last_sound_t = float(t)
-        return top
+        return level
 
 
 class Follower:

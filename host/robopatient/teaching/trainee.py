@@ -1,17 +1,29 @@
 """Scripted trainees for tests and demos: a list of timed presses at positions, and an answer.
 
-- `systematic`: all nine regions lightly, then deeply, the tender area last in each pass (a
-  fast release there: the rebound test); names the tender region;
+- `systematic`: asks where it hurts first; all nine regions lightly, then deeply, the tender area
+  last in each pass (deep palpation skipped in generalised peritonism); then the gentle tests the
+  case suggests (a cough, taps over the tender area, Murphy's manoeuvre on both sides) instead of
+  a rapid release; names the tender region;
 - `careless`: deep at once, the tender area first, too hard, a few regions only;
 - `random`: presses at random places and forces (seeded); a random answer;
 - a TOML file of presses::
 
       answer = "right_iliac"          # a region, or "none" (no tenderness)
+      ask_first = true                # optional: asks where it hurts before touching
       [[press]]
-      region = "epigastric"           # or x_mm/y_mm (plate mm), or u/v (body coordinates)
+      region = "epigastric"           # or x_mm/y_mm (plate mm), u/v (body coordinates), or
+                                      # landmark = "right_costal_mcl" (abdomen.LANDMARKS)
       force_n = 8.0
-      start_s = 0.5                   # optional: default right after the previous press
+      start_s = 0.5                   # optional: default right after the previous item
       rise_s = 0.4                    # optional, as hold_s, release_s, gap_s
+      inspire = true                  # optional: asks the patient to breathe in as the hold begins
+      [[tap]]                         # light quick taps (percussion), placed like a press
+      region = "right_iliac"
+      count = 4                       # optional (3), as force_n (5 N), interval_s (0.35 s)
+      [[cough]]                       # asks the patient to cough, in the sequence like a press
+      gap_s = 2.0                     # optional: time to watch the response (2 s)
+
+  Items run in the order the file lists them. Any other key is refused, naming the key.
 
 `poll(engine)` drives an exam on the emulator: after the tare it puts the presses on the plate
 (the emulator's profile) and begins, says done after the last press, then answers.
@@ -20,13 +32,14 @@
 from __future__ import annotations
 
 import random as _random
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from robopatient.config import PlateConfig
 from robopatient.sources.emulator.profiles import Presses, press_at
-from robopatient.teaching.abdomen import REGIONS, AbdomenMap
+from robopatient.teaching.abdomen import LANDMARKS, REGIONS, AbdomenMap
 from robopatient.teaching.cases import Case
 
 TRAINEE_NAMES = ("systematic", "careless", "random")
@@ -51,6 +64,10 @@ class ScriptPress:
         return self.start_s + self.rise_s + self.hold_s + self.release_s
 
 
+TAP = {"rise_s": 0.04, "hold_s": 0.02, "release_s": 0.06}  # a light quick tap, ~0.1 s in all
+COUGH_WATCH_S = 2.0  # after asking for a cough, time to watch the response
+
+
 @dataclass
 class ScriptedTrainee:
     name: str
@@ -58,12 +75,17 @@ class ScriptedTrainee:
     answer: str | None
     answer_delay_s: float = 0.8
     done_delay_s: float = 0.4
+    actions: list[tuple[float, str]] = field(default_factory=list)  # (script time, inspire | cough)
+    ask_first: bool = False
+    extra: dict = field(default_factory=dict)  # other answer keys, as the file gives them
     _phase: str = field(default="wait", repr=False)
     _t_done: float = field(default=0.0, repr=False)
+    _next_action: int = field(default=0, repr=False)
 
     @property
     def end_s(self) -> float:
-        return max((p.end_s for p in self.presses), default=0.0)
+        return max([p.end_s for p in self.presses] + [t + COUGH_WATCH_S for t, kind in self.actions if kind == "cough"]
+                   + [t for t, _ in self.actions], default=0.0)
 
     def profile(self, cell_positions_mm=None, offset_s: float = 0.0) -> Presses:
         """The emulator force profile of the script, starting at emulator time offset_s."""
@@ -77,8 +99,15 @@ class ScriptedTrainee:
             source = engine.source
             source.profile = self.profile(engine.config.plate.cell_positions_mm, source.emulator.t())
             engine.begin()
+            if self.ask_first:
+                engine.ask()
             self._phase = "pressing"
-        elif self._phase == "pressing" and engine.state == ExamState.EXAMINING \
+            return
+        if self._phase == "pressing" and engine.state == ExamState.EXAMINING:
+            while self._next_action < len(self.actions) and self.actions[self._next_action][0] <= engine.t_s:
+                getattr(engine, self.actions[self._next_action][1])()
+                self._next_action += 1
+        if self._phase == "pressing" and engine.state == ExamState.EXAMINING \
                 and engine.t_s >= self.end_s + self.done_delay_s:
             engine.done()
             self._phase, self._t_done = "answering", engine.t_s
@@ -101,13 +130,32 @@ def _answer_for(case: Case) -> str | None:
     return case.tender_regions[0] if case.tender_regions else None
 
 
-def systematic(case: Case, amap: AbdomenMap, light_n: float = 9.0, deep_n: float = 28.0) -> ScriptedTrainee:
-    tender = set(case.tender_regions) if len(case.tender_regions) < len(REGIONS) else set()
+def systematic(case: Case, amap: AbdomenMap, light_n: float = 9.0, deep_n: float = 28.0,
+               murphy_n: float = 15.0) -> ScriptedTrainee:
+    generalised = len(case.tender_regions) == len(REGIONS)
+    tender = set() if generalised else set(case.tender_regions)
     order = [r for r in REGIONS if r not in tender] + [r for r in REGIONS if r in tender]
     steps = [(*amap.region_centre_mm(r), light_n, 0.4, 0.9, 0.5) for r in order]
-    for r in order:  # deep; the tender area's press is released fast (the rebound test)
-        steps.append((*amap.region_centre_mm(r), deep_n, 0.5, 1.0, 0.08 if r in tender else 0.7))
-    return ScriptedTrainee("systematic", _sequence(steps), _answer_for(case))
+    if not generalised:  # in generalised peritonism light palpation is enough
+        steps += [(*amap.region_centre_mm(r), deep_n, 0.5, 1.0, 0.7) for r in order]
+    presses = _sequence(steps)
+    t = presses[-1].end_s + 0.5
+    actions: list[tuple[float, str]] = []
+    signs = set(case.signs)
+    if "cough" in signs or generalised:  # the gentle peritonism tests
+        actions.append((t, "cough"))
+        t += COUGH_WATCH_S
+    if "percussion" in signs or generalised:
+        where = case.tender_regions[-1] if case.tender_regions else "umbilical"
+        for _ in range(3):
+            presses.append(ScriptPress(t, *amap.region_centre_mm(where), 5.0, **TAP))
+            t = presses[-1].end_s + 0.3
+    if "right_hypochondrium" in case.tender_regions or "murphy" in signs:  # Murphy's: left, then right
+        for side in ("left_costal_mcl", "right_costal_mcl"):
+            presses.append(ScriptPress(t, *amap.landmark_mm(side), murphy_n, 0.5, 2.0, 0.6))
+            actions.append((t + 0.5, "inspire"))
+            t = presses[-1].end_s + 0.4
+    return ScriptedTrainee("systematic", presses, _answer_for(case), actions=actions, ask_first=True)
 
 
 def careless(case: Case, amap: AbdomenMap, force_n: float = 60.0) -> ScriptedTrainee:
@@ -135,42 +183,115 @@ def _num(d: dict, key: str, path: Path, where: str, default: float | None = None
     return float(v)
 
 
+_PLACE_KEYS = {"region", "x_mm", "y_mm", "u", "v", "landmark"}
+_ITEM_KEYS = {
+    "press": _PLACE_KEYS | {"force_n", "start_s", "rise_s", "hold_s", "release_s", "gap_s", "inspire"},
+    "tap": _PLACE_KEYS | {"count", "force_n", "interval_s", "start_s", "gap_s"},
+    "cough": {"start_s", "gap_s"},
+}
+_TOP_KEYS = {"answer", "signs", "ask_first", *_ITEM_KEYS}
+_HEADER = re.compile(r"^\s*\[\[\s*(press|tap|cough)\s*\]\]", re.MULTILINE)
+
+
+def _fail(path: Path, key: str, message: str) -> TraineeError:
+    return TraineeError(f"{path}: {key}: {message}")
+
+
+def _place(d: dict, path: Path, where: str, amap: AbdomenMap) -> tuple[float, float]:
+    if "region" in d:
+        if d["region"] not in REGIONS:
+            raise _fail(path, f"{where}.region", f"{d['region']!r} is not a region; allowed: {', '.join(REGIONS)}")
+        return amap.region_centre_mm(d["region"])
+    if "landmark" in d:
+        if d["landmark"] not in LANDMARKS:
+            raise _fail(path, f"{where}.landmark", f"{d['landmark']!r} is not a landmark; allowed: "
+                                                   f"{', '.join(LANDMARKS)}")
+        return amap.landmark_mm(d["landmark"])
+    if "u" in d or "v" in d:
+        return amap.to_plate(_num(d, "u", path, where, hi=1.0), _num(d, "v", path, where, hi=1.0))
+    return _num(d, "x_mm", path, where, lo=-1000, hi=1000), _num(d, "y_mm", path, where, lo=-1000, hi=1000)
+
+
+def _order(text: str, data: dict, path: Path) -> list[tuple[str, int]]:
+    """(kind, index) of each [[press]], [[tap]] and [[cough]] in the order the file lists them
+    (TOML keeps each array's order, not the order between arrays: the headers say it)."""
+    kinds = _HEADER.findall(text)
+    if any(kinds.count(k) != len(data.get(k, [])) for k in _ITEM_KEYS):  # e.g. inline arrays of tables
+        return [(k, i) for k in _ITEM_KEYS for i in range(len(data.get(k, [])))]
+    seen: dict[str, int] = {}
+    out = []
+    for k in kinds:
+        out.append((k, seen.get(k, 0)))
+        seen[k] = seen.get(k, 0) + 1
+    return out
+
+
 def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        data = tomllib.loads(text)
     except (OSError, UnicodeDecodeError) as exc:
         raise TraineeError(f"{path}: cannot read the trainee file: {exc}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise TraineeError(f"{path}: not valid TOML: {exc}") from exc
+    for key in data:
+        if key not in _TOP_KEYS:
+            raise _fail(path, key, f"unknown key; allowed keys: {', '.join(sorted(_TOP_KEYS))}")
     answer = data.get("answer", "none")
     if answer not in (*REGIONS, "none"):
         raise TraineeError(f"{path}: answer: {answer!r} is not allowed; expected a region "
                            f"({', '.join(REGIONS)}) or 'none'")
-    raw = data.get("press")
-    if not isinstance(raw, list) or not raw:
-        raise TraineeError(f"{path}: press: expected at least one [[press]] table")
-    presses, t = [], 0.5
-    for i, d in enumerate(raw):
-        where = f"press[{i}]"
-        if not isinstance(d, dict):
-            raise TraineeError(f"{path}: {where}: expected a table")
-        if "region" in d:
-            if d["region"] not in REGIONS:
-                raise TraineeError(f"{path}: {where}.region: {d['region']!r} is not a region; "
-                                   f"allowed: {', '.join(REGIONS)}")
-            x, y = amap.region_centre_mm(d["region"])
-        elif "u" in d or "v" in d:
-            x, y = amap.to_plate(_num(d, "u", path, where, hi=1.0), _num(d, "v", path, where, hi=1.0))
-        else:
-            x, y = _num(d, "x_mm", path, where, lo=-1000, hi=1000), _num(d, "y_mm", path, where, lo=-1000, hi=1000)
+    ask_first = data.get("ask_first", False)
+    if not isinstance(ask_first, bool):
+        raise _fail(path, "ask_first", f"expected true or false, got {ask_first!r}")
+    for kind in _ITEM_KEYS:
+        items = data.get(kind, [])
+        if not isinstance(items, list) or not all(isinstance(d, dict) for d in items):
+            raise _fail(path, kind, f"expected [[{kind}]] tables")
+        for i, d in enumerate(items):
+            for key in d:
+                if key not in _ITEM_KEYS[kind]:
+                    raise _fail(path, f"{kind}[{i}].{key}", "unknown key; allowed keys: "
+                                                          f"{', '.join(sorted(_ITEM_KEYS[kind]))}")
+    order = _order(text, data, path)
+    if not order:
+        raise _fail(path, "press", "expected at least one [[press]], [[tap]] or [[cough]] table")
+    presses: list[ScriptPress] = []
+    actions: list[tuple[float, str]] = []
+    t = 0.5
+    for kind, i in order:
+        d, where = data[kind][i], f"{kind}[{i}]"
         start = _num(d, "start_s", path, where, t)
+        if kind == "cough":
+            actions.append((start, "cough"))
+            t = start + _num(d, "gap_s", path, where, COUGH_WATCH_S, 0, 600)
+            continue
+        x, y = _place(d, path, where, amap)
+        if kind == "tap":
+            count = d.get("count", 3)
+            if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= 100:
+                raise _fail(path, f"{where}.count", f"expected a whole number from 1 to 100, got {count!r}")
+            force = _num(d, "force_n", path, where, 5.0, hi=500.0)
+            interval = _num(d, "interval_s", path, where, 0.35, 0.15, 10)
+            for k in range(count):
+                presses.append(ScriptPress(start + k * interval, x, y, force, **TAP))
+            t = presses[-1].end_s + _num(d, "gap_s", path, where, 0.3, 0, 600)
+            continue
+        inspire = d.get("inspire", False)
+        if not isinstance(inspire, bool):
+            raise _fail(path, f"{where}.inspire", f"expected true or false, got {inspire!r}")
         p = ScriptPress(start, x, y, _num(d, "force_n", path, where, hi=500.0),
                         _num(d, "rise_s", path, where, 0.4, 0.01, 60), _num(d, "hold_s", path, where, 0.9, 0, 600),
                         _num(d, "release_s", path, where, 0.5, 0.01, 60))
         presses.append(p)
+        if inspire:
+            actions.append((p.start_s + p.rise_s, "inspire"))
         t = p.end_s + _num(d, "gap_s", path, where, 0.3, 0, 600)
-    return ScriptedTrainee(path.stem, presses, None if answer == "none" else answer)
+    actions.sort()
+    extra = {"signs": data["signs"]} if "signs" in data else {}
+    return ScriptedTrainee(path.stem, presses, None if answer == "none" else answer, actions=actions,
+                           ask_first=ask_first, extra=extra)
 
 
 def make_trainee(spec: str, case: Case, amap: AbdomenMap, seed: int = 0) -> ScriptedTrainee:
