@@ -23,7 +23,7 @@ def _kiosk(*argv: str, timeout: float = 120) -> subprocess.CompletedProcess:
 def test_scripted_trainee_screenshot_of_the_debrief_and_the_console(tmp_path, px, screenshots):
     shot = tmp_path / "teach.png"
     proc = _kiosk("--mode", "teach", "--demo", "--trainee", "systematic", "--case", "appendicitis",
-                  "--data-dir", str(tmp_path / "exams"), "--screenshot", str(shot), "--exit-after", "9")
+                  "--data-dir", str(tmp_path / "exams"), "--screenshot", str(shot), "--exit-after", "14")
     assert proc.returncode == 0, proc.stderr
     console = tmp_path / "teach-operator.png"
     t, o = QImage(str(shot)), QImage(str(console))

@@ -17,7 +17,8 @@ def test_group_help_lists_its_commands(group, capsys):
     assert main([group, "--help"]) == 0
     out = capsys.readouterr().out
     subs = [w[1] for w in COMMANDS if len(w) == 2 and w[0] == group]
-    assert subs and all(f"    {s} " in out for s in subs), out
+    # a name longer than the help column stands on its own line, its help below
+    assert subs and all(f"    {s} " in out or f"    {s}\n" in out for s in subs), out
     assert "exit status:" in out
 
 
