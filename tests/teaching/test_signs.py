@@ -26,7 +26,7 @@ from robopatient.teaching.cases import (
     scale_forces,
     shipped_cases,
 )
-from robopatient.teaching.exam import new_exam
+from robopatient.teaching.create import new_exam
 from robopatient.teaching.pain import PainModel, SignParams
 from robopatient.teaching.trainee import TraineeError, load_trainee, make_trainee
 

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from robopatient.config import CALIBRATED_KEYS, TeachingConfig
+from robopatient.records.errors import RecordError
 from robopatient.teaching.exam_log import read_exam_samples
 
 # The examiner the shipped cases were written for (judgement call: the forces the cases' onsets and
@@ -100,7 +101,7 @@ def calibrate(exam_dirs: list[str | Path], config: TeachingConfig | None = None)
     for folder in exam_dirs:
         try:
             s = read_exam_samples(folder)
-        except Exception as exc:  # a SessionLogError or worse: said with the folder
+        except RecordError as exc:
             raise CalibrationError(f"{folder}: cannot read the exam's samples: {exc}") from exc
         keep = np.asarray(s["phase"]) == "examining"
         t, f = s["t_device_s"][keep], s["filtered_n"][keep]

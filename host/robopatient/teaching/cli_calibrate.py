@@ -20,7 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from robopatient.config import ConfigError, load_config
-    from robopatient.session.logs import write_atomic
+    from robopatient.records.durable import write_atomic
     from robopatient.teaching.calibration import CalibrationError, calibrate, calibration_toml
     try:
         cal = calibrate(args.exams, load_config(args.config).teaching)
