@@ -15,6 +15,7 @@ the frame time (s):
   on the phantom for `everywhere`) that is not itself a fast release; it fires at the first
   frame with dF/dt < -rate within memory_s of the last armed frame (and memory_s after the
   previous rebound), then adds  p_r = pain * exp(-(t - t_fire) / decay_s)  from that frame on;
+<<<<<<< HEAD
 - voluntary guarding at a site: p_g = pain * w * clip((F - onset) / GUARD_RAMP_N, 0, 1);
 - inspiration (`inspire(t0)`, Murphy's sign): the breath a(t) = clip((t - t0) / breath_s, 0, 1)
   until breath_s + BREATH_HOLD_S; p_i = a * g * w * max(0, F - min_force). When p_i reaches the
@@ -28,6 +29,12 @@ the frame time (s):
 
 Each test of a sign gives a record (`PainFrames.signs`): the frame, the sign, the site it was
 tested at (None: the manoeuvre was done elsewhere), whether the patient showed it, a caption.
+=======
+- pain = min(100, sum of the terms). The term that gives most says where the pain is felt and
+  why (`term`, named by `PainModel.term_names` and `term_causes`: "tenderness" for a site or a
+  tender abdomen, "referred" for a referred term, "excess_force" for the whole-abdomen term of a
+  non-tender abdomen - pain caused only by pressing too hard - and "rebound").
+>>>>>>> main
 """
 
 from __future__ import annotations
@@ -71,8 +78,12 @@ class PainFrames:
     region: np.ndarray  # (n,) index into REGIONS under the hand; -1 off the phantom / no position
     body_mm: np.ndarray  # (n, 2) centre of pressure in body mm (NaN without a position)
     rebounds: np.ndarray  # indices of the frames where a rebound fired
+<<<<<<< HEAD
     signs: list[dict[str, Any]] = field(default_factory=list)  # {i, sign, site, positive, caption}
     catches: list[int] = field(default_factory=list)  # frames of an inspiratory catch (Murphy's sign)
+=======
+    term: np.ndarray  # (n,) index of the term that gives most pain (PainModel.term_names); -1 when none
+>>>>>>> main
 
 
 def proximity(body_xy: np.ndarray, centres: np.ndarray, spreads: np.ndarray) -> np.ndarray:
@@ -110,7 +121,20 @@ class PainModel:
         felt = [region_index(s.region) for s in case.sites]
         felt += [region_index(case.site(r.felt_at).region) for r in case.referred]
         self._felt = np.asarray(felt, dtype=np.int64)
+<<<<<<< HEAD
         self._near_w = float(np.exp(-0.5 * self.params.near_spreads ** 2))
+=======
+        names = [t.name for t in terms]
+        causes = ["tenderness"] * len(case.sites) + ["referred"] * len(case.referred)
+        if case.abdomen is not None:
+            names.append("abdomen")
+            causes.append("tenderness" if case.abdomen.tender else "excess_force")
+        if case.rebound is not None:
+            names.append("rebound")
+            causes.append("rebound")
+        self.term_names: tuple[str, ...] = tuple(names)  # in the order of the columns of `process`
+        self.term_causes: tuple[str, ...] = tuple(causes)
+>>>>>>> main
         rb = case.rebound
         self._rebound_site = None
         if rb is not None and rb.site is not None:
@@ -181,10 +205,17 @@ class PainModel:
             felt_of.append(np.array([region_index(self.case.rest.region)]))
         terms = np.concatenate(cols, axis=1)
         if terms.shape[1] == 0:
+<<<<<<< HEAD
             return PainFrames(np.zeros(n), np.full(n, -1, dtype=np.int64), region, body, fired, records, catches)
+=======
+            none = np.full(n, -1, dtype=np.int64)
+            return PainFrames(np.zeros(n), none, region, body, fired, none)
+>>>>>>> main
         pain = np.minimum(terms.sum(axis=1), 100.0)
-        felt = np.concatenate(felt_of)[terms.argmax(axis=1)]
+        top = terms.argmax(axis=1)
+        felt = np.concatenate(felt_of)[top]
         felt = np.where(felt == UNDER_HAND, region, felt)
+<<<<<<< HEAD
         records.sort(key=lambda r: r["i"])
         return PainFrames(pain, np.where(pain > 0, felt, -1).astype(np.int64), region, body, fired, records,
                           catches)
@@ -354,6 +385,11 @@ class PainModel:
         if b["decided"] and t[-1] > max(end, (b["catch_t"] or 0.0) + 10 * CATCH_FADE_S):
             self._breath = None  # over: the pain of the catch has faded
         return catches
+=======
+        hurts = pain > 0
+        return PainFrames(pain, np.where(hurts, felt, -1).astype(np.int64), region, body, fired,
+                          np.where(hurts, top, -1).astype(np.int64))
+>>>>>>> main
 
     def _rebound(self, t, force, body, region, dfdt):
         rb = self.case.rebound

@@ -1,15 +1,28 @@
 """Scripted trainees for tests and demos: a list of timed presses at positions, and an answer.
 
+<<<<<<< HEAD
 - `systematic`: asks where it hurts first; all nine regions lightly, then deeply, the tender area
   last in each pass (deep palpation skipped in generalised peritonism); then the gentle tests the
   case suggests (a cough, taps over the tender area, Murphy's manoeuvre on both sides) instead of
   a rapid release; names the tender region;
+=======
+- `systematic`: as taught (TEACHING.md): all nine regions lightly, starting farthest from the
+  pain and the tender area last; then deeply, in the same order, except where light palpation
+  already hurt, and not at all when the whole abdomen is tender; a deep press that would hurt is
+  brief (the examiner eases off as the face reacts); no rapid release (rebound is not tested);
+  concludes with the tender regions and the signs its presses elicit;
+>>>>>>> main
 - `careless`: deep at once, the tender area first, too hard, a few regions only;
 - `random`: presses at random places and forces (seeded); a random answer;
 - a TOML file of presses::
 
+<<<<<<< HEAD
       answer = "right_iliac"          # a region, or "none" (no tenderness)
       ask_first = true                # optional: asks where it hurts before touching
+=======
+      answer = "right_iliac"          # "none", a region, a list of regions, or "generalised"
+      signs = ["rovsing"]             # optional: the signs elicited (conclusion.SIGNS)
+>>>>>>> main
       [[press]]
       region = "epigastric"           # or x_mm/y_mm (plate mm), u/v (body coordinates), or
                                       # landmark = "right_costal_mcl" (abdomen.LANDMARKS)
@@ -37,10 +50,14 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from robopatient.config import PlateConfig
 from robopatient.sources.emulator.profiles import Presses, press_at
 from robopatient.teaching.abdomen import LANDMARKS, REGIONS, AbdomenMap
 from robopatient.teaching.cases import Case
+from robopatient.teaching.conclusion import Conclusion, ConclusionError, truth
+from robopatient.teaching.pain import PainModel
 
 TRAINEE_NAMES = ("systematic", "careless", "random")
 
@@ -72,7 +89,7 @@ COUGH_WATCH_S = 2.0  # after asking for a cough, time to watch the response
 class ScriptedTrainee:
     name: str
     presses: list[ScriptPress]
-    answer: str | None
+    answer: Conclusion
     answer_delay_s: float = 0.8
     done_delay_s: float = 0.4
     actions: list[tuple[float, str]] = field(default_factory=list)  # (script time, inspire | cough)
@@ -126,10 +143,11 @@ def _sequence(steps, gap_s: float = 0.3) -> list[ScriptPress]:
     return out
 
 
-def _answer_for(case: Case) -> str | None:
-    return case.tender_regions[0] if case.tender_regions else None
+def _answer_for(case: Case) -> Conclusion:
+    return truth(case.tender_regions)
 
 
+<<<<<<< HEAD
 def systematic(case: Case, amap: AbdomenMap, light_n: float = 9.0, deep_n: float = 28.0,
                murphy_n: float = 15.0) -> ScriptedTrainee:
     generalised = len(case.tender_regions) == len(REGIONS)
@@ -156,13 +174,57 @@ def systematic(case: Case, amap: AbdomenMap, light_n: float = 9.0, deep_n: float
             actions.append((t + 0.5, "inspire"))
             t = presses[-1].end_s + 0.4
     return ScriptedTrainee("systematic", presses, _answer_for(case), actions=actions, ask_first=True)
+=======
+def away_order(case: Case, amap: AbdomenMap) -> list[str]:
+    """The regions farthest from the tender area first, the tender area last (map order when
+    there is no single tender area)."""
+    tender = [r for r in case.tender_regions] if 0 < len(case.tender_regions) < len(REGIONS) else []
+    if not tender:
+        return list(REGIONS)
+    centres = {r: np.asarray(amap.region_centre_uv(r)) for r in REGIONS}
+    spot = np.mean([centres[r] for r in tender], axis=0)
+    others = sorted((r for r in REGIONS if r not in tender), key=lambda r: -float(np.linalg.norm(centres[r] - spot)))
+    return others + tender
+
+
+def static_pain(model: PainModel, amap: AbdomenMap, region: str, force_n: float) -> tuple[float, str]:
+    """Pain of a steady press at a region's centre, and what causes it (no rebound)."""
+    x, y = amap.region_centre_mm(region)
+    frames = model.process(np.zeros(1), np.array([force_n]), np.array([[x, y]]), np.zeros(1))
+    model.reset()
+    term = int(frames.term[0])
+    return float(frames.pain[0]), model.term_causes[term] if term >= 0 else ""
+
+
+def systematic(case: Case, amap: AbdomenMap, light_n: float = 10.0, deep_n: float = 28.0,
+               mild: float = 20.0, moderate: float = 45.0) -> ScriptedTrainee:
+    model = PainModel(case, amap)
+    order = away_order(case, amap)
+    steps = [(*amap.region_centre_mm(r), light_n, 0.4, 0.9, 0.5) for r in order]
+    signs = set()
+    if len(case.tender_regions) < len(REGIONS):  # generalised peritonism: light palpation is enough
+        for r in order:
+            if static_pain(model, amap, r, light_n)[0] >= mild:
+                continue  # it hurt on light palpation: not pressed harder
+            pain, cause = static_pain(model, amap, r, deep_n)
+            if cause == "referred" and pain >= mild:
+                signs.add("rovsing")
+            # A deep press that hurts is brief: the examiner eases off as the face reacts.
+            steps.append((*amap.region_centre_mm(r), deep_n, 0.6, 0.25, 0.5) if pain >= moderate
+                         else (*amap.region_centre_mm(r), deep_n, 0.5, 1.0, 0.7))
+    answer = _answer_for(case)
+    return ScriptedTrainee("systematic", _sequence(steps), Conclusion(answer.kind, answer.regions,
+                                                                      tuple(sorted(signs))))
+>>>>>>> main
 
 
 def careless(case: Case, amap: AbdomenMap, force_n: float = 60.0) -> ScriptedTrainee:
     first = list(case.tender_regions[:1]) or ["umbilical"]
     regions = first + [r for r in ("umbilical", "epigastric", "left_lumbar") if r not in first]
     steps = [(*amap.region_centre_mm(r), force_n, 0.3, 1.2, 0.3) for r in regions]
-    return ScriptedTrainee("careless", _sequence(steps, 0.2), _answer_for(case) or "umbilical")
+    answer = Conclusion("regions", (case.tender_regions[0],)) if case.tender_regions else Conclusion(
+        "regions", ("umbilical",))
+    return ScriptedTrainee("careless", _sequence(steps, 0.2), answer)
 
 
 def random_trainee(case: Case, amap: AbdomenMap, seed: int = 0, presses: int = 10) -> ScriptedTrainee:
@@ -172,7 +234,7 @@ def random_trainee(case: Case, amap: AbdomenMap, seed: int = 0, presses: int = 1
         x, y = amap.to_plate(rng.uniform(0.05, 0.95), rng.uniform(0.05, 0.95))
         steps.append((x, y, rng.uniform(3.0, 50.0), rng.uniform(0.2, 0.8), rng.uniform(0.3, 1.5),
                       rng.uniform(0.05, 0.8)))
-    return ScriptedTrainee("random", _sequence(steps), rng.choice([*REGIONS, None]))
+    return ScriptedTrainee("random", _sequence(steps), Conclusion.parse(rng.choice([*REGIONS, "none", "generalised"])))
 
 
 def _num(d: dict, key: str, path: Path, where: str, default: float | None = None, lo: float = 0.0,
@@ -235,6 +297,7 @@ def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
         raise TraineeError(f"{path}: cannot read the trainee file: {exc}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise TraineeError(f"{path}: not valid TOML: {exc}") from exc
+<<<<<<< HEAD
     for key in data:
         if key not in _TOP_KEYS:
             raise _fail(path, key, f"unknown key; allowed keys: {', '.join(sorted(_TOP_KEYS))}")
@@ -262,6 +325,29 @@ def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
     t = 0.5
     for kind, i in order:
         d, where = data[kind][i], f"{kind}[{i}]"
+=======
+    try:
+        answer = Conclusion.parse(data.get("answer", "none"), data.get("signs", ()))
+    except ConclusionError as exc:
+        raise TraineeError(f"{path}: {exc}") from None
+    raw = data.get("press")
+    if not isinstance(raw, list) or not raw:
+        raise TraineeError(f"{path}: press: expected at least one [[press]] table")
+    presses, t = [], 0.5
+    for i, d in enumerate(raw):
+        where = f"press[{i}]"
+        if not isinstance(d, dict):
+            raise TraineeError(f"{path}: {where}: expected a table")
+        if "region" in d:
+            if d["region"] not in REGIONS:
+                raise TraineeError(f"{path}: {where}.region: {d['region']!r} is not a region; "
+                                   f"allowed: {', '.join(REGIONS)}")
+            x, y = amap.region_centre_mm(d["region"])
+        elif "u" in d or "v" in d:
+            x, y = amap.to_plate(_num(d, "u", path, where, hi=1.0), _num(d, "v", path, where, hi=1.0))
+        else:
+            x, y = _num(d, "x_mm", path, where, lo=-1000, hi=1000), _num(d, "y_mm", path, where, lo=-1000, hi=1000)
+>>>>>>> main
         start = _num(d, "start_s", path, where, t)
         if kind == "cough":
             actions.append((start, "cough"))
@@ -288,10 +374,14 @@ def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
         if inspire:
             actions.append((p.start_s + p.rise_s, "inspire"))
         t = p.end_s + _num(d, "gap_s", path, where, 0.3, 0, 600)
+<<<<<<< HEAD
     actions.sort()
     extra = {"signs": data["signs"]} if "signs" in data else {}
     return ScriptedTrainee(path.stem, presses, None if answer == "none" else answer, actions=actions,
                            ask_first=ask_first, extra=extra)
+=======
+    return ScriptedTrainee(path.stem, presses, answer)
+>>>>>>> main
 
 
 def make_trainee(spec: str, case: Case, amap: AbdomenMap, seed: int = 0) -> ScriptedTrainee:
