@@ -532,7 +532,8 @@ class AbdomenConfig:
 
 
 # The teaching debrief's checklist items (teaching/debrief.py), named in `critical_items`.
-CHECK_ITEM = Literal["light_coverage", "deep_coverage", "away_first", "tender_last", "responds_to_pain", "gentle",
+CHECK_ITEM = Literal["asked_first", "light_coverage", "deep_coverage", "away_first", "tender_last", "responds_to_pain",
+                     "gentle",
                      "severe_pain", "tender_repeats", "safe_force", "time", "conclusion", "signs"]
 
 
@@ -548,40 +549,25 @@ class TeachingConfig:
                                        help="voice -> voice profile file; a voice not listed uses the preset")
     data_dir: str = setting("robopatient-exams", help="folder of exam folders")
     tare_at_start: bool = setting(True, help="no-load tare (signal.tare_s) before each exam (board sources)")
-<<<<<<< HEAD
     # The force bands: textbooks give light and deep palpation as depth (about 1 cm, 4-5 cm), not
     # force, and the force for a depth depends on the phantom: `teach calibrate` derives them from
     # an experienced examiner on the phantom in use. These defaults are for an uncalibrated phantom.
-    touch_min_n: float = setting(3.0, help="below this the hand is not examining (centre of pressure unreliable); "
-                                 "judgement call: the plate's centre of pressure settles above ~3 N",
-                                 min=0.0, max=50.0, unit="N")
-    light_max_n: float = setting(15.0, help="light (superficial) palpation: touch_min_n up to this; default for "
-                                 "an uncalibrated phantom, a judgement call (about 1 cm on a soft phantom)",
-                                 min=1.0, max=100.0, unit="N")
-    deep_min_n: float = setting(20.0, help="deep palpation: at least this; default for an uncalibrated phantom, "
-                                "a judgement call (about 4-5 cm on a soft phantom)", min=1.0, max=150.0, unit="N")
-    safe_limit_n: float = setting(45.0, help="more force than a trainee should use; default for an uncalibrated "
-                                  "phantom, a judgement call just above the reference study's 42-46 N mean "
-                                  "maximum (a pressing habit, not a pain threshold)", min=1.0, max=200.0, unit="N")
-    dwell_s: float = setting(0.3, help="time in a force band over a region for it to count as examined",
-                             min=0.0, max=10.0, unit="s")
-=======
     touch_min_n: float = setting(3.0, help="a press begins when the force rises to this and ends when it falls "
-                                 "below it (below it the centre of pressure is unreliable)", min=0.0, max=50.0,
-                                 unit="N")
+                                 "below it (below it the centre of pressure is unreliable; judgement call)",
+                                 min=0.0, max=50.0, unit="N")
     light_max_n: float = setting(15.0, help="light (superficial) palpation: a press whose peak is from touch_min_n "
                                  "up to this (default for an uncalibrated phantom; a judgement call)", min=1.0,
                                  max=100.0, unit="N")
     deep_min_n: float = setting(20.0, help="deep palpation: a press whose peak is at least this; a peak between "
                                 "light_max_n and this is 'intermediate', reported and counted as neither (set both "
-                                "equal for no gap)", min=1.0, max=150.0, unit="N")
+                                "equal for no gap; default for an uncalibrated phantom, a judgement call)",
+                                min=1.0, max=150.0, unit="N")
     safe_limit_n: float = setting(45.0, help="more force than a trainee should use (the reference study's trainees "
-                                  "averaged 42-46 N peaks: a habit to correct, not a pain threshold)", min=1.0,
-                                  max=200.0, unit="N")
+                                  "averaged 42-46 N peaks: a habit to correct, not a pain threshold; default for an "
+                                  "uncalibrated phantom, a judgement call)", min=1.0, max=200.0, unit="N")
     dwell_s: float = setting(0.5, help="a press examines its region in its band when held there (in the band, over "
                              "the region) this long: judgement call - long enough to feel the tissue and watch the "
                              "face; a 0.35 s dab is a touch, not an examination", min=0.0, max=10.0, unit="s")
->>>>>>> main
     levels: list[float] = setting(default_factory=lambda: [20.0, 45.0, 70.0], min=0.0, max=100.0,
                                   help="pain at which the mild, moderate and severe sounds play; judgement "
                                   "call: thirds of the 0-100 scale above a painless fifth")
@@ -630,6 +616,8 @@ class TeachingConfig:
     score_answer: float = setting(25.0, help="score weight: the conclusion (where it is tender, or nowhere, or "
                                   "generalised)", min=0.0)
     score_signs: float = setting(5.0, help="score weight: the signs named were found", min=0.0)
+    score_asked: float = setting(5.0, help="score weight: asked where it hurts before touching (judgement call: "
+                                 "a step of every mark scheme, weighed as the other single steps)", min=0.0)
     excess_zero_s: float = setting(2.0, help="time above the safe limit at which the force item's credit reaches 0",
                                    min=0.0, min_exclusive=True, max=600.0, unit="s")
     max_duration_s: float = setting(600.0, help="an exam still examining after this ends (kiosk left alone)",

@@ -37,13 +37,6 @@ def test_systematic_trainee_on_appendicitis(systematic):
     assert d["coverage"]["fraction"] == 1.0
     assert d["coverage"]["light"][-1] == "right_iliac" and d["coverage"]["light"][0] == "left_hypochondrium"
     assert d["tender_examined_last"] is True
-<<<<<<< HEAD
-    assert d["answer"] == {"named": "right_iliac", "answered": True, "correct": True}
-    severe = [e for e in d["pain_events"] if e["level"] == "severe"]
-    assert severe and not [e for e in d["pain_events"] if e["kind"] == "rebound"]  # gentle tests, no rapid release
-    for e in severe:  # all at positions inside the right iliac fossa
-        assert AMAP.region_at(e["x_mm"], e["y_mm"]) == "right_iliac" == e["region"]
-=======
     assert d["answer"]["kind"] == "regions" and d["answer"]["regions"] == ["right_iliac"] == [d["answer"]["named"]]
     assert d["answer"]["correct"] and d["answer"]["signs"] == ["rovsing"]
     mild = [e for e in d["pain_events"] if e["cause"] == "tenderness"]
@@ -55,7 +48,6 @@ def test_systematic_trainee_on_appendicitis(systematic):
     assert d["signs"]["rovsing"] == {"elicited": True, "positive": True}
     assert d["signs"]["rebound"] == {"elicited": False, "positive": False}  # not tested: current teaching
     assert not any(e["kind"] == "rebound" for e in d["pain_events"])
->>>>>>> main
     assert all(c["passed"] for c in d["checklist"])
     assert d["score"] == 100.0 and d["verdict"] == "pass"
 

@@ -4,6 +4,8 @@ Computed from the exam's frames cut into presses (presses.py) and its pain event
 the checklist has an `id`, whether it `passed`, whether it is `critical`, its `credit` (0..1), a
 `detail` (what happened) and a `tip` (what to do next time):
 
+- asked_first: the trainee asked where it hurts before touching (left out for exams from before
+  the patient could be asked);
 - light_coverage: every region examined lightly (a light press held `dwell_s` over it);
 - deep_coverage: deeply where appropriate: not where light palpation already hurt (easing off
   there is right) and not at all in generalised peritonism (light palpation is enough);
@@ -18,7 +20,8 @@ the checklist has an `id`, whether it `passed`, whether it is `critical`, its `c
 - safe_force: at most `safe_excess_allowed_s` above `safe_limit_n`;
 - time: at least `min_time_per_region_s` per region and band the case asks to examine;
 - conclusion: where it is tender (conclusion.py);
-- signs: the signs named were found in this exam (and those found by gentle tests named;
+- signs: the signs named were found in this exam (and those found by gentle tests named - a
+  cough, taps, Murphy's manoeuvre, a light touch on a guarded area, as the patient showed them;
   rebound is never asked for: current teaching avoids eliciting it).
 Items that cannot apply (no tender area, no reaction to respond to) are left out and the weights
 re-normalised: never free marks. Score = 100 x the weighted mean credit of the items that apply;
@@ -38,8 +41,10 @@ from robopatient.teaching.abdomen import REGION_TITLES, REGIONS
 from robopatient.teaching.cases import Case
 from robopatient.teaching.conclusion import SIGNS, Conclusion, judge
 from robopatient.teaching.presses import MAX_GAP_S, Press, frame_durations  # noqa: F401  (re-exported)
+from robopatient.teaching.signs import asked_first, first_touch_s, sign_summary
 
 ITEMS: dict[str, tuple[str, str]] = {  # id -> (title, weight setting)
+    "asked_first": ("Asked where it hurts before touching", "score_asked"),
     "light_coverage": ("Every region palpated lightly", "score_light"),
     "deep_coverage": ("Deep palpation where appropriate", "score_deep"),
     "away_first": ("Started away from the pain", "score_away"),
@@ -160,8 +165,11 @@ def release_rate(t: np.ndarray, f: np.ndarray) -> float:
 
 def compute_debrief(case: Case, frames: ExamFrames, pain_events: list[dict[str, Any]], *,
                     conclusion: Conclusion | None, config: TeachingConfig,
-                    duration_s: float | None = None) -> Debrief:
-    """`conclusion` None: the trainee gave none (the exam ended unanswered)."""
+                    duration_s: float | None = None, sign_records: list[dict[str, Any]] | None = None,
+                    asked_s: list[float] | None = None) -> Debrief:
+    """`conclusion` None: the trainee gave none (the exam ended unanswered). `sign_records`: the
+    pain model's tests of the signs (signs.py), `asked_s`: when the trainee asked where it hurts;
+    None (an exam from before the patient could be asked): the items they judge are left out."""
     c = config
     t, f = frames.t_s, frames.force_n
     plist = pr.segment(t, f, frames.region, frames.pain, c, frames.felt)
@@ -185,6 +193,14 @@ def compute_debrief(case: Case, frames: ExamFrames, pain_events: list[dict[str, 
                       "critical": item_id in c.critical_items, "credit": round(float(passed if credit is None
                                                                                      else credit), 4),
                       "weight": float(getattr(c, weight)), "detail": detail, "tip": "" if passed else tip})
+
+    # ---- asking first (TEACHING.md: ask where it hurts; then start away from it)
+    if asked_s is not None:
+        touch = first_touch_s(t, f, c.touch_min_n)
+        add("asked_first", asked_first(asked_s, t, f, c.touch_min_n),
+            (f"asked at {min(asked_s):.1f} s" if asked_s else "not asked")
+            + (f"; first touch at {touch:.1f} s" if touch is not None else "; never touched"),
+            "Ask the patient where it hurts before you touch the abdomen")
 
     # ---- coverage
     light = pr.examined(plist, "light", c.dwell_s)
@@ -296,6 +312,9 @@ def compute_debrief(case: Case, frames: ExamFrames, pain_events: list[dict[str, 
     add("conclusion", verdict_answer["correct"], verdict_answer["detail"],
         "State where it is tender (or nowhere, or generalised tenderness), from what you found")
     signs = elicited_signs(case, plist, pain_events, releases)
+    if sign_records is not None:  # the gentle tests and special signs, as the patient showed them
+        signs = {**sign_summary(case, sign_records), **signs}
+        signs = {k: signs[k] for k in case.signs if k in signs}
     named = set(conclusion.signs) if conclusion is not None else set()
     positive = {s for s, v in signs.items() if v["positive"]}
     if named or positive - {"rebound"}:

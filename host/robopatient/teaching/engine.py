@@ -32,26 +32,16 @@ from robopatient.config import Config, ConfigError
 from robopatient.records.events import EventFeed
 from robopatient.records.samples import samples_csv
 from robopatient.sources.base import Source
-<<<<<<< HEAD
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import Case, scale_forces
-from robopatient.teaching.debrief import Debrief, ExamFrames, compute_debrief, frame_durations
-from robopatient.teaching.exam_log import ExamLog
-from robopatient.teaching.machine import TABLE, TERMINAL, ExamInput, ExamState, Input
-from robopatient.teaching.pain import PainModel, SignParams
-from robopatient.teaching.reactions import Follower, LevelTracker
-from robopatient.teaching.signs import asked_first, manoeuvres, sign_summary
-=======
-from robopatient.teaching.abdomen import AbdomenMap
-from robopatient.teaching.cases import Case
 from robopatient.teaching.conclusion import Conclusion
 from robopatient.teaching.debrief import Debrief, ExamFrames, compute_debrief
 from robopatient.teaching.exam_log import ExamLog
 from robopatient.teaching.machine import TABLE, TERMINAL, ExamInput, ExamState, Input
-from robopatient.teaching.pain import PainModel
+from robopatient.teaching.pain import PainModel, SignParams
 from robopatient.teaching.presses import segment
 from robopatient.teaching.reactions import Follower, LevelTracker, due_sounds, pain_event
->>>>>>> main
+from robopatient.teaching.signs import asked_first, manoeuvres
 from robopatient.teaching.snapshot import ExamSnapshot, build_snapshot
 from robopatient.teaching.voice_profile import VoiceProfile, profile_for
 
@@ -120,14 +110,10 @@ class ExamEngine:
         self._frames: list[tuple[np.ndarray, ...]] = []
         self.pain_events: list[dict[str, Any]] = []
         self.triggers: list[Any] = []  # audio Triggers of the pain events, in order
-<<<<<<< HEAD
         self.sign_records: list[dict[str, Any]] = []  # every test of a sign (pain.py), with exam time
         self.asks: list[float] = []  # exam times the trainee asked where it hurts
         self._caption: tuple[str, float] = ("", 0.0)
         self._pointing: tuple[str, ...] = ()
-        self._dwell = np.zeros((2, len(REGIONS)))  # light, deep seconds per region
-=======
->>>>>>> main
         self._covered: tuple[set[str], set[str]] = (set(), set())  # region names palpated light, deep
         # force, cop, region index, raw pain
         self._latest: tuple[float, tuple[float, float] | None, int | None, float] = (1.0, None, None, 0.0)
@@ -306,41 +292,29 @@ class ExamEngine:
         frames = self.model.process(t, force, cop, block.dfdt_n_per_s)
         if self.state == ExamState.EXAMINING:
             self._react(t, frames, cop)  # sounds first: nothing below delays them
-<<<<<<< HEAD
-            self._cover(t, force, frames.region)
-            self._signs_in(t, force, frames)
-=======
             self._cover(t, force, frames.region, frames.pain)
->>>>>>> main
+            self._signs_in(t, force, frames)
         self.face.feed(t, frames.pain)
         self._t_last = float(t[-1])
         i = len(t) - 1
         pos = (float(cop[i, 0]), float(cop[i, 1])) if np.isfinite(cop[i]).all() else None
         self._latest = (float(force[i]), pos, int(frames.region[i]), float(frames.pain[i]))
         phase = [self.state.value] * len(t)
-        self._frames.append((t, force, cop, frames.region, frames.pain, frames.felt))
+        # The debrief judges the pain the examination caused: rest pain (pain out of proportion) is
+        # the patient's, not the trainee's; the face, the sounds and the samples keep it.
+        exam_pain = np.maximum(frames.pain - self.model.rest_pain, 0.0) if self.model.rest_pain else frames.pain
+        self._frames.append((t, force, cop, frames.region, exam_pain, frames.felt))
         self._sample_batch.append(samples_csv(
             block.seq, block.t_device_s, block.t_host_s, block.cells_n, block.total_n, force, block.status, phase,
             extra={"cop_x_mm": cop[:, 0], "cop_y_mm": cop[:, 1], "pain": frames.pain}, header=False))
 
     def _react(self, t, frames, cop) -> None:
-<<<<<<< HEAD
-        due = [(i, lvl, "level") for i, lvl in self.levels.feed(t, frames.pain)]
-        for i in frames.rebounds.tolist():
-            due.append((i, self.levels.rebound(float(t[i])), "rebound"))
-        for i in frames.catches:  # the catch of the breath: a short cry at once
-            due.append((i, self.levels.force(float(t[i]), min(1, len(self.levels.names) - 1)), "catch"))
-        due.sort()
-        for i, lvl, kind in due:
-=======
         for i, lvl, kind in due_sounds(self.levels, t, frames):
->>>>>>> main
             self.triggers.append(self.player.trigger(self.variants[lvl]))
             ev = pain_event(self.model, frames, t, cop, i, self.levels.names[lvl], kind)
             self.pain_events.append(ev)
             self.event("pain", event=ev)
 
-<<<<<<< HEAD
     def _signs_in(self, t, force, frames) -> None:
         for r in frames.signs:
             i = r["i"]
@@ -352,12 +326,9 @@ class ExamEngine:
             if rec["caption"]:
                 self._caption = (rec["caption"], float(t[i]))
 
-    def _cover(self, t, force, region) -> None:
-=======
     def _cover(self, t, force, region, pain) -> None:
         """Live coverage, as the debrief counts it: each press, once released, examines its
         region in its band if held there `dwell_s`."""
->>>>>>> main
         c = self.teaching
         bt, bf, br, bp = (np.concatenate([a, b]) for a, b in zip(self._press, (t, force, region, pain)))
         below = np.flatnonzero(bf < c.touch_min_n)
@@ -449,16 +420,11 @@ class ExamEngine:
     def _finish(self, conclusion: Conclusion | None, ended_by: str = "answer") -> None:
         """The debrief, computed and committed (debrief.json); ABORTED if it cannot be written."""
         frames = self._examining_frames()
-<<<<<<< HEAD
-        d = compute_debrief(self.case, frames, self.pain_events, answered=answered, named=named,
-                            config=self.teaching, duration_s=self._t_done if self._t_done is not None else self._t_last)
-        extra = {**self.patient_findings(frames),
-                 "trainee": self.trainee_id, "mode": self.mode, "voice": self.voice, "profile": self.profile.source,
-=======
         d = compute_debrief(self.case, frames, self.pain_events, conclusion=conclusion, config=self.teaching,
-                            duration_s=self._t_done if self._t_done is not None else self._t_last)
-        extra = {"trainee": self.trainee_id, "mode": self.mode, "voice": self.voice, "profile": self.profile.source,
->>>>>>> main
+                            duration_s=self._t_done if self._t_done is not None else self._t_last,
+                            sign_records=self.sign_records, asked_s=self.asks)
+        extra = {**self.patient_findings(frames), "trainee": self.trainee_id, "mode": self.mode, "voice": self.voice,
+                 "profile": self.profile.source,
                  "ended_by": ended_by, "folder": str(self.folder),
                  "finished": datetime.now().isoformat(timespec="seconds")}
         debrief = self.debrief = dataclasses.replace(d, extra=extra)
@@ -466,8 +432,8 @@ class ExamEngine:
         self._write(lambda: self.log.write_debrief(debrief.to_dict()), wait=True)
 
     def patient_findings(self, frames: ExamFrames) -> dict[str, Any]:
-        """The debrief's account of the patient: the signs, the manoeuvres, asking first."""
-        return {"signs": sign_summary(self.case, self.sign_records), "manoeuvres": manoeuvres(self.sign_records),
+        """The debrief's account of the patient besides the checklist: the manoeuvres, asking first."""
+        return {"manoeuvres": manoeuvres(self.sign_records),
                 "asked_first": asked_first(self.asks, frames.t_s, frames.force_n, self.teaching.touch_min_n),
                 "asked_s": [round(a, 3) for a in self.asks]}
 

@@ -15,7 +15,6 @@ the frame time (s):
   on the phantom for `everywhere`) that is not itself a fast release; it fires at the first
   frame with dF/dt < -rate within memory_s of the last armed frame (and memory_s after the
   previous rebound), then adds  p_r = pain * exp(-(t - t_fire) / decay_s)  from that frame on;
-<<<<<<< HEAD
 - voluntary guarding at a site: p_g = pain * w * clip((F - onset) / GUARD_RAMP_N, 0, 1);
 - inspiration (`inspire(t0)`, Murphy's sign): the breath a(t) = clip((t - t0) / breath_s, 0, 1)
   until breath_s + BREATH_HOLD_S; p_i = a * g * w * max(0, F - min_force). When p_i reaches the
@@ -25,16 +24,14 @@ the frame time (s):
   tap_max_n) ending at te with the hand at distance weight w gives pain * w * exp(-(t - te) / decay_s)
   (of several taps, or coughs, the largest counts: a new one renews the pain, it does not pile up);
 - rest pain: a constant, felt where the case says;
-- pain = min(100, sum of the terms). The term that gives most says where the pain is felt.
-
-Each test of a sign gives a record (`PainFrames.signs`): the frame, the sign, the site it was
-tested at (None: the manoeuvre was done elsewhere), whether the patient showed it, a caption.
-=======
 - pain = min(100, sum of the terms). The term that gives most says where the pain is felt and
   why (`term`, named by `PainModel.term_names` and `term_causes`: "tenderness" for a site or a
   tender abdomen, "referred" for a referred term, "excess_force" for the whole-abdomen term of a
-  non-tender abdomen - pain caused only by pressing too hard - and "rebound").
->>>>>>> main
+  non-tender abdomen - pain caused only by pressing too hard - "rebound", and the sign of a
+  sign's term: "guarding", "murphy", "cough", "percussion"; "rest" for rest pain).
+
+Each test of a sign gives a record (`PainFrames.signs`): the frame, the sign, the site it was
+tested at (None: the manoeuvre was done elsewhere), whether the patient showed it, a caption.
 """
 
 from __future__ import annotations
@@ -78,12 +75,9 @@ class PainFrames:
     region: np.ndarray  # (n,) index into REGIONS under the hand; -1 off the phantom / no position
     body_mm: np.ndarray  # (n, 2) centre of pressure in body mm (NaN without a position)
     rebounds: np.ndarray  # indices of the frames where a rebound fired
-<<<<<<< HEAD
+    term: np.ndarray  # (n,) index of the term that gives most pain (PainModel.term_names); -1 when none
     signs: list[dict[str, Any]] = field(default_factory=list)  # {i, sign, site, positive, caption}
     catches: list[int] = field(default_factory=list)  # frames of an inspiratory catch (Murphy's sign)
-=======
-    term: np.ndarray  # (n,) index of the term that gives most pain (PainModel.term_names); -1 when none
->>>>>>> main
 
 
 def proximity(body_xy: np.ndarray, centres: np.ndarray, spreads: np.ndarray) -> np.ndarray:
@@ -121,9 +115,8 @@ class PainModel:
         felt = [region_index(s.region) for s in case.sites]
         felt += [region_index(case.site(r.felt_at).region) for r in case.referred]
         self._felt = np.asarray(felt, dtype=np.int64)
-<<<<<<< HEAD
         self._near_w = float(np.exp(-0.5 * self.params.near_spreads ** 2))
-=======
+        self.rest_pain = case.rest.pain if case.rest is not None else 0.0  # felt whatever the hand does
         names = [t.name for t in terms]
         causes = ["tenderness"] * len(case.sites) + ["referred"] * len(case.referred)
         if case.abdomen is not None:
@@ -132,9 +125,27 @@ class PainModel:
         if case.rebound is not None:
             names.append("rebound")
             causes.append("rebound")
+        for sign, has in (("guarding", lambda s: s.guarding), ("murphy", lambda s: s.inspiration),
+                          ("cough", lambda s: s.cough)):
+            for site in case.sites:
+                if has(site):
+                    names.append(f"{sign}:{site.name}")
+                    causes.append(sign)
+            if sign == "cough" and case.abdomen is not None and case.abdomen.cough is not None:
+                names.append("cough:abdomen")
+                causes.append("cough")
+        for site in case.sites:
+            if site.percussion is not None:
+                names.append(f"percussion:{site.name}")
+                causes.append("percussion")
+        if case.abdomen is not None and case.abdomen.percussion is not None:
+            names.append("percussion:abdomen")
+            causes.append("percussion")
+        if case.rest is not None:
+            names.append("rest")
+            causes.append("rest")
         self.term_names: tuple[str, ...] = tuple(names)  # in the order of the columns of `process`
         self.term_causes: tuple[str, ...] = tuple(causes)
->>>>>>> main
         rb = case.rebound
         self._rebound_site = None
         if rb is not None and rb.site is not None:
@@ -205,20 +216,16 @@ class PainModel:
             felt_of.append(np.array([region_index(self.case.rest.region)]))
         terms = np.concatenate(cols, axis=1)
         if terms.shape[1] == 0:
-<<<<<<< HEAD
-            return PainFrames(np.zeros(n), np.full(n, -1, dtype=np.int64), region, body, fired, records, catches)
-=======
             none = np.full(n, -1, dtype=np.int64)
-            return PainFrames(np.zeros(n), none, region, body, fired, none)
->>>>>>> main
+            return PainFrames(np.zeros(n), none, region, body, fired, none, records, catches)
         pain = np.minimum(terms.sum(axis=1), 100.0)
         top = terms.argmax(axis=1)
         felt = np.concatenate(felt_of)[top]
         felt = np.where(felt == UNDER_HAND, region, felt)
-<<<<<<< HEAD
         records.sort(key=lambda r: r["i"])
-        return PainFrames(pain, np.where(pain > 0, felt, -1).astype(np.int64), region, body, fired, records,
-                          catches)
+        hurts = pain > 0
+        return PainFrames(pain, np.where(hurts, felt, -1).astype(np.int64), region, body, fired,
+                          np.where(hurts, top, -1).astype(np.int64), records, catches)
 
     def _record(self, i: Any, sign: str, site: str | None, positive: bool, caption: str = "") -> dict[str, Any]:
         return {"i": int(i), "sign": sign, "site": site, "positive": bool(positive), "caption": caption}
@@ -335,22 +342,22 @@ class PainModel:
         self._taps = taps_recent
         for k, s in enumerate(sites):
             resp: Response | None = s.percussion
-            if resp is not None and taps_recent:
+            if resp is not None:
                 ws = [float(proximity(b[None, :], self._centres[k:k + 1], self._spreads[k:k + 1])[0, 0])
                       for _, b in taps_recent]  # a tap hurts only over the site (where it is tested)
                 amps = [(te, resp.pain * w) for (te, _), w in zip(taps_recent, ws) if w >= self._near_w]
                 cols.append((decaying(t, amps, resp.decay_s), int(self._felt[k])))
-        if ab is not None and ab.percussion is not None and taps_recent:
+        if ab is not None and ab.percussion is not None:
             amps = [(te, ab.percussion.pain) for te, b in taps_recent if np.isfinite(b).all()]
-            col = decaying(t, amps, ab.percussion.decay_s)
-            cols.append((col, UNDER_HAND))
+            cols.append((decaying(t, amps, ab.percussion.decay_s), UNDER_HAND))
         return cols, catches
 
     def _inspiration(self, t, force, weights, near, touching, cols, records) -> list[int]:
         """Murphy's sign: the breath, its pain at each inspiration site, the catch."""
         b = self._breath
         n = len(t)
-        if b is None or not n:
+        if b is None or not n:  # no breath: the columns stay (term_names), at zero
+            cols += [(np.zeros(n), int(self._felt[k])) for k, s in enumerate(self.case.sites) if s.inspiration]
             return []
         t0 = b["t0"]
         end = t0 + self.params.breath_s + BREATH_HOLD_S
@@ -385,11 +392,6 @@ class PainModel:
         if b["decided"] and t[-1] > max(end, (b["catch_t"] or 0.0) + 10 * CATCH_FADE_S):
             self._breath = None  # over: the pain of the catch has faded
         return catches
-=======
-        hurts = pain > 0
-        return PainFrames(pain, np.where(hurts, felt, -1).astype(np.int64), region, body, fired,
-                          np.where(hurts, top, -1).astype(np.int64))
->>>>>>> main
 
     def _rebound(self, t, force, body, region, dfdt):
         rb = self.case.rebound

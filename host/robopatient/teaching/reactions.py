@@ -63,12 +63,8 @@ class LevelTracker:
         whatever the latches and the refractory time; the levels up to it latch."""
         self.latched[: level + 1] = True
         self.last_sound_t = float(t)
-<<<<<<< HEAD
+        self.last_level = level
         return level
-=======
-        self.last_level = top
-        return top
->>>>>>> main
 
 
 class Follower:
@@ -91,10 +87,12 @@ class Follower:
 
 def due_sounds(levels: LevelTracker, t: np.ndarray, frames) -> list[tuple[int, int, str]]:
     """(frame index, level index, kind) of the sounds a block of PainFrames calls for, in order:
-    level crossings and rebounds (which play the severe sound at once)."""
+    level crossings, rebounds (which play the severe sound at once) and inspiratory catches."""
     due = [(i, lvl, "level") for i, lvl in levels.feed(t, frames.pain)]
     for i in frames.rebounds.tolist():
         due.append((i, levels.rebound(float(t[i])), "rebound"))
+    for i in frames.catches:  # the catch of the breath (Murphy's sign): a short cry at once, moderate
+        due.append((i, levels.force(float(t[i]), min(1, len(levels.names) - 1)), "catch"))
     due.sort()
     return due
 
@@ -104,7 +102,8 @@ def pain_event(model, frames, t: np.ndarray, cop: np.ndarray, i: int, level: str
     was felt, and why (tenderness, referred, excess_force, rebound) with the sign it shows."""
     region, felt, term = int(frames.region[i]), int(frames.felt[i]), int(frames.term[i])
     cause = "rebound" if kind == "rebound" else (model.term_causes[term] if term >= 0 else None)
-    sign = {"rebound": "rebound", "referred": "rovsing"}.get(cause or "")  # referred tenderness: Rovsing's sign
+    sign = {"rebound": "rebound", "referred": "rovsing", "murphy": "murphy", "cough": "cough",  # referred: Rovsing's
+            "percussion": "percussion", "guarding": "guarding"}.get(cause or "")
     x, y = (float(cop[i, 0]), float(cop[i, 1])) if np.isfinite(cop[i]).all() else (None, None)
     return {"t_s": round(float(t[i]), 4), "kind": kind, "level": level, "pain": round(float(frames.pain[i]), 2),
             "region": REGIONS[region] if region >= 0 else None, "felt_in": REGIONS[felt] if felt >= 0 else None,

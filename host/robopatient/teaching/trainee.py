@@ -1,28 +1,19 @@
 """Scripted trainees for tests and demos: a list of timed presses at positions, and an answer.
 
-<<<<<<< HEAD
-- `systematic`: asks where it hurts first; all nine regions lightly, then deeply, the tender area
-  last in each pass (deep palpation skipped in generalised peritonism); then the gentle tests the
-  case suggests (a cough, taps over the tender area, Murphy's manoeuvre on both sides) instead of
-  a rapid release; names the tender region;
-=======
 - `systematic`: as taught (TEACHING.md): all nine regions lightly, starting farthest from the
   pain and the tender area last; then deeply, in the same order, except where light palpation
   already hurt, and not at all when the whole abdomen is tender; a deep press that would hurt is
   brief (the examiner eases off as the face reacts); no rapid release (rebound is not tested);
-  concludes with the tender regions and the signs its presses elicit;
->>>>>>> main
+  asks where it hurts first, and ends with the gentle tests the case calls for (a cough, taps
+  over the tender area, Murphy's manoeuvre on the left then the right); concludes with the tender
+  regions and the signs its presses and tests elicit;
 - `careless`: deep at once, the tender area first, too hard, a few regions only;
 - `random`: presses at random places and forces (seeded); a random answer;
 - a TOML file of presses::
 
-<<<<<<< HEAD
-      answer = "right_iliac"          # a region, or "none" (no tenderness)
-      ask_first = true                # optional: asks where it hurts before touching
-=======
       answer = "right_iliac"          # "none", a region, a list of regions, or "generalised"
       signs = ["rovsing"]             # optional: the signs elicited (conclusion.SIGNS)
->>>>>>> main
+      ask_first = true                # optional: asks where it hurts before touching
       [[press]]
       region = "epigastric"           # or x_mm/y_mm (plate mm), u/v (body coordinates), or
                                       # landmark = "right_costal_mcl" (abdomen.LANDMARKS)
@@ -94,7 +85,6 @@ class ScriptedTrainee:
     done_delay_s: float = 0.4
     actions: list[tuple[float, str]] = field(default_factory=list)  # (script time, inspire | cough)
     ask_first: bool = False
-    extra: dict = field(default_factory=dict)  # other answer keys, as the file gives them
     _phase: str = field(default="wait", repr=False)
     _t_done: float = field(default=0.0, repr=False)
     _next_action: int = field(default=0, repr=False)
@@ -147,34 +137,6 @@ def _answer_for(case: Case) -> Conclusion:
     return truth(case.tender_regions)
 
 
-<<<<<<< HEAD
-def systematic(case: Case, amap: AbdomenMap, light_n: float = 9.0, deep_n: float = 28.0,
-               murphy_n: float = 15.0) -> ScriptedTrainee:
-    generalised = len(case.tender_regions) == len(REGIONS)
-    tender = set() if generalised else set(case.tender_regions)
-    order = [r for r in REGIONS if r not in tender] + [r for r in REGIONS if r in tender]
-    steps = [(*amap.region_centre_mm(r), light_n, 0.4, 0.9, 0.5) for r in order]
-    if not generalised:  # in generalised peritonism light palpation is enough
-        steps += [(*amap.region_centre_mm(r), deep_n, 0.5, 1.0, 0.7) for r in order]
-    presses = _sequence(steps)
-    t = presses[-1].end_s + 0.5
-    actions: list[tuple[float, str]] = []
-    signs = set(case.signs)
-    if "cough" in signs or generalised:  # the gentle peritonism tests
-        actions.append((t, "cough"))
-        t += COUGH_WATCH_S
-    if "percussion" in signs or generalised:
-        where = case.tender_regions[-1] if case.tender_regions else "umbilical"
-        for _ in range(3):
-            presses.append(ScriptPress(t, *amap.region_centre_mm(where), 5.0, **TAP))
-            t = presses[-1].end_s + 0.3
-    if "right_hypochondrium" in case.tender_regions or "murphy" in signs:  # Murphy's: left, then right
-        for side in ("left_costal_mcl", "right_costal_mcl"):
-            presses.append(ScriptPress(t, *amap.landmark_mm(side), murphy_n, 0.5, 2.0, 0.6))
-            actions.append((t + 0.5, "inspire"))
-            t = presses[-1].end_s + 0.4
-    return ScriptedTrainee("systematic", presses, _answer_for(case), actions=actions, ask_first=True)
-=======
 def away_order(case: Case, amap: AbdomenMap) -> list[str]:
     """The regions farthest from the tender area first, the tender area last (map order when
     there is no single tender area)."""
@@ -193,7 +155,7 @@ def static_pain(model: PainModel, amap: AbdomenMap, region: str, force_n: float)
     frames = model.process(np.zeros(1), np.array([force_n]), np.array([[x, y]]), np.zeros(1))
     model.reset()
     term = int(frames.term[0])
-    return float(frames.pain[0]), model.term_causes[term] if term >= 0 else ""
+    return float(frames.pain[0]) - model.rest_pain, model.term_causes[term] if term >= 0 else ""
 
 
 def systematic(case: Case, amap: AbdomenMap, light_n: float = 10.0, deep_n: float = 28.0,
@@ -212,10 +174,41 @@ def systematic(case: Case, amap: AbdomenMap, light_n: float = 10.0, deep_n: floa
             # A deep press that hurts is brief: the examiner eases off as the face reacts.
             steps.append((*amap.region_centre_mm(r), deep_n, 0.6, 0.25, 0.5) if pain >= moderate
                          else (*amap.region_centre_mm(r), deep_n, 0.5, 1.0, 0.7))
+    presses = _sequence(steps)
+    actions, signs_tested = gentle_tests(case, amap, presses)
+    signs |= signs_tested & set(case.signs)  # what the tests find, named as found
     answer = _answer_for(case)
-    return ScriptedTrainee("systematic", _sequence(steps), Conclusion(answer.kind, answer.regions,
-                                                                      tuple(sorted(signs))))
->>>>>>> main
+    return ScriptedTrainee("systematic", presses, Conclusion(answer.kind, answer.regions, tuple(sorted(signs))),
+                           actions=actions, ask_first=True)
+
+
+def gentle_tests(case: Case, amap: AbdomenMap, presses: list[ScriptPress],
+                 murphy_n: float = 15.0) -> tuple[list[tuple[float, str]], set[str]]:
+    """After palpation, the tests the case calls for (appended to `presses`): a cough and taps
+    over the tender area where peritonism is suspected, Murphy's manoeuvre (left, then right)
+    when the right upper quadrant is tender. Returns the requests and the signs tested; a light
+    press over a guarded area tests guarding on the way."""
+    t = (presses[-1].end_s if presses else 0.0) + 0.5
+    actions: list[tuple[float, str]] = []
+    signs = set(case.signs) & {"guarding"}
+    generalised = len(case.tender_regions) == len(REGIONS)
+    if "cough" in case.signs or generalised:
+        actions.append((t, "cough"))
+        t += COUGH_WATCH_S
+        signs.add("cough")
+    if "percussion" in case.signs or generalised:  # one light tap: it hurts, that is the sign
+        where = case.tender_regions[-1] if case.tender_regions else "umbilical"
+        presses.append(ScriptPress(t, *amap.region_centre_mm(where), 5.0, **TAP))
+        t = presses[-1].end_s + 0.3
+        signs.add("percussion")
+    if "murphy" in case.signs or (not generalised and "right_hypochondrium" in case.tender_regions):
+        for side in ("left_costal_mcl", "right_costal_mcl"):
+            # held through the breath; let go soon after a catch (about 1 s into the breath at 15 N)
+            presses.append(ScriptPress(t, *amap.landmark_mm(side), murphy_n, 0.5, 1.6, 0.5))
+            actions.append((t + 0.5, "inspire"))
+            t = presses[-1].end_s + 0.4
+        signs.add("murphy")
+    return actions, signs
 
 
 def careless(case: Case, amap: AbdomenMap, force_n: float = 60.0) -> ScriptedTrainee:
@@ -297,14 +290,13 @@ def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
         raise TraineeError(f"{path}: cannot read the trainee file: {exc}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise TraineeError(f"{path}: not valid TOML: {exc}") from exc
-<<<<<<< HEAD
     for key in data:
         if key not in _TOP_KEYS:
             raise _fail(path, key, f"unknown key; allowed keys: {', '.join(sorted(_TOP_KEYS))}")
-    answer = data.get("answer", "none")
-    if answer not in (*REGIONS, "none"):
-        raise TraineeError(f"{path}: answer: {answer!r} is not allowed; expected a region "
-                           f"({', '.join(REGIONS)}) or 'none'")
+    try:
+        answer = Conclusion.parse(data.get("answer", "none"), data.get("signs", ()))
+    except ConclusionError as exc:
+        raise TraineeError(f"{path}: {exc}") from None
     ask_first = data.get("ask_first", False)
     if not isinstance(ask_first, bool):
         raise _fail(path, "ask_first", f"expected true or false, got {ask_first!r}")
@@ -325,29 +317,6 @@ def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
     t = 0.5
     for kind, i in order:
         d, where = data[kind][i], f"{kind}[{i}]"
-=======
-    try:
-        answer = Conclusion.parse(data.get("answer", "none"), data.get("signs", ()))
-    except ConclusionError as exc:
-        raise TraineeError(f"{path}: {exc}") from None
-    raw = data.get("press")
-    if not isinstance(raw, list) or not raw:
-        raise TraineeError(f"{path}: press: expected at least one [[press]] table")
-    presses, t = [], 0.5
-    for i, d in enumerate(raw):
-        where = f"press[{i}]"
-        if not isinstance(d, dict):
-            raise TraineeError(f"{path}: {where}: expected a table")
-        if "region" in d:
-            if d["region"] not in REGIONS:
-                raise TraineeError(f"{path}: {where}.region: {d['region']!r} is not a region; "
-                                   f"allowed: {', '.join(REGIONS)}")
-            x, y = amap.region_centre_mm(d["region"])
-        elif "u" in d or "v" in d:
-            x, y = amap.to_plate(_num(d, "u", path, where, hi=1.0), _num(d, "v", path, where, hi=1.0))
-        else:
-            x, y = _num(d, "x_mm", path, where, lo=-1000, hi=1000), _num(d, "y_mm", path, where, lo=-1000, hi=1000)
->>>>>>> main
         start = _num(d, "start_s", path, where, t)
         if kind == "cough":
             actions.append((start, "cough"))
@@ -374,14 +343,8 @@ def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
         if inspire:
             actions.append((p.start_s + p.rise_s, "inspire"))
         t = p.end_s + _num(d, "gap_s", path, where, 0.3, 0, 600)
-<<<<<<< HEAD
     actions.sort()
-    extra = {"signs": data["signs"]} if "signs" in data else {}
-    return ScriptedTrainee(path.stem, presses, None if answer == "none" else answer, actions=actions,
-                           ask_first=ask_first, extra=extra)
-=======
-    return ScriptedTrainee(path.stem, presses, answer)
->>>>>>> main
+    return ScriptedTrainee(path.stem, presses, answer, actions=actions, ask_first=ask_first)
 
 
 def make_trainee(spec: str, case: Case, amap: AbdomenMap, seed: int = 0) -> ScriptedTrainee:
