@@ -76,7 +76,7 @@ def test_a_phantom_one_and_a_half_times_as_stiff_gives_bands_one_and_a_half_time
     assert len(base.light_peaks) == len(base.deep_peaks) == 9
 
 
-def test_a_good_trainee_on_the_stiff_phantom_is_judged_right_only_with_its_bands(calibrations):
+def test_a_good_trainee_on_the_stiff_phantom_passes_with_its_bands_and_fails_with_the_defaults(calibrations):
     tmp, cal = calibrations
     path = tmp / "stiff.toml"
     path.write_text(calibration_toml(cal[1.5]), encoding="utf-8")
@@ -89,12 +89,14 @@ def test_a_good_trainee_on_the_stiff_phantom_is_judged_right_only_with_its_bands
     good = [systematic(case, AMAP, light_n=13.5, deep_n=45.0) for _ in range(2)]
     with_bands = play(calibrated, tmp / "calibrated", "cystitis", good[0]).debrief.to_dict()
     with_defaults = play(Config(), tmp / "defaults", "cystitis", good[1]).debrief.to_dict()
-    failed = {c["item"] for c in with_bands["checklist"] if not c["passed"]}
-    assert not failed and with_bands["time_above_limit_s"] == 0.0
+    failed = {c["id"] for c in with_bands["checklist"] if not c["passed"]}
+    assert with_bands["verdict"] == "pass" and not failed, with_bands["checklist"]
+    assert with_bands["time_above_limit_s"] == 0.0 and with_bands["coverage"]["intermediate_presses"] == 0
     severe = Config().teaching.levels[2]
     assert with_bands["pain_summary"]["peak"] < severe  # the case hurts as on its own phantom
-    failed_default = {c["item"] for c in with_defaults["checklist"] if not c["passed"]}
-    assert "Force within the safe limit" in failed_default and with_defaults["time_above_limit_s"] > 1.0
+    failed_default = {c["id"] for c in with_defaults["checklist"] if not c["passed"] and c["critical"]}
+    assert with_defaults["verdict"] == "fail" and "safe_force" in failed_default
+    assert with_defaults["time_above_limit_s"] > 1.0
     assert with_defaults["pain_summary"]["peak"] >= severe  # uncalibrated, the same exam hurts far more
 
 

@@ -38,7 +38,7 @@ def test_systematic_trainee_on_appendicitis(systematic):
     assert d["coverage"]["light"][-1] == "right_iliac" and d["coverage"]["light"][0] == "left_hypochondrium"
     assert d["tender_examined_last"] is True
     assert d["answer"]["kind"] == "regions" and d["answer"]["regions"] == ["right_iliac"] == [d["answer"]["named"]]
-    assert d["answer"]["correct"] and d["answer"]["signs"] == ["rovsing"]
+    assert d["answer"]["correct"] and d["answer"]["signs"] == ["percussion", "rovsing"]  # a tap: percussion
     mild = [e for e in d["pain_events"] if e["cause"] == "tenderness"]
     assert mild and all(AMAP.region_at(e["x_mm"], e["y_mm"]) == "right_iliac" == e["region"] for e in mild)
     # Rovsing's sign: pressing the left iliac fossa hurts in the right, named as the sign

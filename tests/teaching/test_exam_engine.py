@@ -64,7 +64,8 @@ def test_states_snapshots_and_the_debrief_agree(tmp_path: Path):
     assert end.debrief is d
     dd = d.to_dict()
     # appendicitis, examined as taught: no item left out but the response to pain (nothing to respond to)
-    assert [c["id"] for c in dd["checklist"]] == ["light_coverage", "deep_coverage", "away_first", "tender_last",
+    assert [c["id"] for c in dd["checklist"]] == ["asked_first", "light_coverage", "deep_coverage", "away_first",
+                                                  "tender_last",
                                                   "gentle", "severe_pain", "tender_repeats", "safe_force", "time",
                                                   "conclusion", "signs"]
     assert dd["verdict"] == "pass"

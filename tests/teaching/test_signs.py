@@ -274,7 +274,9 @@ def test_malformed_press_file_keys_give_one_line_naming_file_and_key(tmp_path, t
 def test_every_case_plays_with_the_systematic_trainee(tmp_path, case):
     c = shipped_cases()[case]
     d = play(tmp_path, case, make_trainee("systematic", c, AMAP))
+    assert d["verdict"] == "pass", [i for i in d["checklist"] if not i["passed"]]
     assert d["asked_first"] is True and d["answer"]["correct"] is True
+    assert next(i for i in d["checklist"] if i["id"] == "asked_first")["passed"]
     assert not any(e["kind"] == "rebound" for e in d["pain_events"])  # no rapid release
     for sign in c.signs:  # every sign the case models is tested, and shows, by the gentle tests
         if sign != "rebound":
