@@ -15,7 +15,7 @@ from robopatient.sources import open_source
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.create import new_exam
-from robopatient.teaching.trainee import make_trainee
+from robopatient.teaching.scripted_trainee import make_trainee
 from robopatient.ui.kiosk.painted import BACKGROUND
 from robopatient.ui.teach.abdomen_paint import DEEP, LIGHT, UNCOVERED, MapView
 from robopatient.ui.teach.debrief_paint import debrief_lines

@@ -28,6 +28,7 @@ CLI = "cli"
 LEAVES = {"robopatient", "robopatient.config", "robopatient.clock", "robopatient.reference_format",
           "robopatient.blocks", "robopatient.answers", "robopatient.progress",
           "robopatient.hardware", "robopatient.verdicts", "robopatient.transitions"}
+LEAF_PACKAGES = {"robopatient.config"}  # every module inside them is a leaf
 LAYERS: dict[str, int] = {
     "protocol": 1,
     "sources": 2,
@@ -80,7 +81,7 @@ def rank(name: str) -> tuple[str, int]:
     last = name.rpartition(".")[2]
     if name in ("robopatient.cli", "robopatient.__main__") or last.startswith("cli_"):
         return CLI, CLI_RANK
-    if name in LEAVES:
+    if name in LEAVES or name.rpartition(".")[0] in LEAF_PACKAGES:
         return LEAF, 0
     top = name.split(".")[1]
     if top not in LAYERS:
@@ -135,7 +136,9 @@ def test_every_module_has_a_layer():
 
 # The checker itself, on small made-up packages: each rule must be able to fail.
 
-FAKE = {"robopatient": "", "robopatient.config": "", "robopatient.protocol": "",
+FAKE = {"robopatient": "", "robopatient.config": "", "robopatient.config.schema": "",
+        "robopatient.config.loader": "", "robopatient.audio": "", "robopatient.audio.bank": "",
+        "robopatient.protocol": "",
         "robopatient.protocol.frames": "", "robopatient.sources": "", "robopatient.sources.base": "",
         "robopatient.signal": "", "robopatient.signal.pipeline": "", "robopatient.session": "",
         "robopatient.session.logs": "", "robopatient.session.cli_run": "", "robopatient.teaching": "",
@@ -162,6 +165,8 @@ FAKE = {"robopatient": "", "robopatient.config": "", "robopatient.protocol": "",
     ("robopatient.session.cli_run", "from robopatient.ui import view", False),  # commands wire anything
     ("robopatient.config", "from robopatient.protocol import frames", True),  # a leaf stays a leaf
     ("robopatient.protocol.frames", "from robopatient import config", False),
+    ("robopatient.config.schema", "from robopatient.audio import bank", True),  # inside a leaf package
+    ("robopatient.config.loader", "from robopatient.config.schema import Config", False),
     ("robopatient.ui.teach.console", "from robopatient.ui.kiosk import feed", False),  # shared kiosk parts
     ("robopatient.ui.teach.console", "from robopatient.ui.study.view import x", True),  # the modes stay apart
     ("robopatient.ui.study.view", "from robopatient.ui.teach import console", True),
