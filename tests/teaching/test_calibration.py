@@ -16,7 +16,7 @@ from robopatient.teaching.abdomen import REGIONS, AbdomenMap
 from robopatient.teaching.calibration import CalibrationError, calibrate, calibration_toml
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.create import new_exam
-from robopatient.teaching.trainee import ScriptedTrainee, load_trainee, systematic
+from robopatient.teaching.scripted_trainee import ScriptedTrainee, load_trainee, systematic
 
 from .conftest import teach
 

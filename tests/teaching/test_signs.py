@@ -28,7 +28,7 @@ from robopatient.teaching.cases import (
 )
 from robopatient.teaching.create import new_exam
 from robopatient.teaching.pain import PainModel, SignParams
-from robopatient.teaching.trainee import TraineeError, load_trainee, make_trainee
+from robopatient.teaching.scripted_trainee import TraineeError, load_trainee, make_trainee
 
 AMAP = AbdomenMap()
 DT = 0.0125  # 80 Hz
