@@ -606,6 +606,9 @@ class TeachingConfig:
                                  min=0.1, max=10.0)
     calibration: str = setting("", help="a file written by `teach calibrate` whose bands, dwell, limit and "
                                "force scale replace these settings (relative to the config file); '' = none")
+    key_ask: str = setting("A", help="exam screen key: ask the patient where it hurts (also a button)")
+    key_inspire: str = setting("B", help="exam screen key: ask the patient to breathe in (Murphy's sign)")
+    key_cough: str = setting("C", help="exam screen key: ask the patient to cough (cough tenderness)")
     history_in_assessment: bool = setting(True, help="show the case's history at the start of an assessment "
                                           "exam (false: the trainee examines without it)")
 

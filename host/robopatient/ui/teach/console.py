@@ -163,6 +163,7 @@ class InstructorConsole(QMainWindow):
     abort_requested = Signal()
     close_requested = Signal()  # the window's close button: the controller decides
     calibrate_requested = Signal()
+    bands_requested = Signal(list)  # exam folders: force bands from an examiner's exams (teach calibrate)
 
     def __init__(self, config: Config, abdomen, cases: list[tuple[str, str]], bands: Bands) -> None:
         super().__init__()
@@ -261,8 +262,12 @@ class InstructorConsole(QMainWindow):
         export_button.clicked.connect(self._browse_export)
         trainee_button = QPushButton("Trainee's progress...")
         trainee_button.clicked.connect(self._trainee_of_selection)
+        self.bands_button = QPushButton("Bands from selected exams")
+        self.bands_button.setToolTip("Force bands from an experienced examiner's exams on this phantom: a light "
+                                     "pass, a deep pass, then one press as hard as they would ever press")
+        self.bands_button.clicked.connect(lambda: self.bands_requested.emit(self.selected_folders()))
         buttons = QHBoxLayout()
-        for b in (open_button, file_button, export_button, trainee_button):
+        for b in (open_button, file_button, export_button, trainee_button, self.bands_button):
             buttons.addWidget(b)
         right = QWidget()
         rv = QVBoxLayout(right)
@@ -346,6 +351,11 @@ class InstructorConsole(QMainWindow):
         dialog.show()
         return dialog
 
+    def selected_folders(self) -> list[str]:
+        """The exam folders of the selected rows, in the order they were recorded."""
+        rows = sorted({i.row() for i in self.table.selectedIndexes()})
+        return [self.rows[r].folder for r in rows if 0 <= r < len(self.rows)]
+
     def _trainee_of_selection(self) -> None:
         row = self.table.currentRow()
         who = self.rows[row].trainee if 0 <= row < len(self.rows) else self.trainee.text().strip()
@@ -391,6 +401,7 @@ class InstructorConsole(QMainWindow):
     def set_running(self, running: bool) -> None:
         self.abort_button.setEnabled(running)
         self.calibrate_button.setEnabled(not running)
+        self.bands_button.setEnabled(not running)
 
     def show_status(self, st) -> None:
         self.device.show_status(st)

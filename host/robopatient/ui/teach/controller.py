@@ -22,12 +22,14 @@ from PySide6.QtGui import QGuiApplication
 from PySide6.QtWidgets import QApplication
 
 from robopatient.blocks import LinkState
-from robopatient.config import Config, ConfigError
+from robopatient.config import Config, ConfigError, with_calibration
 from robopatient.records import lsl
+from robopatient.records.durable import write_atomic
 from robopatient.records.outbox import BackgroundSender
 from robopatient.records.trainee_index import TraineeIndex, comparison_line
 from robopatient.signal import make_pipeline
-from robopatient.teaching.abdomen import AbdomenMap
+from robopatient.teaching.abdomen import REGION_TITLES, AbdomenMap
+from robopatient.teaching.calibration import CalibrationError, calibrate, calibration_toml
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.create import new_exam
 from robopatient.teaching.exam_log import list_exams, load_debrief, recover_exams
@@ -68,6 +70,9 @@ def today_rows(data_dir: str | Path, day: str) -> list:
         rows.append(exam_row(info["folder"], debrief, created[:19], str(info.get("trainee", "")),
                              str(info.get("mode", ""))))
     return rows
+
+
+CAPTION_S = 4.0  # a caption of what the patient did stays this long on the exam screen
 
 
 class TeachController(QObject, KioskParts):
@@ -132,12 +137,16 @@ class TeachController(QObject, KioskParts):
         tw = self.trainee
         tw.chosen.connect(lambda choice: self.flow.handle("choose", choice=choice))
         tw.done.connect(lambda: self.flow.handle("done"))
+        tw.request.connect(self.ask_patient)
+        t = config.teaching
+        tw.request_keys = {"ask": t.key_ask, "inspire": t.key_inspire, "cough": t.key_cough}
         tw.answered.connect(lambda region: self.flow.handle("answer", region=region))
         tw.finished.connect(lambda: self.flow.handle("finish"))
         tw.touched.connect(self._touched)
         tw.surface.connect(self._surface)
         self.console.abort_requested.connect(self.abort)
         self.console.calibrate_requested.connect(self.calibrate)
+        self.console.bands_requested.connect(self.calibrate_bands)
         self.shortcuts = [add_shortcut(self.console, seq, fn) for seq, fn in (
             (ui.shortcut_abort, self.abort), (ui.shortcut_quit, self.quit),
             (ui.shortcut_operator, self.raise_operator))]
@@ -283,6 +292,36 @@ class TeachController(QObject, KioskParts):
         self.wizard = open_calibration(self.config, self.source, self.feed, self._pipeline, self.console,
                                        self._recalibrated)
 
+    def ask_patient(self, request: str) -> None:
+        """The trainee asks the patient: where does it hurt (ask), breathe in (inspire), cough."""
+        if self.engine is not None and self.flow.screen == Screen.EXAM:
+            getattr(self.engine, request)()
+
+    def calibrate_bands(self, folders: list) -> None:
+        """Force bands from an experienced examiner's exams on this phantom (teach calibrate),
+        for the exams that follow; the file goes into the data folder."""
+        if self.engine is not None and self.engine.state not in TERMINAL:
+            self.console.show_message("Calibrate the bands between exams.", error=True)
+            return
+        if not folders:
+            self.console.show_message("Select the examiner's exams (a light pass, a deep pass, then one limit "
+                                      "press) in Today's exams, then calibrate.", error=True)
+            return
+        out = self.data_dir / "phantom-bands.toml"
+        try:
+            cal = calibrate(folders, self.config.teaching)
+            write_atomic(out, calibration_toml(cal).encode("utf-8"))
+            config = dataclasses.replace(self.config, teaching=dataclasses.replace(self.config.teaching,
+                                                                                   calibration=str(out)))
+            self.config = with_calibration(config)
+        except (CalibrationError, ConfigError, OSError) as exc:
+            self.console.show_message(f"Bands not calibrated: {exc}", error=True)
+            return
+        t = self.config.teaching
+        self.bands = Bands(t.light_max_n, t.deep_min_n, t.safe_limit_n)
+        self.console.show_message(f"Bands calibrated for the next exams ({out}): light up to {t.light_max_n:.1f} N, "
+                                  f"deep from {t.deep_min_n:.1f} N, limit {t.safe_limit_n:.1f} N")
+
     def _close_requested(self) -> None:
         if self.engine is not None and self.engine.state not in TERMINAL:
             self.console.show_message(f"An exam is running: abort it ({self.config.ui.shortcut_abort}) "
@@ -297,7 +336,8 @@ class TeachController(QObject, KioskParts):
             return MapView()
         pressing = snap.force_n >= self.config.teaching.touch_min_n
         return MapView(light=frozenset(snap.covered_light), deep=frozenset(snap.covered_deep),
-                       hand_uv=snap.body_uv if pressing else None, pressing=pressing)
+                       hand_uv=snap.body_uv if pressing else None, pressing=pressing,
+                       tender=frozenset(snap.pointing))  # where the patient pointed when asked
 
     def tick(self) -> None:
         """Display rate: the trainee screen."""
@@ -339,10 +379,31 @@ class TeachController(QObject, KioskParts):
             pain=snap.pain if snap is not None else 0.0, level=snap.level if snap is not None else None,
             examining=snap is not None and snap.state == ExamState.EXAMINING,
             map=self._map_view(snap), show_map=self.exam_mode == "practice",
-            surface=self.live_profile is not None, debrief=self.debrief, progress=self.progress_line)
+            surface=self.live_profile is not None, debrief=self.debrief, progress=self.progress_line,
+            history=self._history(), caption=self._caption(snap))
         if screen == Screen.DEBRIEF:
             view = dataclasses.replace(view, idle_left_s=self.idle_timer.remaining(now))
         return view
+
+    def _history(self) -> str:
+        """The case's history at the exam's start; hidden in assessment if the instructor says so."""
+        case = self.engine.case if self.engine is not None else None
+        if case is None or case.history is None or (
+                self.exam_mode == "assessment" and not self.config.teaching.history_in_assessment):
+            return ""
+        return case.history.text()
+
+    def _caption(self, snap) -> str:
+        """What the patient just did or said, for CAPTION_S; where they pointed, when the map is hidden."""
+        if snap is None or not snap.caption or snap.t_s - snap.caption_t_s > CAPTION_S:
+            return ""
+        if snap.pointing and self.exam_mode != "practice" and snap.caption_t_s == self._asked_t(snap):
+            return f"{snap.caption} (points to: {', '.join(REGION_TITLES[r] for r in snap.pointing)})"
+        return snap.caption
+
+    def _asked_t(self, snap) -> float | None:
+        asks = self.engine.asks if self.engine is not None else []
+        return asks[-1] if asks else None
 
     def tick_slow(self) -> None:
         """A few Hz: the instructor console."""

@@ -47,8 +47,13 @@ EXAM_BOXES = {
     "head": ((0.03, 0.015, 0.94, 0.08), (0.04, 0.01, 0.92, 0.05)),
     "map": ((0.03, 0.12, 0.34, 0.70), (0.04, 0.50, 0.72, 0.34)),
     "bar": ((0.887, 0.12, 0.045, 0.66), (0.85, 0.08, 0.07, 0.72)),
-    "done": ((0.62, 0.86, 0.34, 0.11), (0.10, 0.885, 0.80, 0.09)),
+    "done": ((0.62, 0.86, 0.34, 0.11), (0.55, 0.885, 0.41, 0.09)),
+    # asking the patient: where does it hurt, breathe in (Murphy's sign), cough (cough tenderness)
+    "ask": ((0.03, 0.86, 0.18, 0.11), (0.03, 0.885, 0.16, 0.09)),
+    "inspire": ((0.23, 0.86, 0.18, 0.11), (0.20, 0.885, 0.16, 0.09)),
+    "cough": ((0.43, 0.86, 0.16, 0.11), (0.37, 0.885, 0.16, 0.09)),
 }
+PATIENT_REQUESTS = {"ask": "Ask: where does it hurt?", "inspire": "Breathe in", "cough": "Cough, please"}
 ANSWER_BOXES = {
     "title": ((0.0, 0.02, 1.0, 0.10), (0.0, 0.01, 1.0, 0.07)),
     "map": ((0.04, 0.14, 0.58, 0.83), (0.04, 0.09, 0.92, 0.62)),
@@ -86,11 +91,14 @@ class TraineeView:
     progress: str = ""  # debrief: one line comparing this exam with the trainee's earlier ones
     banner: str = ""
     idle_left_s: float | None = None  # seconds until the screen goes back to the start
+    history: str = ""  # exam: the case's history ("" hidden: assessment, or the case has none)
+    caption: str = ""  # exam: what the patient just did or said (shown a few seconds)
 
 
 class TraineeWindow(PaintedScreen):
     chosen = Signal(str)  # start: a case name, or "" for "surprise me" / the instructor's preset
     done = Signal()
+    request = Signal(str)  # exam: the trainee asks the patient: ask (where does it hurt?), inspire, cough
     answered = Signal(object)  # a region name, or None for "no tenderness"
     finished = Signal()  # debrief: the trainee is through
     touched = Signal()  # any touch (keeps the screen from going idle)
@@ -104,6 +112,7 @@ class TraineeWindow(PaintedScreen):
         self.geo = MapGeometry(abdomen)  # where the map was last drawn (for hits)
         self.texts: list[str] = []  # what the last paint said
         self._pressing = False
+        self.request_keys: dict[str, str] = {"ask": "A", "inspire": "B", "cough": "C"}  # the controller's config
 
     # ------------------------------------------------------------------ state
 
@@ -164,6 +173,10 @@ class TraineeWindow(PaintedScreen):
                 del boxes["map"]
             live = with_map and v.surface
             buttons["done"] = (boxes.pop("done"), "Done", GREEN.darker(140), u * 0.05)
+            for key, label in PATIENT_REQUESTS.items():
+                buttons[key] = (boxes.pop(key), label, BUTTON, u * 0.034)
+            boxes["caption"] = QRectF(face.left() - u * 0.3, boxes["prompt"].bottom(), face.width() + u * 0.6,
+                                      u * 0.11)
         elif v.screen == Screen.ANSWER:
             boxes = _rects(ANSWER_BOXES, portrait, lw, lh)
             live = True
@@ -227,7 +240,10 @@ class TraineeWindow(PaintedScreen):
     def _paint_exam(self, ink: Ink, layout: Layout, lw: float, lh: float) -> None:
         v, p, u, box = self.view, ink.p, layout.u, layout.boxes
         head = v.case_title or ("Assessment" if v.mode == "assessment" else "Practice")
-        ink.text(box["head"], Qt.AlignLeft | Qt.AlignVCenter, head, DIM, self._font("head", u * 0.04, True))
+        if v.history:
+            head = f"{head} - {v.history}"
+        ink.text(box["head"], Qt.AlignLeft | Qt.AlignVCenter | Qt.TextWordWrap, head, DIM,
+                 self._font("head", u * 0.034, True))
         if layout.map_shown:
             # Assessment in the demo: the phantom outline only, as the surface to press on.
             paint_map(p, self.geo, v.map if v.show_map else MapView(regions=False))
@@ -251,6 +267,9 @@ class TraineeWindow(PaintedScreen):
         if not said:
             prompt = "Examine the abdomen" if v.examining else "Begin when you are ready"
         ink.text(box["prompt"], Qt.AlignCenter, prompt, RED if said else TEXT, self._font("prompt", u * 0.055, True))
+        if v.caption:
+            ink.text(box["caption"], Qt.AlignCenter | Qt.TextWordWrap, v.caption, TEXT,
+                     self._font("caption", u * 0.034))
 
     def _paint_answer(self, ink: Ink, layout: Layout, lw: float, lh: float) -> None:
         v, u, box = self.view, layout.u, layout.boxes
@@ -308,6 +327,16 @@ class TraineeWindow(PaintedScreen):
         t, _, _ = self._transform()
         return t.map(self.geo.point(u, v))
 
+    def keyPressEvent(self, event) -> None:  # noqa: N802 (Qt name)
+        """The exam screen's keys for asking the patient (teaching.key_ask, key_inspire, key_cough)."""
+        text = event.text().upper()
+        for request, key in self.request_keys.items():
+            if text and text == key.upper() and self.view.screen == Screen.EXAM:
+                self.touched.emit()
+                self.request.emit(request)
+                return
+        super().keyPressEvent(event)
+
     def mousePressEvent(self, event) -> None:  # noqa: N802
         self.touched.emit()
         pos = event.position()
@@ -320,6 +349,8 @@ class TraineeWindow(PaintedScreen):
             self.chosen.emit(key.split(":", 1)[1])
         elif key == "done":
             self.done.emit()
+        elif key in PATIENT_REQUESTS:
+            self.request.emit(key)
         elif key == "none":
             self.answered.emit(None)
         elif key == "finish":
