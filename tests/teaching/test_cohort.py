@@ -14,7 +14,7 @@ from robopatient.teaching.abdomen import AbdomenMap
 from robopatient.teaching.cases import shipped_cases
 from robopatient.teaching.cohort import Planned, SimulatedExam, draw_skills, sit_exam
 from robopatient.teaching.psychometrics import auc, cronbach_alpha
-from robopatient.teaching.scripted_trainee import make_trainee
+from robopatient.teaching.scripted_trainee import systematic
 
 from .conftest import teach
 from .test_assessment import run_exam
@@ -37,9 +37,10 @@ def test_cronbach_alpha_and_auc_on_known_data():
 def test_the_simulated_exam_judges_a_trainee_as_the_kiosk_does(case: str, tmp_path: Path):
     """The systematic trainee's presses through the simulator and through the emulator exam:
     the same checklist, the same verdict, scores within a point."""
-    trainee = make_trainee("systematic", shipped_cases()[case], AMAP)
+    trainee = systematic(shipped_cases()[case], AMAP, gentle=False)  # presses only: the simulator has no cough
     kiosk = run_exam(case, trainee, tmp_path)
     exam = SimulatedExam(CONFIG, shipped_cases()[case], AMAP)
+    exam.ask()  # the systematic trainee asks first
     presses = trainee.presses
     for p, nxt in zip(presses, [*presses[1:], None]):
         region = AMAP.region_at(p.x_mm, p.y_mm)

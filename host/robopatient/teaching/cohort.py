@@ -141,6 +141,12 @@ class SimulatedExam:
         self.seq = 0
         self.frames: list[tuple[np.ndarray, ...]] = []
         self.events: list[dict[str, Any]] = []
+        self.sign_records: list[dict[str, Any]] = []  # the patient's tests of its signs (pain.py), as the kiosk keeps
+        self.asks: list[float] = []
+
+    def ask(self) -> None:
+        """Where does it hurt? (asked now, before the next press)"""
+        self.asks.append(self.t)
 
     def _run(self, total: np.ndarray, xy: tuple[float, float], commit: bool) -> list[dict[str, Any]]:
         n = len(total)
@@ -154,6 +160,8 @@ class SimulatedExam:
         if commit:
             self.frames.append((t, block.filtered_n, block.cop_mm, frames.region, frames.pain, frames.felt))
             self.events += events
+            self.sign_records += [{**r, "t_s": float(t[r["i"]]), "force_n": float(block.filtered_n[r["i"]])}
+                                  for r in frames.signs]
             self.t = float(t[-1]) + 1.0 / RATE_HZ
             self.seq += n
         return events
@@ -190,7 +198,7 @@ class SimulatedExam:
         t, f, cop, region, pain, felt = (np.concatenate([fr[k] for fr in self.frames]) for k in range(6))
         frames = ExamFrames(t, f, cop, region, pain, felt)
         return compute_debrief(self.case, frames, self.events, conclusion=conclusion, config=self.config.teaching,
-                               duration_s=self.t)
+                               duration_s=self.t, sign_records=self.sign_records, asked_s=self.asks)
 
 
 def sit_exam(config: Config, case: Case, amap: AbdomenMap, s: Skills, rng: random.Random) -> Debrief:
@@ -201,6 +209,8 @@ def sit_exam(config: Config, case: Case, amap: AbdomenMap, s: Skills, rng: rando
     order = away_order(case, amap) if rng.random() < s.order else rng.sample(list(REGIONS), len(REGIONS))
     hurt: set[str] = set()
     touched: set[str] = set()
+    if rng.random() < s.order:  # a systematic examiner asks where it hurts first
+        exam.ask()
     for r in order:
         if rng.random() < s.coverage:
             react = s.latency_s if rng.random() < s.response else None

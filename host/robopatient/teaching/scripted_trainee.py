@@ -159,7 +159,8 @@ def static_pain(model: PainModel, amap: AbdomenMap, region: str, force_n: float)
 
 
 def systematic(case: Case, amap: AbdomenMap, light_n: float = 10.0, deep_n: float = 28.0,
-               mild: float = 20.0, moderate: float = 45.0) -> ScriptedTrainee:
+               mild: float = 20.0, moderate: float = 45.0, gentle: bool = True) -> ScriptedTrainee:
+    """`gentle` False: palpation only (no cough, taps or Murphy's manoeuvre after it)."""
     model = PainModel(case, amap)
     order = away_order(case, amap)
     steps = [(*amap.region_centre_mm(r), light_n, 0.4, 0.9, 0.5) for r in order]
@@ -175,7 +176,7 @@ def systematic(case: Case, amap: AbdomenMap, light_n: float = 10.0, deep_n: floa
             steps.append((*amap.region_centre_mm(r), deep_n, 0.6, 0.25, 0.5) if pain >= moderate
                          else (*amap.region_centre_mm(r), deep_n, 0.5, 1.0, 0.7))
     presses = _sequence(steps)
-    actions, signs_tested = gentle_tests(case, amap, presses)
+    actions, signs_tested = gentle_tests(case, amap, presses) if gentle else ([], set())
     signs |= signs_tested & set(case.signs)  # what the tests find, named as found
     answer = _answer_for(case)
     return ScriptedTrainee("systematic", presses, Conclusion(answer.kind, answer.regions, tuple(sorted(signs))),
