@@ -27,7 +27,8 @@ CLI = "cli"
 # Top-level module or package -> layer rank. A new top-level module must be given a row here.
 LEAVES = {"robopatient", "robopatient.config", "robopatient.clock", "robopatient.reference_format",
           "robopatient.blocks", "robopatient.answers", "robopatient.progress",
-          "robopatient.hardware", "robopatient.verdicts", "robopatient.transitions"}
+          "robopatient.hardware", "robopatient.verdicts", "robopatient.transitions", "robopatient.errors",
+          "robopatient.files", "robopatient.engine_threads"}
 LEAF_PACKAGES = {"robopatient.config"}  # every module inside them is a leaf
 LAYERS: dict[str, int] = {
     "protocol": 1,

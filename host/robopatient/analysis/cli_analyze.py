@@ -6,16 +6,17 @@ table: analysis.teaching); report.py writes it.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
+from robopatient import files
 from robopatient.analysis.loading import LoadError, load_paths
 from robopatient.analysis.report import write_report
 from robopatient.analysis.summary import headline, summarise
 from robopatient.analysis.teaching import find_exams, has_study_data, trainee_rows
 from robopatient.config import ConfigError, load_config
+from robopatient.errors import InputError
 from robopatient.reference_format import ReferenceFormatError
 
 
@@ -43,10 +44,10 @@ def run(args: argparse.Namespace) -> int:
         return 2
     try:
         config = load_config(args.config)
-        exams = find_exams(args.paths)
+        skipped: list[str] = []
+        exams = find_exams(args.paths, skipped)  # a malformed exam folder is skipped and named
         # a folder of exams only has no study sessions to load
         study_paths = [p for p in args.paths if not exams or has_study_data(p)]
-        skipped: list[str] = []
         sessions = load_paths(study_paths, strict=not args.lenient, skipped=skipped) if study_paths else []
     except (ConfigError, LoadError, ReferenceFormatError) as exc:
         print(f"robopatient analyze: {exc}", file=sys.stderr)
@@ -57,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     teaching = {"exams": exams, "trainees": trainee_rows(exams)} if exams else None
     try:
         report = write_report(summary, out, [str(p) for p in args.paths], teaching)
-    except OSError as exc:
+    except (OSError, InputError) as exc:  # InputError: a table that could not be written, named
         print(f"robopatient analyze: cannot write the report to {out}: {exc}",
               file=sys.stderr)
         return 2
@@ -65,9 +66,9 @@ def run(args: argparse.Namespace) -> int:
                                 "elapsed_s": round(time.perf_counter() - start, 3)}
     if teaching:
         head["teaching"] = {"n_exams": len(exams), "trainees": teaching["trainees"]}
-    (out / "summary.json").write_text(json.dumps(head, indent=2) + "\n", encoding="utf-8")
+    (out / "summary.json").write_text(files.to_json(head, indent=2) + "\n", encoding="utf-8")
     if args.json:
-        print(json.dumps(head, indent=2))
+        print(files.to_json(head, indent=2))  # strict JSON: a non-finite measure is null
     else:
         print(f"{report}: {head['n_sessions']} sessions, {head['n_main_trials']} main trials, "
               + (f"{len(exams)} teaching exams, " if exams else "")

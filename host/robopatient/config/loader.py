@@ -9,7 +9,6 @@ length fails with `ConfigError` naming the key and what is allowed; then every s
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 import types
 import typing
 from pathlib import Path
@@ -182,15 +181,17 @@ def load_config(path: str | Path | None = None) -> Config:
     """The defaults, overridden by the TOML file at `path` if given."""
     if path is None:
         return Config()
+    from robopatient import files
+    from robopatient.errors import InputError
     path = Path(path)
+    try:  # a regular file within the size limit, UTF-8, nesting bounded
+        text = files.read_text(path, "config")
+    except InputError as exc:
+        raise ConfigError(f"cannot read config file {path}: {exc.detail()}") from exc
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read config file {path}: {exc.strerror or exc}") from exc
-    try:
-        values = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
+        values = files.loads_toml(text, path)
+    except InputError as exc:
+        raise ConfigError(str(exc)) from exc
     try:
         return with_calibration(config_from_dict(values), path.parent)
     except ConfigError as exc:
@@ -209,12 +210,12 @@ def with_calibration(config: Config, base_dir: str | Path = ".") -> Config:
         return config
     path = Path(base_dir) / name
     where = f"teaching.calibration: {path}"
-    try:
-        values = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"teaching.calibration: cannot read {path}: {getattr(exc, 'strerror', None) or exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{where}: not valid TOML: {exc}") from exc
+    from robopatient import files
+    from robopatient.errors import InputError
+    try:  # as a config file: regular, bounded, UTF-8
+        values = files.loads_toml(files.read_text(path, "calibration"), path)
+    except InputError as exc:
+        raise ConfigError(f"teaching.calibration: cannot read {path}: {exc.detail()}") from exc
     table = values.get("teaching")
     if set(values) != {"teaching"} or not isinstance(table, dict):
         raise ConfigError(f"{where}: expected one [teaching] table")

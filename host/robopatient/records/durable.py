@@ -1,40 +1,31 @@
-"""Writers that survive a crash: whole-or-absent files, appended lines that reach the disk."""
+"""Writers that survive a crash: whole-or-absent files, appended lines that reach the disk.
+
+Neither follows a link at the file it writes (robopatient.files): a session or exam folder may
+be handed over with links planted in it."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from robopatient import files
+from robopatient.errors import InputError
+from robopatient.records.errors import gated
 
-def fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Temporary file, fsync, rename, fsync the directory: the file is whole or absent."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    fsync_dir(path.parent)
+fsync_dir = files.fsync_dir
+# Temporary file (created exclusively), fsync, rename, fsync the directory: the file is whole or
+# absent; a link at the path is replaced, never written through.
+write_atomic = files.write_atomic
 
 
 def append_durable(path: Path, data: bytes, fsync: bool = True) -> None:
-    """One write of whole lines, then fsync."""
-    with open(path, "ab") as f:
-        f.write(data)
-        f.flush()
-        if fsync:
-            os.fsync(f.fileno())
+    """One write of whole lines to a regular file (never through a link), then fsync."""
+    try:
+        files.append(path, data, fsync)
+    except InputError as exc:
+        raise gated(exc) from exc
 
 
 def json_default(o: Any) -> Any:

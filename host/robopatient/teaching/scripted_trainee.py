@@ -37,13 +37,14 @@ from __future__ import annotations
 
 import random as _random
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from robopatient import files
 from robopatient.config import PlateConfig
+from robopatient.errors import InputError, RobopatientError
 from robopatient.sources.emulator.profiles import Presses, press_at
 from robopatient.teaching.abdomen import LANDMARKS, REGIONS, AbdomenMap
 from robopatient.teaching.cases import Case
@@ -53,7 +54,7 @@ from robopatient.teaching.pain import PainModel
 TRAINEE_NAMES = ("systematic", "careless", "random")
 
 
-class TraineeError(ValueError):
+class TraineeError(RobopatientError):
     """A trainee file that cannot be used; the message names the file and the key."""
 
 
@@ -246,6 +247,7 @@ _ITEM_KEYS = {
     "cough": {"start_s", "gap_s"},
 }
 _TOP_KEYS = {"answer", "signs", "ask_first", *_ITEM_KEYS}
+MAX_PRESSES = 2000  # presses and taps a file may hold (an exam engine's time per frame grows with them)
 _HEADER = re.compile(r"^\s*\[\[\s*(press|tap|cough)\s*\]\]", re.MULTILINE)
 
 
@@ -285,12 +287,13 @@ def _order(text: str, data: dict, path: Path) -> list[tuple[str, int]]:
 def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-        data = tomllib.loads(text)
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TraineeError(f"{path}: cannot read the trainee file: {exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise TraineeError(f"{path}: not valid TOML: {exc}") from exc
+        text = files.read_text(path, "trainee")
+    except InputError as exc:
+        raise TraineeError(f"{path}: cannot read the trainee file: {exc.detail()}") from exc
+    try:
+        data = files.loads_toml(text, path)
+    except InputError as exc:
+        raise TraineeError(str(exc)) from exc
     for key in data:
         if key not in _TOP_KEYS:
             raise _fail(path, key, f"unknown key; allowed keys: {', '.join(sorted(_TOP_KEYS))}")
@@ -313,6 +316,8 @@ def load_trainee(path: str | Path, amap: AbdomenMap) -> ScriptedTrainee:
     order = _order(text, data, path)
     if not order:
         raise _fail(path, "press", "expected at least one [[press]], [[tap]] or [[cough]] table")
+    if len(order) > MAX_PRESSES:
+        raise _fail(path, "press", f"{len(order)} items, more than the {MAX_PRESSES} a trainee file may hold")
     presses: list[ScriptPress] = []
     actions: list[tuple[float, str]] = []
     t = 0.5
