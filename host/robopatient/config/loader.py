@@ -213,7 +213,7 @@ def with_calibration(config: Config, base_dir: str | Path = ".") -> Config:
     from robopatient import files
     from robopatient.errors import InputError
     try:  # as a config file: regular, bounded, UTF-8
-        values = files.loads_toml(files.read_text(path, "calibration"), path)
+        values = files.loads_toml(files.read_text(path, "config"), path)
     except InputError as exc:
         raise ConfigError(f"teaching.calibration: cannot read {path}: {exc.detail()}") from exc
     table = values.get("teaching")
