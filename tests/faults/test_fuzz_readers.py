@@ -35,7 +35,7 @@ def _case(path: Path) -> Any:
 def _trainee(path: Path) -> Any:
     from robopatient.config import TeachingConfig
     from robopatient.teaching.abdomen import AbdomenMap
-    from robopatient.teaching.trainee import load_trainee
+    from robopatient.teaching.scripted_trainee import load_trainee
     return load_trainee(path, AbdomenMap.from_config(TeachingConfig().abdomen))
 
 

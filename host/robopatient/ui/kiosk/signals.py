@@ -46,7 +46,7 @@ class SignalQuit(QObject):
     def __init__(self, quit: Callable[[], None], early: EarlySignals | None = None):
         super().__init__()
         self.received: int | None = early.received if early is not None else None
-        self._quit = quit
+        self._quit: Callable[[], None] | None = quit
         self._rsock, self._wsock = socket.socketpair()
         for s in (self._rsock, self._wsock):
             s.setblocking(False)
