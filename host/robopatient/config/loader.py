@@ -193,9 +193,44 @@ def load_config(path: str | Path | None = None) -> Config:
     except InputError as exc:
         raise ConfigError(str(exc)) from exc
     try:
-        return config_from_dict(values)
+        return with_calibration(config_from_dict(values), path.parent)
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from exc
+
+
+# The settings a `teach calibrate` file may set (robopatient.teaching.calibration writes them).
+CALIBRATED_KEYS = ("light_max_n", "deep_min_n", "safe_limit_n", "dwell_s", "force_scale")
+
+
+def with_calibration(config: Config, base_dir: str | Path = ".") -> Config:
+    """`config` with the bands of its `teaching.calibration` file (relative to base_dir), if any;
+    checked whole again (the bands' order is a rule of the teaching section)."""
+    name = config.teaching.calibration
+    if not name:
+        return config
+    path = Path(base_dir) / name
+    where = f"teaching.calibration: {path}"
+    from robopatient import files
+    from robopatient.errors import InputError
+    try:  # as a config file: regular, bounded, UTF-8
+        values = files.loads_toml(files.read_text(path, "config"), path)
+    except InputError as exc:
+        raise ConfigError(f"teaching.calibration: cannot read {path}: {exc.detail()}") from exc
+    table = values.get("teaching")
+    if set(values) != {"teaching"} or not isinstance(table, dict):
+        raise ConfigError(f"{where}: expected one [teaching] table")
+    for key in table:
+        if key not in CALIBRATED_KEYS:
+            raise ConfigError(f"{where}: teaching.{key}: not a calibrated setting; allowed: "
+                              f"{', '.join(CALIBRATED_KEYS)}")
+    try:
+        teaching = dataclasses.replace(_build(type(config.teaching), table, "teaching", config.teaching),
+                                       calibration=str(path))
+        calibrated = dataclasses.replace(config, teaching=teaching)
+        check_config(calibrated)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from exc
+    return calibrated
 
 
 def config_to_dict(config: Any) -> dict[str, Any]:

@@ -33,6 +33,9 @@ class ExamInput(enum.Enum):
     SOURCE_ENDED = "source_ended"  # a replay reached its end
     TIMEOUT = "timeout"  # longer than teaching.max_duration_s
     FAIL = "fail"  # a write failed
+    INSPIRE = "inspire"  # the patient is asked to breathe in (Murphy's sign)
+    COUGH = "cough"  # ... to cough (cough tenderness)
+    ASK = "ask"  # ... where it hurts (before touching, as taught: it begins the exam)
 
 
 TERMINAL = (ExamState.DEBRIEF, ExamState.ABORTED)
@@ -42,6 +45,10 @@ TABLE = Table([
     (_S.READY, _I.BEGIN, _S.EXAMINING),
     (_S.READY, _I.ABORT, _S.ABORTED),
     (_S.READY, _I.FAIL, _S.ABORTED),
+    (_S.READY, _I.ASK, _S.EXAMINING),
+    (_S.EXAMINING, _I.ASK, _S.EXAMINING),
+    (_S.EXAMINING, _I.INSPIRE, _S.EXAMINING),
+    (_S.EXAMINING, _I.COUGH, _S.EXAMINING),
     (_S.EXAMINING, _I.DONE, _S.ANSWERING),
     (_S.EXAMINING, _I.ABORT, _S.ABORTED),
     (_S.EXAMINING, _I.SOURCE_ENDED, _S.DEBRIEF),

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pyqtgraph as pg
-from PySide6.QtCore import QRectF, Qt
+from PySide6.QtCore import QRectF, Qt, Signal
 from PySide6.QtGui import QFont, QPainter
 from PySide6.QtWidgets import (
     QCheckBox,
@@ -184,6 +184,8 @@ def read_debrief(path: str | Path) -> dict:
 
 
 class InstructorConsole(ConsoleWindow):
+    bands_requested = Signal(list)  # exam folders: force bands from an examiner's exams (teach calibrate)
+
     def __init__(self, config: Config, abdomen, cases: list[tuple[str, str]], bands: Bands) -> None:
         super().__init__("Robopatient - instructor", config, "waiting for a trainee")
         self.abdomen = abdomen
@@ -277,8 +279,12 @@ class InstructorConsole(ConsoleWindow):
         export_button.clicked.connect(self._browse_export)
         trainee_button = QPushButton("Trainee's progress...")
         trainee_button.clicked.connect(self._trainee_of_selection)
+        self.bands_button = QPushButton("Bands from selected exams")
+        self.bands_button.setToolTip("Force bands from an experienced examiner's exams on this phantom: a light "
+                                     "pass, a deep pass, then one press as hard as they would ever press")
+        self.bands_button.clicked.connect(lambda: self.bands_requested.emit(self.selected_folders()))
         buttons = QHBoxLayout()
-        for b in (open_button, file_button, export_button, trainee_button):
+        for b in (open_button, file_button, export_button, trainee_button, self.bands_button):
             buttons.addWidget(b)
         right = QWidget()
         rv = QVBoxLayout(right)
@@ -364,6 +370,11 @@ class InstructorConsole(ConsoleWindow):
         dialog.show()
         return dialog
 
+    def selected_folders(self) -> list[str]:
+        """The exam folders of the selected rows, in the order they were recorded."""
+        rows = sorted({i.row() for i in self.table.selectedIndexes()})
+        return [self.rows[r].folder for r in rows if 0 <= r < len(self.rows)]
+
     def _trainee_of_selection(self) -> None:
         row = self.table.currentRow()
         who = self.rows[row].trainee if 0 <= row < len(self.rows) else self.trainee.text().strip()
@@ -403,6 +414,7 @@ class InstructorConsole(ConsoleWindow):
     def set_running(self, running: bool) -> None:
         self.abort_button.setEnabled(running)
         self.calibrate_button.setEnabled(not running)
+        self.bands_button.setEnabled(not running)
 
     def show_live(self, view: MapView, pain: float | None, level: str | None) -> None:
         self.map.show_map(view)
