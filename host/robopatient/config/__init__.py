@@ -14,7 +14,15 @@ declared.
 """
 
 from robopatient.config.fields import Broken, ConfigError, section, setting
-from robopatient.config.loader import allowed_text, check_config, config_from_dict, config_to_dict, load_config
+from robopatient.config.loader import (
+    CALIBRATED_KEYS,
+    allowed_text,
+    check_config,
+    config_from_dict,
+    config_to_dict,
+    load_config,
+    with_calibration,
+)
 from robopatient.config.schema import (
     PITCH_MAX,
     PITCH_MIN,
@@ -49,11 +57,11 @@ from robopatient.config.schema import (
 )
 
 __all__ = [
-    "PITCH_MAX", "PITCH_MIN", "SIGNED_24", "AbdomenConfig", "AcquisitionConfig", "AgentName", "AnalysisConfig",
-    "AudioBackend", "AudioConfig", "AutopilotConfig", "BayesConfig", "Broken", "Config", "ConfigError",
-    "EmulatorConfig",
+    "CALIBRATED_KEYS", "PITCH_MAX", "PITCH_MIN", "SIGNED_24", "AbdomenConfig", "AcquisitionConfig", "AgentName",
+    "AnalysisConfig", "AudioBackend", "AudioConfig", "AutopilotConfig", "BayesConfig", "Broken", "Config",
+    "ConfigError", "EmulatorConfig",
     "FaceConfig", "KioskConfig", "LearningConfig", "LslConfig", "NidaqConfig", "PPOConfig", "PlateConfig",
     "RecordsConfig", "ReplayConfig", "SelftestConfig", "SerialConfig", "SessionConfig", "SignalConfig",
     "TeachingConfig", "UIConfig", "XapiConfig", "allowed_text", "check_config", "config_from_dict",
-    "config_to_dict", "interactive_preset", "load_config", "section", "setting",
+    "config_to_dict", "interactive_preset", "load_config", "section", "setting", "with_calibration",
 ]

@@ -516,7 +516,8 @@ class AbdomenConfig:
 
 
 # The teaching debrief's checklist items (teaching/debrief.py), named in `critical_items`.
-CHECK_ITEM = Literal["light_coverage", "deep_coverage", "away_first", "tender_last", "responds_to_pain", "gentle",
+CHECK_ITEM = Literal["asked_first", "light_coverage", "deep_coverage", "away_first", "tender_last", "responds_to_pain",
+                     "gentle",
                      "severe_pain", "tender_repeats", "safe_force", "time", "conclusion", "signs"]
 
 
@@ -532,23 +533,28 @@ class TeachingConfig:
                                        help="voice -> voice profile file; a voice not listed uses the preset")
     data_dir: str = setting("robopatient-exams", help="folder of exam folders")
     tare_at_start: bool = setting(True, help="no-load tare (signal.tare_s) before each exam (board sources)")
+    # The force bands: textbooks give light and deep palpation as depth (about 1 cm, 4-5 cm), not
+    # force, and the force for a depth depends on the phantom: `teach calibrate` derives them from
+    # an experienced examiner on the phantom in use. These defaults are for an uncalibrated phantom.
     touch_min_n: float = setting(3.0, help="a press begins when the force rises to this and ends when it falls "
-                                 "below it (below it the centre of pressure is unreliable)", min=0.0, max=50.0,
-                                 unit="N")
+                                 "below it (below it the centre of pressure is unreliable; judgement call)",
+                                 min=0.0, max=50.0, unit="N")
     light_max_n: float = setting(15.0, help="light (superficial) palpation: a press whose peak is from touch_min_n "
                                  "up to this (default for an uncalibrated phantom; a judgement call)", min=1.0,
                                  max=100.0, unit="N")
     deep_min_n: float = setting(20.0, help="deep palpation: a press whose peak is at least this; a peak between "
                                 "light_max_n and this is 'intermediate', reported and counted as neither (set both "
-                                "equal for no gap)", min=1.0, max=150.0, unit="N")
+                                "equal for no gap; default for an uncalibrated phantom, a judgement call)",
+                                min=1.0, max=150.0, unit="N")
     safe_limit_n: float = setting(45.0, help="more force than a trainee should use (the reference study's trainees "
-                                  "averaged 42-46 N peaks: a habit to correct, not a pain threshold)", min=1.0,
-                                  max=200.0, unit="N")
+                                  "averaged 42-46 N peaks: a habit to correct, not a pain threshold; default for an "
+                                  "uncalibrated phantom, a judgement call)", min=1.0, max=200.0, unit="N")
     dwell_s: float = setting(0.5, help="a press examines its region in its band when held there (in the band, over "
                              "the region) this long: judgement call - long enough to feel the tissue and watch the "
                              "face; a 0.35 s dab is a touch, not an examination", min=0.0, max=10.0, unit="s")
     levels: list[float] = setting(default_factory=lambda: [20.0, 45.0, 70.0], min=0.0, max=100.0, length=3,
-                                  help="pain at which the mild, moderate and severe sounds play")
+                                  help="pain at which the mild, moderate and severe sounds play; judgement "
+                                  "call: thirds of the 0-100 scale above a painless fifth")
     rearm_drop: float = setting(10.0, help="a level sounds again only after pain fell this far below it",
                                 min=0.0, max=100.0)
     refractory_s: float = setting(1.0, help="least time between two level sounds (a higher level than the last "
@@ -594,6 +600,8 @@ class TeachingConfig:
     score_answer: float = setting(25.0, help="score weight: the conclusion (where it is tender, or nowhere, or "
                                   "generalised)", min=0.0)
     score_signs: float = setting(5.0, help="score weight: the signs named were found", min=0.0)
+    score_asked: float = setting(5.0, help="score weight: asked where it hurts before touching (judgement call: "
+                                 "a step of every mark scheme, weighed as the other single steps)", min=0.0)
     excess_zero_s: float = setting(2.0, help="time above the safe limit at which the force item's credit reaches 0",
                                    min=0.0, min_exclusive=True, max=600.0, unit="s")
     max_duration_s: float = setting(600.0, help="an exam still examining after this ends (kiosk left alone)",
@@ -601,6 +609,28 @@ class TeachingConfig:
     debrief_points: int = setting(400, help="points of the debrief's path and force curves", min=10, max=100_000)
     virtual_step_s: float = setting(0.05, help="--fast: virtual-clock step", min=0.001, max=1.0, unit="s")
     seed: int = setting(0, help="seed of the random trainee")
+    # The patient's signs (robopatient.teaching.pain). Judgement calls, each with its reason.
+    breath_s: float = setting(2.0, help="a deep breath in (Murphy's sign) takes this long; judgement call: an "
+                              "adult's deep inspiration lasts about 2 s", min=0.2, max=10.0, unit="s")
+    tap_max_n: float = setting(12.0, help="percussion: a tap peaks at no more than this; judgement call: light "
+                               "finger percussion is a few newtons, a press twice that", min=1.0, max=100.0,
+                               unit="N")
+    tap_max_s: float = setting(0.25, help="percussion: a tap stays above touch_min_n no longer than this; "
+                               "judgement call: a percussion stroke is brief, a light press lasts over 0.5 s",
+                               min=0.02, max=2.0, unit="s")
+    sign_near_spreads: float = setting(1.5, help="a sign is tested at its site within this many of the site's "
+                                       "spreads; judgement call: a hand is about 1.5 spreads of a 20 mm site wide",
+                                       min=0.1, max=10.0)
+    force_scale: float = setting(1.0, help="the phantom's stiffness against the one the cases were written for: "
+                                 "every case force times this (teach calibrate writes it); 1 = uncalibrated",
+                                 min=0.1, max=10.0)
+    calibration: str = setting("", help="a file written by `teach calibrate` whose bands, dwell, limit and "
+                               "force scale replace these settings (relative to the config file); '' = none")
+    key_ask: str = setting("A", help="exam screen key: ask the patient where it hurts (also a button)")
+    key_inspire: str = setting("B", help="exam screen key: ask the patient to breathe in (Murphy's sign)")
+    key_cough: str = setting("C", help="exam screen key: ask the patient to cough (cough tenderness)")
+    history_in_assessment: bool = setting(True, help="show the case's history at the start of an assessment "
+                                          "exam (false: the trainee examines without it)")
 
     def relations(self) -> Iterator[Broken]:
         if any(b <= a for a, b in zip(self.levels, self.levels[1:])):

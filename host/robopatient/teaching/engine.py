@@ -32,15 +32,16 @@ from robopatient.engine_threads import EngineThreads, LinkWatch, drain
 from robopatient.records.events import EventFeed
 from robopatient.records.samples import samples_csv
 from robopatient.sources.base import Source
-from robopatient.teaching.abdomen import AbdomenMap
-from robopatient.teaching.cases import Case
+from robopatient.teaching.abdomen import REGIONS, AbdomenMap
+from robopatient.teaching.cases import Case, scale_forces
 from robopatient.teaching.conclusion import Conclusion
 from robopatient.teaching.debrief import Debrief, ExamFrames, compute_debrief
 from robopatient.teaching.exam_log import ExamLog
 from robopatient.teaching.machine import TABLE, TERMINAL, ExamInput, ExamState, Input
-from robopatient.teaching.pain import PainModel
+from robopatient.teaching.pain import PainModel, SignParams
 from robopatient.teaching.presses import segment
 from robopatient.teaching.reactions import Follower, LevelTracker, due_sounds, pain_event
+from robopatient.teaching.signs import asked_first, manoeuvres
 from robopatient.teaching.snapshot import ExamSnapshot, build_snapshot
 from robopatient.teaching.voice_profile import VoiceProfile, profile_for
 
@@ -73,7 +74,9 @@ class ExamEngine:
             pipeline = make_pipeline(config, source)
         self.pipeline = pipeline
         self.map = AbdomenMap.from_config(self.teaching.abdomen)
-        self.model = PainModel(case, self.map)
+        # A stiffer phantom needs more force for the same depth: the case's forces follow it.
+        self.model = PainModel(scale_forces(case, self.teaching.force_scale), self.map,
+                               SignParams.from_config(self.teaching))
         self.levels = LevelTracker(self.teaching.levels, self.teaching.rearm_drop, self.teaching.refractory_s)
         self.face = Follower(config.face.smoothing_s)
         self._owns_player = player is None
@@ -108,6 +111,10 @@ class ExamEngine:
         self._frames: list[tuple[np.ndarray, ...]] = []
         self.pain_events: list[dict[str, Any]] = []
         self.triggers: list[Any] = []  # audio Triggers of the pain events, in order
+        self.sign_records: list[dict[str, Any]] = []  # every test of a sign (pain.py), with exam time
+        self.asks: list[float] = []  # exam times the trainee asked where it hurts
+        self._caption: tuple[str, float] = ("", 0.0)
+        self._pointing: tuple[str, ...] = ()
         self._covered: tuple[set[str], set[str]] = (set(), set())  # region names palpated light, deep
         # force, cop, region index, raw pain
         self._latest: tuple[float, tuple[float, float] | None, int | None, float] = (1.0, None, None, 0.0)
@@ -133,6 +140,18 @@ class ExamEngine:
 
     def abort(self) -> None:
         self._inputs.put(Input(ExamInput.ABORT))
+
+    def inspire(self) -> None:
+        """Ask the patient to breathe in (Murphy's sign: with a hand held under the costal margin)."""
+        self._inputs.put(Input(ExamInput.INSPIRE))
+
+    def cough(self) -> None:
+        """Ask the patient to cough (cough tenderness: no press needed)."""
+        self._inputs.put(Input(ExamInput.COUGH))
+
+    def ask(self) -> None:
+        """Ask the patient where it hurts (before touching, as taught); begins the exam if need be."""
+        self._inputs.put(Input(ExamInput.ASK))
 
     # ================================================================ running
 
@@ -268,13 +287,17 @@ class ExamEngine:
         if self.state == ExamState.EXAMINING:
             self._react(t, frames, cop)  # sounds first: nothing below delays them
             self._cover(t, force, frames.region, frames.pain)
+            self._signs_in(t, force, frames)
         self.face.feed(t, frames.pain)
         self._t_last = float(t[-1])
         i = len(t) - 1
         pos = (float(cop[i, 0]), float(cop[i, 1])) if np.isfinite(cop[i]).all() else None
         self._latest = (float(force[i]), pos, int(frames.region[i]), float(frames.pain[i]))
         phase = [self.state.value] * len(t)
-        self._frames.append((t, force, cop, frames.region, frames.pain, frames.felt))
+        # The debrief judges the pain the examination caused: rest pain (pain out of proportion) is
+        # the patient's, not the trainee's; the face, the sounds and the samples keep it.
+        exam_pain = np.maximum(frames.pain - self.model.rest_pain, 0.0) if self.model.rest_pain else frames.pain
+        self._frames.append((t, force, cop, frames.region, exam_pain, frames.felt))
         self._sample_batch.append(samples_csv(
             block.seq, block.t_device_s, block.t_host_s, block.cells_n, block.total_n, force, block.status, phase,
             extra={"cop_x_mm": cop[:, 0], "cop_y_mm": cop[:, 1], "pain": frames.pain}, header=False))
@@ -285,6 +308,17 @@ class ExamEngine:
             ev = pain_event(self.model, frames, t, cop, i, self.levels.names[lvl], kind)
             self.pain_events.append(ev)
             self.event("pain", event=ev)
+
+    def _signs_in(self, t, force, frames) -> None:
+        for r in frames.signs:
+            i = r["i"]
+            region = int(frames.region[i])
+            rec = {**{k: v for k, v in r.items() if k != "i"}, "t_s": round(float(t[i]), 4),
+                   "region": REGIONS[region] if region >= 0 else None, "force_n": round(float(force[i]), 2)}
+            self.sign_records.append(rec)
+            self.event("sign", record=rec)
+            if rec["caption"]:
+                self._caption = (rec["caption"], float(t[i]))
 
     def _cover(self, t, force, region, pain) -> None:
         """Live coverage, as the debrief counts it: each press, once released, examines its
@@ -304,7 +338,7 @@ class ExamEngine:
         pending = self._held + drain(self._inputs)
         self._held = []
         for inp in pending:
-            if self._taring and inp.kind is ExamInput.BEGIN:
+            if self._taring and inp.kind in (ExamInput.BEGIN, ExamInput.ASK):
                 self._held.append(inp)  # begins when the tare is done
                 continue
             self._handle(inp)
@@ -341,6 +375,22 @@ class ExamEngine:
             self._finish(None, ended_by=inp.kind.value)
         elif inp.kind is ExamInput.ABORT:
             self._finish_aborted("aborted")
+        elif inp.kind is ExamInput.INSPIRE:
+            self.model.inspire(self._t_last)
+        elif inp.kind is ExamInput.COUGH:
+            self.model.cough(self._t_last)
+        elif inp.kind is ExamInput.ASK:
+            self._asked()
+
+    def _asked(self) -> None:
+        """Where does it hurt? The patient points (the map highlights it) and says so."""
+        history = self.case.history
+        self._pointing = history.points_to if history is not None else ()
+        says = (history.says if history is not None and history.says else
+                "It hurts here" if self._pointing else "It doesn't really hurt anywhere")
+        self.asks.append(self._t_last)
+        self._caption = (f'"{says}"', self._t_last)
+        self.event("ask", points_to=list(self._pointing), says=says)
 
     def frames(self) -> ExamFrames:
         """Every frame since the exam began (examining and answering)."""
@@ -360,13 +410,21 @@ class ExamEngine:
         """The debrief, computed and committed (debrief.json); ABORTED if it cannot be written."""
         frames = self._examining_frames()
         d = compute_debrief(self.case, frames, self.pain_events, conclusion=conclusion, config=self.teaching,
-                            duration_s=self._t_done if self._t_done is not None else self._t_last)
-        extra = {"trainee": self.trainee_id, "mode": self.mode, "voice": self.voice, "profile": self.profile.source,
+                            duration_s=self._t_done if self._t_done is not None else self._t_last,
+                            sign_records=self.sign_records, asked_s=self.asks)
+        extra = {**self.patient_findings(frames), "trainee": self.trainee_id, "mode": self.mode, "voice": self.voice,
+                 "profile": self.profile.source,
                  "ended_by": ended_by, "folder": str(self.folder),
                  "finished": datetime.now().isoformat(timespec="seconds")}
         debrief = self.debrief = dataclasses.replace(d, extra=extra)
         self._write(self._flush_job(), wait=True)
         self._write(lambda: self.log.write_debrief(debrief.to_dict()), wait=True)
+
+    def patient_findings(self, frames: ExamFrames) -> dict[str, Any]:
+        """The debrief's account of the patient besides the checklist: the manoeuvres, asking first."""
+        return {"manoeuvres": manoeuvres(self.sign_records),
+                "asked_first": asked_first(self.asks, frames.t_s, frames.force_n, self.teaching.touch_min_n),
+                "asked_s": [round(a, 3) for a in self.asks]}
 
     def _finish_aborted(self, reason: str) -> None:
         self._write(self._flush_job(), wait=True)
@@ -430,7 +488,8 @@ class ExamEngine:
             state=self.state, t_s=self._t_last, force_n=force, pos=pos, region=region, pain=float(self.face.value),
             abdomen=self.map, covered=self._covered, latched=self.levels.latched, level_names=self.levels.names,
             case=self.case, mode=self.mode, status=self.source.status(), taring=self._taring,
-            folder=str(self.folder), error=self.error, debrief=self.debrief)
+            folder=str(self.folder), error=self.error, debrief=self.debrief, caption=self._caption,
+            pointing=self._pointing)
         return self._snapshot
 
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from PySide6.QtCore import QPointF, QRectF, Qt
 from PySide6.QtGui import QColor, QFont, QPainter, QPainterPath, QPen
 
-from robopatient.teaching.abdomen import REGION_TITLES, REGIONS
+from robopatient.teaching.abdomen import REGION_TITLES, REGIONS, AbdomenMap
 
 SKIN = QColor(72, 78, 96)
 UNCOVERED = QColor(58, 64, 80)
@@ -50,7 +50,7 @@ class MapView:
 class MapGeometry:
     """Where the map sits on screen, from an AbdomenMap (teaching.abdomen) and a bounding rect."""
 
-    abdomen: object  # teaching.abdomen.AbdomenMap
+    abdomen: AbdomenMap
     rect: QRectF = field(default_factory=QRectF)
     _boxes: dict = field(default_factory=dict, repr=False)  # region -> on-screen box, for self.rect
     _aspect: tuple[float, float] | None = field(default=None, repr=False)
@@ -150,22 +150,23 @@ def paint_map(p: QPainter, geo: MapGeometry, view: MapView, font: QFont | None =
             p.setFont(font)
             p.setPen(QColor(235, 235, 240))
             for name in REGIONS:
-                p.drawText(geo.box(name).adjusted(4, 4, -4, -4), Qt.AlignCenter | Qt.TextWordWrap, _label(name))
+                p.drawText(geo.box(name).adjusted(4, 4, -4, -4),
+                           Qt.AlignmentFlag.AlignCenter | Qt.TextFlag.TextWordWrap, _label(name))
         for name in view.tender:
-            p.setPen(QPen(TENDER, line * 2.5, Qt.DashLine))
-            p.setBrush(Qt.NoBrush)
+            p.setPen(QPen(TENDER, line * 2.5, Qt.PenStyle.DashLine))
+            p.setBrush(Qt.BrushStyle.NoBrush)
             p.drawRect(geo.box(name).adjusted(line * 2, line * 2, -line * 2, -line * 2))
         picked = {view.selected} if isinstance(view.selected, str) else set(view.selected or ())
         for name in picked & set(REGIONS):
             p.setPen(QPen(TAPPED, line * 3))
-            p.setBrush(Qt.NoBrush)
+            p.setBrush(Qt.BrushStyle.NoBrush)
             p.drawRect(geo.box(name).adjusted(line * 4, line * 4, -line * 4, -line * 4))
     if not view.labels:  # the umbilicus, a landmark (the labels' map names the region instead)
         p.setPen(QPen(EDGE, line))
-        p.setBrush(Qt.NoBrush)
+        p.setBrush(Qt.BrushStyle.NoBrush)
         p.drawEllipse(geo.point(*geo.abdomen.umbilicus), r.width() * 0.018, r.width() * 0.018)
     p.setPen(QPen(QColor(250, 250, 250, 170), line * 1.2))
-    p.setBrush(Qt.NoBrush)
+    p.setBrush(Qt.BrushStyle.NoBrush)
     for stroke in view.path_uv:
         if len(stroke) > 1:
             path = QPainterPath(geo.point(*stroke[0]))
@@ -174,7 +175,7 @@ def paint_map(p: QPainter, geo: MapGeometry, view: MapView, font: QFont | None =
             p.drawPath(path)
     dot = r.width() * 0.025
     for u0, v0, u1, v1 in view.links:  # where the hand was -> where the pain was felt (Rovsing's sign)
-        p.setPen(QPen(EVENT["referred"], line * 1.5, Qt.DashLine))
+        p.setPen(QPen(EVENT["referred"], line * 1.5, Qt.PenStyle.DashLine))
         p.drawLine(geo.point(u0, v0), geo.point(u1, v1))
     for u, v, kind in view.events:
         p.setPen(QPen(QColor(20, 20, 20), line))
@@ -199,11 +200,13 @@ def paint_map(p: QPainter, geo: MapGeometry, view: MapView, font: QFont | None =
         h = r.height() * 0.06
         # Along the head edge, and along the bottom of the patient's right column (wherever they are drawn).
         head, right = geo.point(0.5, 0.03), geo.point(0.17, 0.965)
-        p.drawText(QRectF(head.x() - r.width() * 0.3, head.y() - h / 2, r.width() * 0.6, h), Qt.AlignCenter,
+        p.drawText(QRectF(head.x() - r.width() * 0.3, head.y() - h / 2, r.width() * 0.6, h),
+                   Qt.AlignmentFlag.AlignCenter,
                    "\u25b2 head")
-        p.drawText(QRectF(right.x() - r.width() * 0.17, right.y() - h / 2, r.width() * 0.34, h), Qt.AlignCenter,
+        p.drawText(QRectF(right.x() - r.width() * 0.17, right.y() - h / 2, r.width() * 0.34, h),
+                   Qt.AlignmentFlag.AlignCenter,
                    "patient's right")
     p.restore()
     p.setPen(QPen(EDGE, line * 1.5))
-    p.setBrush(Qt.NoBrush)
+    p.setBrush(Qt.BrushStyle.NoBrush)
     p.drawPath(outline)

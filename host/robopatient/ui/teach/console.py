@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pyqtgraph as pg
-from PySide6.QtCore import QRectF, Qt
+from PySide6.QtCore import QRectF, Qt, Signal
 from PySide6.QtGui import QFont, QPainter
 from PySide6.QtWidgets import (
     QComboBox,
@@ -130,7 +130,7 @@ class MapWidget(QWidget):
 
     def paintEvent(self, event) -> None:  # noqa: N802 (Qt name)
         p = QPainter(self)
-        p.setRenderHint(QPainter.Antialiasing, True)
+        p.setRenderHint(QPainter.RenderHint.Antialiasing, True)
         p.fillRect(self.rect(), BACKGROUND)
         self.geo.fit(QRectF(self.rect()).adjusted(8, 8, -8, -8))
         paint_map(p, self.geo, self.view, self.font())
@@ -151,7 +151,7 @@ class DebriefWidget(QWidget):
     def paintEvent(self, event) -> None:  # noqa: N802
         self._font.follow(self.height())
         p = QPainter(self)
-        p.setRenderHint(QPainter.Antialiasing, True)
+        p.setRenderHint(QPainter.RenderHint.Antialiasing, True)
         p.fillRect(self.rect(), BACKGROUND)
         ink = Ink(p, self._font)
         paint_debrief(p, ink, QRectF(self.rect()).adjusted(6, 6, -6, -6), self.debrief, self.geo)
@@ -183,6 +183,8 @@ def read_debrief(path: str | Path) -> dict:
 
 
 class InstructorConsole(ConsoleWindow):
+    bands_requested = Signal(list)  # exam folders: force bands from an examiner's exams (teach calibrate)
+
     def __init__(self, config: Config, abdomen, cases: list[tuple[str, str]], bands: Bands) -> None:
         super().__init__("Robopatient - instructor", config, "waiting for a trainee")
         self.abdomen = abdomen
@@ -244,7 +246,8 @@ class InstructorConsole(ConsoleWindow):
         self.force_curve = self.force_plot.plot(pen=pg.mkPen("k", width=2))
         for value, colour in ((bands.light_max_n, "#27ae60"), (bands.deep_min_n, "#2980b9"),
                               (bands.safe_limit_n, "#c0392b")):
-            self.force_plot.addItem(pg.InfiniteLine(value, angle=0, pen=pg.mkPen(colour, width=2, style=Qt.DashLine)))
+            self.force_plot.addItem(pg.InfiniteLine(value, angle=0, pen=pg.mkPen(colour, width=2,
+                                                                                 style=Qt.PenStyle.DashLine)))
         centre = QWidget()
         cv = QVBoxLayout(centre)
         cv.addWidget(QLabel("Live: hand position and regions covered"))
@@ -256,10 +259,10 @@ class InstructorConsole(ConsoleWindow):
         self.table = QTableWidget(0, len(EXAM_COLUMNS))
         self.table.setHorizontalHeaderLabels(EXAM_COLUMNS)
         self.table.verticalHeader().setVisible(False)
-        self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeToContents)
+        self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.ResizeToContents)
         self.table.horizontalHeader().setStretchLastSection(True)
-        self.table.setEditTriggers(QTableWidget.NoEditTriggers)
-        self.table.setSelectionBehavior(QTableWidget.SelectRows)
+        self.table.setEditTriggers(QTableWidget.EditTrigger.NoEditTriggers)
+        self.table.setSelectionBehavior(QTableWidget.SelectionBehavior.SelectRows)
         self.table.cellDoubleClicked.connect(lambda r, _c: self.open_row(r))
         open_button = QPushButton("Open debrief")
         open_button.clicked.connect(lambda: self.open_row(self.table.currentRow()))
@@ -269,8 +272,12 @@ class InstructorConsole(ConsoleWindow):
         export_button.clicked.connect(self._browse_export)
         trainee_button = QPushButton("Trainee's progress...")
         trainee_button.clicked.connect(self._trainee_of_selection)
+        self.bands_button = QPushButton("Bands from selected exams")
+        self.bands_button.setToolTip("Force bands from an experienced examiner's exams on this phantom: a light "
+                                     "pass, a deep pass, then one press as hard as they would ever press")
+        self.bands_button.clicked.connect(lambda: self.bands_requested.emit(self.selected_folders()))
         buttons = QHBoxLayout()
-        for b in (open_button, file_button, export_button, trainee_button):
+        for b in (open_button, file_button, export_button, trainee_button, self.bands_button):
             buttons.addWidget(b)
         right = QWidget()
         rv = QVBoxLayout(right)
@@ -278,7 +285,7 @@ class InstructorConsole(ConsoleWindow):
         rv.addWidget(self.table, 1)
         rv.addLayout(buttons)
 
-        split = QSplitter(Qt.Horizontal)
+        split = QSplitter(Qt.Orientation.Horizontal)
         split.addWidget(left)
         split.addWidget(centre)
         split.addWidget(right)
@@ -349,6 +356,11 @@ class InstructorConsole(ConsoleWindow):
         dialog.show()
         return dialog
 
+    def selected_folders(self) -> list[str]:
+        """The exam folders of the selected rows, in the order they were recorded."""
+        rows = sorted({i.row() for i in self.table.selectedIndexes()})
+        return [self.rows[r].folder for r in rows if 0 <= r < len(self.rows)]
+
     def _trainee_of_selection(self) -> None:
         row = self.table.currentRow()
         who = self.rows[row].trainee if 0 <= row < len(self.rows) else self.trainee.text().strip()
@@ -388,6 +400,7 @@ class InstructorConsole(ConsoleWindow):
     def set_running(self, running: bool) -> None:
         self.abort_button.setEnabled(running)
         self.calibrate_button.setEnabled(not running)
+        self.bands_button.setEnabled(not running)
 
     def show_live(self, view: MapView, pain: float | None, level: str | None) -> None:
         self.map.show_map(view)
