@@ -23,9 +23,9 @@ def teach_json(*args: str) -> tuple[Path, dict]:
     proc = subprocess.run([sys.executable, "-m", "robopatient", "teach", "run", *args, "--json"],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
-    first, _, rest = proc.stdout.partition("\n")
-    assert first.startswith("EXAM ")
-    return Path(first.split(" ", 1)[1]), json.loads(rest)
+    # --json: stdout holds only the debrief; the exam folder is named on stderr.
+    folder = next(line for line in proc.stderr.splitlines() if line.startswith("EXAM "))
+    return Path(folder.split(" ", 1)[1]), json.loads(proc.stdout)
 
 
 @pytest.fixture(scope="module")

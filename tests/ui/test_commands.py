@@ -45,7 +45,7 @@ def _args(**kw) -> argparse.Namespace:
     ({"start": True}, "--start needs --participant"),
     ({"speed": 10.0}, "add --autopilot"),
     ({"autopilot": ["parametric"], "source": "serial"}, "presses the emulated plate"),
-    ({"exit_after": -1.0}, "--exit-after must be >= 0"),
+    ({"exit_after": -1.0}, "--exit-after must be a number of seconds >= 0"),
 ])
 def test_kiosk_refuses_bad_options(kw, fragment, capsys):
     assert cli_kiosk.run(_args(**kw)) == 2
