@@ -483,23 +483,29 @@ class AbdomenConfig:
 
     Plate coordinates are those of `plate.cell_positions_mm` (mm from the plate centre)."""
 
-    centre_mm: list[float] = setting(default_factory=lambda: [0.0, 0.0], help="phantom centre on the plate (x, y)",
+    centre_mm: list[float] = setting(default_factory=lambda: [0.0, 0.0],
+                                     help="phantom centre on the plate (x, y); the study's phantom lay centred",
                                      min=-500.0, max=500.0, unit="mm", length=2)
-    width_mm: float = setting(200.0, help="phantom size across the body (patient's right to left)", min=10.0,
+    width_mm: float = setting(200.0, help="phantom size across the body (patient's right to left; the "
+                              "reference study's phantom)", min=10.0,
                               max=1000.0, unit="mm")
-    length_mm: float = setting(200.0, help="phantom size along the body (head to feet)", min=10.0, max=1000.0,
+    length_mm: float = setting(200.0, help="phantom size along the body (head to feet; the reference "
+                               "study's phantom)", min=10.0, max=1000.0,
                                unit="mm")
     head_edge: Literal["+y", "-y", "+x", "-x"] = setting("+y", help="plate edge toward the patient's head")
     # Supine, head at +y, seen from above: the patient's right is at -x.
     patient_right: Literal["+y", "-y", "+x", "-x"] = setting("-x", help="plate edge on the patient's right")
     column_edges: list[float] = setting(default_factory=lambda: [1 / 3, 2 / 3], min=0.0, max=1.0, length=2,
                                         min_exclusive=True, max_exclusive=True,
-                                        help="the two mid-clavicular lines, as fractions from the patient's right")
+                                        help="the two mid-clavicular lines, as fractions from the patient's right "
+                                             "(judgement call: thirds of the phantom; move them to its landmarks)")
     row_edges: list[float] = setting(default_factory=lambda: [1 / 3, 2 / 3], min=0.0, max=1.0, length=2,
                                      min_exclusive=True, max_exclusive=True,
-                                     help="subcostal and intertubercular lines, as fractions from the head")
+                                     help="subcostal and intertubercular lines, as fractions from the head "
+                                          "(judgement call: thirds of the phantom; move them to its landmarks)")
     umbilicus: list[float] = setting(default_factory=lambda: [0.5, 0.5], min=0.0, max=1.0, length=2,
-                                     help="umbilicus (quadrant centre) as fractions (across, along)")
+                                     help="umbilicus (quadrant centre) as fractions (across, along); "
+                                     "judgement call: the phantom's centre")
 
     def footprint_mm(self) -> tuple[float, float]:
         """The phantom's extent along the plate's x and y axes."""
@@ -519,6 +525,9 @@ class AbdomenConfig:
 CHECK_ITEM = Literal["asked_first", "light_coverage", "deep_coverage", "away_first", "tender_last", "responds_to_pain",
                      "gentle",
                      "severe_pain", "tender_repeats", "safe_force", "time", "conclusion", "signs"]
+
+# Help prefix of the debrief's score weights.
+WEIGHT = "score weight (judgement call after OSCE mark schemes): "
 
 
 @dataclass(frozen=True)
@@ -559,10 +568,12 @@ class TeachingConfig:
     levels: list[float] = setting(default_factory=lambda: [20.0, 45.0, 70.0], min=0.0, max=100.0, length=3,
                                   help="pain at which the mild, moderate and severe sounds play; judgement "
                                   "call: thirds of the 0-100 scale above a painless fifth")
-    rearm_drop: float = setting(10.0, help="a level sounds again only after pain fell this far below it",
+    rearm_drop: float = setting(10.0, help="a level sounds again only after pain fell this far below it "
+                                     "(judgement call: a tenth of the scale, so a steady press does not repeat)",
                                 min=0.0, max=100.0)
     refractory_s: float = setting(1.0, help="least time between two level sounds (a higher level than the last "
-                                  "one sounded is never held back)", min=0.0, max=30.0, unit="s")
+                                  "one sounded is never held back; judgement call: one cry a second)",
+                                  min=0.0, max=30.0, unit="s")
     response_s: float = setting(1.0, help="after a moderate or severe reaction the force must fall by half within "
                                 "this (TEACHING.md: 'about a second'; judgement call)", min=0.05, max=10.0, unit="s")
     jab_rate_n_per_s: float = setting(150.0, help="a press rising faster than this (20-80 % of its peak) is a jab: "
@@ -589,24 +600,25 @@ class TeachingConfig:
              "up, unsafe force and a wrong or missing conclusion)")
     # Weights (relative; judgement calls after OSCE mark schemes, where the examination's steps and the
     # conclusion carry most): light palpation and the conclusion a quarter each, deep palpation 15 %.
-    score_light: float = setting(25.0, help="score weight: every region examined lightly", min=0.0)
-    score_deep: float = setting(15.0, help="score weight: deeply where appropriate", min=0.0)
-    score_away: float = setting(5.0, help="score weight: the first light and deep presses away from the pain",
+    score_light: float = setting(25.0, help=WEIGHT + "every region examined lightly", min=0.0)
+    score_deep: float = setting(15.0, help=WEIGHT + "deeply where appropriate", min=0.0)
+    score_away: float = setting(5.0, help=WEIGHT + "the first light and deep presses away from the pain",
                                 min=0.0)
-    score_order: float = setting(10.0, help="score weight: the tender area examined last", min=0.0)
-    score_response: float = setting(10.0, help="score weight: easing off after a moderate or severe reaction",
+    score_order: float = setting(10.0, help=WEIGHT + "the tender area examined last", min=0.0)
+    score_response: float = setting(10.0, help=WEIGHT + "easing off after a moderate or severe reaction",
                                     min=0.0)
-    score_gentle: float = setting(5.0, help="score weight: no jabs", min=0.0)
-    score_severe: float = setting(10.0, help="score weight: little time at severe pain", min=0.0)
-    score_repeats: float = setting(5.0, help="score weight: a tender region not pressed again and again", min=0.0)
-    score_force: float = setting(10.0, help="score weight: force within the safe limit", min=0.0)
-    score_time: float = setting(5.0, help="score weight: adequate time for the regions examined", min=0.0)
-    score_answer: float = setting(25.0, help="score weight: the conclusion (where it is tender, or nowhere, or "
+    score_gentle: float = setting(5.0, help=WEIGHT + "no jabs", min=0.0)
+    score_severe: float = setting(10.0, help=WEIGHT + "little time at severe pain", min=0.0)
+    score_repeats: float = setting(5.0, help=WEIGHT + "a tender region not pressed again and again", min=0.0)
+    score_force: float = setting(10.0, help=WEIGHT + "force within the safe limit", min=0.0)
+    score_time: float = setting(5.0, help=WEIGHT + "adequate time for the regions examined", min=0.0)
+    score_answer: float = setting(25.0, help=WEIGHT + "the conclusion (where it is tender, or nowhere, or "
                                   "generalised)", min=0.0)
-    score_signs: float = setting(5.0, help="score weight: the signs named were found", min=0.0)
+    score_signs: float = setting(5.0, help=WEIGHT + "the signs named were found", min=0.0)
     score_asked: float = setting(5.0, help="score weight: asked where it hurts before touching (judgement call: "
                                  "a step of every mark scheme, weighed as the other single steps)", min=0.0)
-    excess_zero_s: float = setting(2.0, help="time above the safe limit at which the force item's credit reaches 0",
+    excess_zero_s: float = setting(2.0, help="time above the safe limit at which the force item's credit "
+                                        "reaches 0 (judgement call: a sustained unsafe press loses the item)",
                                    min=0.0, min_exclusive=True, max=600.0, unit="s")
     max_duration_s: float = setting(600.0, help="an exam still examining after this ends (kiosk left alone)",
                                     min=1.0, max=7200.0, unit="s")
