@@ -10,7 +10,8 @@ import os
 import re
 from pathlib import Path
 
-DOC = Path(__file__).resolve().parents[2] / "docs" / "architecture.md"
+REPO = Path(__file__).resolve().parents[2]
+DOC = REPO / "docs" / "architecture.md"
 
 
 def tables() -> dict[str, str]:
@@ -44,3 +45,13 @@ def test_a_stale_table_is_noticed():
     assert _block("exam").search(doc).group(2) == f"\n{table}\n"
     stale = doc.replace("| DEBRIEF |", "| ANSWERING |", 1)
     assert _block("exam").search(stale).group(2) != f"\n{table}\n"
+
+
+def test_every_module_is_named_in_the_architecture_doc():
+    """A module added without a row in docs/architecture.md's tables fails here (commands excepted:
+    the Commands table names them by command)."""
+    doc = DOC.read_text()
+    missing = [str(p.relative_to(REPO / "host")) for p in sorted((REPO / "host" / "robopatient").rglob("*.py"))
+               if p.name not in ("__init__.py", "__main__.py") and not p.name.startswith("cli")
+               and f"`{p.name}`" not in doc and f"`{p.stem}`" not in doc]
+    assert missing == [], f"modules with no row in docs/architecture.md: {missing}"
