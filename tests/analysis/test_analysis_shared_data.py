@@ -2,6 +2,7 @@
 independent computation straight from the files (plain string parsing, no project code)."""
 
 import json
+import shutil
 import statistics
 import time
 from collections import Counter, defaultdict
@@ -38,6 +39,7 @@ def _independent(study_data):
 @pytest.fixture(scope="module")
 def shared_run(study_data, test_output):
     out = test_output / "analysis-shared"
+    shutil.rmtree(out, ignore_errors=True)  # analyze refuses a non-empty folder: a re-run starts clean
     start = time.perf_counter()
     code = main(["analyze", str(study_data), "--out", str(out), "--json"])
     elapsed = time.perf_counter() - start

@@ -47,25 +47,32 @@ def test_systematic_exam_on_the_simulated_board(sim_board, host, tmp_path):
             assert deadline_wall > 0, "the tare never ended"
         board.control(f"play {script}")
         engine.begin()
+        if trainee.ask_first:
+            engine.ask()
+        actions = list(trainee.actions)  # (script time, "inspire" | "cough"), as the trainee does them
         while engine.t_s < trainee.end_s + 0.3:  # board time: the board may run faster than real time
+            while actions and actions[0][0] <= engine.t_s:
+                getattr(engine, actions.pop(0)[1])()
             assert not engine.wait(0.05)
             deadline_wall -= 0.05
             assert deadline_wall > 0, f"the exam did not reach its end: t_s={engine.t_s}"
         engine.done()
-        engine.answer("right_iliac")
+        engine.answer(trainee.answer)
         assert engine.wait(10.0)
     finally:
         engine.close()
         player.close()
     assert engine.state == ExamState.DEBRIEF
     d = engine.debrief.to_dict()
-    assert sorted(d["coverage"]["light"]) == sorted(REGIONS) == sorted(d["coverage"]["deep"])
+    assert sorted(d["coverage"]["light"]) == sorted(REGIONS)
+    # light palpation hurt at the right iliac fossa: the trainee eases off there instead of pressing deeply
+    assert d["coverage"]["light_hurt"] == ["right_iliac"]
+    assert sorted(d["coverage"]["deep"]) == sorted(r for r in REGIONS if r != "right_iliac")
     assert d["tender_examined_last"] is True and d["answer"]["correct"] is True
-    kinds = {(e["kind"], e["level"]) for e in d["pain_events"]}
-    assert ("rebound", "severe") in kinds
-    for e in d["pain_events"]:
-        if e["level"] == "severe":
-            assert amap.region_at(e["x_mm"], e["y_mm"]) == "right_iliac"
+    assert not any(e["kind"] == "rebound" for e in d["pain_events"])  # no rapid release: current teaching
+    tenderness = [e for e in d["pain_events"] if e["cause"] == "tenderness"]
+    assert tenderness and all(amap.region_at(e["x_mm"], e["y_mm"]) == "right_iliac" for e in tenderness)
+    assert d["verdict"] == "pass", [c["id"] for c in d["checklist"] if not c["passed"]]
     assert abs(d["max_force_n"] - 28.0) < 1.5
     # the path runs through every region centre within a few mm
     path = np.asarray(d["path"])[:, 1:]
