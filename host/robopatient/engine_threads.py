@@ -1,4 +1,5 @@
-"""What the study's and the teaching's engine loops share: their threads and their link watch.
+"""What the study's and the teaching's engines share: the parts each holds (`EngineBase`: config,
+source, log, clock, pipeline, player, event feed), their threads and their link watch.
 
 On the real clock an engine runs one acquisition thread (read the source, process, trigger the
 sound in the call that processed the frame) and hands everything slow (disk writes, the agent's
@@ -8,14 +9,21 @@ engine and jobs run inline, so a whole session or exam runs in seconds with real
 
 from __future__ import annotations
 
+import dataclasses
 import queue
 import threading
 from concurrent.futures import Future, ThreadPoolExecutor
-from typing import Any, Callable, TypeVar
+from typing import Any, Callable, Generic, Self, TypeVar
 
 from robopatient.blocks import LinkEvent, LinkState
+from robopatient.clock import Clock, RealClock
+from robopatient.config import Config
+from robopatient.records.events import EventFeed
+from robopatient.signal import make_pipeline
+from robopatient.sources.base import Source
 
 T = TypeVar("T")
+E = TypeVar("E")
 
 
 class EngineThreads:
@@ -86,3 +94,57 @@ class LinkWatch:
                 pipeline.reset_filters()
             out.append((ev, change))
         return out
+
+
+class EngineBase(Generic[E]):
+    """The parts both engines hold alike. `log` is the engine's folder writer (its `folder` is the
+    engine's); `pipeline` defaults to the configured one, `player` to a silent one (same timing,
+    closed with the engine; a given player stays open); `on_error` gets a listener's exception
+    instead of the engine loop (None: it propagates)."""
+
+    def __init__(self, name: str, config: Config, source: Source, log: Any, clock: Clock | None,
+                 pipeline: Any, player: Any, *, worker_name: str = "worker",
+                 on_error: Callable[[Exception], None] | None = None):
+        self.config = config
+        self.source = source
+        self.log = log
+        self.folder = log.folder
+        self.clock = clock or RealClock()
+        self.virtual = bool(self.clock.virtual)
+        self.pipeline = pipeline if pipeline is not None else make_pipeline(config, source)
+        self._owns_player = player is None
+        if player is None:
+            from robopatient.audio.player import open_player
+            player = open_player(dataclasses.replace(config.audio, backend="none"))
+        self.player = player
+        self._feed: EventFeed[E] = EventFeed(on_error=on_error)
+        self._lock = threading.Lock()  # the event batch: events come from the caller's thread too
+        self._link = LinkWatch()
+        self._threads = EngineThreads(name, self.virtual, worker_name=worker_name)
+        self._started = False
+        self._taring = False
+
+    def events(self) -> list[E]:
+        """The events since the last call, oldest first."""
+        return self._feed.drain()
+
+    def add_listener(self, fn: Callable[[E], None]) -> None:
+        """fn(event) on the acquisition thread (the stepping thread on a virtual clock): keep it quick."""
+        self._feed.add_listener(fn)
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """True once the engine reached its end (real clock)."""
+        return self._threads.ended.wait(timeout)
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def _close_player(self) -> None:
+        if self._owns_player:
+            self.player.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()

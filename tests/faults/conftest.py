@@ -62,6 +62,27 @@ def finished(tmp_path_factory) -> Path:
 
 
 @pytest.fixture
+def small_fs(tmp_path):
+    """A 4 MB ext4 filesystem on a loop mount (needs root, as on CI), for a disk that fills up."""
+    image, mount = tmp_path / "fs.img", tmp_path / "mnt"
+    mount.mkdir()
+    with open(image, "wb") as f:
+        f.truncate(4 << 20)
+    made = subprocess.run(["mkfs.ext4", "-q", "-F", "-m", "0", str(image)], capture_output=True)
+    mounted = made.returncode == 0 and subprocess.run(
+        ["mount", "-o", "loop", str(image), str(mount)], capture_output=True).returncode == 0
+    if not mounted:
+        if os.environ.get("CI") == "true":
+            pytest.fail("CI must be able to loop-mount a small filesystem (root, loop devices)")
+        pytest.skip("no loop mount here (not root?); tests/faults/test_disk_full.py's ENOSPC injection "
+                    "covers the write path")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", "-l", str(mount)], capture_output=True)
+
+
+@pytest.fixture
 def session_copy(finished, tmp_path) -> Path:
     return Path(shutil.copytree(finished, tmp_path / finished.name))
 

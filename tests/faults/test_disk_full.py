@@ -11,32 +11,10 @@ import errno
 import io
 import os
 import shutil
-import subprocess
 from pathlib import Path
-
-import pytest
 
 from robopatient import cli
 from robopatient.session import logs
-
-
-@pytest.fixture
-def small_fs(tmp_path):
-    image, mount = tmp_path / "fs.img", tmp_path / "mnt"
-    mount.mkdir()
-    with open(image, "wb") as f:
-        f.truncate(4 << 20)
-    made = subprocess.run(["mkfs.ext4", "-q", "-F", "-m", "0", str(image)], capture_output=True)
-    mounted = made.returncode == 0 and subprocess.run(
-        ["mount", "-o", "loop", str(image), str(mount)], capture_output=True).returncode == 0
-    if not mounted:
-        if os.environ.get("CI") == "true":
-            pytest.fail("CI must be able to loop-mount a small filesystem (root, loop devices)")
-        pytest.skip("no loop mount here (not root?); the ENOSPC-injection test covers the write path")
-    try:
-        yield mount
-    finally:
-        subprocess.run(["umount", "-l", str(mount)], capture_output=True)
 
 
 def _fill(mount: Path, leave: int) -> Path:

@@ -17,7 +17,6 @@ from pathlib import Path
 
 import pytest
 
-from robopatient.records import lock
 from robopatient.session import logs
 from robopatient.teaching import exam_log
 
@@ -168,7 +167,7 @@ def _plant(folder: Path, name: str, target: Path) -> None:
     p.symlink_to(target)
 
 
-@pytest.mark.parametrize("planted", [lock.OWNER, logs.EVENTS, logs.SAMPLES_DIR, logs.DISCARDED_DIR])
+@pytest.mark.parametrize("planted", [logs.FOLDER_LOCK.owner, logs.EVENTS, logs.SAMPLES_DIR, logs.DISCARDED_DIR])
 def test_links_planted_in_a_session_folder_leave_outside_files_byte_identical(session_copy, tmp_path, faults,
                                                                                 planted):
     outside = tmp_path / "outside"
@@ -186,7 +185,7 @@ def test_links_planted_in_a_session_folder_leave_outside_files_byte_identical(se
     assert {p.name: p.read_bytes() for p in outside.iterdir() if p.is_file()} == before
     if planted in (logs.SAMPLES_DIR, logs.DISCARDED_DIR):
         assert {p.name: p.read_bytes() for p in (outside / planted).iterdir()} == snapshot
-    if planted != lock.OWNER:  # a link there is refused, naming it
+    if planted != logs.FOLDER_LOCK.owner:  # a link there is refused, naming it
         assert res.returncode == 2 and str(session_copy / planted) in res.stderr, res.stderr
 
 

@@ -7,32 +7,11 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import subprocess
 from pathlib import Path
 
 import pytest
 
 from robopatient.session import logs
-
-
-@pytest.fixture
-def small_fs(tmp_path):
-    """A 4 MB ext4 filesystem (loop mount, root; as tests/faults/test_disk_full.py)."""
-    image, mount = tmp_path / "fs.img", tmp_path / "mnt"
-    mount.mkdir()
-    with open(image, "wb") as f:
-        f.truncate(4 << 20)
-    made = subprocess.run(["mkfs.ext4", "-q", "-F", "-m", "0", str(image)], capture_output=True)
-    mounted = made.returncode == 0 and subprocess.run(
-        ["mount", "-o", "loop", str(image), str(mount)], capture_output=True).returncode == 0
-    if not mounted:
-        if os.environ.get("CI") == "true":
-            pytest.fail("CI must be able to loop-mount a small filesystem (root, loop devices)")
-        pytest.skip("no loop mount here (not root?)")
-    try:
-        yield mount
-    finally:
-        subprocess.run(["umount", "-l", str(mount)], capture_output=True)
 
 
 def _fill(mount: Path) -> None:

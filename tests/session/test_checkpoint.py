@@ -69,7 +69,7 @@ def test_a_damaged_last_checkpoint_falls_back_and_the_trial_is_run_again(folder,
     assert any(p.endswith("checkpoints-004-1.ckpt") for p in point.discarded)
     moved = next(folder / p for p in point.discarded if p.endswith("trials-rows.csv"))
     assert moved.read_text().count("\n") == 2  # the header and the one row after the intact checkpoint
-    logs.lock.release(folder)
+    logs.FOLDER_LOCK.release(folder)
     assert cli.main(["session", "resume", str(folder), "--quiet"]) == 0
     assert "END end completed=4/4" in capsys.readouterr().out
     assert rows(folder) == original  # the same decisions and answers as before the damage

@@ -7,7 +7,6 @@ import json
 import pytest
 
 from robopatient.clock import VirtualClock
-from robopatient.records import lock
 from robopatient.session import logs
 from robopatient.session.autopilot import Autopilot, load_participants
 from robopatient.session.create import resume_session
@@ -59,7 +58,7 @@ def test_resume_continues_with_the_same_agent_and_random_state(tmp_path, helpers
     part.run_virtual(p2, max_steps=200)  # ~6 trials in; the worker had committed some of them
     n_before = len(logs.read_trials(part.folder).rows)
     s2.close()  # no close(): nothing more is written, as after a crash
-    lock.release(part.folder)  # ... and a crashed process's folder lock goes with it
+    logs.FOLDER_LOCK.release(part.folder)  # ... and a crashed process's folder lock goes with it
     assert 2 <= n_before < 11
 
     clock = VirtualClock()

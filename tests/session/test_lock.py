@@ -6,19 +6,19 @@ import os
 
 import pytest
 
-from robopatient.records import lock
-from robopatient.session.logs import recover
+from robopatient.records.lock import FolderInUse
+from robopatient.session.logs import FOLDER_LOCK, recover
 
 
 def test_an_open_engine_holds_its_folder_until_closed(tmp_path, helpers):
     engine, source, _ = helpers.virtual_session(helpers.short_config(), tmp_path, participants=())
     try:
-        with pytest.raises(lock.SessionInUse, match=rf"in use by process {os.getpid()}"):
+        with pytest.raises(FolderInUse, match=rf"in use by process {os.getpid()}"):
             recover(engine.folder)
     finally:
         engine.close()
         source.close()
     recover(engine.folder)  # closed: free again
-    with pytest.raises(lock.SessionInUse):
+    with pytest.raises(FolderInUse):
         recover(engine.folder)  # ... and the resume above now holds it
-    lock.release(engine.folder)
+    FOLDER_LOCK.release(engine.folder)

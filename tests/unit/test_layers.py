@@ -1,8 +1,8 @@
 """The package's dependencies point one way: read every module's imports and check them against the layers.
 
     leaf modules (any layer may import them; they import only each other)
-    protocol -> sources -> signal -> learning | audio | face | records -> session | teaching
-      -> ui | analysis | selftest -> cli
+    protocol -> sources -> signal -> learning | audio | face | records -> engine_threads
+      -> session | teaching -> ui | analysis | selftest -> cli
 
 A module may import its own package, the leaf modules, and packages of earlier layers; packages of
 one layer do not import each other, except for the pairs in SAME_LAYER_ALLOWED. Inside `ui`, the
@@ -28,7 +28,7 @@ CLI = "cli"
 LEAVES = {"robopatient", "robopatient.config", "robopatient.clock", "robopatient.reference_format",
           "robopatient.blocks", "robopatient.answers", "robopatient.progress",
           "robopatient.hardware", "robopatient.verdicts", "robopatient.transitions", "robopatient.errors",
-          "robopatient.files", "robopatient.engine_threads"}
+          "robopatient.files"}
 LEAF_PACKAGES = {"robopatient.config"}  # every module inside them is a leaf
 LAYERS: dict[str, int] = {
     "protocol": 1,
@@ -36,10 +36,11 @@ LAYERS: dict[str, int] = {
     "signal": 3,
     "learning": 4, "audio": 4, "face": 4,
     "records": 4,  # below both engines: their folders and writers, the trainee index, the xAPI outbox, LSL
-    "session": 5, "teaching": 5,
-    "ui": 6, "analysis": 6, "selftest": 6,
+    "engine_threads": 5,  # what both engines share: their parts, threads and link watch
+    "session": 6, "teaching": 6,
+    "ui": 7, "analysis": 7, "selftest": 7,
 }
-CLI_RANK = 7
+CLI_RANK = 8
 # ui's folders: which of them each may import (its own always; `ui` itself holds only commands).
 UI_FOLDERS = {"kiosk": {"kiosk"}, "study": {"kiosk", "study"}, "teach": {"kiosk", "teach"}}
 # (importer, imported) packages of one layer that may depend on each other, one way only.
@@ -144,7 +145,7 @@ FAKE = {"robopatient": "", "robopatient.config": "", "robopatient.config.schema"
         "robopatient.signal": "", "robopatient.signal.pipeline": "", "robopatient.session": "",
         "robopatient.session.logs": "", "robopatient.session.cli_run": "", "robopatient.teaching": "",
         "robopatient.teaching.engine": "", "robopatient.records": "", "robopatient.records.durable": "",
-        "robopatient.face": "", "robopatient.face.drawn": "",
+        "robopatient.face": "", "robopatient.face.drawn": "", "robopatient.engine_threads": "",
         "robopatient.ui": "", "robopatient.ui.study.view": "", "robopatient.ui.study": "",
         "robopatient.ui.teach": "", "robopatient.ui.teach.console": "", "robopatient.ui.kiosk": "",
         "robopatient.ui.kiosk.feed": "", "robopatient.ui.cli_kiosk": ""}
@@ -161,6 +162,8 @@ FAKE = {"robopatient": "", "robopatient.config": "", "robopatient.config.schema"
     ("robopatient.teaching.engine", "from robopatient.records import durable", False),  # both use records
     ("robopatient.records.durable", "from robopatient.session import logs", True),  # records knows no engine
     ("robopatient.records.durable", "from robopatient.face import drawn", True),  # nor its layer-mates
+    ("robopatient.engine_threads", "from robopatient.signal import make_pipeline", False),  # below the engines
+    ("robopatient.engine_threads", "from robopatient.session import logs", True),  # knows neither engine
     ("robopatient.session.logs", "from robopatient.ui import view", True),  # nothing uses ui
     ("robopatient.session.logs", "from robopatient.session import cli_run", True),  # a command
     ("robopatient.session.cli_run", "from robopatient.ui import view", False),  # commands wire anything

@@ -8,14 +8,10 @@ the file says who holds it, for the refusal a second kiosk prints.
 from __future__ import annotations
 
 import json
-import os
-import platform
-import sys
-from datetime import datetime
 from pathlib import Path
 from typing import IO
 
-from robopatient.records.lock import _try_lock
+from robopatient.records.lock import holder, owner_record, try_lock
 
 LOCK_FILE = "kiosk.lock"
 
@@ -24,9 +20,7 @@ class KioskRunning(OSError):
     """Another kiosk holds the data folder; the message names it and what to do."""
 
     def __init__(self, folder: Path, owner: dict):
-        who = (f"process {owner.get('pid', '?')} on {owner.get('host', '?')} ({owner.get('command', '?')}, "
-               f"since {owner.get('since', '?')})") if owner else "another process"
-        super().__init__(f"{folder}: another kiosk is running on this data folder: {who}; stop it first "
+        super().__init__(f"{folder}: another kiosk is running on this data folder: {holder(owner)}; stop it first "
                          "(its quit chord, or systemctl --user stop robopatient-kiosk), or give another --data-dir")
 
 
@@ -41,17 +35,15 @@ class InstanceLock:
         self.folder.mkdir(parents=True, exist_ok=True)
         path = self.folder / LOCK_FILE
         f = open(path, "a+b")  # noqa: SIM115 (held open for the life of the lock); a+: never truncates the holder's
-        if not _try_lock(f):
+        if not try_lock(f):
             f.close()
             try:
                 owner = json.loads(path.read_text(encoding="utf-8") or "{}")
             except (OSError, ValueError):
                 owner = {}
             raise KioskRunning(self.folder, owner if isinstance(owner, dict) else {})
-        owner = {"pid": os.getpid(), "host": platform.node(), "command": " ".join(["robopatient", *sys.argv[1:]]),
-                 "since": datetime.now().isoformat(timespec="seconds")}
         f.truncate(0)
-        f.write((json.dumps(owner) + "\n").encode())
+        f.write((json.dumps(owner_record()) + "\n").encode())
         f.flush()
         self._file = f
         return self

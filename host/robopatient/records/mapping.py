@@ -7,11 +7,10 @@ import json
 from pathlib import Path
 from typing import Any
 
-from robopatient import files
-from robopatient.errors import InputError
 from robopatient.records.durable import json_default, write_atomic
-from robopatient.records.errors import RecordError, gated
+from robopatient.records.errors import RecordError
 from robopatient.records.folders import safe_name
+from robopatient.records.reading import read_object
 
 MAPPING_SCHEMA = "robopatient.mapping/1"
 SESSION_META = "session.json"  # the study folder's description (session.logs.META)
@@ -34,12 +33,9 @@ def read_mapping(folder: str | Path, voice: str) -> dict[str, Any]:
     if not path.is_file():
         raise RecordError(path, f"missing: the session has no learned mapping for voice {voice!r} "
                                 "(it has no committed trial of that voice, or older software recorded it)")
-    try:
-        data = files.read_json(path, "mapping", no_follow=True)
-    except InputError as exc:
-        raise gated(exc) from exc
-    if not isinstance(data, dict) or data.get("schema") != MAPPING_SCHEMA or not isinstance(data.get("rows"), list):
-        raise RecordError(path, f"expected a JSON object with schema {MAPPING_SCHEMA!r} and rows")
+    data = read_object(path, "mapping", schema=MAPPING_SCHEMA)
+    if not isinstance(data.get("rows"), list):
+        raise RecordError(path, "rows: expected a list")
     return data
 
 
@@ -49,10 +45,4 @@ def read_session_facts(folder: str | Path) -> dict[str, Any]:
     path = Path(folder) / SESSION_META
     if not path.is_file():
         raise RecordError(folder, f"not a session folder: no {SESSION_META}")
-    try:
-        meta = files.read_json(path, "meta", no_follow=True)
-    except InputError as exc:
-        raise gated(exc) from exc
-    if not isinstance(meta, dict):
-        raise RecordError(path, "expected a JSON object")
-    return meta
+    return read_object(path, "meta")

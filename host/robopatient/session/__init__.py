@@ -35,7 +35,7 @@ Running::
 
 Watching (thread-safe; the UI polls at display rate, nothing blocks)::
 
-    snap = engine.snapshot()    # SessionSnapshot (snapshot.py), immutable: t, state (State value:
+    snap = engine.snapshot()    # SessionSnapshot (snapshot.py), immutable: t, state (a State, str enum:
                                 # idle, tare, familiarisation, ready, palpate, trigger, select,
                                 # learn, break, voice_switch, paused, end), prompt, voice,
                                 # voice_index/n_voices, seq/total, trial/trials_in_phase,

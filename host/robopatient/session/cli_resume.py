@@ -23,18 +23,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from robopatient.records import lock
-    from robopatient.session.logs import SessionLogError, recover
+    from robopatient.records.lock import FolderInUse
+    from robopatient.session.logs import FOLDER_LOCK, SessionLogError, recover
 
     try:
         point = recover(args.folder)  # takes the folder's lock: one writer per session
-    except (SessionLogError, lock.SessionInUse) as exc:
+    except (SessionLogError, FolderInUse) as exc:
         print(f"robopatient session resume: {exc}", file=sys.stderr)
         return 2
     try:
         return _continue(args, point)
     finally:
-        lock.release(args.folder)
+        FOLDER_LOCK.release(args.folder)
 
 
 def _continue(args: argparse.Namespace, point) -> int:

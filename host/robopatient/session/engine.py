@@ -18,9 +18,7 @@ frame, the crossing and the trigger as a real-time run would with an instant lin
 
 from __future__ import annotations
 
-import dataclasses
 import queue
-import threading
 from dataclasses import dataclass, field
 from datetime import datetime
 from typing import Any, Callable
@@ -29,11 +27,10 @@ import numpy as np
 
 from robopatient.answers import Answer
 from robopatient.blocks import LinkState
-from robopatient.clock import Clock, RealClock, VirtualClock
+from robopatient.clock import Clock, VirtualClock
 from robopatient.config import Config, LearningConfig
-from robopatient.engine_threads import EngineThreads, LinkWatch, drain
+from robopatient.engine_threads import EngineBase, drain
 from robopatient.learning import StopRule, build_observation, reward_for
-from robopatient.records.events import EventFeed
 from robopatient.records.mapping import write_mapping
 from robopatient.records.samples import SAMPLE_COLUMNS, samples_csv
 from robopatient.session import checkpoint, logs
@@ -41,7 +38,6 @@ from robopatient.session.machine import Attempt, Event, Input, Machine, Planned,
 from robopatient.session.schedule import MAIN, PlannedTrial
 from robopatient.session.seams import AgentFactory, SessionAgent, SessionPipeline, SessionPlayer, SoundHandle
 from robopatient.session.snapshot import LearningView, SessionSnapshot, build_snapshot
-from robopatient.signal import make_pipeline
 from robopatient.sources.base import Source
 
 
@@ -58,29 +54,20 @@ class SessionEvent:
     data: dict[str, Any] = field(default_factory=dict)
 
 
-class SessionEngine:
+class SessionEngine(EngineBase[SessionEvent]):
+    log: logs.SessionLog
+    pipeline: SessionPipeline
+    player: SessionPlayer
+
     def __init__(self, config: Config, source: Source, log: logs.SessionLog, plan: list[PlannedTrial],
                  start: tuple[int, int] | None, state: dict[str, Any], *, participant_id: str,
                  entropy: list[int], player: SessionPlayer | None = None, clock: Clock | None = None,
                  pipeline: SessionPipeline | None = None, agent_factory: AgentFactory | None = None,
                  completed: int = 0):
-        self.config = config
-        self.source = source
-        self.log = log
-        self.folder = log.folder
+        super().__init__("session", config, source, log, clock, pipeline, player)
         self.plan = plan
         self.participant_id = participant_id
         self.entropy = entropy
-        self.clock = clock or RealClock()
-        self.virtual = bool(self.clock.virtual)
-        if pipeline is None:
-            pipeline = make_pipeline(config, source)
-        self.pipeline = pipeline
-        self._owns_player = player is None
-        if player is None:
-            from robopatient.audio.player import open_player
-            player = open_player(dataclasses.replace(config.audio, backend="none"))
-        self.player = player
         learn = config.learning
         self._act_at_crossing = learn.observation != "target"
         factory: AgentFactory = agent_factory or default_agent_factory
@@ -103,17 +90,11 @@ class SessionEngine:
         self.machine = Machine(config.session, plan, self, start)
         self._inputs: queue.SimpleQueue[Input] = queue.SimpleQueue()
         self._results: queue.SimpleQueue[tuple[Event, Any]] = queue.SimpleQueue()
-        self._feed: EventFeed[SessionEvent] = EventFeed()
         self._log_batch: list[dict[str, Any]] = []
         self._last_flush = self.clock.now()
-        self._taring = False
-        self._link = LinkWatch()
         self._view = LearningView()
-        self._lock = threading.Lock()  # the event batch: events come from the caller's thread too
-        self._threads = EngineThreads("session", self.virtual)
         self._snapshot: SessionSnapshot | None = None
         self.machine.link_up = source.status().state == LinkState.CONNECTED
-        self._started = False
 
     # ================================================================ public API
 
@@ -181,39 +162,23 @@ class SessionEngine:
     def snapshot(self) -> SessionSnapshot:
         return self._snapshot or self._publish(self.clock.now())
 
-    def events(self) -> list[SessionEvent]:
-        return self._feed.drain()
-
     @property
     def prior_label(self) -> str:
         """'' or the population prior the agents started from (Prior.label), for the operator."""
         sources = [a.prior_source for a in self.agents.values() if a.prior_source]
         return sources[0]["label"] if sources and sources[0] else ""
 
-    def add_listener(self, fn: Callable[[SessionEvent], None]) -> None:
-        self._feed.add_listener(fn)
-
     @property
     def state(self) -> State:
         return self.machine.state
-
-    def wait(self, timeout: float | None = None) -> bool:
-        return self._threads.ended.wait(timeout)
 
     def close(self) -> None:
         """Stop the threads and flush the event log; the source and a given player stay open."""
         self._threads.stop_acquisition()
         self._flush_events(force=True)
         self._threads.shutdown()
-        if self._owns_player:
-            self.player.close()
+        self._close_player()
         self.log.close()  # other processes may open the folder now
-
-    def __enter__(self) -> "SessionEngine":
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        self.close()
 
     # ================================================================ the loop
 

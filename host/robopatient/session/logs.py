@@ -52,6 +52,7 @@ from robopatient.records.durable import append_durable, fsync_dir, json_default,
 from robopatient.records.errors import RecordError
 from robopatient.records.events import EVENTS, append_events
 from robopatient.records.folders import create_folder, fresh_dir, safe_name
+from robopatient.records.reading import read_object
 from robopatient.records.samples import csv_line
 from robopatient.session import checkpoint
 
@@ -65,6 +66,8 @@ SAMPLES_DIR = "samples"
 CHECKPOINTS_DIR = "checkpoints"
 DISCARDED_DIR = "discarded"
 START_CHECKPOINT = "start" + checkpoint.SUFFIX
+# One writer per session: an OS lock on session.json, its holder in session.owner.json.
+FOLDER_LOCK = lock.FolderLock(META, "session")
 
 
 
@@ -196,7 +199,7 @@ class SessionLog:
             TRIALS: csv_line(list(TRIAL_COLUMNS)),
             META: (json.dumps(meta, indent=1, default=json_default) + "\n").encode("utf-8"),
         }, dirs=(SAMPLES_DIR, CHECKPOINTS_DIR))
-        lock.acquire(folder)  # after the rename: Windows cannot rename a folder with an open file
+        FOLDER_LOCK.acquire(folder)  # after the rename: Windows cannot rename a folder with an open file
         return cls(folder)
 
     @staticmethod
@@ -215,7 +218,7 @@ class SessionLog:
 
     def close(self) -> None:
         """Release the folder for other processes (the files are written as they go)."""
-        lock.release(self.folder)
+        FOLDER_LOCK.release(self.folder)
 
     def append_events(self, events: list[dict[str, Any]]) -> None:
         """The event log (informational, no fsync: the trials are what must survive)."""
@@ -229,12 +232,7 @@ def read_meta(folder: str | Path) -> dict[str, Any]:
     path = Path(folder) / META
     if not path.is_file():
         raise SessionLogError(folder, f"not a session folder: no {META}")
-    try:
-        meta = files.read_json(path, "meta", no_follow=True)
-    except InputError as exc:
-        raise gated(exc) from exc
-    if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
-        raise SessionLogError(path, f"expected a JSON object with schema {SCHEMA!r}")
+    meta = read_object(path, "meta", schema=SCHEMA, kind=SessionLogError)
     for key in ("participant", "plan", "config"):
         if key not in meta:
             raise SessionLogError(path, f"field {key!r} is missing")
@@ -362,15 +360,15 @@ def recover(folder: str | Path) -> ResumePoint:
     commit (and a half-written last row) move to discarded/<run>/. Corruption raises
     SessionLogError before anything is moved.
 
-    Takes the folder's lock first (lock.SessionInUse if another process has the session open) and
+    Takes the folder's lock first (FOLDER_LOCK; lock.FolderInUse if another process has the session open) and
     keeps it for the SessionLog that continues the session (released by SessionLog.close)."""
     folder = Path(folder)
     meta = read_meta(folder)
-    lock.acquire(folder)
+    FOLDER_LOCK.acquire(folder)
     try:
         return _recover(folder, meta)
     except BaseException:
-        lock.release(folder)
+        FOLDER_LOCK.release(folder)
         raise
 
 
@@ -378,7 +376,7 @@ def _recover(folder: Path, meta: dict[str, Any]) -> ResumePoint:
     if "imported_from" in meta:
         raise SessionLogError(folder, "an imported session is complete as it is and cannot be resumed")
     try:  # a link among them would make the resume move, write or truncate files elsewhere
-        files.check_folder(folder, (TRIALS, EVENTS, SAMPLES_DIR, CHECKPOINTS_DIR, DISCARDED_DIR, lock.OWNER))
+        files.check_folder(folder, (TRIALS, EVENTS, SAMPLES_DIR, CHECKPOINTS_DIR, DISCARDED_DIR, FOLDER_LOCK.owner))
     except InputError as exc:
         raise gated(exc) from exc
     trials = read_trials(folder)

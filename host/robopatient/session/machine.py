@@ -45,7 +45,7 @@ if TYPE_CHECKING:
     from robopatient.signal import ForceBlock
 
 
-class State(str, enum.Enum):
+class State(enum.StrEnum):  # prints as its value: logs, JSON and screens show "select"
     IDLE = "idle"
     TARE = "tare"
     FAMILIARISATION = "familiarisation"

@@ -32,7 +32,7 @@ class SessionSnapshot:
     """What a display needs, at one instant. Immutable; `policy` is a read-only array."""
 
     t: float
-    state: str
+    state: State  # a str enum: JSON and text show its value ("select")
     prompt: str
     voice: str
     voice_index: int
@@ -85,7 +85,7 @@ def build_snapshot(now: float, m: Machine, view: LearningView, stop_rules: Mappi
     if trial is not None:
         n_in_phase = c.familiarisation_trials if trial.familiarisation else c.trials_per_voice
     return SessionSnapshot(
-        t=now, state=m.state.value, prompt=PROMPTS[m.state], voice=trial.voice if trial else "",
+        t=now, state=m.state, prompt=PROMPTS[m.state], voice=trial.voice if trial else "",
         voice_index=trial.voice_index if trial else n_voices - 1, n_voices=n_voices,
         seq=trial.seq if trial else 0, total=len(m.plan), trial=trial.trial if trial else 0,
         trials_in_phase=n_in_phase, familiarisation=bool(trial and trial.familiarisation),

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import dataclasses
 import queue
-import threading
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
@@ -26,10 +25,9 @@ from typing import Any, Callable
 import numpy as np
 
 from robopatient.blocks import Units
-from robopatient.clock import Clock, RealClock, VirtualClock
+from robopatient.clock import Clock, VirtualClock
 from robopatient.config import Config, ConfigError
-from robopatient.engine_threads import EngineThreads, LinkWatch, drain
-from robopatient.records.events import EventFeed
+from robopatient.engine_threads import EngineBase, drain
 from robopatient.records.samples import samples_csv
 from robopatient.sources.base import Source
 from robopatient.teaching.abdomen import REGIONS, AbdomenMap
@@ -55,35 +53,25 @@ class ExamEvent:
     data: dict[str, Any] = field(default_factory=dict)
 
 
-class ExamEngine:
+class ExamEngine(EngineBase[ExamEvent]):
+    log: ExamLog
+
     def __init__(self, config: Config, source: Source, case: Case, log: ExamLog, *, player=None,
                  mode: str = "practice", trainee_id: str = "", clock: Clock | None = None, pipeline=None,
                  profile: VoiceProfile | None = None):
-        self.config = config
+        super().__init__("exam", config, source, log, clock, pipeline, player, worker_name="writer",
+                         on_error=self._listener_failed)
         self.teaching = config.teaching
-        self.source = source
         self.case = case
-        self.log = log
-        self.folder = log.folder
         self.mode = mode
         self.trainee_id = trainee_id
-        self.clock = clock or RealClock()
-        self.virtual = bool(self.clock.virtual)
-        if pipeline is None:
-            from robopatient.signal import make_pipeline
-            pipeline = make_pipeline(config, source)
-        self.pipeline = pipeline
         self.map = AbdomenMap.from_config(self.teaching.abdomen)
         # A stiffer phantom needs more force for the same depth: the case's forces follow it.
         self.model = PainModel(scale_forces(case, self.teaching.force_scale), self.map,
                                SignParams.from_config(self.teaching))
         self.levels = LevelTracker(self.teaching.levels, self.teaching.rearm_drop, self.teaching.refractory_s)
         self.face = Follower(config.face.smoothing_s)
-        self._owns_player = player is None
-        if player is None:
-            from robopatient.audio.player import open_player
-            player = open_player(dataclasses.replace(config.audio, backend="none"))
-        self.player = player
+        player = self.player
         self.voice = exam_voice(config, player)
         self.profile = profile or profile_for(self.voice, self.teaching.profiles)
         if player.voice != self.voice:
@@ -98,11 +86,9 @@ class ExamEngine:
         self.debrief: Debrief | None = None
         self._inputs: queue.SimpleQueue[Input] = queue.SimpleQueue()
         self._held: list[Input] = []  # inputs that wait for the tare
-        self._feed: EventFeed[ExamEvent] = EventFeed(on_error=self._listener_failed)
         self._event_batch: list[dict[str, Any]] = []
         self._sample_batch: list[bytes] = []
         self._last_flush = 0.0
-        self._lock = threading.Lock()
         self._t0_device: float | None = None
         self._t_last = 0.0
         self._t_done: float | None = None
@@ -118,11 +104,7 @@ class ExamEngine:
         self._covered: tuple[set[str], set[str]] = (set(), set())  # region names palpated light, deep
         # force, cop, region index, raw pain
         self._latest: tuple[float, tuple[float, float] | None, int | None, float] = (1.0, None, None, 0.0)
-        self._link = LinkWatch()
-        self._threads = EngineThreads("exam", self.virtual, worker_name="writer")
         self._pending: list[Any] = []  # writes in flight on the writer thread
-        self._started = False
-        self._taring = False
         self._snapshot: ExamSnapshot | None = None
 
     # ================================================================ inputs (any thread)
@@ -190,9 +172,6 @@ class ExamEngine:
             if max_steps is not None and steps >= max_steps:
                 break
 
-    def wait(self, timeout: float | None = None) -> bool:
-        return self._threads.ended.wait(timeout)
-
     def close(self) -> None:
         """Stop the thread, write what is pending; an exam that did not end is marked interrupted."""
         self._threads.stop_acquisition()
@@ -200,23 +179,10 @@ class ExamEngine:
         if self.state not in TERMINAL:
             self.log.mark_interrupted("the exam was closed before it ended", state=self.state.value)
         self._threads.shutdown()
-        if self._owns_player:
-            self.player.close()
-
-    def __enter__(self) -> "ExamEngine":
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        self.close()
+        self._close_player()
 
     def snapshot(self) -> ExamSnapshot:
         return self._snapshot or self._publish()
-
-    def events(self) -> list[ExamEvent]:
-        return self._feed.drain()
-
-    def add_listener(self, fn: Callable[[ExamEvent], None]) -> None:
-        self._feed.add_listener(fn)
 
     @property
     def t_s(self) -> float:

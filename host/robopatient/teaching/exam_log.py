@@ -32,6 +32,7 @@ from robopatient.records import durable
 from robopatient.records.errors import RecordError, gated
 from robopatient.records.events import EVENTS, append_events
 from robopatient.records.folders import STAGING_PREFIX, create_folder, safe_name
+from robopatient.records.reading import read_object
 from robopatient.records.samples import SAMPLE_COLUMNS, read_samples
 
 SCHEMA = "robopatient.exam/1"
@@ -110,12 +111,7 @@ def _writer_alive(meta: dict[str, Any], path: Path) -> bool:
 
 def read_meta(folder: str | Path) -> dict[str, Any]:
     path = Path(folder) / META
-    try:
-        meta = files.read_json(path, "meta", no_follow=True)
-    except InputError as exc:
-        raise gated(exc) from exc
-    if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
-        raise RecordError(path, f"expected a JSON object with schema {SCHEMA!r}")
+    meta = read_object(path, "meta", schema=SCHEMA)
     for key, kind in (("trainee", str), ("mode", str), ("created", str), ("case", dict)):
         if key in meta and not isinstance(meta[key], kind):
             raise RecordError(path, f"{key}: expected a {kind.__name__}")
@@ -193,14 +189,7 @@ def recover_exams(data_dir: str | Path, skipped: list[str] | None = None) -> lis
 
 
 def load_debrief(folder: str | Path) -> dict[str, Any]:
-    path = Path(folder) / DEBRIEF
-    try:
-        data = files.read_json(path, "debrief", no_follow=True)
-    except InputError as exc:
-        raise gated(exc) from exc
-    if not isinstance(data, dict):
-        raise RecordError(path, "expected a JSON object")
-    return data
+    return read_object(Path(folder) / DEBRIEF, "debrief")
 
 
 def read_exam_samples(folder: str | Path) -> dict[str, np.ndarray]:

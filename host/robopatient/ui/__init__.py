@@ -8,8 +8,9 @@ Three folders; study and teach never import each other, kiosk imports neither
 (tests/unit/test_layers.py):
 
 kiosk/ (shared by both kiosks):
-- shell: KioskParts (both windows on their screens, the idle reader, recalibration), VirtualPacer
-  (steps a VirtualClock engine), face_or_drawn, open_calibration, close_kiosk_windows, delete_windows.
+- shell: KioskParts (both windows on their screens, the input filter and timers, the idle reader,
+  the calibration wizard, quit and shutdown), VirtualPacer
+  (steps a VirtualClock engine), face_or_drawn, close_kiosk_windows, delete_windows.
 - console: ConsoleWindow, the base of both consoles (state and message lines, device status,
   the kiosk's close guard, abort and calibrate requests).
 - feed: ForceFeed (ring buffer filled on the acquisition thread), TappedPipeline, IdleReader.

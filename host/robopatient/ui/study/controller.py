@@ -16,25 +16,21 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from PySide6.QtCore import QObject, QTimer, Signal
-from PySide6.QtWidgets import QApplication
+from PySide6.QtCore import QObject, Signal
 
 from robopatient.answers import Answer
 from robopatient.blocks import LinkState
 from robopatient.config import Config, ConfigError, load_config
 from robopatient.records import lsl
+from robopatient.session.machine import TRIAL_STATES, State
 from robopatient.signal import make_pipeline
 from robopatient.ui.kiosk.feed import ForceFeed, IdleReader, TappedPipeline
-from robopatient.ui.kiosk.input import KioskInput, add_shortcut
-from robopatient.ui.kiosk.screens import gui_app
+from robopatient.ui.kiosk.input import add_shortcut
 from robopatient.ui.kiosk.shell import (
     LINK_BANNER,
     KioskParts,
     VirtualPacer,
-    close_kiosk_windows,
-    delete_windows,
     face_or_drawn,
-    open_calibration,
 )
 from robopatient.ui.study.operator import ConsoleRow, OperatorWindow
 from robopatient.ui.study.participant import ParticipantWindow
@@ -93,10 +89,8 @@ class KioskController(QObject, KioskParts):
         self._mappings: dict[str, tuple] = {}
         self._voice = ""
         self._ended_reported = False
-        self._shut = False
         self._windowed = False
         self._closing: threading.Thread | None = None  # engine.close() of the last session
-        self.wizard = None
         s = config.session
         ui = config.ui
         self.participant = ParticipantWindow(ui, config.face, self._face_for(s.voices[0]), s.answer_keys,
@@ -106,9 +100,7 @@ class KioskController(QObject, KioskParts):
             self.participant.allow_close = False
             self.operator.guard_close = True
             self.operator.close_requested.connect(self._close_requested)
-        self.input = KioskInput(s.answer_keys, ui.demo_press_key if live_profile is not None else "",
-                                (self.participant, self.operator))
-        gui_app().installEventFilter(self.input)
+        self._install_input(s.answer_keys)
         self.input.answer.connect(self.answer)
         self.input.press.connect(self.press)
         self.participant.answered.connect(lambda key: self.answer(key, time.monotonic()))
@@ -125,30 +117,18 @@ class KioskController(QObject, KioskParts):
             (ui.shortcut_operator, self.raise_operator))]
         self.exit_code = 0  # MAINTENANCE_EXIT once the operator stopped the kiosk deliberately
         self._armed: dict[str, float] = {}  # chord -> when its first press asked for confirmation
-        app = gui_app()
-        app.screenAdded.connect(self._screens_changed)
-        app.screenRemoved.connect(self._screens_changed)
-        self._display = QTimer(self)
-        self._display.setInterval(max(1, int(round(1000.0 / ui.display_hz))))
-        self._display.timeout.connect(self.tick)
-        self._slow = QTimer(self)
-        self._slow.setInterval(200)
-        self._slow.timeout.connect(self.tick_slow)
+        self._install_timers()
         self.kiosk = kiosk
 
     # ------------------------------------------------------------------ lifecycle
 
     def show(self, windowed: bool = False, drive_display: bool = True) -> None:
-        """Show both windows; drive_display False: the caller calls tick() (the benchmark)."""
-        self.place_windows(windowed)
+        """Show both windows (KioskParts.show), torch loading meanwhile."""
         # The agents need torch (~1-2 s to import): load it now, off the UI thread, so that
         # pressing Start does not freeze the windows.
         threading.Thread(target=importlib.import_module, args=("robopatient.learning.factory",),
                          name="warm-up", daemon=True).start()
-        if drive_display:
-            self._display.start()
-        self._slow.start()
-        self._start_idle()
+        KioskParts.show(self, windowed, drive_display)
 
     def _windows(self) -> tuple:
         return self.participant, self.operator
@@ -164,7 +144,7 @@ class KioskController(QObject, KioskParts):
     # ------------------------------------------------------------------ session control
 
     def start_session(self, participant_id: str, first_voice: str = "", config_path: str = "") -> bool:
-        if self.engine is not None and self.engine.state.value != "end":
+        if self.engine is not None and self.engine.state != State.END:
             self.operator.show_message("A session is running; abort it first.", error=True)
             return False
         try:
@@ -240,12 +220,12 @@ class KioskController(QObject, KioskParts):
         return False
 
     def confirm_abort(self) -> None:
-        if self.engine is not None and self.engine.state.value != "end" and \
+        if self.engine is not None and self.engine.state != State.END and \
                 self._confirmed("abort the session", self.config.ui.shortcut_abort):
             self.abort()
 
     def _session_running(self) -> bool:
-        if self.engine is not None and self.engine.state.value != "end":
+        if self.engine is not None and self.engine.state != State.END:
             self.operator.show_message(f"A session is running: abort it ({self.config.ui.shortcut_abort}) "
                                        "before closing.", error=True)
             return True
@@ -263,12 +243,10 @@ class KioskController(QObject, KioskParts):
             self.quit()
 
     def calibrate(self) -> None:
-        if self.engine is not None and self.engine.state.value != "end":
+        if self.engine is not None and self.engine.state != State.END:
             self.operator.show_message("Calibrate between sessions.", error=True)
             return
-        self._start_idle()
-        self.wizard = open_calibration(self.config, self.source, self.feed, self._pipeline, self.operator,
-                                       self._recalibrated)
+        self._open_calibration()
 
     # ------------------------------------------------------------------ display
 
@@ -292,10 +270,10 @@ class KioskController(QObject, KioskParts):
             if snap.voice and snap.mapping:
                 self._mappings[snap.voice] = snap.mapping
             view = participant_view(snap, self._banner(snap.link))
-            if snap.state == "learn":  # between trials: keep the last trial's screen, live force
+            if snap.state == State.LEARN:  # between trials: keep the last trial's screen, live force
                 last = self.participant.view
                 view = dataclasses.replace(last, force_n=view.force_n, banner=view.banner, countdown_s=None)
-            if snap.state == "end" and self._mappings:
+            if snap.state == State.END and self._mappings:
                 view = dataclasses.replace(view, mapping=self._all_mappings())
             if latest is not None:
                 view = dataclasses.replace(view, force_n=latest[1])
@@ -326,10 +304,10 @@ class KioskController(QObject, KioskParts):
             trial = f"  {snap.voice} {'practice' if snap.familiarisation else 'trial'} {snap.trial}/" \
                     f"{snap.trials_in_phase}" if snap.trial else ""
             op.show_state(f"{state}{detail}{trial}")
-            if not math.isnan(snap.target_n) and state in ("ready", "palpate", "trigger", "select"):
+            if not math.isnan(snap.target_n) and state in TRIAL_STATES:
                 target = snap.target_n
             op.show_policy(snap.policy)
-            ended = state == "end"
+            ended = state == State.END
             if snap.mapping and (snap.stop_rule_met or ended):
                 title = mapping_title(ended, snap.agrees_in_window, engine.prior_label,
                                       engine.config.learning.agent)
@@ -362,20 +340,11 @@ class KioskController(QObject, KioskParts):
 
     # ------------------------------------------------------------------ shutdown
 
-    def quit(self) -> None:
-        self.shutdown()
-        QApplication.quit()
-
-    def shutdown(self) -> None:
-        if self._shut:
-            return
-        self._shut = True
-        self._display.stop()
-        self._slow.stop()
+    def _end_run(self) -> None:
         if self.pacer is not None:
             self.pacer.stop()
         engine = self.engine
-        if engine is not None and engine.state.value != "end":  # quitting mid-session: log the abort
+        if engine is not None and engine.state != State.END:  # quitting mid-session: log the abort
             engine.abort()
             if self.virtual:
                 engine.step()
@@ -385,14 +354,6 @@ class KioskController(QObject, KioskParts):
             engine.close()
         if self._closing is not None:
             self._closing.join(timeout=5.0)
-        self._stop_idle()
-        if self.streams is not None:
-            self.streams.close()
-        close_kiosk_windows(self.input, self._screens_changed, self.participant, self.operator)
 
-    def dispose(self) -> None:
-        """Delete the windows now: Qt objects left for interpreter exit can crash it (pyqtgraph)."""
-        self.shutdown()
-        delete_windows(self.participant, self.operator)
 
 

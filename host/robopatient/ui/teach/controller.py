@@ -17,8 +17,7 @@ import threading
 import time
 from pathlib import Path
 
-from PySide6.QtCore import QObject, QTimer, Signal
-from PySide6.QtWidgets import QApplication
+from PySide6.QtCore import QObject, Signal
 
 from robopatient.blocks import LinkState
 from robopatient.config import Config, ConfigError, with_calibration
@@ -35,16 +34,12 @@ from robopatient.teaching.engine import ExamEngine
 from robopatient.teaching.exam_log import list_exams, load_debrief, recover_exams
 from robopatient.teaching.machine import TERMINAL, ExamState
 from robopatient.ui.kiosk.feed import ForceFeed, TappedPipeline
-from robopatient.ui.kiosk.input import KioskInput, add_shortcut
-from robopatient.ui.kiosk.screens import gui_app
+from robopatient.ui.kiosk.input import add_shortcut
 from robopatient.ui.kiosk.shell import (
     LINK_BANNER,
     KioskParts,
     VirtualPacer,
-    close_kiosk_windows,
-    delete_windows,
     face_or_drawn,
-    open_calibration,
 )
 from robopatient.ui.teach.abdomen_paint import MapView
 from robopatient.ui.teach.console import CHOOSE, SURPRISE, InstructorConsole, exam_row
@@ -100,7 +95,6 @@ class TeachController(QObject, KioskParts):
         self.feed = ForceFeed()
         self.engine: ExamEngine | None = None
         self.pacer: VirtualPacer | None = None
-        self.wizard = None
         self.hidden = False  # this exam's case is not named until the debrief
         self.exam_mode: str = t.mode
         self.debrief: dict | None = None
@@ -108,7 +102,6 @@ class TeachController(QObject, KioskParts):
         self.shown_sample_t: float | None = None  # host arrival time of the force last shown (bench)
         self._closing: list[threading.Thread] = []
         self._reported = False
-        self._shut = False
         face, self.face_error = face_or_drawn(config.face, t.voice)
         self.trainee = TraineeWindow(config.ui, self.abdomen, face)
         self.console = InstructorConsole(config, self.abdomen, [(n, c.title) for n, c in self.cases.items()],
@@ -131,9 +124,7 @@ class TeachController(QObject, KioskParts):
         self.console.data_dir = self.data_dir
         self.idle_timer = IdleTimer(config.kiosk.idle_return_s, self._wall())
         ui = config.ui
-        self.input = KioskInput({}, ui.demo_press_key if live_profile is not None else "",
-                                (self.trainee, self.console))
-        gui_app().installEventFilter(self.input)
+        self._install_input({})
         self.input.press.connect(self._press_key)
         tw = self.trainee
         tw.chosen.connect(lambda choice: self.flow.handle(FlowEvent.CHOOSE, choice=choice))
@@ -151,15 +142,7 @@ class TeachController(QObject, KioskParts):
         self.shortcuts = [add_shortcut(self.console, seq, fn) for seq, fn in (
             (ui.shortcut_abort, self.abort), (ui.shortcut_quit, self.quit),
             (ui.shortcut_operator, self.raise_operator))]
-        app = gui_app()
-        app.screenAdded.connect(self._screens_changed)
-        app.screenRemoved.connect(self._screens_changed)
-        self._display = QTimer(self)
-        self._display.setInterval(max(1, int(round(1000.0 / ui.display_hz))))
-        self._display.timeout.connect(self.tick)
-        self._slow = QTimer(self)
-        self._slow.setInterval(200)
-        self._slow.timeout.connect(self.tick_slow)
+        self._install_timers()
         if self.data_dir.is_dir():  # a restart: exams cut off are marked, the day's table is back
             skipped: list[str] = []
             recovered = recover_exams(self.data_dir, skipped)
@@ -188,14 +171,6 @@ class TeachController(QObject, KioskParts):
 
     def _windows(self) -> tuple:
         return self.trainee, self.console
-
-    def show(self, windowed: bool = False, drive_display: bool = True) -> None:
-        self.place_windows(windowed)
-        if drive_display:
-            self._display.start()
-        self._slow.start()
-        self._start_idle()
-
 
     # ------------------------------------------------------------------ the flow's effects
 
@@ -295,9 +270,7 @@ class TeachController(QObject, KioskParts):
         if self.engine is not None:
             self.console.show_message("Calibrate between exams.", error=True)
             return
-        self._start_idle()
-        self.wizard = open_calibration(self.config, self.source, self.feed, self._pipeline, self.console,
-                                       self._recalibrated)
+        self._open_calibration()
 
     def ask_patient(self, request: str) -> None:
         """The trainee asks the patient: where does it hurt (ask), breathe in (inspire), cough."""
@@ -470,27 +443,10 @@ class TeachController(QObject, KioskParts):
 
     # ------------------------------------------------------------------ shutdown
 
-    def quit(self) -> None:
-        self.shutdown()
-        QApplication.quit()
-
-    def shutdown(self) -> None:
-        if self._shut:
-            return
-        self._shut = True
-        self._display.stop()
-        self._slow.stop()
+    def _end_run(self) -> None:
         if self.engine is not None:
             self.end_exam()
         for t in self._closing:
             t.join(timeout=5.0)
-        self._stop_idle()
         if self.xapi_sender is not None:
             self.xapi_sender.stop()
-        if self.streams is not None:
-            self.streams.close()
-        close_kiosk_windows(self.input, self._screens_changed, self.trainee, self.console)
-
-    def dispose(self) -> None:
-        self.shutdown()
-        delete_windows(self.trainee, self.console)
