@@ -2,8 +2,8 @@
 
 For every agent x participant, `--reps` independent sessions of `--trials` trials. Reported per
 agent and participant: the mean model P(Agree) of the chosen sounds, the normalised score
-(agent - random_p) / (oracle_p - random_p) with a 95 % interval over repetitions, the same score
-over the last 20 trials, P(stop rule met within the trials), median trials to the stop rule;
+(agent - random_p) / (oracle_p - random_p) with a 95 % interval over repetitions, P(stop rule met
+within the trials), median trials to the stop rule;
 per agent the mean over participants with a 95 % interval (over repetitions, each repetition
 averaged over participants), the participants' range, and median wall times of `act` and of
 the `feedback` calls that ran an update. Sample efficiency: the normalised score over the first
