@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import enum
 
+from robopatient.errors import RobopatientError
+
 
 class Answer(enum.StrEnum):
     AGREE = "agree"
@@ -27,4 +29,4 @@ class Answer(enum.StrEnum):
         try:
             return cls(text)
         except ValueError:
-            raise ValueError(f"answer {text!r} is not one of agree, disagree, none") from None
+            raise RobopatientError(f"answer {text!r} is not one of agree, disagree, none") from None

@@ -41,7 +41,7 @@ LIMITS: dict[str, int] = {
     "config": 1 * MiB, "case": 1 * MiB, "trainee": 8 * MiB, "profile": 4 * MiB, "mapping": 4 * MiB,
     "prior": 64 * MiB, "participant": 64 * MiB, "meta": 16 * MiB, "debrief": 16 * MiB,
     "trials": 64 * MiB, "events": 256 * MiB, "samples": 256 * MiB, "checkpoint": 256 * MiB,
-    "owner": 64 * 1024, "trace": 512 * MiB, "file": 64 * MiB,
+    "owner": 64 * 1024, "trace": 512 * MiB, "file": 64 * MiB, "statement": 4 * MiB,
 }
 MAX_DEPTH = 64  # nesting of JSON/TOML: the program's own files nest 6 deep at most
 
@@ -103,6 +103,11 @@ def read_bytes(path: str | Path, kind: str = "file", *, no_follow: bool = False,
         raise InputError(path, f"cannot read: {exc.strerror or exc}") from exc
     finally:
         os.close(fd)
+
+
+def missing(exc: InputError) -> bool:
+    """The gate's error was a file that does not exist (e.g. taken by another process meanwhile)."""
+    return isinstance(exc.__cause__, FileNotFoundError)
 
 
 def read_head(path: str | Path, n: int = 4096, *, no_follow: bool = False) -> bytes:
@@ -227,6 +232,22 @@ def save(path: str | Path, data: bytes) -> None:
         write_atomic(path, data)
     except OSError as exc:
         raise InputError(path, f"cannot write: {exc.strerror or exc}; any earlier file there is unchanged") from exc
+
+
+def open_regular(path: str | Path, flags: int = os.O_RDWR | os.O_CREAT) -> int:
+    """A descriptor on a regular file inside a session or data folder (a lock file a process
+    keeps open and writes), never through a link; InputError if it is a link or not regular."""
+    path = Path(path)
+    try:
+        fd = _open(path, flags | _NONBLOCK, True)
+    except OSError as exc:
+        raise InputError(path, f"cannot open: {exc.strerror or exc}") from exc
+    try:
+        _regular(fd, path)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
 
 
 def append(path: str | Path, data: bytes, fsync: bool = True) -> None:

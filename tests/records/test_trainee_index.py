@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from robopatient import files
 from robopatient import progress as progress_mod
 from robopatient.records import trainee_index as ti
 from robopatient.teaching import exam_log
@@ -103,13 +104,13 @@ def test_bad_folders_and_files(tmp_path, monkeypatch):
     os.symlink(outside, tmp_path / "link")
     (tmp_path / "fifo-dir").mkdir()
     os.mkfifo(tmp_path / "fifo-dir" / ti.META)
-    monkeypatch.setattr(ti, "MAX_FILE_BYTES", 4000)
+    monkeypatch.setitem(files.LIMITS, "debrief", 4000)  # the input gate's limit for exam files
     with ti.TraineeIndex(tmp_path) as index:
         index.update()
         rows = {e.folder: e for e in index.exams()}
     assert "link" not in rows and "mallory" not in {e.trainee for e in rows.values()}  # a symlink is not followed
     assert rows["a2"].status == "unreadable" and "debrief.json" in rows["a2"].error
-    assert rows["a3"].status == "unreadable" and "larger" in rows["a3"].error
+    assert rows["a3"].status == "unreadable" and "more than the 4000" in rows["a3"].error
     assert "fifo-dir" not in rows  # a FIFO in place of exam.json is not read (it would block)
     assert rows["a1"].status == "finished"
 

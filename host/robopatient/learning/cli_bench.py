@@ -43,6 +43,7 @@ import numpy as np
 import torch
 
 from robopatient.config import ConfigError, LearningConfig, load_config
+from robopatient.errors import RobopatientError
 from robopatient.learning.actions import action_space
 from robopatient.learning.factory import AGENT_NAMES, PRIOR_AGENTS, make_agent
 from robopatient.learning.participants import FileParticipant, ParticipantFileError, load_participant, participant_files
@@ -342,7 +343,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         scored_with = held_out_priors(prior, participants) if args.cv == "lopo" else [prior] * len(files)
         priors = dict(zip(map(str, files), scored_with))
-    except ValueError as exc:
+    except RobopatientError as exc:  # a prior that cannot be held out (one person)
         return fail(str(exc))
     # Chunks of repetitions keep both workers busy to the end without many tiny jobs.
     chunk = max(1, min(args.reps, -(-args.reps // (4 * args.workers))))

@@ -43,7 +43,7 @@ import numpy as np
 
 from robopatient import files
 from robopatient.answers import Answer
-from robopatient.errors import InputError
+from robopatient.errors import InputError, RobopatientError
 from robopatient.learning.participants import (
     DataFileError,
     FileParticipant,
@@ -90,7 +90,7 @@ class Prior:
 
     def __post_init__(self) -> None:
         if not self.members:
-            raise ValueError("a prior needs at least one member")
+            raise RobopatientError("a prior needs at least one member")
         persons: dict[str, list[np.ndarray]] = {}
         for m in self.members:
             persons.setdefault(m.person, []).append(m.p_agree)
@@ -125,7 +125,7 @@ class Prior:
         ia = [_level(self.amplitudes, a) for a in amplitudes]
         ip = [_level(self.pitches, p) for p in pitches]
         if None in ia or None in ip:
-            raise ValueError(f"the prior covers amplitudes {list(self.amplitudes)} and pitches "
+            raise RobopatientError(f"the prior covers amplitudes {list(self.amplitudes)} and pitches "
                              f"{list(self.pitches)}; the agent's grid is {amplitudes} x {pitches}")
         return ia, ip  # type: ignore[return-value]
 
@@ -140,7 +140,7 @@ class Prior:
         found = [_level(self.forces_n, f) for f in forces]
         fi = [i for i in found if i is not None]
         if len(fi) != len(found):
-            raise ValueError(f"the prior covers forces {list(self.forces_n)}, asked for {forces}")
+            raise RobopatientError(f"the prior covers forces {list(self.forces_n)}, asked for {forces}")
         return table[fi]
 
 
@@ -212,7 +212,7 @@ def fit_additive(forces: np.ndarray, amps: np.ndarray, pitches: np.ndarray, agre
     for values, axis in zip((forces, amps, pitches), grid):
         levels = [_level(axis, float(v)) for v in values]
         if None in levels:
-            raise ValueError(f"answer at a level {values[levels.index(None)]} outside the grid {list(axis)}")
+            raise RobopatientError(f"answer at a level {values[levels.index(None)]} outside the grid {list(axis)}")
         idx.append(np.asarray(levels))
     sizes = [len(a) for a in grid]
     offsets = np.cumsum([1, *sizes[:-1]])
@@ -242,7 +242,7 @@ def member_from_answers(person: str, voice: str, sources: list[str],
     """One member from a session's answered trials: (target N, amplitude, pitch, 'agree'|'disagree')."""
     answered = [r for r in rows if r[3] in (Answer.AGREE, Answer.DISAGREE)]
     if len(answered) < 10:
-        raise ValueError(f"{', '.join(sources)}: only {len(answered)} answered trials (need >= 10)")
+        raise RobopatientError(f"{', '.join(sources)}: only {len(answered)} answered trials (need >= 10)")
     f, a, p, ans = zip(*answered)
     table = fit_additive(np.array(f), np.array(a), np.array(p), np.array([x == Answer.AGREE for x in ans]), grid)
     return Member(person, voice.lower(), tuple(sources), len(answered), table)
@@ -253,7 +253,7 @@ def build_prior(members: list[Member], grid: tuple[tuple[float, ...], tuple[floa
     by_key: dict[tuple[str, str], list[Member]] = {}
     for m in members:
         if m.p_agree.shape != tuple(len(a) for a in grid):
-            raise ValueError(f"{', '.join(m.sources)}: table shape {m.p_agree.shape} differs from the grid")
+            raise RobopatientError(f"{', '.join(m.sources)}: table shape {m.p_agree.shape} differs from the grid")
         by_key.setdefault((m.person, m.voice), []).append(m)
     merged = []
     for (person, voice), ms in by_key.items():
@@ -357,7 +357,7 @@ def held_out_priors(prior: Prior | None, participants: list[FileParticipant]) ->
         person = person_of(p.id, p.voice)
         held_out = prior.without(person)
         if held_out is None:
-            raise ValueError(f"--cv lopo: the prior has nobody but {person}; give more participants")
+            raise RobopatientError(f"--cv lopo: the prior has nobody but {person}; give more participants")
         out.append(held_out)
     return out
 

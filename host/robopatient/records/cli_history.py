@@ -14,7 +14,7 @@ import json
 import sys
 from datetime import date
 
-from robopatient.config import ConfigError, load_config
+from robopatient.config import load_config
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -29,11 +29,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from robopatient.records.trainee_index import TraineeIndex
 
+    data_dir = args.data_dir or load_config(args.config).teaching.data_dir  # ConfigError: exit 2 (cli.main)
     try:
-        data_dir = args.data_dir or load_config(args.config).teaching.data_dir
         since = date.fromisoformat(args.since).isoformat() if args.since else None
-    except (ConfigError, ValueError) as exc:
-        print(f"robopatient teach history: {exc}", file=sys.stderr)
+    except ValueError:  # the one parse of --since; nothing else in this try
+        print(f"robopatient teach history: --since {args.since!r}: expected a date YYYY-MM-DD", file=sys.stderr)
         return 2
     try:
         with TraineeIndex(data_dir) as index:

@@ -15,6 +15,8 @@ from datetime import datetime
 from pathlib import Path
 from typing import IO
 
+from robopatient import files
+from robopatient.errors import InputError
 from robopatient.records.lock import _try_lock
 
 LOCK_FILE = "kiosk.lock"
@@ -40,12 +42,14 @@ class InstanceLock:
     def acquire(self) -> InstanceLock:
         self.folder.mkdir(parents=True, exist_ok=True)
         path = self.folder / LOCK_FILE
-        f = open(path, "a+b")  # noqa: SIM115 (held open for the life of the lock); a+: never truncates the holder's
+        # never through a link, never truncating the holder's: a planted kiosk.lock link must not
+        # make the kiosk overwrite a file elsewhere
+        f = os.fdopen(files.open_regular(path), "r+b")
         if not _try_lock(f):
             f.close()
             try:
-                owner = json.loads(path.read_text(encoding="utf-8") or "{}")
-            except (OSError, ValueError):
+                owner = files.read_json(path, "owner", no_follow=True)
+            except InputError:  # empty (being written) or damaged: the refusal names no holder
                 owner = {}
             raise KioskRunning(self.folder, owner if isinstance(owner, dict) else {})
         owner = {"pid": os.getpid(), "host": platform.node(), "command": " ".join(["robopatient", *sys.argv[1:]]),

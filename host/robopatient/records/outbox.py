@@ -16,7 +16,6 @@ lost) is stored once. `BackgroundSender` retries with exponential back-off and j
 
 from __future__ import annotations
 
-import json
 import os
 import random
 import threading
@@ -24,8 +23,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
+from robopatient import files
 from robopatient.config import XapiConfig
+from robopatient.errors import InputError, RobopatientError
 from robopatient.records.durable import append_durable, write_atomic
+from robopatient.records.errors import gated
 from robopatient.records.xapi import LrsClient, XapiError, exam_statements
 
 OUTBOX = ".xapi-outbox"
@@ -64,9 +66,11 @@ class Outbox:
 
     def enqueued(self) -> set[str]:
         try:
-            return set((self.root / ENQUEUED).read_text(encoding="utf-8").split("\n")) - {""}
-        except FileNotFoundError:
-            return set()
+            return set(files.read_text(self.root / ENQUEUED, "events", no_follow=True).split("\n")) - {""}
+        except InputError as exc:
+            if files.missing(exc):
+                return set()
+            raise gated(exc) from exc
 
     def add(self, folder: str | Path, config: XapiConfig) -> int:
         """Put one ended exam's statements in the outbox (once); returns how many were added."""
@@ -83,7 +87,7 @@ class Outbox:
             for st in statements:
                 name = st["id"] + ".json"
                 if not any((d / name).exists() for d in (self.pending, self.sent, self.rejected)):
-                    write_atomic(self.pending / name, json.dumps(st, sort_keys=True).encode("utf-8"))
+                    write_atomic(self.pending / name, files.to_json(st, sort_keys=True).encode("utf-8"))
                     added += 1
             append_durable(self.root / ENQUEUED, (folder.name + "\n").encode("utf-8"))
             return added
@@ -103,33 +107,33 @@ class Outbox:
                 continue
             try:
                 added += self.add(entry.path, config)
-            except (OSError, ValueError):
+            except (OSError, RobopatientError):
                 continue  # an unreadable exam folder: the trainee index shows why; nothing to send
         return added
 
     def waiting(self) -> list[Path]:
         """Pending statements, oldest first."""
         try:
-            files = [p for p in self.pending.iterdir() if p.suffix == ".json"]
+            pending = [p for p in self.pending.iterdir() if p.suffix == ".json"]
         except FileNotFoundError:
             return []
-        return sorted(files, key=lambda p: (p.stat().st_mtime_ns, p.name))
+        return sorted(pending, key=lambda p: (p.stat().st_mtime_ns, p.name))
 
     def send(self, client: LrsClient, batch: int = 50, on_progress: Callable[[int], None] | None = None) -> SyncResult:
         """Send the pending statements; stop at the first failure that may pass later."""
         sent = rejected = 0
         error = ""
-        files = self.waiting()
-        for i in range(0, len(files), batch):
+        waiting = self.waiting()
+        for i in range(0, len(waiting), batch):
             chunk, statements = [], []
-            for p in files[i:i + batch]:
+            for p in waiting[i:i + batch]:
                 try:
-                    statements.append(json.loads(p.read_bytes()))
+                    statements.append(files.read_json(p, "statement", no_follow=True))
                     chunk.append(p)
-                except FileNotFoundError:  # another sender (records sync beside the kiosk) took it
-                    continue
-                except (OSError, ValueError) as exc:  # a damaged outbox file: kept aside, never sent
-                    self._reject(p, f"unreadable outbox file: {exc}")
+                except InputError as exc:
+                    if files.missing(exc):  # another sender (records sync beside the kiosk) took it
+                        continue
+                    self._reject(p, f"unreadable outbox file: {exc}")  # damaged: kept aside, never sent
                     rejected += 1
             try:
                 if statements:
@@ -148,14 +152,14 @@ class Outbox:
                     _move(p, self.sent)
                 sent += len(chunk)
             if on_progress is not None:
-                on_progress(len(files[i:i + batch]))
+                on_progress(len(waiting[i:i + batch]))
         return SyncResult(sent, len(self.waiting()), rejected, error)
 
-    def _send_each(self, client: LrsClient, files: list[Path]) -> tuple[int, int, str]:
+    def _send_each(self, client: LrsClient, paths: list[Path]) -> tuple[int, int, str]:
         sent = rejected = 0
-        for p in files:
+        for p in paths:
             try:
-                client.post([json.loads(p.read_bytes())])
+                client.post([files.read_json(p, "statement", no_follow=True)])
             except XapiError as exc:
                 if exc.retry:
                     return sent, rejected, str(exc)
@@ -169,7 +173,7 @@ class Outbox:
     def _reject(self, path: Path, reason: str) -> None:
         self._ensure()
         _move(path, self.rejected)
-        (self.rejected / (path.stem + ".reason.txt")).write_text(reason + "\n", encoding="utf-8")
+        write_atomic(self.rejected / (path.stem + ".reason.txt"), (reason + "\n").encode("utf-8"))
 
 
 class BackgroundSender:

@@ -9,7 +9,8 @@ damaged or foreign index file is rebuilt, never trusted, and never the only copy
 A debrief of the current format carries `verdict` ("pass" | "fail"), `score` (0..100) and
 `checklist: [{id, passed, critical, detail, tip}]`; an older one has no verdict and checklist
 items named by `item`: its verdict is unknown (None) and its items are keyed by their text.
-Folders that are symlinks, and files larger than MAX_FILE_BYTES, are not read.
+Folders that are symlinks are not read; exam.json and debrief.json go through the input gate
+(robopatient.files: regular files only, no links, size and nesting bounded).
 """
 
 from __future__ import annotations
@@ -25,6 +26,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from robopatient import files
+from robopatient.errors import InputError, RobopatientError
+
 # In a folder of its own: SQLite's journal files come and go beside the database, and in the data
 # folder itself they would change its mtime at every write (update() trusts that mtime).
 INDEX_FILE = ".trainee-index/index.sqlite3"
@@ -32,7 +36,6 @@ INDEX_FILE = ".trainee-index/index.sqlite3"
 META = "exam.json"
 DEBRIEF = "debrief.json"
 INTERRUPTED = "interrupted.json"
-MAX_FILE_BYTES = 16 * 1024 * 1024  # a debrief is tens of kB; a larger file is not an exam's
 SCHEMA_VERSION = 1
 FULL_SCAN_S = 60.0  # at least this often every folder's stamp is compared (a debrief replaced in place)
 MTIME_RESOLUTION_S = 2.0  # FAT's; a folder changed more recently than this is scanned again next time
@@ -105,13 +108,12 @@ def _stamp_path(folder: Path) -> str:
     return f"{st.st_mtime_ns}:{st.st_ino}"
 
 
-def _read_json(path: Path) -> Any:
-    st = os.stat(path, follow_symlinks=False)
-    if not os.path.isfile(path) or os.path.islink(path):
-        raise ValueError("not a regular file")
-    if st.st_size > MAX_FILE_BYTES:
-        raise ValueError(f"{st.st_size} bytes: larger than an exam file can be")
-    return json.loads(path.read_bytes())
+def _read_object(path: Path) -> dict[str, Any]:
+    """An exam folder's JSON object, through the input gate (regular, no link, size and nesting bounded)."""
+    data = files.read_json(path, "debrief", no_follow=True)
+    if not isinstance(data, dict):
+        raise InputError(path, "not a JSON object")
+    return data
 
 
 def _misses(checklist: Any) -> tuple[Miss, ...]:
@@ -136,11 +138,9 @@ def read_exam(folder: Path) -> ExamRecord:
     """One exam folder as the index keeps it (an unreadable one says why)."""
     name = folder.name
     try:
-        meta = _read_json(folder / META)
-        if not isinstance(meta, dict):
-            raise ValueError("not a JSON object")
-    except (OSError, ValueError) as exc:
-        return ExamRecord(name, "", "", "", "", "", "unreadable", None, None, None, (), f"{META}: {exc}")
+        meta = _read_object(folder / META)
+    except RobopatientError as exc:  # the gate's InputError among them
+        return ExamRecord(name, "", "", "", "", "", "unreadable", None, None, None, (), f"{META}: {exc.detail()}")
     case: dict[str, Any] = meta["case"] if isinstance(meta.get("case"), dict) else {}
     base: dict[str, Any] = dict(folder=name, trainee=str(meta.get("trainee") or ""), case=str(case.get("name") or ""),
                 case_title=str(case.get("title") or case.get("name") or ""), mode=str(meta.get("mode") or ""),
@@ -149,12 +149,10 @@ def read_exam(folder: Path) -> ExamRecord:
         status = "interrupted" if (folder / INTERRUPTED).exists() else "running"
         return ExamRecord(**base, status=status, verdict=None, score=None, duration_s=None)
     try:
-        d = _read_json(folder / DEBRIEF)
-        if not isinstance(d, dict):
-            raise ValueError("not a JSON object")
-    except (OSError, ValueError) as exc:
+        d = _read_object(folder / DEBRIEF)
+    except RobopatientError as exc:
         return ExamRecord(**base, status="unreadable", verdict=None, score=None, duration_s=None,
-                          error=f"{DEBRIEF}: {exc}")
+                          error=f"{DEBRIEF}: {exc.detail()}")
     verdict = d.get("verdict") if d.get("verdict") in ("pass", "fail") else None
     return ExamRecord(**base, status="finished", verdict=verdict, score=_number(d.get("score")),
                       duration_s=_number(d.get("duration_s")), missed=_misses(d.get("checklist")))

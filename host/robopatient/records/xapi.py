@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import base64
 import json
+import math
 import os
 import urllib.error
 import urllib.request
@@ -39,8 +40,9 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from robopatient import __version__
+from robopatient import __version__, files
 from robopatient.config import ConfigError, XapiConfig
+from robopatient.errors import InputError
 
 VERSION = "1.0.3"
 PASSWORD_ENV = "ROBOPATIENT_XAPI_PASSWORD"
@@ -48,7 +50,6 @@ NAMESPACE = uuid.UUID("6f1d3a52-9c1e-5b7a-8d61-6a3c2f0e4b19")  # robopatient sta
 VERBS = {"attempted": "http://adlnet.gov/expapi/verbs/attempted",
          "completed": "http://adlnet.gov/expapi/verbs/completed"}
 ACTIVITY_TYPE = "http://adlnet.gov/expapi/activities/simulation"
-MAX_FILE_BYTES = 16 * 1024 * 1024
 
 
 class XapiError(Exception):
@@ -66,12 +67,16 @@ def _timestamp(local_iso: str) -> str:
 
 
 def _read(path: Path) -> dict[str, Any]:
-    if path.is_symlink() or not path.is_file() or path.stat().st_size > MAX_FILE_BYTES:
-        raise ValueError(f"{path}: not a regular exam file")
-    data = json.loads(path.read_bytes())
+    """An exam folder's JSON file, through the input gate (regular, no link, size and nesting bounded)."""
+    data = files.read_json(path, "debrief", no_follow=True)
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: not a JSON object")
+        raise InputError(path, "not a JSON object")
     return data
+
+
+def _finite(value: Any) -> bool:
+    """A number a statement can carry (a NaN or infinite score or duration is left out)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _checklist(items: Any) -> list[dict[str, Any]]:
@@ -119,12 +124,12 @@ def exam_statements(folder: str | Path, config: XapiConfig) -> list[dict[str, An
     d = _read(folder / "debrief.json")
     score = d.get("score")
     result: dict[str, Any] = {"completion": True}
-    if isinstance(score, (int, float)) and not isinstance(score, bool):
+    if _finite(score):
         s = min(max(float(score), 0.0), 100.0)
         result["score"] = {"scaled": round(s / 100.0, 4), "raw": round(s, 2), "min": 0, "max": 100}
     if d.get("verdict") in ("pass", "fail"):
         result["success"] = d["verdict"] == "pass"
-    if isinstance(d.get("duration_s"), (int, float)):
+    if _finite(d.get("duration_s")):
         result["duration"] = f"PT{max(float(d['duration_s']), 0.0):.2f}S"
     answer: dict[str, Any] = d["answer"] if isinstance(d.get("answer"), dict) else {}
     result["extensions"] = {ext + "checklist": _checklist(d.get("checklist")),
@@ -139,10 +144,10 @@ def password(config: XapiConfig) -> str:
     """The LRS password: the first line of `password_file`, else the environment variable."""
     if config.password_file:
         try:
-            return Path(config.password_file).read_text(encoding="utf-8").splitlines()[0].strip()
-        except (OSError, UnicodeDecodeError, IndexError) as exc:
-            raise ConfigError(f"records.xapi.password_file: cannot read {config.password_file}: "
-                              f"{type(exc).__name__}") from None
+            return files.read_text(config.password_file, "owner").splitlines()[0].strip()
+        except (InputError, IndexError) as exc:  # the gate's message names no secret, only the file
+            why = exc.detail() if isinstance(exc, InputError) else "empty"
+            raise ConfigError(f"records.xapi.password_file: cannot read {config.password_file}: {why}") from None
     value = os.environ.get(PASSWORD_ENV)
     if value is None:
         raise ConfigError(f"records.xapi: no password: set password_file or the environment variable {PASSWORD_ENV}")
@@ -186,7 +191,7 @@ class LrsClient:
 
     def post(self, statements: list[dict[str, Any]]) -> None:
         """Store the statements (200: stored; 204: all were there already)."""
-        self._request("POST", "statements", json.dumps(statements).encode("utf-8"))
+        self._request("POST", "statements", files.to_json(statements).encode("utf-8"))  # strict JSON
 
     def get(self, query: str = "") -> dict[str, Any]:
         _, body = self._request("GET", "statements" + (f"?{query}" if query else ""))

@@ -28,6 +28,7 @@ import numpy as np
 
 from robopatient.answers import Answer
 from robopatient.config import AudioBackend, Config, ConfigError, UIConfig
+from robopatient.errors import RobopatientError
 from robopatient.protocol import CalStatus, Status
 from robopatient.signal import make_pipeline
 from robopatient.sources import LinkState, SourceStatus, open_source
@@ -110,7 +111,7 @@ def read_board(config: Config, source_name: str, *, port: str | None = None,
         if source is None:
             source = open_source(config, source_name, port=port, path=path)
         source.start()
-    except (OSError, ValueError, RuntimeError) as exc:  # no board found, no driver, bad --path
+    except (OSError, RobopatientError, RuntimeError) as exc:  # no board found, no driver, bad --path
         return BoardReading(source_name, None, error=str(exc))
     reading = BoardReading(source_name, None, framed=isinstance(source, FramedSource))
     forces: list[np.ndarray] = []
@@ -362,7 +363,7 @@ class DisplayProbe:
                          DISPLAY_REMEDY)
         try:
             probe = json.loads(out.strip().splitlines()[-1])
-        except (ValueError, IndexError):
+        except (json.JSONDecodeError, IndexError):
             return _fail(name, f"the display probe printed no result: {_qt_reason(err)}", DISPLAY_REMEDY)
         return judge_display(probe, ui)
 
@@ -467,7 +468,7 @@ def check_session(config: Config) -> CheckResult:
             engine = new_session(short, source, "selftest", data_dir=tmp, player=player, clock=clock,
                                  voices=[voice])
             autopilot = Autopilot(engine, source, load_participants([f"parametric:{voice}"]))
-        except (ConfigError, ValueError, OSError) as exc:
+        except (RobopatientError, OSError) as exc:
             return _fail(name, f"cannot start a session: {exc}", SESSION_REMEDY)
         # A daemon thread, so that a session that never ends cannot hang the self-test.
         errors: list[BaseException] = []
@@ -503,10 +504,10 @@ def judge_session_log(engine, config: Config, elapsed_s: float) -> CheckResult:
         return _fail(name, f"the session ended with an error: {snap.error or 'aborted'}", SESSION_REMEDY)
     try:
         folder = Path(engine.folder)
-        meta = json.loads((folder / logs.META).read_text(encoding="utf-8"))
+        meta = logs.read_meta(folder)
         rows = logs.read_trials(folder).rows
         left = logs.check_rows(folder, rows, meta["plan"])
-    except (logs.SessionLogError, OSError, ValueError, KeyError) as exc:
+    except (RobopatientError, OSError, KeyError) as exc:  # SessionLogError among them
         return _fail(name, f"the session log does not read back: {exc}", SESSION_REMEDY)
     valid = [r for r in rows if r["valid"] == "1"]
     if left is not None or len(valid) != n:
@@ -551,16 +552,16 @@ def check_teaching(config: Config, mode: str) -> CheckResult:
     try:
         cases = shipped_cases()
         case = resolve_case(t.case)
-    except (ConfigError, ValueError, OSError) as exc:
+    except (RobopatientError, OSError) as exc:
         return _fail(name, f"cases: {exc}", TEACHING_REMEDY)
     try:
         player = open_player(dataclasses.replace(config.audio, backend="none"))
-    except (ConfigError, ValueError, OSError) as exc:
+    except (RobopatientError, OSError) as exc:
         return _fail(name, f"sound bank: {exc}", TEACHING_REMEDY)
     try:
         profile = profile_for(exam_voice(config, player), t.profiles)
         sounds = profile.level_sounds(player.bank, t.levels)
-    except (ValueError, OSError, KeyError) as exc:
+    except (RobopatientError, OSError, KeyError) as exc:
         return _fail(name, f"voice profile: {exc}", TEACHING_REMEDY)
     finally:
         player.close()

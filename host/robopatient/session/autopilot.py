@@ -23,6 +23,7 @@ import numpy as np
 
 from robopatient.answers import Answer
 from robopatient.config import AutopilotConfig, PlateConfig
+from robopatient.errors import RobopatientError
 from robopatient.learning import ParametricParticipant, SimulatedParticipant, load_participant
 from robopatient.session.schedule import STREAM_AUTOPILOT, derive_rng
 from robopatient.sources.emulator.profiles import Press, cell_weights
@@ -40,7 +41,7 @@ def load_participants(specs: list[str]) -> list[SimulatedParticipant]:
         else:
             out.append(load_participant(Path(spec)))
     if not out:
-        raise ValueError("the autopilot needs at least one participant (a file or 'parametric')")
+        raise RobopatientError("the autopilot needs at least one participant (a file or 'parametric')")
     return out
 
 
@@ -74,14 +75,14 @@ class Autopilot:
     def __init__(self, engine, source, participants: list[SimulatedParticipant],
                  style: AutopilotConfig | None = None, plate: PlateConfig | None = None):
         if not hasattr(source, "emulator"):
-            raise ValueError("the autopilot presses on the emulated plate: use the emulator source")
+            raise RobopatientError("the autopilot presses on the emulated plate: use the emulator source")
         self.engine = engine
         self.source = source
         self.style = style or engine.config.session.autopilot
         self.positions = (plate or engine.config.plate).cell_positions_mm
         voices = engine.voices
         if len(participants) not in (1, len(voices)):
-            raise ValueError(f"give one participant per voice ({len(voices)}: {', '.join(voices)}) in "
+            raise RobopatientError(f"give one participant per voice ({len(voices)}: {', '.join(voices)}) in "
                              f"session order, or one for all; got {len(participants)}")
         self.by_voice = {v: participants[0 if len(participants) == 1 else i] for i, v in enumerate(voices)}
         keys = {v: k for k, v in engine.config.session.answer_keys.items()}

@@ -15,19 +15,18 @@ import sys
 from pathlib import Path
 
 from robopatient.answers import Answer
-from robopatient.config import ConfigError, load_config
-from robopatient.learning.participants import ParticipantFileError, load_participant
+from robopatient.config import load_config
+from robopatient.errors import RobopatientError
+from robopatient.learning.participants import load_participant
 from robopatient.learning.prior import (
     Member,
-    PriorFileError,
     build_prior,
     member_from_answers,
     member_from_participant,
     save_prior,
 )
 from robopatient.learning.simulate import STUDY_TARGETS_N
-from robopatient.records.errors import RecordError
-from robopatient.reference_format import ReferenceFormatError, read_table
+from robopatient.reference_format import read_table
 from robopatient.session import logs
 from robopatient.session.schedule import MAIN
 
@@ -46,7 +45,7 @@ def _is_participant_file(path: Path) -> bool:
     try:
         from robopatient import files
         return str(files.read_json(path, "participant").get("schema", "")).startswith("robopatient.participant/")
-    except (ValueError, AttributeError):  # files.InputError included: not a participant file
+    except (RobopatientError, AttributeError):  # files.InputError included: not a participant file
         return False
 
 
@@ -102,8 +101,7 @@ def run(args: argparse.Namespace) -> int:
         members += [m for folder in sessions for m in session_members(folder, grid)]
         prior = build_prior(members, grid)
         digest = save_prior(prior, args.out)
-    except (ConfigError, ParticipantFileError, PriorFileError, ReferenceFormatError, RecordError,
-            OSError, ValueError) as exc:
+    except (RobopatientError, OSError) as exc:  # Config, Participant/PriorFile, ReferenceFormat, Record errors
         return fail(str(exc))
     print(f"{args.out}: {len(prior.members)} members ({len(prior.persons)} persons: {', '.join(prior.persons)}) "
           f"from {len(files)} participant files, {len(tables)} study tables, {len(sessions)} session folders; "

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from robopatient.config import ConfigError
+from robopatient.errors import RobopatientError
 from robopatient.hardware import HardwareUnavailable
 
 
@@ -38,7 +38,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _continue(args: argparse.Namespace, point) -> int:
-    from robopatient.learning import ParticipantFileError
     from robopatient.session.autopilot import Autopilot, load_participants
     from robopatient.session.cli_run import drive, open_parts
     from robopatient.session.create import load_session_config, resume_session
@@ -63,7 +62,7 @@ def _continue(args: argparse.Namespace, point) -> int:
         clock, source, player = open_parts(config, options, prog="session resume")
     except HardwareUnavailable:
         raise  # one line and exit 2, as for every command (robopatient.cli)
-    except (ConfigError, ParticipantFileError, ValueError, OSError) as exc:
+    except (RobopatientError, OSError) as exc:  # ConfigError, ParticipantFileError among them
         print(f"robopatient session resume: {exc}", file=sys.stderr)
         return 2
     try:

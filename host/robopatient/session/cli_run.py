@@ -21,6 +21,7 @@ from typing import Any
 
 from robopatient.clock import RealClock, VirtualClock
 from robopatient.config import Config, ConfigError, load_config
+from robopatient.errors import RobopatientError
 from robopatient.hardware import HardwareUnavailable
 from robopatient.sources import SOURCE_NAMES
 
@@ -163,7 +164,6 @@ def _keys_from_stdin(engine) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from robopatient.learning import ParticipantFileError
     from robopatient.records.lsl import open_streams, session_listener, tapped_pipeline
     from robopatient.session.autopilot import Autopilot, load_participants
     from robopatient.session.create import new_session
@@ -173,7 +173,7 @@ def run(args: argparse.Namespace) -> int:
         if args.agent:
             config = dataclasses.replace(config, learning=dataclasses.replace(config.learning, agent=args.agent))
         participants = load_participants(args.autopilot) if args.autopilot else []
-    except (ConfigError, ParticipantFileError, ValueError) as exc:
+    except RobopatientError as exc:  # ConfigError, ParticipantFileError among them
         return _fail(str(exc))
     pid = args.participant or (_participant_from(participants) if participants else None)
     if not pid:
@@ -185,7 +185,7 @@ def run(args: argparse.Namespace) -> int:
         clock, source, player = open_parts(config, options)
     except HardwareUnavailable:
         raise  # one line and exit 2, as for every command (robopatient.cli)
-    except (ConfigError, ValueError, OSError) as exc:
+    except (RobopatientError, OSError) as exc:
         return _fail(str(exc))
     try:
         voices = args.voices.split(",") if args.voices else None
@@ -196,7 +196,7 @@ def run(args: argparse.Namespace) -> int:
         if streams is not None:
             engine.add_listener(session_listener(streams))
         autopilot = Autopilot(engine, source, participants) if participants else None
-    except (ConfigError, ValueError) as exc:
+    except RobopatientError as exc:
         source.close()
         player.close()
         return _fail(str(exc))

@@ -12,6 +12,7 @@ from __future__ import annotations
 from robopatient.blocks import LinkEvent, LinkState, RawBlock, SourceStatus, Units
 from robopatient.clock import Clock
 from robopatient.config import Config
+from robopatient.errors import RobopatientError
 from robopatient.sources.base import Source, SourceUnavailable
 
 SOURCE_NAMES = ("serial", "nidaq", "emulator", "replay")
@@ -34,9 +35,9 @@ def open_source(config: Config, name: str | None = None, *, port: str | None = N
     if name == "replay":
         from robopatient.sources.replay import ReplaySource
         if not path:
-            raise ValueError("the replay source needs a trace file or folder (--path)")
+            raise RobopatientError("the replay source needs a trace file or folder (--path)")
         return ReplaySource(path, speed=acq.replay.speed)
-    raise ValueError(f"unknown source {name!r}; expected one of {', '.join(SOURCE_NAMES)}")
+    raise RobopatientError(f"unknown source {name!r}; expected one of {', '.join(SOURCE_NAMES)}")
 
 
 def ensure_open(source: Source) -> None:

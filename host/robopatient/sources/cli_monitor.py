@@ -13,7 +13,8 @@ import time
 
 import numpy as np
 
-from robopatient.config import ConfigError, load_config
+from robopatient.config import load_config
+from robopatient.errors import RobopatientError
 from robopatient.signal import make_pipeline
 from robopatient.sources import SOURCE_NAMES, SourceUnavailable, ensure_open, open_source
 
@@ -83,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
             profile = parse_profile(args.profile)
         source = open_source(config, args.source, port=args.port, path=args.path, profile=profile)
         source.start()
-    except (ConfigError, OSError, ValueError, RuntimeError) as exc:
+    except (RobopatientError, OSError, RuntimeError) as exc:  # ConfigError among them
         print(f"robopatient monitor: {exc}", file=sys.stderr)
         return 2
     try:

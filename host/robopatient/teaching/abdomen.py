@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from robopatient.config import AbdomenConfig, ConfigError
+from robopatient.errors import RobopatientError
 
 # Rows from the head, the patient's right first.
 REGIONS: tuple[str, ...] = ("right_hypochondrium", "epigastric", "left_hypochondrium",
@@ -142,7 +143,7 @@ class AbdomenMap:
             u, v = float(self.umbilicus[0]), float(self.umbilicus[1])
             return (u - 0.5) * float(self.size[0]), (v - 0.5) * float(self.size[1])
         if name not in ("right_costal_mcl", "left_costal_mcl"):
-            raise ValueError(f"unknown landmark {name!r}; landmarks: {', '.join(LANDMARKS)}")
+            raise RobopatientError(f"unknown landmark {name!r}; landmarks: {', '.join(LANDMARKS)}")
         right = name.startswith("right")
         u = float(self.columns[0] if right else self.columns[1])
         y = (float(self.rows[0]) - 0.5) * float(self.size[1]) - COSTAL_ABOVE_SUBCOSTAL_MM
@@ -161,4 +162,4 @@ def region_index(name: str) -> int:
     try:
         return REGIONS.index(name)
     except ValueError:
-        raise ValueError(f"unknown region {name!r}; regions: {', '.join(REGIONS)}") from None
+        raise RobopatientError(f"unknown region {name!r}; regions: {', '.join(REGIONS)}") from None

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from robopatient.config import CALIBRATED_KEYS, TeachingConfig
+from robopatient.errors import RobopatientError
 from robopatient.records.errors import RecordError
 from robopatient.teaching.exam_log import read_exam_samples
 
@@ -41,7 +42,7 @@ MIN_PASS_PRESSES = 3
 HOLD_FRACTION = 0.8
 
 
-class CalibrationError(ValueError):
+class CalibrationError(RobopatientError):
     """Exams that cannot give bands, or a calibration file that cannot be used; says why."""
 
 

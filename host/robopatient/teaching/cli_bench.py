@@ -14,18 +14,18 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import statistics
-import sys
 import tempfile
 import time
 from typing import Any
 
 import numpy as np
 
+from robopatient import files
 from robopatient.blocks import LinkEvent, LinkState, RawBlock, Units
 from robopatient.clock import VirtualClock
 from robopatient.config import Config
+from robopatient.errors import InputError
 from robopatient.sources.base import Source
 from robopatient.verdicts import Target, attach, exit_status, judge, lines
 
@@ -173,14 +173,11 @@ def cohort_report(folder: str) -> dict[str, Any]:
 
     from robopatient.teaching.psychometrics import analyse
     path = Path(folder)
-    try:
-        meta = json.loads((path / "cohort.json").read_text(encoding="utf-8"))
-        with open(path / "exams.jsonl", encoding="utf-8") as f:
-            rows = [json.loads(line) for line in f if line.strip()]
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{path}: not a readable cohort folder (cohort.json, exams.jsonl): {exc}") from exc
-    if not rows or not isinstance(meta, dict):
-        raise ValueError(f"{path}: the cohort holds no exams")
+    meta = files.read_json(path / "cohort.json", "meta")
+    lines = files.read_text(path / "exams.jsonl", "events").splitlines()
+    rows = [files.loads_json(line, path / "exams.jsonl") for line in lines if line.strip()]
+    if not rows or not isinstance(meta, dict) or not all(isinstance(r, dict) for r in rows):
+        raise InputError(path, "the cohort holds no exams (cohort.json, exams.jsonl)")
     result = analyse(rows)
     minutes = round(float(meta.get("elapsed_s", 0)) / 60, 3)
     result.update(cohort=str(path), seed=meta.get("seed"), cohort_minutes=minutes,
@@ -206,15 +203,11 @@ def _print_cohort(r: dict[str, Any]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.cohort:
-        try:
-            result = cohort_report(args.cohort)
-        except ValueError as exc:
-            print(f"robopatient bench teach: {exc}", file=sys.stderr)
-            return 2
+        result = cohort_report(args.cohort)  # a bad folder: one line naming it, exit 2 (cli.main)
         verdicts = judge(result, COHORT_JUDGED)
         attach(result, verdicts)
         if args.json:
-            print(json.dumps(result, indent=1))
+            print(files.to_json(result, indent=1))
         else:
             _print_cohort(result)
             print("\n".join(["", *lines(verdicts)]))
@@ -223,7 +216,7 @@ def run(args: argparse.Namespace) -> int:
     verdicts = judge(result, JUDGED)
     attach(result, verdicts)
     if args.json:
-        print(json.dumps(result, indent=1))
+        print(files.to_json(result, indent=1))
         return exit_status(verdicts, args)
     print(f"frame -> sound call: median {result['frame_to_sound_call_ms_median']:.3f} ms, "
           f"p90 {result['frame_to_sound_call_ms_p90']:.3f} ms, max {result['frame_to_sound_call_ms_max']:.3f} ms "

@@ -21,6 +21,7 @@ import threading
 from robopatient import files
 from robopatient.clock import RealClock, VirtualClock
 from robopatient.config import ConfigError, load_config
+from robopatient.errors import RobopatientError
 from robopatient.sources import SOURCE_NAMES
 
 
@@ -54,10 +55,9 @@ def run(args: argparse.Namespace) -> int:
     from robopatient.records.xapi import LrsClient
     from robopatient.sources import ensure_open, open_source
     from robopatient.teaching.abdomen import AbdomenMap
-    from robopatient.teaching.cases import CaseError, resolve_case
+    from robopatient.teaching.cases import resolve_case
     from robopatient.teaching.create import new_exam
-    from robopatient.teaching.scripted_trainee import TraineeError, make_trainee
-    from robopatient.teaching.voice_profile import ProfileError
+    from robopatient.teaching.scripted_trainee import make_trainee
 
     try:
         config = load_config(args.config)
@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         trainee = make_trainee(trainee_spec, case, amap, config.teaching.seed) if trainee_spec else None
         # [records.xapi]: checked before the exam (a missing password fails now, not after it).
         lrs = LrsClient.from_config(config.records.xapi) if config.records.xapi.endpoint else None
-    except (ConfigError, CaseError, TraineeError, ValueError) as exc:
+    except RobopatientError as exc:  # ConfigError, CaseError, TraineeError among them
         return _fail(str(exc))
     fast = args.fast and source_name == "emulator"
     clock = VirtualClock() if fast else RealClock()
@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"robopatient teach run: {notice}", file=sys.stderr, flush=True)
     try:
         source = open_source(config, source_name, port=args.port, path=args.path, clock=clock)
-    except (OSError, ValueError) as exc:
+    except (OSError, RobopatientError) as exc:
         player.close()
         return _fail(str(exc))
     source.start()
@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
                               if streams else None,
                               extra_meta={"run_options": {"trainee": trainee_spec, "source": source_name,
                                                           "path": args.path, "fast": args.fast}})
-        except (ConfigError, ProfileError, ValueError, OSError) as exc:
+        except (RobopatientError, OSError) as exc:  # ConfigError, ProfileError among them
             return _fail(str(exc))
         if streams is not None:
             engine.add_listener(exam_listener(streams, engine.sounds))
@@ -161,7 +161,7 @@ def _deliver(folder, config, lrs) -> None:
     try:
         outbox.add(folder, config.records.xapi)
         result = outbox.send(lrs, config.records.xapi.batch)
-    except (OSError, ValueError) as exc:
+    except (OSError, RobopatientError) as exc:
         print(f"records: the exam's statements could not be put in the outbox: {exc}", file=sys.stderr, flush=True)
         return
     print(f"records: sent {result.sent} statements to the LRS, {result.waiting} waiting"
@@ -215,6 +215,6 @@ def _inputs_from_stdin(engine) -> None:
                 elif word:  # none, a region, several (comma-separated), generalised; signs after a space
                     answer, _, signs = word.partition(" ")
                     engine.answer(answer.split(",") if "," in answer else answer, signs.replace(",", " ").split())
-            except ValueError as exc:
+            except RobopatientError as exc:  # a region, sign or step that is not allowed now
                 print(f"robopatient teach run: {exc}", file=sys.stderr, flush=True)
     threading.Thread(target=read, name="stdin-inputs", daemon=True).start()

@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from robopatient.errors import RobopatientError
 from robopatient.teaching.abdomen import REGION_TITLES, REGIONS
 
 KINDS = ("none", "regions", "generalised")
@@ -27,7 +28,7 @@ SIGNS: dict[str, str] = {"rebound": "rebound tenderness", "rovsing": "Rovsing's 
 GENERALISED = "generalised"
 
 
-class ConclusionError(ValueError):
+class ConclusionError(RobopatientError):
     """A conclusion that cannot be understood; the message says what is allowed."""
 
 

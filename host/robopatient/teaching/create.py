@@ -13,6 +13,7 @@ import numpy as np
 from robopatient import __version__
 from robopatient.clock import Clock
 from robopatient.config import Config, check_config, config_to_dict
+from robopatient.errors import RobopatientError
 from robopatient.sources.base import Source
 from robopatient.teaching.cases import Case
 from robopatient.teaching.engine import ExamEngine, exam_voice
@@ -33,7 +34,7 @@ def new_exam(config: Config, source: Source, case: Case, *, player=None, mode: s
     engine ready to `start()` (the source already started)."""
     mode = mode or config.teaching.mode
     if mode not in ("practice", "assessment"):
-        raise ValueError(f"mode {mode!r}: use 'practice' or 'assessment'")
+        raise RobopatientError(f"mode {mode!r}: use 'practice' or 'assessment'")
     # Everything that can be refused is checked before the exam folder exists.
     check_config(config)  # a configuration built or changed in code has not met the loader
     if player is not None:

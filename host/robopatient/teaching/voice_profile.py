@@ -79,7 +79,7 @@ def profile_from_mapping(voice: str, rows, intensity_per_n: float = 5.0, source:
     """Rows of (force N, amplitude, pitch) -> a profile with pain = intensity_per_n x force."""
     points = tuple(ProfilePoint(min(100.0, intensity_per_n * float(f)), float(a), float(p)) for f, a, p in rows)
     if not points:
-        raise ValueError(f"no learned mapping rows for voice {voice!r}")
+        raise RobopatientError(f"no learned mapping rows for voice {voice!r}")
     return VoiceProfile(voice, points, {}, source or "study mapping")
 
 

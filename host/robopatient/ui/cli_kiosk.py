@@ -26,6 +26,7 @@ import tempfile
 from pathlib import Path
 
 from robopatient.config import ConfigError, load_config
+from robopatient.errors import RobopatientError
 from robopatient.sources import SOURCE_NAMES
 from robopatient.ui.kiosk.start import open_player_or_silent, operator_path, write_pair  # noqa: F401 (operator_path: API)
 
@@ -171,7 +172,7 @@ def _run_study(args: argparse.Namespace, config, app) -> int:
     live = LiveProfile() if (source_name == "emulator" and not autopilot_specs) else None
     try:
         source = open_source(config, source_name, port=args.port, path=args.path, profile=live, clock=clock)
-    except (ValueError, OSError) as exc:
+    except (RobopatientError, OSError) as exc:
         print(f"robopatient kiosk: {exc}", file=sys.stderr)
         return 2
     source.start()

@@ -23,7 +23,8 @@ import time
 import tty
 from pathlib import Path
 
-from robopatient.config import ConfigError, load_config
+from robopatient.config import load_config
+from robopatient.errors import RobopatientError
 from robopatient.sources.emulator.board_model import BoardModel
 from robopatient.sources.emulator.profiles import LiveProfile, parse_profile
 
@@ -99,15 +100,15 @@ class PtyBoard:
 
 
 def _arg(args: list[str], i: int, lo: float, hi: float, integer: bool = False) -> float:
-    """Argument i as a finite number in [lo, hi]; ValueError says why not."""
+    """Argument i as a finite number in [lo, hi]; RobopatientError says why not."""
     if i >= len(args):
-        raise ValueError(f"argument {i + 1} is missing")
+        raise RobopatientError(f"argument {i + 1} is missing")
     try:
         value = int(args[i]) if integer else float(args[i])
     except ValueError:
-        raise ValueError(f"{args[i]!r} is not {'a whole number' if integer else 'a number'}") from None
+        raise RobopatientError(f"{args[i]!r} is not {'a whole number' if integer else 'a number'}") from None
     if not (lo <= value <= hi):  # also false for nan
-        raise ValueError(f"{args[i]} is outside {lo:g}..{hi:g}")
+        raise RobopatientError(f"{args[i]} is outside {lo:g}..{hi:g}")
     return value
 
 
@@ -143,7 +144,7 @@ def handle_command(line: str, board: PtyBoard) -> str:
             return "BYE"
         else:
             return f"ERR unknown command {cmd!r}"
-    except (IndexError, ValueError) as exc:
+    except RobopatientError as exc:
         return f"ERR bad arguments for {cmd!r}: {exc}"
     return "OK " + " ".join(words)
 
@@ -159,11 +160,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    try:
-        config = load_config(args.config).acquisition.emulator
-    except ConfigError as exc:
-        print(f"robopatient emulate: {exc}", file=sys.stderr)
-        return 2
+    config = load_config(args.config).acquisition.emulator  # a ConfigError: one line, exit 2 (cli.main)
     if args.rate is not None:
         if not 10 <= args.rate <= 1000:
             print("robopatient emulate: --rate must be between 10 and 1000 Hz", file=sys.stderr)
@@ -173,11 +170,7 @@ def run(args: argparse.Namespace) -> int:
         config = dataclasses.replace(config, noise_n=args.noise)
     if args.seed is not None:
         config = dataclasses.replace(config, seed=args.seed)
-    try:
-        profile = parse_profile(args.profile)
-    except (ValueError, OSError) as exc:
-        print(f"robopatient emulate: {exc}", file=sys.stderr)
-        return 2
+    profile = parse_profile(args.profile)  # RobopatientError (a trace file's too): one line, exit 2
     board = PtyBoard(BoardModel(config, profile), args.link)
     stdin_fd: int | None = sys.stdin.fileno() if sys.stdin is not None else None
     stdin_buf = ""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import threading
 from dataclasses import dataclass
 from pathlib import Path
@@ -9,6 +10,7 @@ from typing import Protocol
 
 import numpy as np
 
+from robopatient.errors import RobopatientError
 from robopatient.reference_format import read_trace
 
 
@@ -184,17 +186,23 @@ def parse_profile(spec: str) -> Profile:
         return Rest()
     if name == "press":
         arg, _, at = arg.partition("@")
-        parts = [float(x) for x in arg.split(":") if x] if arg else []
+        try:
+            parts = [float(x) for x in arg.split(":") if x] if arg else []
+            x, y = (float(v) for v in at.split(",")) if at else (0.0, 0.0)
+        except ValueError:  # not numbers, or not two of them after @
+            raise RobopatientError(f"force profile {spec!r}: expected press[:PEAK_N[:PERIOD_S]][@X,Y] "
+                                   "with numbers") from None
+        if not all(math.isfinite(v) for v in (*parts, x, y)):
+            raise RobopatientError(f"force profile {spec!r}: the numbers must be finite")
         peak_n, period_s = parts[0] if parts else 15.0, parts[1] if len(parts) > 1 else 4.0
         if at:
-            x, y = (float(v) for v in at.split(","))
             return press_at(x, y, peak_n=peak_n, period_s=period_s)
         return Press(peak_n=peak_n, period_s=period_s)
     if name == "trace":
         return TraceProfile(arg)
     if name == "live":
         return LiveProfile()
-    raise ValueError(f"unknown force profile {spec!r}; use rest, press[:PEAK[:PERIOD]][@X,Y], trace:FILE or live")
+    raise RobopatientError(f"unknown force profile {spec!r}; use rest, press[:PEAK[:PERIOD]][@X,Y], trace:FILE or live")
 
 
 def force_script(profile: Profile, duration_s: float, step_s: float = 0.01) -> str:

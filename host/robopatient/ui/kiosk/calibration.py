@@ -23,6 +23,7 @@ from PySide6.QtWidgets import (
 )
 
 from robopatient.config import SignalConfig
+from robopatient.errors import RobopatientError
 from robopatient.signal.calibration import CellFit
 from robopatient.ui.kiosk.calibration_steps import CELL_NAMES, CalibrationProcedure, CellFitError, StepKind
 from robopatient.ui.kiosk.feed import ForceFeed, RawCapture
@@ -174,7 +175,7 @@ class CalibrationWizard(QDialog):
                     if self.proc.step.kind is StepKind.REVIEW:
                         self.fits = self.proc.fits()
                         self._show_fits()
-                except ValueError as exc:
+                except RobopatientError as exc:  # a capture or fit the operator can redo
                     if isinstance(exc, CellFitError):  # a bad fit: redo that cell's weights
                         self.proc.redo_cell(exc.cell)
                     self.message.setText(f"<span style='color:#c0392b'>{exc}</span>")

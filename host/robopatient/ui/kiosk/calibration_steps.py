@@ -90,7 +90,7 @@ class CalibrationProcedure:
         step = self.step
         values = np.asarray(mean_values, dtype=float)
         if values.shape != (self.cells,) or not np.all(np.isfinite(values)):
-            raise ValueError(f"a capture must give {self.cells} finite readings, got {values!r}")
+            raise RobopatientError(f"a capture must give {self.cells} finite readings, got {values!r}")
         if step.kind is StepKind.REST:
             self.rest = values
         elif step.kind is StepKind.WEIGHT:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robopatient.blocks import RawBlock
+from robopatient.errors import RobopatientError
 from robopatient.signal.pipeline import ForceBlock
 
 
@@ -49,7 +50,7 @@ class RawCapture:
 
     def mean(self) -> np.ndarray:
         if not self._chunks:
-            raise ValueError("no samples were captured: is the board connected?")
+            raise RobopatientError("no samples were captured: is the board connected?")
         return np.vstack(self._chunks).mean(axis=0)
 
 

@@ -13,6 +13,7 @@ from PySide6.QtCore import QCoreApplication, QEvent
 
 from robopatient.config import Config
 from robopatient.face import load_face
+from robopatient.face.pack import FacePackError
 from robopatient.records import lsl
 from robopatient.signal import make_pipeline
 from robopatient.sources.base import Source
@@ -26,7 +27,7 @@ def face_or_drawn(face_config, voice: str):
     """(face, error): the configured face pack, or the drawn face and why the pack did not load."""
     try:
         return load_face(face_config, voice, 512), ""
-    except ValueError as exc:  # FacePackError: fall back to the drawn face, say why
+    except FacePackError as exc:  # fall back to the drawn face, say why
         return load_face(dataclasses.replace(face_config, pack=""), voice, 512), str(exc)
 
 

@@ -21,7 +21,8 @@ from PySide6.QtWidgets import QApplication
 
 from robopatient.answers import Answer
 from robopatient.blocks import LinkState
-from robopatient.config import Config, ConfigError, load_config
+from robopatient.config import Config, load_config
+from robopatient.errors import RobopatientError
 from robopatient.records import lsl
 from robopatient.signal import make_pipeline
 from robopatient.ui.kiosk.feed import ForceFeed, IdleReader, TappedPipeline
@@ -175,7 +176,7 @@ class KioskController(QObject, KioskParts):
             voices = None
             if first_voice:
                 voices = [first_voice] + [v for v in config.session.voices if v != first_voice]
-        except (ConfigError, ValueError) as exc:
+        except RobopatientError as exc:  # ConfigError among them
             self.operator.show_message(str(exc), error=True)
             return False
         from robopatient.session.create import new_session
@@ -187,7 +188,7 @@ class KioskController(QObject, KioskParts):
                                  clock=self.clock, pipeline=pipeline, voices=voices,
                                  agent_factory=self.agent_factory,
                                  extra_meta={"kiosk": {"demo": self.live_profile is not None}})
-        except (ConfigError, ValueError, OSError) as exc:
+        except (RobopatientError, OSError) as exc:
             self.operator.show_message(f"Cannot start: {exc}", error=True)
             self._start_idle()
             return False

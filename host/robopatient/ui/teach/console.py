@@ -39,7 +39,7 @@ from PySide6.QtWidgets import (
 
 from robopatient import files
 from robopatient.config import Config
-from robopatient.errors import RobopatientError
+from robopatient.errors import InputError, RobopatientError
 from robopatient.records.trainee_index import TraineeIndex
 from robopatient.teaching.exam_log import load_debrief
 from robopatient.ui.kiosk.console import ConsoleWindow
@@ -172,14 +172,14 @@ class DebriefDialog(QDialog):
 
 
 def read_debrief(path: str | Path) -> dict:
-    """The debrief of an exam folder (or its debrief.json); ValueError naming the file when unusable."""
+    """The debrief of an exam folder (or its debrief.json); a RobopatientError naming the file when unusable."""
     p = Path(path)
     if p.is_file() and p.name != "debrief.json":
-        raise ValueError(f"{p} is not an exam's debrief.json")
+        raise InputError(p, "not an exam's debrief.json")
     folder = p if p.is_dir() else p.parent
     data = load_debrief(folder)
     if not isinstance(data, dict) or "coverage" not in data:
-        raise ValueError(f"{folder / 'debrief.json'} is not a debrief (no 'coverage')")
+        raise InputError(folder / "debrief.json", "not a debrief (no 'coverage')")
     return data
 
 
@@ -362,7 +362,7 @@ class InstructorConsole(ConsoleWindow):
     def open_debrief(self, path: str | Path) -> DebriefDialog | None:
         try:
             debrief = read_debrief(path)
-        except ValueError as exc:
+        except RobopatientError as exc:
             self.show_message(str(exc), error=True)
             return None
         dialog = DebriefDialog(self.abdomen, debrief, case_title(debrief) or str(path), self)

@@ -22,6 +22,7 @@ from PySide6.QtWidgets import QApplication
 
 from robopatient.blocks import LinkState
 from robopatient.config import Config, ConfigError, with_calibration
+from robopatient.errors import RobopatientError
 from robopatient.records import lsl
 from robopatient.records.durable import write_atomic
 from robopatient.records.outbox import BackgroundSender
@@ -66,7 +67,7 @@ def today_rows(data_dir: str | Path, day: str) -> list:
             continue
         try:
             debrief = load_debrief(info["folder"])
-        except ValueError:
+        except RobopatientError:
             continue
         rows.append(exam_row(info["folder"], debrief, created[:19], str(info.get("trainee", "")),
                              str(info.get("mode", ""))))
@@ -218,7 +219,7 @@ class TeachController(QObject, KioskParts):
         try:
             engine = new_exam(self.config, self.source, case, player=self.player, mode=mode, trainee_id=trainee_id,
                               data_dir=self.data_dir, clock=self.clock, pipeline=pipeline)
-        except (ValueError, OSError) as exc:
+        except (RobopatientError, OSError) as exc:
             self.console.show_message(f"Cannot start the exam: {exc}", error=True)
             self._start_idle()
             return False

@@ -17,13 +17,14 @@ import sys
 import tempfile
 
 from robopatient.config import Config
+from robopatient.errors import RobopatientError
 
 TRAINEE_SPEED = 10.0  # --trainee without --speed
 
 
 def _resolve_case_option(controller, name: str) -> str | None:
     """The console's value for --case (a shipped name, 'surprise', or a case file), or None (printed why)."""
-    from robopatient.teaching.cases import CaseError, resolve_case
+    from robopatient.teaching.cases import resolve_case
     from robopatient.ui.teach.console import SURPRISE
     if name in ("surprise", "random"):  # random: the name `teach run` used to give it
         return SURPRISE
@@ -31,7 +32,7 @@ def _resolve_case_option(controller, name: str) -> str | None:
         return name
     try:
         case = resolve_case(name)
-    except (CaseError, ValueError, OSError) as exc:
+    except (RobopatientError, OSError) as exc:
         print(f"robopatient kiosk: --case {name}: {exc}; shipped cases: {', '.join(controller.cases)} "
               "(or 'surprise')", file=sys.stderr)
         return None
@@ -65,18 +66,18 @@ def run_teach(args: argparse.Namespace, config: Config, app) -> int:
     live = demo_profile(config) if source_name == "emulator" and not args.trainee else None
     try:
         source = open_source(config, source_name, port=args.port, path=args.path, profile=live, clock=clock)
-    except (ValueError, OSError) as exc:
+    except (RobopatientError, OSError) as exc:
         print(f"robopatient kiosk: {exc}", file=sys.stderr)
         return 2
     trainee_factory = None
     if args.trainee:
         from robopatient.teaching.abdomen import AbdomenMap
         from robopatient.teaching.cases import shipped_cases
-        from robopatient.teaching.scripted_trainee import TraineeError, make_trainee
+        from robopatient.teaching.scripted_trainee import make_trainee
         amap = AbdomenMap.from_config(config.teaching.abdomen)
         try:  # a bad spec fails here, with its reason, not in the middle of an exam
             make_trainee(args.trainee, next(iter(shipped_cases().values())), amap, config.teaching.seed)
-        except (TraineeError, ValueError, OSError) as exc:
+        except (RobopatientError, OSError) as exc:
             print(f"robopatient kiosk: --trainee: {exc}", file=sys.stderr)
             return 2
 
