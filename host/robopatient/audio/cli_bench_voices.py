@@ -10,7 +10,8 @@ tracks and the track farthest from it; and the same on a steady 120 Hz vowel; an
 render every variant of the bank (the player's grid) in each mode, side by side. (A call
 synthesised again at the shifted F0 is no reference for the formants: the synthesis's glottal
 pulse scales with the period, so its source spectrum moves with F0.)
-`--plot DIR` writes one spectrogram sheet per bank with the F0 contour over each track.
+`--plot DIR` writes DIR/voices.png: every bank side by side (the default voices beside the study's
+recordings), a spectrogram per track with its F0 contour, on one time, frequency and dB scale.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("banks", nargs="*", help="bank folders (default: the default voices and the "
                                                   "study's recordings if ../shared is there)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--plot", default="", metavar="DIR", help="write spectrogram sheets here")
+    parser.add_argument("--plot", default="", metavar="DIR", help="write the spectrogram sheet (voices.png) here")
     parser.add_argument("--no-modes", action="store_true", help="skip the pitch-mode measurements")
 
 
@@ -123,36 +124,91 @@ def render_times(bank: VoiceBank, rate: int = 48_000, rounds: int = 3) -> dict[s
     return {m: round(float(np.median(v)), 4) for m, v in times.items()}
 
 
-def plot_sheet(result: dict[str, Any], bank: VoiceBank, folder: Path) -> Path:
-    import matplotlib
+SHEET_MAX_HZ = 5000.0  # the formants and the first harmonics; above, the sheet shows noise
+SHEET_RANGE_DB = 80.0  # the colour scale: the loudest bin of the sheet down to 80 dB below it
+NFFT, OVERLAP = 1024, 768  # 21 ms windows at 48 kHz, a 5 ms hop
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    cols = max(len(ts) for ts in bank.voices.values())
-    fig, axes = plt.subplots(len(bank.voices), cols, figsize=(3.2 * cols, 2.8 * len(bank.voices)),
-                             squeeze=False)
-    for ax in axes.flat:
-        ax.set_visible(False)
-    for row, (voice, ts) in enumerate(bank.voices.items()):
-        for col, t in enumerate(ts):
-            ax = axes[row][col]
-            ax.set_visible(True)
-            y = measures.to_analysis_rate(t.samples, t.samplerate)
-            fs = measures.ANALYSIS_RATE
-            ax.specgram(y, NFFT=1024, Fs=fs, noverlap=768, cmap="magma", vmin=-120)
-            times, f0, _ = measures.f0_track(y, fs)
-            ax.plot(times, f0, color="cyan", lw=1.5)
-            ax.set_ylim(0, 5000)
-            ax.set_title(f"{voice}: {t.name}", fontsize=9)
-            ax.tick_params(labelsize=7)
-    fig.suptitle(f"{bank.name}: spectrogram (0-5 kHz) and F0 contour (cyan)")
-    fig.tight_layout()
+def _spectrogram(y: np.ndarray, fs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Power spectral density in dB re full scale squared per Hz, its frequencies and times."""
+    from matplotlib import mlab
+
+    pxx, freqs, times = (np.asarray(a, dtype=float)
+                         for a in mlab.specgram(y, NFFT=NFFT, Fs=fs, noverlap=OVERLAP, mode="psd"))
+    keep = freqs <= SHEET_MAX_HZ
+    return 10.0 * np.log10(np.maximum(pxx[keep], 1e-20)), freqs[keep], times
+
+
+def voices_sheet(banks: list[tuple[str, VoiceBank]]):
+    """One matplotlib Figure: a row per voice, the banks side by side (a column per track), every
+    panel on the same time and frequency axes and the same dB colour scale (one colour bar), so
+    the banks compare at a glance. `banks`: (heading, bank). The Agg canvas, no pyplot (no display)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
+
+    fs = measures.ANALYSIS_RATE
+    drawn = {}
+    for k, (_, bank) in enumerate(banks):
+        for voice, ts in bank.voices.items():
+            for i, t in enumerate(ts):
+                y = measures.to_analysis_rate(t.samples, t.samplerate)
+                drawn[(k, voice, i)] = (_spectrogram(y, fs), measures.f0_track(y, fs)[:2])
+    top = np.ceil(max(float(s[0].max()) for s, _ in drawn.values()) / 10) * 10
+    norm = Normalize(vmin=top - SHEET_RANGE_DB, vmax=top)
+    longest = max(len(t.samples) / t.samplerate for _, b in banks for ts in b.voices.values() for t in ts)
+    voices = list(dict.fromkeys(v for _, b in banks for v in b.voices))  # one row per voice, same order
+    widths = [max(len(ts) for ts in b.voices.values()) for _, b in banks]
+    fig = Figure(figsize=(2.1 * sum(widths) + 1.6, 1.9 * len(voices) + 1.0), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    *subs, key = fig.subfigures(1, len(banks) + 1, width_ratios=[*widths, 0.6], squeeze=False)[0]
+    image = None
+    for k, (sub, (heading, bank)) in enumerate(zip(subs, banks)):
+        sub.suptitle(heading, fontsize=11, fontweight="bold")
+        axes = sub.subplots(len(voices), widths[k], squeeze=False, sharex=True, sharey=True)
+        for row, voice in enumerate(voices):
+            ts = bank.voices.get(voice, [])
+            levels = graded_names(bank, voice)
+            for col in range(widths[k]):
+                ax = axes[row][col]
+                if col >= len(ts):
+                    ax.set_visible(False)
+                    continue
+                (db, freqs, times), (f0_t, f0) = drawn[(k, voice, col)]
+                image = ax.pcolormesh(times, freqs, db, norm=norm, cmap="magma", shading="auto", rasterized=True)
+                ax.plot(f0_t, f0, color="cyan", lw=1.4)
+                ax.set_xlim(0, longest)
+                ax.set_ylim(0, SHEET_MAX_HZ)
+                level = levels.get(col, "")
+                ax.set_title(f"{col + 1}: {ts[col].name}" + (f" ({level})" if level not in ts[col].name else ""),
+                             fontsize=8)
+                ax.tick_params(labelsize=7)
+                if col == 0:
+                    ax.set_ylabel(f"{voice}: frequency (Hz)", fontsize=8)
+                if row == len(voices) - 1:
+                    ax.set_xlabel("time (s)", fontsize=8)
+    if image is not None:
+        key.colorbar(image, cax=key.add_axes((0.1, 0.15, 0.15, 0.7)),
+                     label="power spectral density (dB re full scale$^2$/Hz)")
+    fig.suptitle(f"Spectrograms (0-{SHEET_MAX_HZ / 1000:g} kHz) with the F0 contour (cyan); the same time, "
+                 "frequency and colour scale on every panel (white: after the track's end)", fontsize=10)
+    return fig
+
+
+def plot_sheet(banks: list[tuple[str, VoiceBank]], folder: Path) -> Path:
+    """The banks side by side on one sheet, `<folder>/voices.png`."""
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"voices-{bank.path.name or 'bank'}.png"
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    path = folder / "voices.png"
+    voices_sheet(banks).savefig(path)
     return path
+
+
+def bank_heading(bank: VoiceBank, given: str | None, study: Path | None) -> str:
+    if given is None:
+        return f"default voices: {bank.name}"
+    if study is not None and Path(given) == study:
+        return f"study recordings: {STUDY_SOUNDS.as_posix()}"
+    return f"{bank.name} ({bank.path})"
 
 
 def print_tables(banks: list[dict[str, Any]]) -> None:
@@ -172,10 +228,9 @@ def print_tables(banks: list[dict[str, Any]]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     paths: list[str | None] = list(args.banks) or [None]
-    if not args.banks:
-        study = study_bank_path()
-        if study is not None:
-            paths.append(str(study))
+    study = None if args.banks else study_bank_path()
+    if study is not None:
+        paths.append(str(study))
     try:
         banks = [load_bank(p) for p in paths]
     except BankError as exc:
@@ -187,7 +242,8 @@ def run(args: argparse.Namespace) -> int:
         result["pitch_modes_bank"] = banks[0].name
         result["render_all_s"] = render_times(banks[0])
     if args.plot:
-        result["plots"] = [str(plot_sheet(r, b, Path(args.plot))) for r, b in zip(result["banks"], banks)]
+        headings = [bank_heading(b, p, study) for b, p in zip(banks, paths)]
+        result["plots"] = [str(plot_sheet(list(zip(headings, banks)), Path(args.plot)))]
     render = {f"render_all_s_{m}": t for m, t in result.get("render_all_s", {}).items()}
     verdicts = judge(render, [Target(k, "<=", RENDER_BUDGET_S, "s", "the player renders every variant at start "
                                      "within 2 s (audio/variants.py)") for k in render])
