@@ -38,7 +38,7 @@ import uuid
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeGuard
 
 from robopatient import __version__, files
 from robopatient.config import ConfigError, XapiConfig
@@ -74,7 +74,7 @@ def _read(path: Path) -> dict[str, Any]:
     return data
 
 
-def _finite(value: Any) -> bool:
+def _finite(value: Any) -> TypeGuard[float]:
     """A number a statement can carry (a NaN or infinite score or duration is left out)."""
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
@@ -129,8 +129,9 @@ def exam_statements(folder: str | Path, config: XapiConfig) -> list[dict[str, An
         result["score"] = {"scaled": round(s / 100.0, 4), "raw": round(s, 2), "min": 0, "max": 100}
     if d.get("verdict") in ("pass", "fail"):
         result["success"] = d["verdict"] == "pass"
-    if _finite(d.get("duration_s")):
-        result["duration"] = f"PT{max(float(d['duration_s']), 0.0):.2f}S"
+    duration = d.get("duration_s")
+    if _finite(duration):
+        result["duration"] = f"PT{max(float(duration), 0.0):.2f}S"
     answer: dict[str, Any] = d["answer"] if isinstance(d.get("answer"), dict) else {}
     result["extensions"] = {ext + "checklist": _checklist(d.get("checklist")),
                             ext + "answer": {"named": answer.get("named"), "correct": answer.get("correct")}}
