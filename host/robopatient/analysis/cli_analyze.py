@@ -1,6 +1,7 @@
 """`robopatient analyze PATH... --out DIR [--json]`: an HTML report with PNG figures and CSV
 tables from reference-format folders, session folders and teaching exam folders (a per-trainee
-table: analysis.teaching); report.py writes it.
+table: analysis.teaching; their figures: analysis.teaching_figures); report.py writes it.
+summary.json (and --json) lists every figure written.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from robopatient import files
 from robopatient.analysis.loading import LoadError, load_paths
 from robopatient.analysis.report import write_report
 from robopatient.analysis.summary import headline, summarise
-from robopatient.analysis.teaching import find_exams, has_study_data, trainee_rows
+from robopatient.analysis.teaching import exam_details, find_exams, has_study_data, trainee_rows
 from robopatient.config import ConfigError, load_config
 from robopatient.errors import InputError
 from robopatient.reference_format import ReferenceFormatError
@@ -52,20 +53,24 @@ def run(args: argparse.Namespace) -> int:
     except (ConfigError, LoadError, ReferenceFormatError) as exc:
         print(f"robopatient analyze: {exc}", file=sys.stderr)
         return 2
+    teaching = ({"exams": exams, "trainees": trainee_rows(exams),
+                 "details": exam_details(exams, config.teaching.pass_mark, skipped)} if exams else None)
     for text in skipped:
         print(f"robopatient analyze: {text}", file=sys.stderr)
     summary = summarise(sessions, config, skipped)
-    teaching = {"exams": exams, "trainees": trainee_rows(exams)} if exams else None
     try:
-        report = write_report(summary, out, [str(p) for p in args.paths], teaching)
+        report, figure_paths = write_report(summary, out, [str(p) for p in args.paths], teaching)
     except (OSError, InputError) as exc:  # InputError: a table that could not be written, named
         print(f"robopatient analyze: cannot write the report to {out}: {exc}",
               file=sys.stderr)
         return 2
     head = headline(summary) | {"report": str(report),
+                                "figures": {name: str(path) for name, path in figure_paths.items()},
                                 "elapsed_s": round(time.perf_counter() - start, 3)}
     if teaching:
-        head["teaching"] = {"n_exams": len(exams), "trainees": teaching["trainees"]}
+        head["teaching"] = {"n_exams": len(exams), "n_in_figures": len(teaching["details"]),
+                            "trainees": teaching["trainees"],
+                            "figures": [name for name in figure_paths if name.startswith("teaching_")]}
     (out / "summary.json").write_text(files.to_json(head, indent=2) + "\n", encoding="utf-8")
     if args.json:
         print(files.to_json(head, indent=2))  # strict JSON: a non-finite measure is null

@@ -26,7 +26,7 @@ def _colour(voice: str, voices: list[str]) -> str:
     return VOICE_COLOURS.get(voice, f"C{voices.index(voice) + 2}")
 
 
-def _figure(width: float, height: float, ncols: int = 1, nrows: int = 1):
+def canvas(width: float, height: float, ncols: int = 1, nrows: int = 1):
     fig = Figure(figsize=(width, height), dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
     return fig, fig.subplots(nrows, ncols, squeeze=False).ravel()
@@ -39,7 +39,7 @@ def _values(records: list[AnalysedTrial], name: str) -> np.ndarray:
 
 def rates_figure(s: Summary) -> Figure:
     rows = [r for r in s.session_rows if not r["pilot"]]
-    fig, (ax, ax2) = _figure(11, 0.35 * len(rows) + 1.6, ncols=2)
+    fig, (ax, ax2) = canvas(11, 0.35 * len(rows) + 1.6, ncols=2)
     y = np.arange(len(rows))
     left = np.zeros(len(rows))
     for key, label, colour in (("agree_rate", "Agree", CHOICE_COLOURS["agree"]),
@@ -97,7 +97,7 @@ def _grouped_boxes(ax, s: Summary, records: list[AnalysedTrial], name: str, ylab
 
 
 def max_force_figure(s: Summary) -> Figure:
-    fig, (a1, a2) = _figure(11, 4.5, ncols=2)
+    fig, (a1, a2) = canvas(11, 4.5, ncols=2)
     _grouped_boxes(a1, s, s.main, "max_force_n", "maximum force of the trial (N)", True)
     a1.set_title("Maximum force by target and voice, all main trials")
     _grouped_boxes(a2, s, s.last_window(), "max_force_n", "maximum force of the trial (N)", True)
@@ -107,7 +107,7 @@ def max_force_figure(s: Summary) -> Figure:
 
 
 def trigger_figure(s: Summary) -> Figure:
-    fig, (a1, a2) = _figure(11, 4.2, ncols=2)
+    fig, (a1, a2) = canvas(11, 4.2, ncols=2)
     every = _values(s.main, "trigger_time_s")
     bins = np.linspace(0, max(every.max(), 0.1), 31) if every.size else 10
     for voice in s.voices:
@@ -129,7 +129,7 @@ def trigger_figure(s: Summary) -> Figure:
 
 def resting_figure(s: Summary) -> Figure:
     ids = [x.id for x in s.sessions]
-    fig, (ax,) = _figure(11, 4.0)
+    fig, (ax,) = canvas(11, 4.0)
     rng = np.random.default_rng(0)  # fixed jitter: the same data give the same picture
     top = 0.0
     for i, sid in enumerate(ids):
@@ -152,7 +152,7 @@ def resting_figure(s: Summary) -> Figure:
 
 def actions_figure(s: Summary) -> Figure:
     amps, pitches = s.config.learning.amplitudes, s.config.learning.pitches
-    fig, axes = _figure(13, 4.0, ncols=3)
+    fig, axes = canvas(13, 4.0, ncols=3)
     n = len(s.voices)
     for ax, kind, levels in ((axes[0], "amplitude", amps), (axes[1], "pitch", pitches)):
         for k, voice in enumerate(s.voices):
@@ -182,7 +182,7 @@ def actions_figure(s: Summary) -> Figure:
 
 
 def learning_figure(s: Summary) -> Figure:
-    fig, axes = _figure(5.5 * max(len(s.voices), 1), 4.2, ncols=max(len(s.voices), 1))
+    fig, axes = canvas(5.5 * max(len(s.voices), 1), 4.2, ncols=max(len(s.voices), 1))
     for ax, voice in zip(axes, s.voices):
         for sess in s.sessions:
             if sess.voice == voice and sess.id in s.curves:
@@ -198,7 +198,7 @@ def learning_figure(s: Summary) -> Figure:
 
 def modes_figure(s: Summary) -> Figure:
     targets = sorted({r.target_n for r in s.main})
-    fig, axes = _figure(11, 7.5, ncols=2, nrows=2)
+    fig, axes = canvas(11, 7.5, ncols=2, nrows=2)
     rng = np.random.default_rng(1)
     for row, (kind, levels) in enumerate((("amplitude", s.config.learning.amplitudes),
                                           ("pitch", s.config.learning.pitches))):

@@ -2,7 +2,7 @@
 teaching exams' per-trainee table, analysis.teaching).
 
 DIR/report.html      the report (opens in any browser; figures are relative links)
-DIR/figures/*.png    the figures
+DIR/figures/*.png    the figures (a teaching figure with the numbers it plots beside it, *.json)
 DIR/tables/*.csv     every table of the report, and every trial with its measures
 DIR/summary.json     the headline numbers (written by `robopatient analyze`, cli_analyze.py)
 """
@@ -18,7 +18,7 @@ from datetime import datetime
 from pathlib import Path
 
 from robopatient import __version__, files
-from robopatient.analysis import figures, stats
+from robopatient.analysis import figures, stats, teaching_figures
 from robopatient.analysis.summary import Summary
 
 # --------------------------------------------------------------------------- CSV
@@ -96,7 +96,7 @@ def _table(rows: list[dict], columns: list[tuple[str, str, str]]) -> str:
 def _figure(name: str, paths: dict[str, Path]) -> str:
     if name not in paths:
         return ""
-    title = figures.FIGURES[name][0]
+    title = (figures.FIGURES | teaching_figures.FIGURES)[name][0]
     return f"<p><img src='figures/{name}.png' alt='{html.escape(title)}'></p>"
 
 
@@ -104,12 +104,16 @@ _RATES = [("agree_rate", "Agree", "%"), ("disagree_rate", "Disagree", "%"),
           ("no_answer_rate", "no answer", "%"), ("agree_rate_answered", "Agree | answered", "%")]
 
 
-def _teaching_html(teaching: dict) -> str:
+def _teaching_html(teaching: dict, figure_paths: dict[str, Path]) -> str:
+    shown = "".join(f"<h3>{html.escape(title.split(': ', 1)[1].capitalize())}</h3>" + _figure(name, figure_paths)
+                    + f"<p class='small'>The numbers plotted: <a href='figures/{name}.json'>{name}.json</a>.</p>"
+                    for name, (title, _) in teaching_figures.FIGURES.items() if name in figure_paths)
     return ("<h2>Teaching exams</h2>"
             f"<p class='small'>{len(teaching['exams'])} exams; tables "
             "<a href='tables/trainees.csv'>trainees.csv</a>, <a href='tables/exams.csv'>exams.csv</a>. "
             "Score 0-100 and coverage (fraction of the nine regions palpated lightly and deeply) "
-            "from each exam's debrief; interrupted exams have none.</p>"
+            "from each exam's debrief; interrupted exams have none and are not in the figures.</p>"
+            + shown
             + _table(teaching["trainees"], [("trainee", "trainee", "l"), ("exams", "exams", ""),
                                             ("finished", "finished", ""), ("interrupted", "interrupted", ""),
                                             ("cases", "cases", "l"), ("mean_score", "mean score", ""),
@@ -212,20 +216,23 @@ def render_html(s: Summary, figure_paths: dict[str, Path], inputs: list[str], te
         for name in dict.fromkeys(t.test for t in s.tests)) + "</dl>")
 
     if teaching:
-        p.append(_teaching_html(teaching))
+        p.append(_teaching_html(teaching, figure_paths))
     p.append(f"<h2>Data-quality warnings ({len(s.warnings)})</h2><ul>"
              + "".join(f"<li class='warn'>{html.escape(x.message)}</li>" for x in s.warnings)
              + "</ul></body></html>")
     return "\n".join(p)
 
 
-def write_report(s: Summary, out: Path, inputs: list[str], teaching: dict | None = None) -> Path:
-    """Figures, CSV tables and report.html under `out`; returns the report's path."""
+def write_report(s: Summary, out: Path, inputs: list[str],
+                 teaching: dict | None = None) -> tuple[Path, dict[str, Path]]:
+    """Figures, CSV tables and report.html under `out`; the report's path and the figures' (by name)."""
     (out / "tables").mkdir(parents=True, exist_ok=True)
     figure_paths = figures.write_figures(s, out / "figures")
+    if teaching:
+        figure_paths |= teaching_figures.write_figures(teaching["details"], out / "figures")
     tables = _tables(s) | ({"trainees": teaching["trainees"], "exams": teaching["exams"]} if teaching else {})
     for name, rows in tables.items():
         write_csv(out / "tables" / f"{name}.csv", rows)
     report = out / "report.html"
     report.write_text(render_html(s, figure_paths, inputs, teaching), encoding="utf-8")
-    return report
+    return report, figure_paths
