@@ -2,8 +2,8 @@
 
 For every agent x participant, `--reps` independent sessions of `--trials` trials. Reported per
 agent and participant: the mean model P(Agree) of the chosen sounds, the normalised score
-(agent - random_p) / (oracle_p - random_p) with a 95 % interval over repetitions, the same score
-over the last 20 trials, P(stop rule met within the trials), median trials to the stop rule;
+(agent - random_p) / (oracle_p - random_p) with a 95 % interval over repetitions, P(stop rule met
+within the trials), median trials to the stop rule;
 per agent the mean over participants with a 95 % interval (over repetitions, each repetition
 averaged over participants), the participants' range, and median wall times of `act` and of
 the `feedback` calls that ran an update. Sample efficiency: the normalised score over the first
@@ -43,6 +43,7 @@ import numpy as np
 import torch
 
 from robopatient.config import ConfigError, LearningConfig, load_config
+from robopatient.errors import RobopatientError
 from robopatient.learning.actions import action_space
 from robopatient.learning.factory import AGENT_NAMES, PRIOR_AGENTS, make_agent
 from robopatient.learning.participants import FileParticipant, ParticipantFileError, load_participant, participant_files
@@ -342,7 +343,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         scored_with = held_out_priors(prior, participants) if args.cv == "lopo" else [prior] * len(files)
         priors = dict(zip(map(str, files), scored_with))
-    except ValueError as exc:
+    except RobopatientError as exc:  # a prior that cannot be held out (one person)
         return fail(str(exc))
     # Chunks of repetitions keep both workers busy to the end without many tiny jobs.
     chunk = max(1, min(args.reps, -(-args.reps // (4 * args.workers))))

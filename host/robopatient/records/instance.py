@@ -8,9 +8,12 @@ the file says who holds it, for the refusal a second kiosk prints.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import IO
 
+from robopatient import files
+from robopatient.errors import InputError
 from robopatient.records.lock import holder, owner_record, try_lock
 
 LOCK_FILE = "kiosk.lock"
@@ -34,12 +37,14 @@ class InstanceLock:
     def acquire(self) -> InstanceLock:
         self.folder.mkdir(parents=True, exist_ok=True)
         path = self.folder / LOCK_FILE
-        f = open(path, "a+b")  # noqa: SIM115 (held open for the life of the lock); a+: never truncates the holder's
+        # never through a link, never truncating the holder's: a planted kiosk.lock link must not
+        # make the kiosk overwrite a file elsewhere
+        f = os.fdopen(files.open_regular(path), "r+b")
         if not try_lock(f):
             f.close()
             try:
-                owner = json.loads(path.read_text(encoding="utf-8") or "{}")
-            except (OSError, ValueError):
+                owner = files.read_json(path, "owner", no_follow=True)
+            except InputError:  # empty (being written) or damaged: the refusal names no holder
                 owner = {}
             raise KioskRunning(self.folder, owner if isinstance(owner, dict) else {})
         f.truncate(0)
