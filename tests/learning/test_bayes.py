@@ -80,6 +80,20 @@ def test_bayes_finds_a_middle_loudness_whose_pitch_moves_with_force():
     assert np.mean(middle) > 0.25, middle  # the middle loudness levels are heard early
 
 
+def test_the_level_bonus_brings_back_levels_the_model_has_written_off():
+    def levels_heard(bonus):
+        config = dataclasses.replace(C, bayes=dataclasses.replace(C.bayes, cover_trials=0, level_bonus=bonus))
+        agent, heard = make_agent(config, 0, "bayes"), []
+        for _ in range(16):  # only the loudest, lowest sound is liked
+            d = agent.act(build_observation(10.0, 10.0, config))
+            heard.append(SPACE.split(d.action))
+            agent.feedback(d, float(d.action == 0))
+        return [len(set(axis)) for axis in zip(*heard)]
+
+    assert levels_heard(0.0) == [2, 2]  # the model alone tries the corners only
+    assert levels_heard(3.0) == [4, 4]  # the bonus brings every amplitude and pitch level in
+
+
 def test_no_answers_teach_nothing():
     agent = make_agent(C, 0, "bayes")
     obs = build_observation(10.0, 10.0, C)

@@ -220,6 +220,9 @@ class BayesConfig:
                                     min=0.0, max=100.0)
     cover_trials: int = setting(4, help="the first N answers go to sounds whose amplitude and pitch levels "
                                 "have been played least (so middle levels are heard early)", min=0, max=10_000)
+    level_bonus: float = setting(0.0, help="information bonus (logit) of a sound: this / (1 + answers at its "
+                                 "amplitude level) + this / (1 + answers at its pitch level), so rarely "
+                                 "heard levels are tried again; 0: off", min=0.0, max=10.0)
     prior_min_sd: float = setting(0.2, help="with a population prior: each effect's prior sd is "
                                   "sqrt(population spread^2 + this^2)", min=0.0, max=100.0)
 

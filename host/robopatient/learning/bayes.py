@@ -19,6 +19,9 @@ Hessian there), refitted on all answers after each one. No-answers teach nothing
 Choice: the sound maximising posterior mean logit + z x posterior sd at the trial's force; for
 the first `cover_trials` answers only among sounds whose amplitude level and pitch level have
 been answered least, so that the middle levels are heard before the model commits to a corner.
+Optionally (`level_bonus` > 0) every sound's score gains bonus / (1 + answers at its amplitude
+level) + bonus / (1 + answers at its pitch level): a softer cover that keeps coming back to
+levels the model has written off (middle optima), at a cost where the best sound is a corner.
 
 Hand-written (numpy, ~14 parameters): no well-kept library does an incremental Laplace fit of a
 logistic model with a per-coefficient Gaussian prior in well under a millisecond.
@@ -177,10 +180,19 @@ class BayesAgent(Agent):
         ca, cp = np.bincount(i_amp, minlength=n_amp), np.bincount(i_pitch, minlength=n_pitch)
         return np.outer(ca == ca.min(), cp == cp.min()).reshape(-1)
 
+    def _level_bonus(self) -> np.ndarray | float:
+        """[sound]: the information bonus of its amplitude and pitch levels (fewer answers, more)."""
+        if self.hp.level_bonus == 0:
+            return 0.0
+        n_amp, n_pitch = self.space.shape
+        i_amp, i_pitch = np.divmod(np.asarray(self.actions, int), n_pitch)
+        ca, cp = np.bincount(i_amp, minlength=n_amp), np.bincount(i_pitch, minlength=n_pitch)
+        return self.hp.level_bonus * np.add.outer(1.0 / (1.0 + ca), 1.0 / (1.0 + cp)).reshape(-1)
+
     def _ucb_choices(self, f: float) -> np.ndarray:
         """The sounds with the highest optimistic score at f (more than one only on a tie)."""
         mean, sd = self._latent(f)
-        score = np.where(self._allowed(), mean + self.hp.z * sd, -np.inf)
+        score = np.where(self._allowed(), mean + self.hp.z * sd + self._level_bonus(), -np.inf)
         return np.flatnonzero(score >= score.max() - 1e-12)
 
     def _probs(self, f: float) -> np.ndarray:
@@ -242,7 +254,7 @@ class BayesAgent(Agent):
 
     def _settings(self) -> dict[str, Any]:
         return {**{k: getattr(self.hp, k) for k in ("z", "effect_sd", "curvature_sd", "interaction_sd",
-                                                     "cover_trials", "prior_min_sd")},
+                                                     "cover_trials", "level_bonus", "prior_min_sd")},
                 "amplitudes": list(self.space.amplitudes), "pitches": list(self.space.pitches)}
 
     def state_dict(self) -> dict[str, Any]:
