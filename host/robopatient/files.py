@@ -292,9 +292,14 @@ def finite(value: Any) -> Any:
     return value
 
 
-def to_json(value: Any, **kw: Any) -> str:
-    """json.dumps of finite(value), refusing anything non-finite left (allow_nan=False)."""
-    return json.dumps(finite(value), allow_nan=False, **kw)
+def to_json(value: Any, *, strict: bool = False, default: Any = None, **kw: Any) -> str:
+    """Strict JSON text: the one writer of every JSON the program writes (files, --json outputs,
+    events, statements). A non-finite number (nan, inf; Python or numpy) is written as null - a
+    measure that could not be taken - or, with `strict`, refused (ValueError: a bug, for files
+    whose readers need every number: priors, profiles, participant files). What `default` makes of
+    other objects (numpy arrays, paths, enums) is made finite too."""
+    dflt = default if default is None or strict else (lambda o: finite(default(o)))
+    return json.dumps(value if strict else finite(value), allow_nan=False, default=dflt, **kw)
 
 
 # --------------------------------------------------------------------------- CSV cells

@@ -175,3 +175,49 @@ def test_a_junk_replay_trace_is_refused_before_the_exam_folder(tmp_path, capsys,
     err = capsys.readouterr().err
     assert rc == 2 and str(path) in err and err.count("\n") == 1, (rc, err)
     assert not out.exists()  # it used to leave an aborted exam folder (exit 1)
+
+
+def _exam_seconds(presses: int, tmp_path: Path) -> float:
+    """Wall time of one virtual exam whose scripted trainee has `presses` short presses; the exam
+    stops at teaching.max_duration_s (60 s here) whatever the script holds, as a kiosk's would."""
+    import dataclasses
+    import time
+
+    from robopatient.clock import VirtualClock
+    from robopatient.config import Config
+    from robopatient.sources import open_source
+    from robopatient.teaching.abdomen import REGIONS, AbdomenMap
+    from robopatient.teaching.cases import shipped_cases
+    from robopatient.teaching.conclusion import Conclusion
+    from robopatient.teaching.create import new_exam
+    from robopatient.teaching.scripted_trainee import ScriptedTrainee, ScriptPress
+
+    config = Config()
+    config = dataclasses.replace(config, teaching=dataclasses.replace(config.teaching, max_duration_s=60.0))
+    amap = AbdomenMap.from_config(config.teaching.abdomen)
+    script, t = [], 0.5
+    for i in range(presses):
+        script.append(ScriptPress(t, *amap.region_centre_mm(REGIONS[i % len(REGIONS)]), 8.0, 0.1, 0.05, 0.1))
+        t = script[-1].end_s + 0.1
+    clock = VirtualClock()
+    source = open_source(config, "emulator", clock=clock)
+    source.start()
+    engine = new_exam(config, source, shipped_cases()["normal"], clock=clock, data_dir=tmp_path / str(presses),
+                      trainee_id="scale")
+    t0 = time.perf_counter()
+    try:
+        engine.run_virtual(ScriptedTrainee("many", script, Conclusion.parse("none")))
+    finally:
+        engine.close()
+        source.close()
+    return time.perf_counter() - t0
+
+
+@pytest.mark.slow
+def test_an_exams_time_does_not_grow_with_the_presses_its_script_holds(tmp_path):
+    """A file of 100 000 presses took 381 s: at every engine step the scripted trainee went over
+    every press (to find where its script ends) and the emulated hand over every press (to find
+    the ones under way). Both are now a lookup; the exam's time is its length's, not its script's.
+    Measured side by side in one run: 2000 presses (the file cap) and 50 000 (past it, built here)."""
+    few, many = _exam_seconds(2000, tmp_path), _exam_seconds(50_000, tmp_path)
+    assert many < 2.5 * few + 2.0, f"2000 presses: {few:.1f} s, 50 000 presses: {many:.1f} s"

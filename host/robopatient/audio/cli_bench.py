@@ -20,7 +20,6 @@ Reported (milliseconds unless named otherwise):
 from __future__ import annotations
 
 import argparse
-import json
 import random
 import sys
 import time
@@ -28,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from robopatient import files
 from robopatient.audio.bank import load_bank
 from robopatient.audio.loopback import (
     JackServer,
@@ -158,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
     verdicts = judge(result, JUDGED)
     attach(result, verdicts)
     if args.json:
-        print(json.dumps(result))
+        print(files.to_json(result))
     else:
         for key, value in result.items():
             if key not in ("verdicts", "pass"):

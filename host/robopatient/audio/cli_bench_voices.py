@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import sys
 import time
@@ -27,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from robopatient import files
 from robopatient.audio import measures, synth
 from robopatient.audio.bank import PAIN_LEVELS, BankError, VoiceBank, load_bank
 from robopatient.audio.variants import PITCH_MODES, VariantGrid, render_grid, render_variant
@@ -249,7 +249,7 @@ def run(args: argparse.Namespace) -> int:
                                      "within 2 s (audio/variants.py)") for k in render])
     attach(result, verdicts)
     if args.json:
-        print(json.dumps(result))
+        print(files.to_json(result))
         return exit_status(verdicts, args)
     print_tables(result["banks"])
     if "pitch_modes" in result:

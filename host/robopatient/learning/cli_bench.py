@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 import time
 import zlib
@@ -44,6 +43,7 @@ import torch
 
 from robopatient.config import ConfigError, LearningConfig, load_config
 from robopatient.errors import RobopatientError
+from robopatient.files import to_json
 from robopatient.learning.actions import action_space
 from robopatient.learning.factory import AGENT_NAMES, PRIOR_AGENTS, make_agent
 from robopatient.learning.participants import FileParticipant, ParticipantFileError, load_participant, participant_files
@@ -370,7 +370,7 @@ def run(args: argparse.Namespace) -> int:
                       for a in learners])
     attach(summary, verdicts)
     if args.json:
-        print(json.dumps(summary, indent=1))
+        print(to_json(summary, indent=1))  # strict JSON: a non-finite measure is null
     else:
         cv = ", leave one participant out" if args.cv == "lopo" else ""
         print(f"{len(files)} participants x {args.reps} reps x {args.trials} trials, seed {args.seed}, "

@@ -5,10 +5,10 @@ participants outside the logistic family of the fitted files (learning/families.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
+from robopatient import files
 from robopatient.learning.families import FAMILIES, family
 
 
@@ -28,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         out.mkdir(parents=True, exist_ok=True)
         for data in family(args.family, args.persons, args.seed):
-            (out / f"{data['id']}.{args.family}.json").write_text(json.dumps(data, indent=1) + "\n",
+            (out / f"{data['id']}.{args.family}.json").write_text(files.to_json(data, indent=1, strict=True) + "\n",
                                                                    encoding="utf-8")
     except OSError as exc:
         print(f"robopatient learn family: cannot write {out}: {exc.strerror or exc}", file=sys.stderr)

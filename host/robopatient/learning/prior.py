@@ -33,7 +33,6 @@ prior gives the start no direction.
 from __future__ import annotations
 
 import hashlib
-import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -269,7 +268,7 @@ def build_prior(members: list[Member], grid: tuple[tuple[float, ...], tuple[floa
 
 def save_prior(prior: Prior, path: str | Path) -> str:
     """Write the prior as JSON; returns the sha256 of the bytes written."""
-    data = (json.dumps(prior.to_dict(), indent=1, allow_nan=False) + "\n").encode()
+    data = (files.to_json(prior.to_dict(), indent=1, strict=True) + "\n").encode()
     files.save(path, data)  # atomic: on a full disk the earlier prior there stays whole
     return hashlib.sha256(data).hexdigest()
 

@@ -16,7 +16,6 @@ Target: a trainee's history query well under a second at 10,000 exams.
 from __future__ import annotations
 
 import argparse
-import json
 import random
 import statistics
 import tempfile
@@ -25,6 +24,7 @@ from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
 
+from robopatient import files
 from robopatient.progress import progress
 from robopatient.records.trainee_index import DEBRIEF, META, MTIME_RESOLUTION_S, TraineeIndex
 from robopatient.verdicts import Target, attach, exit_status, judge, lines
@@ -55,16 +55,16 @@ def write_exams(data_dir: Path, n: int, trainees: int, start: int = 0, seed: int
         when = t0 + timedelta(minutes=7 * i)
         folder = data_dir / f"{trainee}_{case}_{when:%Y%m%d-%H%M%S}"
         folder.mkdir(parents=True)
-        (folder / META).write_text(json.dumps({"schema": "robopatient.exam/1", "trainee": trainee, "mode": "practice",
-                                               "case": {"name": case, "title": case.title()},
-                                               "created": when.isoformat(timespec="seconds")}))
+        meta = {"schema": "robopatient.exam/1", "trainee": trainee, "mode": "practice",
+                "case": {"name": case, "title": case.title()}, "created": when.isoformat(timespec="seconds")}
+        (folder / META).write_text(files.to_json(meta))
         checklist: list[dict[str, Any]] = [{"id": k, "passed": rng.random() > 0.25, "critical": crit,
                                             "detail": f"{k} detail", "tip": f"{k} tip"} for k, crit in ITEMS]
         score = round(100 * sum(c["passed"] for c in checklist) / len(checklist), 1)
         failed = any(not c["passed"] and c["critical"] for c in checklist) or score < 60
-        (folder / DEBRIEF).write_text(json.dumps({"case": case, "score": score, "verdict": "fail" if failed else "pass",
-                                                  "duration_s": round(rng.uniform(30, 200), 1),
-                                                  "checklist": checklist, "trainee": trainee}))
+        debrief = {"case": case, "score": score, "verdict": "fail" if failed else "pass",
+                   "duration_s": round(rng.uniform(30, 200), 1), "checklist": checklist, "trainee": trainee}
+        (folder / DEBRIEF).write_text(files.to_json(debrief))
 
 
 def _time(fn: Any) -> float:
@@ -125,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     verdicts = judge(result, JUDGED)
     attach(result, verdicts)
     if args.json:
-        print(json.dumps(result, indent=1))
+        print(files.to_json(result, indent=1))
         return exit_status(verdicts, args)
     print(f"trainee index over {result['exams']:,} exams of {result['trainees']} trainees:")
     print(f"  build (every folder read)        {result['build_s']:.3f} s")

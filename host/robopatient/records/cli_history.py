@@ -10,10 +10,10 @@ exam folders first (only new or changed folders are read); `--rebuild` reads the
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from datetime import date
 
+from robopatient import files
 from robopatient.config import load_config
 
 
@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"robopatient teach history: {exc}", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps({"data_dir": str(data_dir), "trainees": [h.to_dict() for h in histories]}, indent=1))
+        print(files.to_json({"data_dir": str(data_dir), "trainees": [h.to_dict() for h in histories]}, indent=1))
         return 0
     if not histories:
         print("no exams" + (f" of trainee {args.trainee!r}" if args.trainee else "") + f" in {data_dir}")

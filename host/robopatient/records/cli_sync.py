@@ -12,9 +12,9 @@ some statements still wait (the LRS could not be reached: the message says why),
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
+from robopatient import files
 from robopatient.config import ConfigError, load_config
 
 
@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"robopatient records sync: {exc}", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps({"endpoint": xapi.endpoint, **result.to_dict()}))
+        print(files.to_json({"endpoint": xapi.endpoint, **result.to_dict()}))
     else:
         print(f"sent {result.sent}, waiting {result.waiting}, rejected {result.rejected}"
               + (f" ({outbox.rejected})" if result.rejected else ""))

@@ -4,11 +4,11 @@ rate) and listeners called at once, in the engine's thread; and the folder's eve
 
 from __future__ import annotations
 
-import json
 from collections import deque
 from pathlib import Path
 from typing import Any, Callable, Generic, TypeVar
 
+from robopatient import files
 from robopatient.records import durable
 
 E = TypeVar("E")
@@ -20,7 +20,7 @@ def append_events(folder: str | Path, events: list[dict[str, Any]]) -> None:
     process crash keeps it, a power loss may lose its last lines); what must survive is
     committed elsewhere (trials, debriefs)."""
     if events:
-        text = "".join(json.dumps(e, default=durable.json_default) + "\n" for e in events)
+        text = "".join(files.to_json(e, default=durable.json_default) + "\n" for e in events)
         durable.append_durable(Path(folder) / EVENTS, text.encode("utf-8"), fsync=False)
 
 

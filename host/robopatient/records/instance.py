@@ -7,7 +7,6 @@ the file says who holds it, for the refusal a second kiosk prints.
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import sys
@@ -55,7 +54,7 @@ class InstanceLock:
         owner = {"pid": os.getpid(), "host": platform.node(), "command": " ".join(["robopatient", *sys.argv[1:]]),
                  "since": datetime.now().isoformat(timespec="seconds")}
         f.truncate(0)
-        f.write((json.dumps(owner) + "\n").encode())
+        f.write((files.to_json(owner) + "\n").encode())
         f.flush()
         self._file = f
         return self

@@ -12,7 +12,6 @@ stale - the kernel drops it with a killed holder.
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import sys
@@ -80,7 +79,7 @@ def acquire(folder: str | Path) -> None:
     owner = {"pid": os.getpid(), "host": platform.node(), "command": command,
              "since": datetime.now().isoformat(timespec="seconds")}
     # replaced, never written through: a planted link there must not overwrite a file elsewhere
-    files.write_atomic(folder / OWNER, (json.dumps(owner) + "\n").encode("utf-8"))
+    files.write_atomic(folder / OWNER, (files.to_json(owner) + "\n").encode("utf-8"))
 
 
 def release(folder: str | Path) -> None:

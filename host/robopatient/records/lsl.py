@@ -30,13 +30,13 @@ called in the engine's thread right after the event (for a sound, right after `p
 
 from __future__ import annotations
 
-import json
 import math
 from collections import deque
 from typing import Any, Callable
 
 import numpy as np
 
+from robopatient import files
 from robopatient.config import Config, LslConfig
 from robopatient.signal.pipeline import ForceBlock
 
@@ -139,7 +139,7 @@ class LslStreams:
         """One marker, stamped now (or at `when`, LSL time); `app` and `event` name it."""
         if self.markers is None:
             return
-        text = json.dumps(_plain({**(data or {}), "app": self.mode, "event": event}), allow_nan=False)
+        text = files.to_json(_plain({**(data or {}), "app": self.mode, "event": event}), strict=True)
         try:  # called in the engine's thread: a failing outlet must not stop a session or an exam
             self.markers.push_sample([text], self._lsl.local_clock() if when is None else when)
         except Exception as exc:

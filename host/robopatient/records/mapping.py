@@ -3,7 +3,6 @@ that voice, read by the teaching mode as a voice profile. Plain JSON (never pick
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +24,7 @@ def write_mapping(folder: str | Path, voice: str, rows: Any, **info: Any) -> Non
     """The voice's learned force -> sound mapping (learning.MappingRow list) as plain JSON,
     replaced at each commit: what the teaching mode loads as a voice profile (no pickle)."""
     data = {"schema": MAPPING_SCHEMA, "voice": voice, **info, "rows": [r.to_dict() for r in rows]}
-    write_atomic(Path(folder) / mapping_name(voice), (json.dumps(data, indent=1, default=json_default) + "\n")
+    write_atomic(Path(folder) / mapping_name(voice), (files.to_json(data, indent=1, default=json_default) + "\n")
                  .encode("utf-8"))
 
 

@@ -160,7 +160,7 @@ def read_exam(folder: Path) -> ExamRecord:
 
 def _row(rec: ExamRecord, stamp: str) -> tuple[Any, ...]:
     return (rec.folder, rec.trainee, rec.case, rec.case_title, rec.mode, rec.created, rec.status, rec.verdict,
-            rec.score, rec.duration_s, json.dumps([m.__dict__ for m in rec.missed]), stamp, rec.error)
+            rec.score, rec.duration_s, files.to_json([m.__dict__ for m in rec.missed]), stamp, rec.error)
 
 
 def _record(row: tuple[Any, ...]) -> ExamRecord:

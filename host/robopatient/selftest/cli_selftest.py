@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 
+from robopatient import files
 from robopatient.config import ConfigError, SelftestConfig, load_config
 from robopatient.selftest.checks import (
     CheckResult,
@@ -82,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     results += guarded(["session"], check_session, config)
     results += guarded(["teaching"], check_teaching, config, mode)
     if args.json:
-        print(json.dumps([dataclasses.asdict(r) for r in results], indent=1))
+        print(files.to_json([dataclasses.asdict(r) for r in results], indent=1))
     else:
         print(format_table(results))
     return 1 if any(r.failed for r in results) else 0

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import sys
 import zipfile
 import zlib
@@ -33,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from robopatient import files
 from robopatient.errors import RobopatientError
 
 SUFFIX = ".ckpt"
@@ -73,6 +75,8 @@ def _encode(obj: Any, where: str, arrays: dict[str, np.ndarray]) -> Any:
         return name
 
     kind = type(obj)
+    if kind is float and not math.isfinite(obj):  # strict JSON has no nan/inf: tagged, and back exactly
+        return {TAG: "float", "value": repr(obj)}
     if obj is None or kind in (str, int, float, bool):  # exact types: np.float64 is a float too
         return obj
     if kind is list:
@@ -104,7 +108,7 @@ def dumps(obj: Any) -> bytes:
     """`obj` as checkpoint bytes; TypeError naming the place of anything that is not data."""
     arrays: dict[str, np.ndarray] = {}
     doc = {"format": FORMAT, "version": VERSION, "root": _encode(obj, "state", arrays)}
-    text = json.dumps(doc, separators=(",", ":")).encode("utf-8")
+    text = files.to_json(doc, strict=True, separators=(",", ":")).encode("utf-8")
     buf = io.BytesIO()
     np.savez(buf, allow_pickle=False, **{STRUCTURE: np.frombuffer(text, np.uint8)}, **arrays)
     return buf.getvalue()
@@ -149,6 +153,8 @@ def _decode(node: Any, members: dict[str, np.ndarray], used: set[str]) -> Any:
         if array.dtype != np.uint8 or array.ndim != 1:
             raise _Foreign(f"bytes stored as a {array.dtype} array of shape {array.shape}")
         return array.tobytes()
+    if tag == "float" and node.get("value") in ("nan", "inf", "-inf"):
+        return float(node["value"])
     if tag == "ndarray":
         return member()
     if tag == "scalar":
@@ -251,7 +257,6 @@ def loads(data: bytes, path: str | Path = "<checkpoint>") -> Any:
 
 
 def load(path: str | Path) -> Any:
-    from robopatient import files
     from robopatient.errors import InputError
     try:  # a regular file inside the session folder, within the size limit
         data = files.read_bytes(path, "checkpoint", no_follow=True, limit=MAX_BYTES)

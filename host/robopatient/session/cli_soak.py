@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from robopatient import files
 from robopatient.verdicts import Target, attach, judge, lines, passed
 
 JUDGED = [  # docs/reliability.md: what a soak must show
@@ -158,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
     verdicts = judge({**result, "unplugs_not_reconnected": max(0, unplugs - status.reconnects)}, JUDGED)
     attach(result, verdicts)
     if args.json:
-        print(json.dumps(result))
+        print(files.to_json(result))
     else:
         print(" ".join(f"{k}={v}" for k, v in result.items() if k not in ("verdicts", "pass")))
         print("\n".join(lines(verdicts)))

@@ -194,7 +194,7 @@ class SessionLog:
         folder = create_folder(data_dir, f"{safe_name(participant_id)}_{when:%Y%m%d-%H%M%S}", {
             f"{CHECKPOINTS_DIR}/{START_CHECKPOINT}": checkpoint.dumps(start_state),
             TRIALS: csv_line(list(TRIAL_COLUMNS)),
-            META: (json.dumps(meta, indent=1, default=json_default) + "\n").encode("utf-8"),
+            META: (files.to_json(meta, indent=1, default=json_default) + "\n").encode("utf-8"),
         }, dirs=(SAMPLES_DIR, CHECKPOINTS_DIR))
         lock.acquire(folder)  # after the rename: Windows cannot rename a folder with an open file
         return cls(folder)

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import statistics
 import subprocess
@@ -27,6 +26,7 @@ import tty
 
 import numpy as np
 
+from robopatient import files
 from robopatient.config import Config, SerialConfig
 from robopatient.protocol import Sample, encode
 from robopatient.signal import Calibration, Pipeline
@@ -208,7 +208,7 @@ def run(args: argparse.Namespace) -> int:
     verdicts = judge(result, JUDGED)
     attach(result, verdicts)
     if args.json:
-        print(json.dumps(result))
+        print(files.to_json(result))
     else:
         for k, v in result.items():
             if k not in ("verdicts", "pass"):

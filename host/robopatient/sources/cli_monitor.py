@@ -7,12 +7,12 @@ opened, or a link that delivers no frames, is exit 2 with the port and the reaso
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 
 import numpy as np
 
+from robopatient import files
 from robopatient.config import load_config
 from robopatient.errors import RobopatientError
 from robopatient.signal import make_pipeline
@@ -141,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
         "link": status.state.value,
     }
     if args.json:
-        print(json.dumps(summary))
+        print(files.to_json(summary))
     else:
         print("\n" + " ".join(f"{k}={v}" for k, v in summary.items()))
     if stats.frames == 0:

@@ -173,9 +173,18 @@ def cohort_report(folder: str) -> dict[str, Any]:
 
     from robopatient.teaching.psychometrics import analyse
     path = Path(folder)
-    meta = files.read_json(path / "cohort.json", "meta")
-    lines = files.read_text(path / "exams.jsonl", "events").splitlines()
-    rows = [files.loads_json(line, path / "exams.jsonl") for line in lines if line.strip()]
+    try:
+        meta = files.read_json(path / "cohort.json", "meta")
+        lines = files.read_text(path / "exams.jsonl", "events").splitlines()
+        rows = []
+        for number, line in enumerate(lines, 1):
+            if line.strip():
+                try:
+                    rows.append(files.loads_json(line, path / "exams.jsonl"))
+                except InputError as exc:
+                    raise InputError(path / "exams.jsonl", exc.message, f"line {number}") from exc
+    except InputError as exc:
+        raise InputError(exc.path or path, f"not a readable cohort folder: {exc.detail()}") from exc
     if not rows or not isinstance(meta, dict) or not all(isinstance(r, dict) for r in rows):
         raise InputError(path, "the cohort holds no exams (cohort.json, exams.jsonl)")
     result = analyse(rows)

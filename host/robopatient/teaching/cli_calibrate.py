@@ -5,9 +5,10 @@ robopatient.teaching.calibration). Load the file with `[teaching] calibration = 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
+
+from robopatient import files
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -29,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"robopatient teach calibrate: {exc}", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps({**cal.values(), "file": args.out}, indent=1))
+        print(files.to_json({**cal.values(), "file": args.out}, indent=1))
     else:
         print(f"wrote {args.out}: " + ", ".join(f"{k} = {v:g}" for k, v in cal.values().items()))
     return 0

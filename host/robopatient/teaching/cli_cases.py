@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
+
+from robopatient import files
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from robopatient.teaching.cases import shipped_cases
     cases = shipped_cases()
     if args.json:
-        print(json.dumps([_as_json(c) for c in cases.values()], indent=1))
+        print(files.to_json([_as_json(c) for c in cases.values()], indent=1))
         return 0
     if args.sources:
         print(sources_text(cases))

@@ -11,11 +11,12 @@ nothing waits for a clock.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
 from pathlib import Path
+
+from robopatient import files
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -59,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     with open(tmp, "w", encoding="utf-8") as f:
         for row in progress(run_cohort(config, cases, args.novices, args.experts, args.seed), total=total,
                             desc="cohort", unit="exam"):
-            f.write(json.dumps(row) + "\n")
+            f.write(files.to_json(row) + "\n")
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, out / "exams.jsonl")
@@ -68,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
             "cases": [c.name for c in cases], "exams": total, "elapsed_s": round(elapsed, 2),
             "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
             "distributions": DISTRIBUTIONS, "teaching": config_to_dict(config.teaching)}
-    write_atomic(out / "cohort.json", (json.dumps(meta, indent=1) + "\n").encode())
+    write_atomic(out / "cohort.json", (files.to_json(meta, indent=1) + "\n").encode())
     print(f"cohort: {total} exams ({args.novices} novices + {args.experts} experts x {len(cases)} cases) in "
           f"{elapsed:.1f} s -> {out}")
     return 0

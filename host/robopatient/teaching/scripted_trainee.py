@@ -89,6 +89,7 @@ class ScriptedTrainee:
     _phase: str = field(default="wait", repr=False)
     _t_done: float = field(default=0.0, repr=False)
     _next_action: int = field(default=0, repr=False)
+    _end_s: float = field(default=0.0, repr=False)  # end_s, taken once when the script starts
 
     @property
     def end_s(self) -> float:
@@ -106,6 +107,7 @@ class ScriptedTrainee:
         if self._phase == "wait" and engine.state == ExamState.READY and not engine.taring:
             source = engine.source
             source.profile = self.profile(engine.config.plate.cell_positions_mm, source.emulator.t())
+            self._end_s = self.end_s  # once: recomputed at every poll it made an exam quadratic in presses
             engine.begin()
             if self.ask_first:
                 engine.ask()
@@ -116,7 +118,7 @@ class ScriptedTrainee:
                 getattr(engine, self.actions[self._next_action][1])()
                 self._next_action += 1
         if self._phase == "pressing" and engine.state == ExamState.EXAMINING \
-                and engine.t_s >= self.end_s + self.done_delay_s:
+                and engine.t_s >= self._end_s + self.done_delay_s:
             engine.done()
             self._phase, self._t_done = "answering", engine.t_s
         elif self._phase == "answering" and engine.state == ExamState.ANSWERING \
@@ -247,7 +249,10 @@ _ITEM_KEYS = {
     "cough": {"start_s", "gap_s"},
 }
 _TOP_KEYS = {"answer", "signs", "ask_first", *_ITEM_KEYS}
-MAX_PRESSES = 2000  # presses and taps a file may hold (an exam engine's time per frame grows with them)
+# Presses and taps a file may hold. An exam's time is linear in its presses (each is ~2 s of
+# frames; tests/faults/test_hostile_files.py measures the ratio), so the cap bounds an exam's
+# length - 2000 presses are over an hour of examining, far beyond any real exam - not a cost per frame.
+MAX_PRESSES = 2000
 _HEADER = re.compile(r"^\s*\[\[\s*(press|tap|cough)\s*\]\]", re.MULTILINE)
 
 

@@ -14,7 +14,6 @@ becomes a profile with pain = intensity_per_n x force (the study's PI = 5 x F).
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -128,7 +127,7 @@ def load_profile(path: str | Path) -> VoiceProfile:
 
 def write_profile(path: str | Path, profile: VoiceProfile) -> None:
     """Atomically (a full disk leaves an earlier file whole; InputError names the path)."""
-    files.save(path, (json.dumps(profile.to_dict(), indent=1, allow_nan=False) + "\n").encode("utf-8"))
+    files.save(path, (files.to_json(profile.to_dict(), indent=1, strict=True) + "\n").encode("utf-8"))
 
 
 def profile_for(voice: str, profiles: dict[str, str]) -> VoiceProfile:

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import tempfile
 import threading
@@ -37,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from robopatient import files
 from robopatient.verdicts import Target, attach, exit_status, judge, lines
 
 TARGETS = {"frame_ms_median": 8.0, "ui_block_ms_max": 50.0}
@@ -291,7 +291,7 @@ def run(args: argparse.Namespace) -> int:
     attach(result, verdicts)
     result["meets_targets"] = result["pass"]  # the older name of "pass"
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(files.to_json(result, indent=2))
     else:
         print(f"participant window ({result['platform']}): {result['frames']} updates, "
               f"{result['updates_per_s']:.1f}/s; frame median {result['frame_ms_median']:.2f} ms, "

@@ -95,6 +95,9 @@ class Presses:
         self.offset_s = offset_s  # emulator time of t = 0 of the script
         self._starts = np.array([p.start_s for p in self.presses])
         self._ends = np.array([p.start_s + p.rise_s + p.hold_s + p.release_s for p in self.presses])
+        # the latest end among the presses so far: presses before the first index where it
+        # reaches t have all ended, so a sample looks at the few presses near t, not at all of them
+        self._ended_by = np.maximum.accumulate(self._ends) if len(self._ends) else self._ends
 
     @property
     def end_s(self) -> float:
@@ -102,10 +105,12 @@ class Presses:
 
     def force_at(self, t_s: float) -> np.ndarray:
         t = t_s - self.offset_s
-        active = np.flatnonzero((self._starts <= t) & (self._ends >= t))
+        lo = int(np.searchsorted(self._ended_by, t, "left"))
+        hi = int(np.searchsorted(self._starts, t, "right"))
         out = np.zeros(4)
-        for i in active:
-            out += self.presses[i].force_at(t)
+        for i in range(lo, hi):
+            if self._ends[i] >= t:
+                out += self.presses[i].force_at(t)
         return out
 
 
