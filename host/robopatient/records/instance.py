@@ -7,7 +7,6 @@ the file says who holds it, for the refusal a second kiosk prints.
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import IO
@@ -48,7 +47,7 @@ class InstanceLock:
                 owner = {}
             raise KioskRunning(self.folder, owner if isinstance(owner, dict) else {})
         f.truncate(0)
-        f.write((json.dumps(owner_record()) + "\n").encode())
+        f.write((files.to_json(owner_record()) + "\n").encode())
         f.flush()
         self._file = f
         return self

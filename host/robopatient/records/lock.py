@@ -13,7 +13,6 @@ stale - the kernel drops it with a killed holder.
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import sys
@@ -103,7 +102,7 @@ class FolderLock:
                 raise FolderInUse(folder, self._owner_of(folder), self.what)
             _held[folder] = f
         # replaced, never written through: a planted link there must not overwrite a file elsewhere
-        files.write_atomic(folder / self.owner, (json.dumps(owner_record()) + "\n").encode("utf-8"))
+        files.write_atomic(folder / self.owner, (files.to_json(owner_record()) + "\n").encode("utf-8"))
 
     def release(self, folder: str | Path) -> None:
         """Give the folder's lock back (no-op if this process does not hold it)."""
