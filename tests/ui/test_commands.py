@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import os
 import subprocess
@@ -64,14 +66,38 @@ def test_operator_screenshot_path():
     assert cli_kiosk.operator_path("shot").as_posix() == "shot-operator.png"
 
 
-@pytest.mark.realtime
-def test_bench_ui_runs_and_reports(qapp, capsys):
+@pytest.fixture(scope="module")
+def bench_ui(qapp) -> dict:
+    """One `bench ui --json` run (short), its JSON."""
     parser = argparse.ArgumentParser()
     cli_bench.add_arguments(parser)
     args = parser.parse_args(["--json", "--seconds", "0.7", "--paper-updates", "1", "--interactive-updates", "2"])
-    assert cli_bench.run(args) == 0
-    out = json.loads(capsys.readouterr().out)
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert cli_bench.run(args) == 0
+    return json.loads(printed.getvalue())
+
+
+@pytest.mark.realtime
+def test_bench_ui_runs_and_reports(bench_ui):
+    out = bench_ui
     assert out["frames"] > 10 and 0 < out["frame_ms_median"] < 1000
     assert out["force_to_screen_ms_median"] > 0
     assert out["paper_updates"] == 1 and out["interactive_updates"] == 2
     assert out["ui_block_ms_max_during_learning"] > 0
+
+
+@pytest.mark.realtime
+def test_bench_ui_judges_the_start_of_a_session_on_its_own(bench_ui):
+    """From Start pressed to the first main trial's sound: its own UI-block figure and verdict."""
+    out = bench_ui
+    start = out["ui_block_ms_max_session_start"]
+    assert 0 < start < 5000  # generous: this machine stalls at random; the target (50 ms) is the bench's
+    assert out["session_start_to_stimulus_s"] > 2.0  # the tare (2 s) and the practice trials come first
+    assert 0 < out["start_session_call_ms"] <= start + 1.0  # the Start call blocks the UI thread: within it
+    verdict = next(v for v in out["verdicts"] if v["key"] == "ui_block_ms_max_session_start")
+    assert verdict["value"] == start and verdict["bound"] == 50.0
+    assert verdict["verdict"] == ("PASS" if start <= 50.0 else "FAIL")
+    gaps = out["heartbeat_gaps"]  # every heartbeat gap after Start counted in one of the three figures
+    assert gaps["session_start"] > 1000 and gaps["during_learning"] > 0 and gaps["outside_learning"] > 0
+    assert all(b["phase"] in gaps and b["ms"] > 50.0 for b in out["ui_blocks_over_target"])

@@ -23,6 +23,7 @@ from robopatient.answers import Answer
 from robopatient.blocks import LinkState
 from robopatient.config import Config, ConfigError, load_config
 from robopatient.records import lsl
+from robopatient.session.create import new_session  # at kiosk start: imported at Start, it froze the windows
 from robopatient.signal import make_pipeline
 from robopatient.ui.kiosk.feed import ForceFeed, IdleReader, TappedPipeline
 from robopatient.ui.kiosk.input import KioskInput, add_shortcut
@@ -40,7 +41,7 @@ from robopatient.ui.study.operator import ConsoleRow, OperatorWindow
 from robopatient.ui.study.participant import ParticipantWindow
 from robopatient.ui.study.view import MappingLine, ParticipantView, mapping_lines, mapping_title, participant_view
 
-if TYPE_CHECKING:  # the engine loads with the first session, not at kiosk start
+if TYPE_CHECKING:
     from robopatient.session.engine import SessionEngine
 
 # The kiosk's exit status for a deliberate stop by the operator: the autostart units restart the
@@ -178,7 +179,6 @@ class KioskController(QObject, KioskParts):
         except (ConfigError, ValueError) as exc:
             self.operator.show_message(str(exc), error=True)
             return False
-        from robopatient.session.create import new_session
         self._stop_idle()
         tapped = TappedPipeline(make_pipeline(config, self.source), self.feed)
         pipeline = tapped if self.streams is None else lsl.TappedPipeline(tapped, self.streams.push_block)
