@@ -101,6 +101,19 @@ def test_every_command_offers_the_same_sources(words):
     assert tuple(source.choices) == ("serial", "nidaq", "emulator", "replay")
 
 
+def test_every_command_reading_a_replay_says_the_same_about_its_path(tmp_path):
+    from robopatient.sources.replay import trace_files
+    helps = {words: next(a.help for a in _leaf(words)._actions if a.dest == "path")
+             for words in COMMANDS if any(a.dest == "path" for a in _leaf(words)._actions)}
+    assert set(helps) >= {("monitor",), ("selftest",), ("kiosk",), ("teach", "run")}
+    assert len(set(helps.values())) == 1, helps
+    assert all(w in next(iter(helps.values())) for w in ("file", "folder"))
+    exam = tmp_path / "exam"  # and a folder is what it says: an exam folder replays its samples
+    exam.mkdir()
+    (exam / "samples.csv").write_text("t\n")
+    assert trace_files(exam) == [exam / "samples.csv"]
+
+
 def test_the_teaching_case_drawn_at_random_has_one_name_and_keeps_the_old():
     import random
 

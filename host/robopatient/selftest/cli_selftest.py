@@ -30,7 +30,7 @@ from robopatient.selftest.checks import (
     guarded,
     probe_display,
 )
-from robopatient.sources import SOURCE_NAMES
+from robopatient.sources import REPLAY_PATH_HELP, SOURCE_NAMES
 
 
 def format_table(results: list[CheckResult]) -> str:
@@ -49,7 +49,7 @@ def format_table(results: list[CheckResult]) -> str:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--source", choices=SOURCE_NAMES, help="default: acquisition.source from the config")
     p.add_argument("--port", help="serial port (default: find the board)")
-    p.add_argument("--path", help="replay source: a T<n> S<k>.txt trace or a folder of them")
+    p.add_argument("--path", help=REPLAY_PATH_HELP)
     p.add_argument("--audio", choices=("sounddevice", "none"), help="default: audio.backend from the config")
     p.add_argument("--display", default="", metavar="PLATFORM",
                    help="Qt platform for the display check (e.g. offscreen); default: Qt's own choice")

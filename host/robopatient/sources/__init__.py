@@ -16,6 +16,9 @@ from robopatient.errors import RobopatientError
 from robopatient.sources.base import Source, SourceUnavailable
 
 SOURCE_NAMES = ("serial", "nidaq", "emulator", "replay")
+# What `--path` takes, the same for every command (sources.replay.trace_files reads each form).
+REPLAY_PATH_HELP = ("replay: a trace file (a T<n> S<k>.txt trace, a per-cell trace, a session or exam samples file), "
+                    "a folder of T<n> S<k>.txt traces, or an exam or session folder (its samples)")
 
 
 def open_source(config: Config, name: str | None = None, *, port: str | None = None,
@@ -54,4 +57,4 @@ def ensure_open(source: Source) -> None:
 
 
 __all__ = ["LinkEvent", "LinkState", "RawBlock", "Source", "SourceStatus", "Units", "SOURCE_NAMES",
-           "open_source", "ensure_open", "SourceUnavailable"]
+           "REPLAY_PATH_HELP", "open_source", "ensure_open", "SourceUnavailable"]

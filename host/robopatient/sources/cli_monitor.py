@@ -16,7 +16,7 @@ import numpy as np
 from robopatient.config import load_config
 from robopatient.errors import RobopatientError
 from robopatient.signal import make_pipeline
-from robopatient.sources import SOURCE_NAMES, SourceUnavailable, ensure_open, open_source
+from robopatient.sources import REPLAY_PATH_HELP, SOURCE_NAMES, SourceUnavailable, ensure_open, open_source
 
 SILENT_WARNING_S = 2.0  # without frames this long, say so on the status line
 
@@ -24,7 +24,7 @@ SILENT_WARNING_S = 2.0  # without frames this long, say so on the status line
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--source", choices=SOURCE_NAMES, help="default: from the config (emulator)")
     p.add_argument("--port", help="serial port (default: find the board)")
-    p.add_argument("--path", help="replay: a T<n> S<k>.txt trace or a folder of them")
+    p.add_argument("--path", help=REPLAY_PATH_HELP)
     p.add_argument("--profile", default="press:15:4", help="emulator force profile (see `emulate`)")
     p.add_argument("--config", help="TOML configuration file")
     p.add_argument("--duration", type=float, default=0.0, help="run S seconds, then print a summary")

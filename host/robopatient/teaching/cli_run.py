@@ -22,7 +22,7 @@ from robopatient import files
 from robopatient.clock import RealClock, VirtualClock
 from robopatient.config import ConfigError, load_config
 from robopatient.errors import RobopatientError
-from robopatient.sources import SOURCE_NAMES
+from robopatient.sources import REPLAY_PATH_HELP, SOURCE_NAMES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trainee", help="scripted trainee: systematic, careless, random or a presses file "
                                           "(default: systematic on the emulator; none on other sources)")
     parser.add_argument("--source", choices=SOURCE_NAMES, help="force source (default: acquisition.source)")
-    parser.add_argument("--path", help="replay: a trace file (per-cell or total) or a session/exam samples file")
+    parser.add_argument("--path", help=REPLAY_PATH_HELP)
     parser.add_argument("--port", help="serial port")
     parser.add_argument("--config", help="TOML config file")
     parser.add_argument("--fast", action="store_true", help="virtual clock (emulator) / full speed (replay)")

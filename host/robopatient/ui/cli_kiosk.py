@@ -27,7 +27,7 @@ from pathlib import Path
 
 from robopatient.config import ConfigError, load_config
 from robopatient.errors import RobopatientError
-from robopatient.sources import SOURCE_NAMES
+from robopatient.sources import REPLAY_PATH_HELP, SOURCE_NAMES
 from robopatient.ui.kiosk.start import open_player_or_silent, operator_path, write_pair  # noqa: F401 (operator_path: API)
 
 STUDY_ONLY = ("full", "participant", "voice", "start", "autopilot")
@@ -44,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--source", choices=SOURCE_NAMES,
                         help="force source (default: acquisition.source; emulator with --demo)")
     parser.add_argument("--port", help="serial port of the board (default: found by USB id)")
-    parser.add_argument("--path", help="replay: a trace file or folder")
+    parser.add_argument("--path", help=REPLAY_PATH_HELP)
     parser.add_argument("--participant", help="participant id; with --start the session begins at once")
     parser.add_argument("--voice", default="", help="first voice (default: counterbalanced by participant number)")
     parser.add_argument("--start", action="store_true", help="start the session immediately (needs --participant)")
@@ -233,7 +233,12 @@ def _run_study(args: argparse.Namespace, config, app) -> int:
     try:
         app.exec()
     finally:
-        controller.dispose()
+        # After a stop signal the process ends at once (SignalQuit.exit_code): no interpreter
+        # teardown for live windows to crash, so deleting them would only delay the exit.
+        if stop.received is not None:
+            controller.shutdown()
+        else:
+            controller.dispose()
         stop.close()
         source.close()
         player.close()

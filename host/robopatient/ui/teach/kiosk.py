@@ -121,7 +121,11 @@ def run_teach(args: argparse.Namespace, config: Config, app) -> int:
         finally:
             stop.close()
     finally:
-        controller.dispose()
+        # after a stop signal the process ends at once (SignalQuit.exit_code): see ui/cli_kiosk.py
+        if stop is not None and stop.received is not None:
+            controller.shutdown()
+        else:
+            controller.dispose()
         source.close()
         player.close()
     return stop.exit_code(result["code"]) if stop is not None else result["code"]
