@@ -1,6 +1,6 @@
 """The kiosk stops like a desktop program: Ctrl+C and SIGTERM end it in order (the session's END in
-its log, exit 130, no traceback, no Qt painting warnings), on a real X server (Xvfb, the xcb plugin
-the kiosk PCs use); and one kiosk per data folder."""
+its log, the teaching exam's abort and its interrupted mark, exit 130, no traceback, no Qt painting
+warnings), on a real X server (Xvfb, the xcb plugin the kiosk PCs use); and one kiosk per data folder."""
 
 from __future__ import annotations
 
@@ -71,6 +71,33 @@ def test_a_stop_signal_ends_the_demo_in_order(xvfb, tmp_path, sig):
     assert elapsed < 10.0, elapsed  # 2 s on a quiet machine; generous bound for a loaded one
     last = _session_events(data)[-1]
     assert last["kind"] == "state" and last["state"] == "end"  # the session's END is in its log
+
+
+@pytest.mark.realtime
+def test_a_stop_signal_ends_a_teaching_exam_in_order(xvfb, tmp_path):
+    data = tmp_path / "data"
+    proc = _kiosk("--mode", "teach", "--demo", "--trainee", "systematic", "--case", "appendicitis",
+                  "--data-dir", data, env=xvfb)
+    try:
+        deadline = time.monotonic() + 120
+        while not _session_events(data):  # the scripted trainee's exam has begun
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read() if proc.stderr else ""
+            time.sleep(0.2)
+        time.sleep(1.0)
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        elapsed = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "QBackingStore" not in err, err
+    assert elapsed < 10.0, elapsed  # well under 2 s on a quiet machine; generous bound for a loaded one
+    last = _session_events(data)[-1]
+    assert last["kind"] == "state" and last["state"] == "aborted"  # the exam's end is in its log
+    exam = next(data.glob("*/events.jsonl")).parent
+    assert (exam / "interrupted.json").is_file() and not (exam / "debrief.json").exists()  # kept, marked unfinished
 
 
 @pytest.mark.realtime
