@@ -42,6 +42,7 @@ LIMITS: dict[str, int] = {
     "prior": 64 * MiB, "participant": 64 * MiB, "meta": 16 * MiB, "debrief": 16 * MiB,
     "trials": 64 * MiB, "events": 256 * MiB, "samples": 256 * MiB, "checkpoint": 256 * MiB,
     "owner": 64 * 1024, "trace": 512 * MiB, "file": 64 * MiB, "statement": 4 * MiB,
+    "sound": 64 * MiB, "image": 32 * MiB,
 }
 MAX_DEPTH = 64  # nesting of JSON/TOML: the program's own files nest 6 deep at most
 

@@ -2,7 +2,7 @@
 hostile values planted in their structure (deep nesting, nan/inf, 1e999, huge integers, wrong
 types, huge strings). Each reader must succeed or raise the user error (RobopatientError: one
 line naming the file), never anything else, within bounded time and memory; the wire decoder
-must never raise at all. About a minute on a 2-core machine (hypothesis, derandomised in CI)."""
+must never raise at all. About a minute and a half on a 2-core machine (hypothesis, derandomised in CI)."""
 
 from __future__ import annotations
 
@@ -95,6 +95,67 @@ def _trace(path: Path) -> Any:
     return reference_format.read_trace(path)
 
 
+EXAM_JSON = (b'{"schema": "robopatient.exam/1", "trainee": "t", "mode": "practice", "case": {"name": "normal"}, '
+             b'"created": "2026-01-01T10:00:00", "host": {"node": "k"}}')
+
+
+def _records(folder: Path) -> Any:
+    """An exam's debrief as the records read it: xAPI statements and the trainee index's row."""
+    from robopatient.config import XapiConfig
+    from robopatient.records import trainee_index, xapi
+    (folder / "exam.json").write_bytes(EXAM_JSON)
+    trainee_index.read_exam(folder)
+    return xapi.exam_statements(folder, XapiConfig(endpoint="http://127.0.0.1:9/xAPI/"))
+
+
+def _analysis_session(folder: Path) -> Any:
+    from robopatient.analysis.loading import load_session_folder
+    return load_session_folder(folder)
+
+
+def _cohort(folder: Path) -> Any:
+    from robopatient.teaching.cli_bench import cohort_report
+    (folder / "cohort.json").write_text('{"seed": 1, "elapsed_s": 10}')
+    return cohort_report(str(folder))
+
+
+def _bank(path: Path) -> Any:
+    from robopatient.audio.bank import load_manifest_bank
+    return load_manifest_bank(path)
+
+
+def _sound(path: Path) -> Any:
+    from robopatient.audio.bank import read_wav
+    return read_wav(path)
+
+
+def _seed_sound() -> bytes:
+    import io
+
+    import soundfile as sf
+    buf = io.BytesIO()
+    sf.write(buf, (0.3 * np.sin(np.arange(800) / 5.0)).astype(np.float32), 8000, format="WAV")
+    return buf.getvalue()
+
+
+def _face(folder: Path) -> Any:
+    from robopatient.face.pack import FacePack
+    (folder / "1.png").write_bytes((folder / "0.png").read_bytes())
+    pack = FacePack(folder)
+    return pack.frame(1)
+
+
+def _seed_face() -> bytes:
+    from PySide6.QtCore import QBuffer, QIODevice
+    from PySide6.QtGui import QColor, QImage
+    img = QImage(12, 10, QImage.Format.Format_ARGB32)
+    img.fill(QColor(200, 120, 90))
+    buf = QBuffer()
+    buf.open(QIODevice.OpenModeFlag.WriteOnly)
+    img.save(buf, "PNG")
+    return bytes(buf.data())
+
+
 def _seed_prior() -> bytes:
     from robopatient.config import LearningConfig
     from robopatient.learning.prior import Member, build_prior
@@ -147,6 +208,20 @@ READERS: dict[str, tuple[Callable[[Path], Any], Callable[[], bytes]]] = {
                      lambda: b'{"score": 80, "coverage": {"fraction": 0.5}, "answer": {"correct": true}}'),
     "checkpoint": (_checkpoint, _seed_checkpoint),
     "trace": (_trace, lambda: b"Time LC_1 LC_2 LC_3 LC_4\n0 1 2 3 4\n0.001 1.5 2 3 4\n0.002 1 2 3.5 4\n"),
+    "records debrief.json": (_in_folder("debrief.json", _records),
+                             lambda: b'{"score": 62.5, "verdict": "fail", "duration_s": 41.2, "finished": '
+                                     b'"2026-01-01T10:01:00", "checklist": [{"id": "force_safe", "passed": false, '
+                                     b'"critical": true, "detail": "Too hard"}], "answer": {"named": "rif"}}'),
+    "analysis session.json": (_in_folder("session.json", _analysis_session), _seed_session),
+    "cohort exams.jsonl": (_in_folder("exams.jsonl", _cohort),
+                           lambda: b'{"trainee": "n1", "group": "novice", "case": "normal", "score": 50.0, '
+                                   b'"verdict": "fail", "checklist": [{"id": "safe", "passed": false, "credit": 0}]}\n'
+                                   b'{"trainee": "e1", "group": "expert", "case": "normal", "score": 90.0, '
+                                   b'"verdict": "pass", "checklist": [{"id": "safe", "passed": true, "credit": 1}]}\n'),
+    "sound bank manifest": (_bank, lambda: b'schema = "robopatient.bank/1"\nname = "x"\nlevel = "voice"\n'
+                                           b'[voices]\nmale = ["a.wav", "b.wav"]\n'),
+    "sound file": (_sound, _seed_sound),
+    "face frame": (_in_folder("0.png", _face), _seed_face),
 }
 
 # ------------------------------------------------------------------ hostile inputs
@@ -222,8 +297,8 @@ def test_every_reader_gives_success_or_the_user_error_for_hostile_input(name, tm
     path.parent.mkdir()
     _check(reader, path, seed)  # the seed itself is read
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    toml = name in ("case", "trainee", "config")
-    binary = name == "checkpoint"
+    toml = name in ("case", "trainee", "config", "sound bank manifest")
+    binary = name in ("checkpoint", "sound file", "face frame")
     strategy = mutated(seed) if binary else st.one_of(mutated(seed), planted(seed, toml))
 
     @SETTINGS

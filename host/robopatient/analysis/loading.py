@@ -20,7 +20,6 @@ and named in `load_paths(..., skipped=[...])`.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import re
@@ -29,9 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
+from robopatient import files
 from robopatient import reference_format as rf
 from robopatient.answers import Answer
-from robopatient.errors import RobopatientError
+from robopatient.errors import InputError, RobopatientError
 from robopatient.progress import progress_bar
 
 # Short names of the answers for the analysis' tables and counts (the members of Answer).
@@ -203,10 +203,10 @@ def load_session_folder(folder: str | Path, *, strict: bool = True) -> list[Sess
     from robopatient.session.logs import committed_rows
     folder = Path(folder)
     meta_path, trials_path = folder / SESSION_MARKER, folder / SESSION_TRIALS
-    try:
-        meta = json.loads(meta_path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise LoadError(meta_path, f"cannot read: {exc}") from exc
+    try:  # through the input gate: regular file, no link, size and nesting bounded
+        meta = files.read_json(meta_path, "meta", no_follow=True)
+    except InputError as exc:
+        raise LoadError(meta_path, exc.detail()) from exc
     if not isinstance(meta, dict):
         raise LoadError(meta_path, "expected a JSON object")
     participant = str(meta.get("participant") or meta.get("participant_id") or folder.name)

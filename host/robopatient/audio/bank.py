@@ -40,14 +40,15 @@ lets the player mix a cut voice's fade-out, a new voice and a cue without clippi
 
 from __future__ import annotations
 
+import io
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from robopatient.errors import RobopatientError
+from robopatient.errors import InputError, RobopatientError
+from robopatient.files import read_bytes, read_toml
 
 MANIFEST = "bank.toml"
 SCHEMA = "robopatient.bank/1"
@@ -113,8 +114,12 @@ def read_wav(path: str | Path) -> tuple[np.ndarray, int]:
     path = Path(path)
     if not path.is_file():
         raise BankError(f"sound file not found: {path}")
+    try:  # through the input gate: a regular file within the size limit (a FIFO would block)
+        raw = read_bytes(path, "sound")
+    except InputError as exc:
+        raise BankError(str(exc)) from exc
     try:
-        data, rate = sf.read(path, dtype="float32", always_2d=True)
+        data, rate = sf.read(io.BytesIO(raw), dtype="float32", always_2d=True)
     except (sf.LibsndfileError, RuntimeError) as exc:
         raise BankError(f"{path}: not a readable sound file ({exc})") from exc
     if data.shape[0] == 0:
@@ -171,11 +176,9 @@ def build_bank(name: str, files: dict[str, list[Path]], level: str, path: Path,
 
 def load_manifest_bank(manifest: Path) -> VoiceBank:
     try:
-        doc = tomllib.loads(manifest.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise BankError(f"cannot read {manifest}: {exc.strerror or exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise BankError(f"{manifest}: not valid TOML: {exc}") from exc
+        doc = read_toml(manifest, "config")
+    except InputError as exc:  # not readable, not regular, too big, not UTF-8, not TOML, too deep
+        raise BankError(str(exc)) from exc
     if doc.get("schema") != SCHEMA:
         raise BankError(f"{manifest}: schema must be {SCHEMA!r}, got {doc.get('schema')!r}")
     unknown = set(doc) - {"schema", "name", "level", "voices", "levels", "licence", "description"}

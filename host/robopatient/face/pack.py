@@ -12,13 +12,15 @@ import re
 import threading
 from pathlib import Path
 
-from PySide6.QtCore import QRect, Qt
+from PySide6.QtCore import QBuffer, QByteArray, QIODevice, QRect, Qt
 from PySide6.QtGui import QImage, QImageReader, QTransform
 
-from robopatient.errors import RobopatientError
+from robopatient import files
+from robopatient.errors import InputError, RobopatientError
 from robopatient.face.units import frame_index
 
 _FRAME = re.compile(r"^(\d+)\.png$", re.IGNORECASE)
+MAX_PIXELS = 4096 * 4096  # a frame's size: far above a face on a kiosk screen, far below a bomb's
 
 
 class FacePackError(RobopatientError):
@@ -93,16 +95,30 @@ class FacePack:
         self.size = self.frame(0).size().toTuple()
 
     @staticmethod
-    def _read_size(path: Path) -> tuple[int, int]:
-        reader = QImageReader(str(path))
+    def _bytes(path: Path) -> QByteArray:
+        """The frame's bytes through the input gate (a regular file within the size limit)."""
+        try:
+            return QByteArray(files.read_bytes(path, "image"))
+        except InputError as exc:
+            raise FacePackError(str(exc)) from exc
+
+    @classmethod
+    def _read_size(cls, path: Path) -> tuple[int, int]:
+        buffer = QBuffer()
+        buffer.setData(cls._bytes(path))
+        buffer.open(QIODevice.OpenModeFlag.ReadOnly)
+        reader = QImageReader(buffer)
         size = reader.size()
         if not reader.canRead() or size.width() <= 0:
             raise FacePackError(f"{path}: not a readable PNG image ({reader.errorString()})")
+        if size.width() * size.height() > MAX_PIXELS:  # read from the header, before any decoding
+            raise FacePackError(f"{path}: {size.width()} x {size.height()} pixels, more than a face frame "
+                                f"may have ({MAX_PIXELS})")
         return size.width(), size.height()
 
     def _decode(self, index: int) -> QImage:
         path = self.files[index]
-        img = QImage(str(path))
+        img = QImage.fromData(self._bytes(path))
         if img.isNull():
             raise FacePackError(f"{path}: not a readable PNG image")
         if (img.width(), img.height()) != self._source_size:

@@ -70,7 +70,7 @@ def acquire(folder: str | Path) -> None:
     with _guard:
         if folder in _held:
             raise SessionInUse(folder, _owner_of(folder))
-        f = open(folder / LOCKED, "rb")  # noqa: SIM115 (held open for the life of the lock)
+        f = os.fdopen(files.open_regular(folder / LOCKED, os.O_RDONLY), "rb")  # held for the life of the lock
         if not _try_lock(f):
             f.close()
             raise SessionInUse(folder, _owner_of(folder))

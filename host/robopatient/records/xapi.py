@@ -61,9 +61,12 @@ class XapiError(Exception):
         self.status = status
 
 
-def _timestamp(local_iso: str) -> str:
+def _timestamp(local_iso: str, path: Path) -> str:
     """exam.json's naive local time as ISO 8601 with the kiosk's UTC offset."""
-    return datetime.fromisoformat(local_iso).astimezone().isoformat(timespec="milliseconds")
+    try:
+        return datetime.fromisoformat(local_iso).astimezone().isoformat(timespec="milliseconds")
+    except ValueError:  # the one parse of one value: the file's, not a bug
+        raise InputError(path, f"{local_iso!r} is not a date and time (ISO 8601)") from None
 
 
 def _read(path: Path) -> dict[str, Any]:
@@ -118,7 +121,7 @@ def exam_statements(folder: str | Path, config: XapiConfig) -> list[dict[str, An
     }
     created = str(meta.get("created") or "")
     out = [{"id": sid("attempted"), "verb": {"id": VERBS["attempted"], "display": {"en-US": "attempted"}},
-            **common, "timestamp": _timestamp(created)}]
+            **common, "timestamp": _timestamp(created, folder / "exam.json")}]
     if not has_debrief:
         return out
     d = _read(folder / "debrief.json")
@@ -137,7 +140,7 @@ def exam_statements(folder: str | Path, config: XapiConfig) -> list[dict[str, An
                             ext + "answer": {"named": answer.get("named"), "correct": answer.get("correct")}}
     finished = str(d.get("finished") or created)
     out.append({"id": sid("completed"), "verb": {"id": VERBS["completed"], "display": {"en-US": "completed"}},
-                **common, "result": result, "timestamp": _timestamp(finished)})
+                **common, "result": result, "timestamp": _timestamp(finished, folder / "debrief.json")})
     return out
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import statistics
 import tempfile
 import time
@@ -167,6 +168,25 @@ def measure_throughput(block: int, repeats: int) -> dict[str, Any]:
     return out
 
 
+def _cohort_row(row: Any, path: Any) -> dict[str, Any]:
+    """One exam of exams.jsonl as `teach cohort` writes it (what the psychometrics read), or InputError."""
+    def text(v: Any) -> bool:
+        return isinstance(v, str)
+
+    def item(i: Any) -> bool:
+        credit = i.get("credit") if isinstance(i, dict) else None
+        return (isinstance(i, dict) and text(i.get("id")) and isinstance(i.get("passed"), bool)
+                and isinstance(credit, (int, float)) and not isinstance(credit, bool) and math.isfinite(credit))
+    ok = (isinstance(row, dict) and all(text(row.get(k)) for k in ("trainee", "group", "case", "verdict"))
+          and isinstance(row.get("score"), (int, float)) and not isinstance(row.get("score"), bool)
+          and math.isfinite(row["score"]) and isinstance(row.get("checklist"), list)
+          and all(item(i) for i in row["checklist"]))
+    if not ok:
+        raise InputError(path, "not an exam of a cohort (trainee, group, case, verdict: text; score: a finite "
+                               "number; checklist: items with id, passed and credit)")
+    return row
+
+
 def cohort_report(folder: str) -> dict[str, Any]:
     """The psychometrics of a `teach cohort` folder, with how long the cohort took to run."""
     from pathlib import Path
@@ -180,7 +200,7 @@ def cohort_report(folder: str) -> dict[str, Any]:
         for number, line in enumerate(lines, 1):
             if line.strip():
                 try:
-                    rows.append(files.loads_json(line, path / "exams.jsonl"))
+                    rows.append(_cohort_row(files.loads_json(line, path / "exams.jsonl"), path / "exams.jsonl"))
                 except InputError as exc:
                     raise InputError(path / "exams.jsonl", exc.message, f"line {number}") from exc
     except InputError as exc:
