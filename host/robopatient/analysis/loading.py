@@ -206,7 +206,8 @@ def load_session_folder(folder: str | Path, *, strict: bool = True) -> list[Sess
     try:  # through the input gate: regular file, no link, size and nesting bounded
         meta = files.read_json(meta_path, "meta", no_follow=True)
     except InputError as exc:
-        raise LoadError(meta_path, exc.detail()) from exc
+        detail = exc.detail()
+        raise LoadError(meta_path, detail if detail.startswith("cannot") else f"cannot read: {detail}") from exc
     if not isinstance(meta, dict):
         raise LoadError(meta_path, "expected a JSON object")
     participant = str(meta.get("participant") or meta.get("participant_id") or folder.name)
