@@ -96,7 +96,7 @@ class FolderLock:
         with _guard:
             if folder in _held:
                 raise FolderInUse(folder, self._owner_of(folder), self.what)
-            f = open(folder / self.locked, "rb")  # noqa: SIM115 (held open for the life of the lock)
+            f = os.fdopen(files.open_regular(folder / self.locked, os.O_RDONLY), "rb")  # held for the life of the lock
             if not try_lock(f):
                 f.close()
                 raise FolderInUse(folder, self._owner_of(folder), self.what)
