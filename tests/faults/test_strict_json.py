@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from robopatient import cli, files
-from robopatient.records import lock
 from robopatient.records.events import EVENTS, append_events
 from robopatient.records.mapping import mapping_name, write_mapping
 from robopatient.session import checkpoint, logs
@@ -76,7 +75,7 @@ def test_session_json_events_checkpoint_and_mapping_hold_no_nan(tmp_path):
         assert strict((folder / mapping_name("male")).read_text())["rows"] == [
             {"force_n": 5.0, "amplitude": None, "pitch": None}]
     finally:
-        lock.release(log.folder)
+        logs.FOLDER_LOCK.release(log.folder)
 
 
 def _exam(data: Path, debrief: str) -> None:
