@@ -25,12 +25,46 @@ def _on_ci() -> bool:
 
 
 # A test with one of these markers is slow too: `pytest -m "not slow"` (the fast loop) leaves it out.
-SLOW_KINDS = ("packaging", "simboard", "jack", "crash", "realtime")
+SLOW_KINDS = ("packaging", "build", "simboard", "jack", "crash", "realtime")
+
+# Cases of parametrized tests that are slow (CI runs them; the fast loop keeps the other cases of
+# each test, so every behaviour stays in it). Whole tests are marked where they are defined.
+SLOW_CASES = {
+    "tests/teaching/test_assessment.py::test_systematic_passes_and_careless_fails_every_case": (
+        "appendicitis_cough", "appendicitis_guarding", "cholecystitis", "cystitis", "diverticulitis",
+        "mesenteric_ischaemia", "pancreatitis", "peritonitis"),
+    "tests/teaching/test_signs.py::test_every_case_plays_with_the_systematic_trainee": (
+        "appendicitis_cough", "appendicitis_guarding", "cholecystitis", "cystitis", "diverticulitis",
+        "mesenteric_ischaemia", "pancreatitis", "peritonitis"),
+    "tests/teaching/test_cohort.py::test_the_simulated_exam_judges_a_trainee_as_the_kiosk_does": (
+        "cholecystitis", "peritonitis"),
+    "tests/faults/test_teaching_faults.py::test_bad_case_file_through_teach_run": (
+        "text2-words2", "text3-words3", "text4-words4", "text5-words5"),
+    "tests/faults/test_hostile_folders.py::test_a_checkpoint_that_does_not_fit_the_session_is_refused_naming_it": (
+        "bad-stop-rule", "voice-missing"),
+    "tests/faults/test_wire_and_ports.py::test_a_board_calibration_of_zero_or_nan_is_refused_and_forces_stay_finite": (
+        "nan",),
+    "tests/learning/test_ppo.py::test_seeded_runs_are_deterministic": ("interactive",),
+    "tests/learning/test_ppo.py::test_checkpoint_and_resume_continue_exactly": (
+        "interactive-discrete", "interactive-continuous"),
+    "tests/audio/test_variants.py::test_preserve_formants_keeps_duration_and_formants": ("0.7", "1.1", "1.3"),
+    "tests/audio/test_variants.py::test_preserve_formants_on_the_voices": ("male",),
+    "tests/audio/test_measures.py::test_formants_of_a_steady_low_voice": ("100.0",),
+}
+
+
+def pytest_configure(config):
+    # Workers of `-n 2` get a core each: one BLAS and torch thread per worker (the workers inherit
+    # this), or their thread pools spin against each other (a formant test: 6 s alone, 45 s so).
+    if getattr(config.option, "numprocesses", None):
+        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
 
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        if any(item.get_closest_marker(kind) for kind in SLOW_KINDS):
+        name, _, case = item.nodeid.rstrip("]").partition("[")
+        if any(item.get_closest_marker(kind) for kind in SLOW_KINDS) or case in SLOW_CASES.get(name, ()):
             item.add_marker(pytest.mark.slow)
 
 

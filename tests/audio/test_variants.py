@@ -150,6 +150,7 @@ def test_bad_mode_is_refused():
 
 
 @pytest.mark.parametrize("mode", ["resample", "preserve-duration", "preserve-formants"])
+@pytest.mark.realtime
 def test_rendering_every_variant_is_fast(mode):
     """12 tracks x 16 variants; target < 2 s (generous bound here, the bench prints the time)."""
     bank = load_bank()
@@ -186,6 +187,7 @@ def test_preserve_formants_on_the_voices(voice):
 
 
 @pytest.mark.parametrize("pitch", PITCHES)
+@pytest.mark.slow
 def test_preserve_formants_keeps_the_voices_formants(pitch):
     """Over the default tracks, F1 and F2 at the same moment (`formant_ratio`) within 5 % of the
     original (bank median; measured 0.972-1.020), where resampling moves them by the factor;

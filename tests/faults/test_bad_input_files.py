@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from robopatient import reference_format as rf
 
@@ -35,6 +36,7 @@ def _voice(root, subject=1, forces=None):
     return d
 
 
+@pytest.mark.slow
 def test_non_finite_values_in_analysis_input_exclude_the_trial_visibly(faults, tmp_path):
     _voice(tmp_path / "study", forces={2: (1000, np.inf), 3: (50, np.nan)})
     res = faults.robopatient("analyze", tmp_path / "study", "--out", tmp_path / "report", "--json")
@@ -48,6 +50,7 @@ def test_non_finite_values_in_analysis_input_exclude_the_trial_visibly(faults, t
     assert "2 trials excluded" in html
 
 
+@pytest.mark.slow
 def test_traces_without_an_experiment_table_are_named_as_skipped(faults, tmp_path):
     d = _voice(tmp_path / "study")
     orphan = tmp_path / "study" / "S2" / "Male"

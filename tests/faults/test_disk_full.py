@@ -13,6 +13,8 @@ import os
 import shutil
 from pathlib import Path
 
+import pytest
+
 from robopatient import cli
 from robopatient.session import logs
 
@@ -29,6 +31,7 @@ def _fill(mount: Path, leave: int) -> Path:
     return filler
 
 
+@pytest.mark.slow
 def test_disk_full_mid_session_keeps_committed_trials_and_resume_finishes(faults, small_fs, short_config):
     filler = _fill(small_fs, 170_000)  # a 5-trial session needs ~330 kB
     res, folder = faults.run_fast(short_config, small_fs / "data")
@@ -45,6 +48,7 @@ def test_disk_full_mid_session_keeps_committed_trials_and_resume_finishes(faults
     assert [r["seq"] for r in logs.read_trials(folder).rows] == ["1", "2", "3", "4", "5"]
 
 
+@pytest.mark.slow
 def test_disk_full_during_export_leaves_no_partial_export(faults, finished, small_fs):
     _fill(small_fs, 40_000)
     res = faults.robopatient("session", "export", finished, "--out", small_fs / "export")

@@ -49,6 +49,7 @@ def _analyze(data: Path, out: Path, capsys) -> tuple[int, str]:
     return rc, capsys.readouterr().err
 
 
+@pytest.mark.realtime
 def test_analyze_time_is_linear_in_the_number_of_exams(one_exam, tmp_path, capsys):
     times = {}
     for n in (100, 300):
@@ -88,6 +89,7 @@ def test_one_malformed_exam_is_skipped_and_named_and_the_report_is_made(one_exam
         assert [r["trainee"] for r in csv.DictReader(f)] == ["ana"]
 
 
+@pytest.mark.slow
 def test_an_id_starting_with_a_dot_gives_a_visible_exam(tmp_path, capsys):
     folder, _ = teach_json("--case", "normal", "--trainee", "careless", "--fast", "--trainee-id", ".hidden",
                            "--out", str(tmp_path / "e"))

@@ -132,6 +132,7 @@ def test_liveness_is_judged_by_pid_host_and_start_time_not_pid_alone(tmp_path):
     assert exam_log.exam_status(running) == "running"
 
 
+@pytest.mark.slow
 def test_teach_run_starts_beside_hostile_exam_folders(tmp_path, faults):
     """What the kiosk does at start (recovery of the data folder), through `teach run`."""
     before = _outside(tmp_path)

@@ -47,6 +47,7 @@ def chord(qtbot, window, sequence: str) -> None:
     QApplication.processEvents()
 
 
+@pytest.mark.slow
 def test_participant_window_chords_do_nothing_and_operator_chords_need_confirmation(qtbot, controller):
     c, ui = controller, controller.config.ui
     assert c.start_session("P1")

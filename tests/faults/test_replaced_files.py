@@ -38,6 +38,7 @@ def _refused_and_intact(res, path: Path, before: bytes) -> None:
     assert not [p for p in path.parent.iterdir() if p.name.endswith(".tmp")]
 
 
+@pytest.mark.slow
 def test_learn_prior_over_an_existing_prior_on_a_full_disk_keeps_it(faults, participants_dir, small_fs):
     out = small_fs / "prior.json"
     first = faults.robopatient("learn", "prior", "--from", participants_dir, "--out", out)
@@ -48,6 +49,7 @@ def test_learn_prior_over_an_existing_prior_on_a_full_disk_keeps_it(faults, part
                         out, before)
 
 
+@pytest.mark.slow
 def test_teach_profile_over_an_existing_profile_on_a_full_disk_keeps_it(faults, finished, small_fs):
     first = faults.robopatient("teach", "profile", "--from", finished, "--out", small_fs)
     assert first.returncode == 0, first.stderr

@@ -104,6 +104,7 @@ def test_corrupt_row_in_the_middle_stops_with_file_and_line_and_changes_nothing(
     assert faults.tree(session_copy) == before
 
 
+@pytest.mark.realtime
 def test_a_running_session_cannot_be_resumed_by_a_second_process(faults, tmp_path):
     cmd = [sys.executable, "-m", "robopatient", "session", "run", "--autopilot", "parametric",
            "--participant", "P1", "--audio", "none", "--quiet", "--out", str(tmp_path)]
@@ -128,6 +129,7 @@ def test_a_running_session_cannot_be_resumed_by_a_second_process(faults, tmp_pat
         third.wait(10)
 
 
+@pytest.mark.slow
 def test_export_into_a_used_folder_is_refused_and_force_replaces_it_whole(faults, finished, tmp_path):
     out = tmp_path / "export"
     assert faults.robopatient("session", "export", finished, "--out", out).returncode == 0

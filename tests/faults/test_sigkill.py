@@ -61,6 +61,7 @@ def test_a_session_started_from_a_population_prior_resumes_with_the_same_decisio
     _kill_and_resume(faults, tmp_path, config, 3)
 
 
+@pytest.mark.crash
 def test_a_bayes_session_resumes_with_the_same_decisions(faults, tmp_path):
     """12 trials per voice: past the bayes agent's first 8 answers (covering the levels), into
     Bayes-UCB on its posterior; started from a population prior, which sets its prior sds."""

@@ -50,6 +50,7 @@ def test_bad_case_file_through_teach_run(tmp_path: Path, text, words):
     assert not out.exists()  # nothing half-made
 
 
+@pytest.mark.slow
 def test_missing_case_file_and_unknown_case(tmp_path: Path):
     assert_refused(teach("run", "--case", str(tmp_path / "nope.toml"), "--fast", "--out", str(tmp_path / "x")),
                    "nope.toml", "cannot read the case file")
@@ -58,6 +59,7 @@ def test_missing_case_file_and_unknown_case(tmp_path: Path):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.slow
 def test_bad_trainee_file(tmp_path: Path):
     f = tmp_path / "hand.toml"
     f.write_text('answer = "appendix"\n[[press]]\nregion = "umbilical"\nforce_n = 5\n')
@@ -69,6 +71,7 @@ def test_bad_trainee_file(tmp_path: Path):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.slow
 def test_bad_voice_profile_and_config(tmp_path: Path):
     profile = tmp_path / "female.json"
     profile.write_text(json.dumps({"schema": "robopatient.voice_profile/1", "voice": "female",
@@ -90,6 +93,7 @@ def test_bad_voice_profile_and_config(tmp_path: Path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_bad_replay_trace(tmp_path: Path):
     trace = tmp_path / "trace.txt"
     trace.write_text("Time LC_1 LC_2 LC_3 LC_4\n0 1 1 1 1\n0.001 1 1 x 1\n")

@@ -36,6 +36,7 @@ def _monitor_during(faults, emu, seconds: float, *commands: str):
     return box["res"]
 
 
+@pytest.mark.realtime
 def test_corrupt_and_dropped_frames_cost_only_those_frames(faults, emulator):
     emu = emulator("--rate", "80", "--profile", "press:12:1")
     res = _monitor_during(faults, emu, 4, "corrupt 7", "drop 5")
@@ -46,6 +47,7 @@ def test_corrupt_and_dropped_frames_cost_only_those_frames(faults, emulator):
     assert s["frames"] > 250 and s["link"] == "connected"
 
 
+@pytest.mark.realtime
 def test_unplug_and_replug_of_the_emulated_board_reconnects_and_counts_the_gap(faults, emulator):
     res = _monitor_during(faults, emulator("--rate", "80"), 6, "disconnect 1.5")
     assert res.returncode == 0, res.stderr
@@ -122,6 +124,7 @@ def test_monitor_on_a_busy_port_says_who_cannot_open_it(faults, emulator):
     assert emu.pty in out.stderr and "lock" in out.stderr.lower()
 
 
+@pytest.mark.realtime
 def test_monitor_on_a_silent_port_fails_with_the_reason(faults):
     master, slave = os.openpty()  # a port that opens but where no board answers
     try:

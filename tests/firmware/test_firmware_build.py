@@ -24,6 +24,7 @@ def _need(*tools: str) -> None:
         pytest.skip(f"missing tool: {', '.join(missing)} not installed (see scripts/apt-packages.txt)")
 
 
+@pytest.mark.build
 def test_core_unit_tests_pass_under_sanitizers():
     _need("make", "g++", "python3")
     run = _make("test")
@@ -39,6 +40,7 @@ def test_core_unit_tests_pass_under_sanitizers():
     assert len(re.findall(r"^PASS \w+$", out, re.M)) == int(summary.group(1))
 
 
+@pytest.mark.build
 def test_golden_vectors_reach_the_cpp_tests():
     _need("make", "g++", "python3")
     _make("test")
@@ -94,6 +96,7 @@ def test_image_uses_no_heap_string_or_hardwareserial(built_image):
     assert {"__vector_18", "__vector_19", "__vector_5", "capture_reset_cause"} <= names
 
 
+@pytest.mark.build
 def test_uno_image_builds_too(built_image):
     _need("avr-gcc")
     run = _make("BOARD=uno")

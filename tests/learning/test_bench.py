@@ -5,6 +5,7 @@ import pytest
 from robopatient.cli import main
 
 
+@pytest.mark.slow
 def test_bench_json_and_plots(participants_dir, tmp_path, capsys):
     files = [str(participants_dir / "S4_Male.additive.json"), str(participants_dir / "S6_Male.interaction.json")]
     code = main(["bench", "learn", "--participants", *files, "--agents", "interactive,random,thompson,paper",
@@ -89,6 +90,7 @@ def test_lopo_scores_each_participant_with_a_prior_that_holds_nobody_of_that_per
         held_out_priors(prior_from_paths([str(participants_dir / "S4_Male.additive.json")]), participants[:1])
 
 
+@pytest.mark.slow
 def test_bench_lopo_json_has_prior_agents_sample_efficiency_and_ppo_diagnostics(participants_dir, capsys):
     files = [str(participants_dir / "S4_Male.additive.json"), str(participants_dir / "S5_Male.additive.json")]
     assert main(["bench", "learn", "--participants", *files, "--agents", "interactive,thompson,random",

@@ -65,6 +65,7 @@ def test_on_the_study_participants_interactive_beats_paper(participants_dir):
 
 
 @pytest.mark.parametrize("name", ["paper", "interactive", "thompson", "bayes"])
+@pytest.mark.realtime
 def test_act_and_update_are_fast(name):
     # Generous bounds (these machines stall); the benchmark reports the real medians.
     c = LearningConfig()

@@ -123,6 +123,7 @@ def test_a_prior_the_agent_cannot_use_is_refused():
         make_agent(dataclasses.replace(C, pitches=[0.8, 1.0, 1.2, 1.4]), 0, "interactive", prior)
 
 
+@pytest.mark.slow
 def test_learn_prior_from_participants_reference_logs_and_sessions(participants_dir, study_data, tmp_path, capsys):
     out = tmp_path / "prior.json"
     assert cli.main(["learn", "prior", "--from", str(participants_dir), str(study_data / "S7"),

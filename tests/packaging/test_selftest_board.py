@@ -177,6 +177,7 @@ def test_corrupted_commands_fail_diagnostics():
     assert r.outcome == "FAIL" and "3 corrupted commands" in r.detail
 
 
+@pytest.mark.realtime
 def test_faulty_board_on_a_real_pty_through_the_cli(emulator, quick_toml, selftest_json):
     """The whole path a lab uses: the serial source on a port, a cell dead, exit code 1."""
     board = emulator()

@@ -64,6 +64,7 @@ def test_an_unexpected_error_in_a_check_fails_its_rows_and_spares_the_others():
     assert ok[0].outcome == "PASS"
 
 
+@pytest.mark.realtime
 def test_all_checks_pass_on_the_emulator_exit_0(cli, quick_toml, tmp_path):
     out = cli("selftest", "--source", "emulator", "--audio", "none", "--display", "offscreen",
               "--data-dir", str(tmp_path / "data"), "--config", str(quick_toml))
@@ -78,6 +79,7 @@ def test_all_checks_pass_on_the_emulator_exit_0(cli, quick_toml, tmp_path):
     assert "8 of 8 checks passed or skipped; all good." in out.stdout  # teaching: skipped in study mode
 
 
+@pytest.mark.realtime
 def test_a_failure_exits_1_and_prints_its_remedy(cli, quick_toml, tmp_path):
     out = cli("selftest", "--source", "serial", "--port", "/dev/robopatient-no-such-port", "--audio", "none",
               "--display", "offscreen", "--data-dir", str(tmp_path), "--config", str(quick_toml))
@@ -89,6 +91,7 @@ def test_a_failure_exits_1_and_prints_its_remedy(cli, quick_toml, tmp_path):
     assert "failed." in lines[-1]
 
 
+@pytest.mark.realtime
 def test_json_output_lists_every_check(selftest_json, quick_toml, tmp_path):
     rc, results, _ = selftest_json("--audio", "none", "--display", "offscreen", "--data-dir", str(tmp_path),
                                    "--config", str(quick_toml))

@@ -45,6 +45,7 @@ def _drain(inlet, quiet_s: float = 1.0):
         stamps += ts
 
 
+@pytest.mark.slow
 def test_a_teaching_exam_streams_force_and_markers(tmp_path):
     source_id = f"rp-test-{os.getpid()}"
     config = config_from_dict({"records": {"lsl": {"enabled": True, "source_id": source_id}}})
@@ -112,6 +113,7 @@ def test_a_teaching_exam_streams_force_and_markers(tmp_path):
     assert {"teach"} == {e["app"] for e in events} and any(e["event"] == "state" for e in events)
 
 
+@pytest.mark.slow
 def test_a_study_session_marks_crossings_sounds_and_answers(tmp_path):
     source_id = f"rp-study-{os.getpid()}"
     config = tmp_path / "c.toml"
@@ -181,6 +183,7 @@ def test_the_clock_map_takes_the_least_delayed_block():
     assert fixed.offset == 10.0
 
 
+@pytest.mark.realtime
 def test_bench_ingest_measures_the_outlets_side_by_side():
     from robopatient.sources.cli_bench import _lsl_side_by_side
 

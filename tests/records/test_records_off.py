@@ -7,6 +7,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 CHILD = r"""
 import json, socket, sys, threading
 def refuse(*a, **k):
@@ -24,6 +26,7 @@ print(json.dumps({"rc": [rc_teach, rc_study], "pylsl": "pylsl" in sys.modules, "
 """
 
 
+@pytest.mark.slow
 def test_both_modes_unchanged_without_records(tmp_path):
     config = tmp_path / "c.toml"
     config.write_text('[session]\nvoices = ["male"]\nfamiliarisation_trials = 0\ntrials_per_voice = 2\n'

@@ -10,6 +10,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from robopatient import files
 from robopatient import progress as progress_mod
 from robopatient.records import trainee_index as ti
@@ -124,6 +126,7 @@ def test_a_damaged_index_is_rebuilt(tmp_path):
         assert index.exams()[0].trainee == "alice"
 
 
+@pytest.mark.slow
 def test_teach_history_over_real_exams(tmp_path):
     for trainee, who in (("alice", "systematic"), ("alice", "careless"), ("bob", "systematic")):
         proc = _robopatient("teach", "run", "--case", "appendicitis", "--trainee", who, "--fast", "--out",
@@ -159,6 +162,7 @@ def test_progress_is_plain_lines_off_a_terminal(monkeypatch):
     assert out.getvalue() == ""
 
 
+@pytest.mark.realtime
 def test_bench_history_measures():
     proc = _robopatient("bench", "history", "--exams", "60", "--trainees", "3", "--added", "3", "--repeats", "2",
                         "--json")

@@ -11,6 +11,7 @@ import pytest
 from robopatient import cli
 from robopatient.config import ConfigError
 from robopatient.session import logs
+from robopatient.session.machine import State
 
 
 def test_snapshot_shows_protocol_learning_and_ignores_unknown_keys(tmp_path, helpers):
@@ -37,6 +38,9 @@ def test_snapshot_shows_protocol_learning_and_ignores_unknown_keys(tmp_path, hel
     assert all(0 <= s.countdown_s <= config.session.palpation_s for s in palpate)
     last = snaps[-1]
     assert last.state == "end" and last.completed == 13 and not last.error
+    # the state is the machine's enum, as the exam snapshot's is; text and JSON show its value
+    assert all(isinstance(s.state, State) for s in snaps) and last.state is State.END
+    assert f"{last.state}" == "end" and json.dumps({"state": last.state}) == '{"state": "end"}'
     assert last.policy.shape == (4, 4, 4) and not last.policy.flags.writeable
     assert np.allclose(last.policy.sum(axis=(1, 2)), 1.0) and len(last.mapping) == 4
     events = [json.loads(x) for x in (engine.folder / logs.EVENTS).read_text().splitlines()]

@@ -37,6 +37,7 @@ def test_a_missing_ni_driver_is_one_line_and_exit_2(argv, prefix):
     assert "NI-DAQmx driver is not installed" in line and "install NI-DAQmx" in line and "retrying" not in line
 
 
+@pytest.mark.realtime
 def test_the_kiosk_with_a_missing_ni_driver_shows_it_and_stays_up(tmp_path):
     shot = tmp_path / "shot.png"
     proc = robopatient("kiosk", "--source", "nidaq", "--windowed", "--data-dir", tmp_path / "data",

@@ -4,6 +4,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from robopatient.sources import cli_bench
 
 KEYS = {"frames", "duration_s", "rate_hz", "seq_gaps", "crc_errors", "framing_errors", "mean_total_n", "max_total_n"}
@@ -14,6 +16,7 @@ def _monitor(*args: str) -> subprocess.CompletedProcess:
                           text=True, timeout=60)
 
 
+@pytest.mark.realtime
 def test_monitor_serial_on_the_emulator_pty(emulator):
     emu = emulator("--rate", "80", "--profile", "press:12:2")
     out = _monitor("--source", "serial", "--port", emu.pty, "--duration", "3", "--json")
@@ -36,6 +39,7 @@ def test_monitor_in_process_emulator_and_a_bad_config(tmp_path):
     assert out.returncode == 2 and "acquisition.source" in out.stderr
 
 
+@pytest.mark.realtime
 def test_monitor_memory_does_not_grow_with_the_run_length(monkeypatch):
     """Running statistics, not the samples: a 4 s run at 1 kHz peaks no higher than a 1 s run."""
     import argparse

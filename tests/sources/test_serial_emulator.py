@@ -16,6 +16,7 @@ def _source(path) -> SerialSource:
     return SerialSource(SerialConfig(reconnect_initial_s=0.05, reconnect_max_s=0.2), port=str(path))
 
 
+@pytest.mark.realtime
 def test_ten_seconds_at_80_hz_lose_no_frame(emulator, drain):
     emu = emulator("--rate", "80")
     src = _source(emu.pty)
@@ -51,6 +52,7 @@ def test_injected_corruption_is_counted_exactly(emulator, drain):
     assert st.seq_gaps == 7 + 3  # corrupted frames are lost too
 
 
+@pytest.mark.realtime
 def test_pty_closed_and_reopened_reconnects_and_reports_the_gap(emulator, drain):
     emu = emulator("--rate", "80")
     src = _source(emu.link)  # the symlink follows the new pty

@@ -76,6 +76,7 @@ def test_a_phantom_one_and_a_half_times_as_stiff_gives_bands_one_and_a_half_time
     assert len(base.light_peaks) == len(base.deep_peaks) == 9
 
 
+@pytest.mark.slow
 def test_a_good_trainee_on_the_stiff_phantom_passes_with_its_bands_and_fails_with_the_defaults(calibrations):
     tmp, cal = calibrations
     path = tmp / "stiff.toml"

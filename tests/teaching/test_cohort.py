@@ -61,6 +61,7 @@ def test_novices_and_experts_differ_as_drawn():
     assert auc(scores["expert"], scores["novice"]) > 0.85
 
 
+@pytest.mark.slow
 def test_teach_cohort_then_bench_teach_cohort(tmp_path: Path):
     out = tmp_path / "cohort"
     proc = teach("cohort", "--novices", "4", "--experts", "4", "--seed", "3", "--out", str(out),

@@ -31,6 +31,7 @@ def exam(tmp_path_factory):
     return folder, run
 
 
+@pytest.mark.slow
 def test_teach_run_leaves_a_debrief_picture_with_map_force_and_checklist(exam):
     folder, run = exam
     png = folder / "debrief.png"

@@ -66,6 +66,7 @@ def test_exam_folder_holds_samples_events_and_the_debrief(systematic):
     assert [(r["status"], r["case"], r["score"]) for r in rows] == [("finished", "appendicitis", d["score"])]
 
 
+@pytest.mark.slow
 def test_careless_trainee_scores_clearly_lower_with_reasons(systematic, tmp_path: Path):
     _, good = systematic
     _, d = teach_json("--case", "appendicitis", "--trainee", "careless", "--fast", "--out", str(tmp_path))
@@ -99,6 +100,7 @@ def test_teach_cases_lists_every_shipped_case():
     assert {"normal", "appendicitis", "cholecystitis", "diverticulitis", "peritonitis"} <= set(names)
 
 
+@pytest.mark.slow
 def test_bad_inputs_to_teach_run_are_clear_errors(tmp_path: Path):
     proc = teach("run", "--case", "appendix", "--fast", "--out", str(tmp_path))
     assert proc.returncode == 2 and "no such case" in proc.stderr and "Traceback" not in proc.stderr

@@ -107,6 +107,7 @@ def study_session(tmp_path_factory) -> Path:
     return Path(run.stdout.splitlines()[0].split(" ", 1)[1])
 
 
+@pytest.mark.slow
 def test_study_session_mapping_becomes_a_profile_and_voices_an_exam(study_session: Path, tmp_path: Path):
     for voice in ("male", "female"):
         mapping = json.loads((study_session / f"mapping-{voice}.json").read_text())

@@ -65,6 +65,7 @@ def test_cop_matches_the_traces_position_columns_with_matching_geometry(tmp_path
     assert np.median(np.linalg.norm(wrong[firm] - trace.position_mm[firm], axis=1)) > 5.0
 
 
+@pytest.mark.slow
 def test_exam_samples_replay_to_their_recorded_centre_of_pressure(tmp_path: Path):
     folder, d = teach_json("--case", "appendicitis", "--trainee", "careless", "--fast", "--out", str(tmp_path))
     trace = read_cell_trace(folder / "samples.csv")

@@ -10,6 +10,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 CHILD = """
 import sys
 from robopatient.cli import main
@@ -23,6 +25,7 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
+@pytest.mark.realtime
 def test_the_console_shows_the_config_file_it_was_started_with(tmp_path):
     cfg = tmp_path / "lab.toml"
     cfg.write_text("[session]\ntrials_per_voice = 12\n")

@@ -51,6 +51,7 @@ def _bench_teach(monkeypatch, capsys, *extra: str, impossible: bool):
     return code, capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_a_missed_target_prints_fail_and_with_check_exits_1(monkeypatch, capsys):
     code, out = _bench_teach(monkeypatch, capsys, impossible=True)
     assert code == 0 and "FAIL  frame_to_sound_call_ms_median" in out and out.rstrip().endswith("0 of 1 targets met")
