@@ -101,6 +101,28 @@ def test_a_stop_signal_ends_a_teaching_exam_in_order(xvfb, tmp_path):
 
 
 @pytest.mark.realtime
+@pytest.mark.parametrize("mode", ["study", "teach"])
+def test_a_stop_signal_during_the_start_up_ends_it_at_once(xvfb, tmp_path, mode):
+    data = tmp_path / "data"
+    proc = _kiosk("--mode", mode, "--demo", "--data-dir", data, env=xvfb)
+    try:
+        time.sleep(2.0)  # importing Qt, torch and the first agent (the study's preload): seconds from a window
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+        elapsed = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "QBackingStore" not in err, err
+    assert not list(data.glob("*/events.jsonl"))  # it stopped starting: no session or exam began
+    # 0.04-0.06 s measured; waiting for the preload to finish took 2-3 s on a quiet machine, tens
+    # of seconds on a loaded one
+    assert elapsed < 5.0, elapsed
+
+
+@pytest.mark.realtime
 def test_a_second_kiosk_on_the_same_data_folder_is_refused(tmp_path):
     env = {**os.environ, "QT_QPA_PLATFORM": "offscreen"}
     data = tmp_path / "data"

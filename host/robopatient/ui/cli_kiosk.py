@@ -24,11 +24,15 @@ import dataclasses
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from robopatient.config import ConfigError, load_config
 from robopatient.errors import RobopatientError
 from robopatient.sources import REPLAY_PATH_HELP, SOURCE_NAMES
 from robopatient.ui.kiosk.start import open_player_or_silent, operator_path, write_pair  # noqa: F401 (operator_path: API)
+
+if TYPE_CHECKING:
+    from robopatient.ui.kiosk.signals import EarlySignals
 
 STUDY_ONLY = ("full", "participant", "voice", "start", "autopilot")
 TEACH_ONLY = ("trainee", "case", "assessment", "trainee_id")
@@ -128,6 +132,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"robopatient kiosk: {no_display}; {NO_DISPLAY_HINT}", file=sys.stderr)
         return 2
 
+    from robopatient.ui.kiosk.signals import EarlySignals
+    early = EarlySignals()  # until SignalQuit takes over: Ctrl+C ends the start-up at once, never inside an import
+
     from PySide6.QtWidgets import QApplication
 
     from robopatient.records.instance import InstanceLock, KioskRunning
@@ -144,27 +151,24 @@ def run(args: argparse.Namespace) -> int:
     try:
         if mode == "teach":
             from robopatient.ui.teach.kiosk import run_teach
-            return run_teach(args, config, app)
-        return _run_study(args, config, app)
+            return run_teach(args, config, app, early)
+        return _run_study(args, config, app, early)
     finally:
+        early.close()
         if lock is not None:
             lock.release()
 
 
-def _run_study(args: argparse.Namespace, config, app) -> int:
+def _run_study(args: argparse.Namespace, config, app, early: EarlySignals) -> int:
     from PySide6.QtCore import QTimer
 
     from robopatient.clock import RealClock, VirtualClock
     from robopatient.learning.factory import preload
     from robopatient.sources import open_source
     from robopatient.sources.emulator.profiles import LiveProfile
-    from robopatient.ui.kiosk.signals import INTERRUPTED_EXIT, EarlySignals, SignalQuit
+    from robopatient.ui.kiosk.signals import SignalQuit
     from robopatient.ui.study.controller import KioskController
-    early = EarlySignals()  # until SignalQuit takes over: Ctrl+C is noted, not raised inside an import
     preload(config.learning)  # before any window: torch's import would freeze them (learning.factory.preload)
-    if early.received is not None:
-        early.close()
-        return INTERRUPTED_EXIT
     autopilot_specs = args.autopilot or []
     demo = args.demo or bool(autopilot_specs)
     clock = VirtualClock() if args.speed else RealClock()

@@ -17,23 +17,27 @@ import socket
 import sys
 from collections.abc import Callable
 
-from PySide6.QtCore import QObject, QSocketNotifier, QTimer
+from PySide6.QtCore import QObject, QSocketNotifier
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 INTERRUPTED_EXIT = 130
 
 
 class EarlySignals:
-    """Until the windows are up: a stop signal is only noted (`received`), never raised inside an
-    import (a KeyboardInterrupt half-way through torch's import crashes the interpreter at exit)."""
+    """Until the windows are up: a stop signal ends the kiosk at once, exit 130. Nothing needs
+    saving yet (no session or exam starts before the event loop runs), and the start-up is long
+    (torch's import in the preload takes tens of seconds on a loaded PC), so waiting for it would
+    make Ctrl+C seem ignored; raising KeyboardInterrupt inside that import instead crashes the
+    interpreter at exit, which os._exit skips. (The handler runs between bytecodes: a long C call,
+    such as loading one of torch's shared libraries, still finishes first.)"""
 
     def __init__(self) -> None:
-        self.received: int | None = None
-        self._old = {s: signal.signal(s, self._note) for s in STOP_SIGNALS}
+        self._old = {s: signal.signal(s, self._exit) for s in STOP_SIGNALS}
 
-    def _note(self, signum: int, frame) -> None:
-        if self.received is None:
-            self.received = signum
+    def _exit(self, signum: int, frame) -> None:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(INTERRUPTED_EXIT)
 
     def close(self) -> None:
         for s, old in self._old.items():
@@ -45,7 +49,7 @@ class SignalQuit(QObject):
 
     def __init__(self, quit: Callable[[], None], early: EarlySignals | None = None):
         super().__init__()
-        self.received: int | None = early.received if early is not None else None
+        self.received: int | None = None
         self._quit: Callable[[], None] | None = quit
         self._rsock, self._wsock = socket.socketpair()
         for s in (self._rsock, self._wsock):
@@ -55,8 +59,6 @@ class SignalQuit(QObject):
         self._old = early._old if early is not None else old  # the handlers from before the kiosk
         self._notifier = QSocketNotifier(self._rsock.fileno(), QSocketNotifier.Type.Read, self)
         self._notifier.activated.connect(self._wake)
-        if self.received is not None:  # arrived while the kiosk was starting: quit at once
-            QTimer.singleShot(0, self._wake)
 
     def _note(self, signum: int, frame) -> None:
         if self.received is None:

@@ -15,9 +15,13 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
+from typing import TYPE_CHECKING
 
 from robopatient.config import Config
 from robopatient.errors import RobopatientError
+
+if TYPE_CHECKING:
+    from robopatient.ui.kiosk.signals import EarlySignals
 
 TRAINEE_SPEED = 10.0  # --trainee without --speed
 
@@ -49,8 +53,9 @@ def demo_profile(config: Config):
                        cell_positions_mm=config.plate.cell_positions_mm)
 
 
-def run_teach(args: argparse.Namespace, config: Config, app) -> int:
-    """Called by kiosk.run with the checked options, the configuration and the QApplication."""
+def run_teach(args: argparse.Namespace, config: Config, app, early: EarlySignals | None = None) -> int:
+    """Called by kiosk.run with the checked options, the configuration, the QApplication and the
+    start-up's stop-signal handlers (ui.kiosk.signals.EarlySignals)."""
     from PySide6.QtCore import QTimer
 
     from robopatient.clock import RealClock, VirtualClock
@@ -115,7 +120,7 @@ def run_teach(args: argparse.Namespace, config: Config, app) -> int:
                     result["code"] = 0 if write_pair(controller.trainee, controller.console, args.screenshot) else 1
                 controller.quit()
             QTimer.singleShot(int(args.exit_after * 1000), finish)
-        stop = SignalQuit(controller.quit)  # Ctrl+C / SIGTERM: the exam is ended and logged, then exit 130
+        stop = SignalQuit(controller.quit, early)  # Ctrl+C / SIGTERM: the exam is ended and logged, then exit 130
         try:
             app.exec()
         finally:
