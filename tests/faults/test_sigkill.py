@@ -61,8 +61,9 @@ def test_a_session_started_from_a_population_prior_resumes_with_the_same_decisio
     _kill_and_resume(faults, tmp_path, config, 3)
 
 
+@pytest.mark.crash
 def test_a_bayes_session_resumes_with_the_same_decisions(faults, tmp_path):
-    """12 trials per voice: past the bayes agent's first 8 answers (covering the levels), into
+    """12 trials per voice: past the bayes agent's first 4 answers (covering the levels), into
     Bayes-UCB on its posterior; started from a population prior, which sets its prior sds."""
     save_prior(build_prior([_member("A", 1), _member("B", 2)], GRID), tmp_path / "prior.json")
     config = tmp_path / "c.toml"
