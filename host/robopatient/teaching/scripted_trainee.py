@@ -249,9 +249,10 @@ _ITEM_KEYS = {
     "cough": {"start_s", "gap_s"},
 }
 _TOP_KEYS = {"answer", "signs", "ask_first", *_ITEM_KEYS}
-# Presses and taps a file may hold. An exam's time is linear in its presses (each is ~2 s of
-# frames; tests/faults/test_hostile_files.py measures the ratio), so the cap bounds an exam's
-# length - 2000 presses are over an hour of examining, far beyond any real exam - not a cost per frame.
+# Presses and taps a file may hold: 2000 presses are over an hour of examining, far beyond any
+# real exam (which teaching.max_duration_s ends anyway). The cap bounds the file, not a cost: an
+# exam's time per frame no longer grows with its script (tests/faults/test_hostile_files.py
+# measures 50 000 presses against 2000).
 MAX_PRESSES = 2000
 _HEADER = re.compile(r"^\s*\[\[\s*(press|tap|cough)\s*\]\]", re.MULTILINE)
 
