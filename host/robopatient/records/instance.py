@@ -8,15 +8,12 @@ the file says who holds it, for the refusal a second kiosk prints.
 from __future__ import annotations
 
 import os
-import platform
-import sys
-from datetime import datetime
 from pathlib import Path
 from typing import IO
 
 from robopatient import files
 from robopatient.errors import InputError
-from robopatient.records.lock import _try_lock
+from robopatient.records.lock import holder, owner_record, try_lock
 
 LOCK_FILE = "kiosk.lock"
 
@@ -25,9 +22,7 @@ class KioskRunning(OSError):
     """Another kiosk holds the data folder; the message names it and what to do."""
 
     def __init__(self, folder: Path, owner: dict):
-        who = (f"process {owner.get('pid', '?')} on {owner.get('host', '?')} ({owner.get('command', '?')}, "
-               f"since {owner.get('since', '?')})") if owner else "another process"
-        super().__init__(f"{folder}: another kiosk is running on this data folder: {who}; stop it first "
+        super().__init__(f"{folder}: another kiosk is running on this data folder: {holder(owner)}; stop it first "
                          "(its quit chord, or systemctl --user stop robopatient-kiosk), or give another --data-dir")
 
 
@@ -44,17 +39,15 @@ class InstanceLock:
         # never through a link, never truncating the holder's: a planted kiosk.lock link must not
         # make the kiosk overwrite a file elsewhere
         f = os.fdopen(files.open_regular(path), "r+b")
-        if not _try_lock(f):
+        if not try_lock(f):
             f.close()
             try:
                 owner = files.read_json(path, "owner", no_follow=True)
             except InputError:  # empty (being written) or damaged: the refusal names no holder
                 owner = {}
             raise KioskRunning(self.folder, owner if isinstance(owner, dict) else {})
-        owner = {"pid": os.getpid(), "host": platform.node(), "command": " ".join(["robopatient", *sys.argv[1:]]),
-                 "since": datetime.now().isoformat(timespec="seconds")}
         f.truncate(0)
-        f.write((files.to_json(owner) + "\n").encode())
+        f.write((files.to_json(owner_record()) + "\n").encode())
         f.flush()
         self._file = f
         return self
