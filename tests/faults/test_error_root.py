@@ -163,7 +163,8 @@ def test_an_injected_value_error_is_an_internal_error(command, tmp_path, monkeyp
         folder = tmp_path / "cohort"
         folder.mkdir()
         (folder / "cohort.json").write_text("{}")
-        (folder / "exams.jsonl").write_text('{"trainee": "t"}\n')
+        (folder / "exams.jsonl").write_text('{"trainee": "t", "group": "novice", "case": "normal", "score": 50, '
+                                            '"verdict": "fail", "checklist": []}\n')
         argv = ["bench", "teach", "--cohort", str(folder)]
     elif command == "learn prior":
         argv = ["learn", "prior", "--from", str(tmp_path), "--out", str(tmp_path / "prior.json")]
