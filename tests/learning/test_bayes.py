@@ -58,7 +58,8 @@ def test_bayes_finds_the_clearly_best_sound():
         shares.append(np.mean([res.actions[t] == _best(CLEAR, schedule[t]) for t in range(100, 120)]))
     # Measured, these 20 seeds: 15 (interactive: >= 18 of 20). The chosen curvature sd (0.25, best
     # on the study's files, whose optima sit mostly in corners) keeps a few seeds off this
-    # middle-level optimum; with 0.5 all but one find it (learning/README.md).
+    # middle-level optimum; with 0.5 all but one find it, with level_bonus 0.25 all 20 do
+    # (learning/README.md).
     assert np.mean(np.array(shares) >= 0.8) >= 0.7, shares
 
 

@@ -173,20 +173,22 @@ class BayesAgent(Agent):
     def _allowed(self) -> np.ndarray:
         """Sounds the rule may choose now: all, or while covering the levels, the sounds whose
         amplitude and pitch levels have been answered least."""
-        n_amp, n_pitch = self.space.shape
         if len(self.actions) >= self.hp.cover_trials:
             return np.ones(self.space.n, bool)
-        i_amp, i_pitch = np.divmod(np.asarray(self.actions, int), n_pitch)
-        ca, cp = np.bincount(i_amp, minlength=n_amp), np.bincount(i_pitch, minlength=n_pitch)
+        ca, cp = self._level_counts()
         return np.outer(ca == ca.min(), cp == cp.min()).reshape(-1)
+
+    def _level_counts(self) -> tuple[np.ndarray, np.ndarray]:
+        """Answers so far at each amplitude level and at each pitch level."""
+        n_amp, n_pitch = self.space.shape
+        i_amp, i_pitch = np.divmod(np.asarray(self.actions, int), n_pitch)
+        return np.bincount(i_amp, minlength=n_amp), np.bincount(i_pitch, minlength=n_pitch)
 
     def _level_bonus(self) -> np.ndarray | float:
         """[sound]: the information bonus of its amplitude and pitch levels (fewer answers, more)."""
         if self.hp.level_bonus == 0:
             return 0.0
-        n_amp, n_pitch = self.space.shape
-        i_amp, i_pitch = np.divmod(np.asarray(self.actions, int), n_pitch)
-        ca, cp = np.bincount(i_amp, minlength=n_amp), np.bincount(i_pitch, minlength=n_pitch)
+        ca, cp = self._level_counts()
         return self.hp.level_bonus * np.add.outer(1.0 / (1.0 + ca), 1.0 / (1.0 + cp)).reshape(-1)
 
     def _ucb_choices(self, f: float) -> np.ndarray:
