@@ -37,10 +37,14 @@ from robopatient.session.seams import AgentFactory, SessionPipeline, SessionPlay
 from robopatient.signal import make_pipeline
 from robopatient.sources.base import Source
 
+# Once, at import (the kiosk imports this before its windows open): the first call runs `uname -p`
+# in a child process, and forking a process as large as the kiosk holds the interpreter for 100 ms or more.
+PLATFORM = platform.platform()
+
 
 def _software() -> dict[str, str]:
     out = {"robopatient": __version__, "python": sys.version.split()[0], "numpy": np.__version__,
-           "platform": platform.platform()}
+           "platform": PLATFORM}
     for name in ("torch", "scipy", "sounddevice"):
         mod = sys.modules.get(name)
         if mod is not None:

@@ -20,10 +20,14 @@ from robopatient.teaching.engine import ExamEngine, exam_voice
 from robopatient.teaching.exam_log import ExamLog, recover_exams
 from robopatient.teaching.voice_profile import ProfileError, VoiceProfile, profile_for
 
+# Once, at import (the kiosk imports this before its windows open): the first call runs `uname -p`
+# in a child process, and forking a process as large as the kiosk holds the interpreter for 100 ms or more.
+PLATFORM = platform.platform()
+
 
 def _software() -> dict[str, str]:
     return {"robopatient": __version__, "python": sys.version.split()[0], "numpy": np.__version__,
-            "platform": platform.platform()}
+            "platform": PLATFORM}
 
 
 def new_exam(config: Config, source: Source, case: Case, *, player=None, mode: str | None = None,

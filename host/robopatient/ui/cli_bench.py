@@ -77,7 +77,8 @@ def _pct(values: list[float], q: float) -> float:
 def learn_in_thread(config, presets: dict[str, int], log: list[tuple[str, float, float, bool]],
                     done: threading.Event) -> threading.Thread:
     """A worker thread: per preset, trials of act -> feedback -> policy table + mapping until the
-    agent has updated `presets[name]` times; every feedback call's wall time goes into `log`."""
+    agent has updated `presets[name]` times; every feedback call's wall time goes into `log` (and each
+    agent's construction, as "<name> built")."""
     from robopatient.learning import build_observation, make_agent
 
     def work() -> None:
@@ -85,7 +86,9 @@ def learn_in_thread(config, presets: dict[str, int], log: list[tuple[str, float,
         forces = list(config.session.targets_n)
         try:
             for name, n_updates in presets.items():
+                t0 = time.perf_counter()
                 agent = make_agent(dataclasses.replace(config.learning, agent=name), seed=1)
+                log.append((f"{name} built", t0, time.perf_counter(), True))  # learning's own start: during it
                 updated = 0
                 while updated < n_updates:
                     target = float(rng.choice(forces))
@@ -228,7 +231,9 @@ def measure(config, seconds: float, presets: dict[str, int]) -> dict[str, Any]:
     elsewhere = ~during & ~starting
     if start_t is not None:  # the windows' first frames, before Start, are no session's
         elsewhere &= beat_t[1:] > start_t
-    phase = np.where(starting, "session_start", np.where(during, "during_learning", "outside_learning"))
+    before = beat_t[1:] <= start_t if start_t is not None else np.zeros(len(gaps), dtype=bool)
+    phase = np.where(starting, "session_start", np.where(during, "during_learning",
+                                                         np.where(before, "before_start", "outside_learning")))
     longest = np.argsort(gaps)[::-1][:8]
     blocks = [{"ms": round(float(gaps[i]), 1), "phase": str(phase[i]),
                "after_start_s": round(float(beat_t[i] - start_t), 3) if start_t is not None else None}
@@ -240,8 +245,8 @@ def measure(config, seconds: float, presets: dict[str, int]) -> dict[str, Any]:
         "start_session_call_ms": ((marks["started"] or float("nan")) - (start_t or float("nan"))) * 1000,
         "ui_block_ms_max_session_start": float(gaps[starting].max()) if starting.any() else float("nan"),
         "ui_gap_ms_p99_session_start": _pct(list(gaps[starting]), 99),
-        "heartbeat_gaps": {"session_start": int(starting.sum()), "during_learning": int(during.sum()),
-                           "outside_learning": int(elsewhere.sum())},
+        "heartbeat_gaps": {"before_start": int(before.sum()), "session_start": int(starting.sum()),
+                           "during_learning": int(during.sum()), "outside_learning": int(elsewhere.sum())},
         "ui_blocks_over_target": blocks,  # the longest, where they fell (seconds after Start)
         "frames": len(quiet), "updates_per_s": len(quiet) / max(quiet[-1][0] - settled_at, 1e-9) if quiet else 0.0,
         "frame_ms_median": _pct([f[1] for f in quiet], 50), "frame_ms_p99": _pct([f[1] for f in quiet], 99),

@@ -14,9 +14,9 @@ import math
 import threading
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Callable, TypeVar
 
-from PySide6.QtCore import QObject, QTimer, Signal
+from PySide6.QtCore import QEventLoop, QObject, QTimer, Signal
 from PySide6.QtWidgets import QApplication
 
 from robopatient.answers import Answer
@@ -45,6 +45,8 @@ from robopatient.ui.study.view import MappingLine, ParticipantView, mapping_line
 if TYPE_CHECKING:
     from robopatient.session.engine import SessionEngine
 
+T = TypeVar("T")
+
 # The kiosk's exit status for a deliberate stop by the operator: the autostart units restart the
 # kiosk after any other exit (crash, signal, exit 0), so an unattended kiosk comes back by itself.
 MAINTENANCE_EXIT = 3
@@ -64,6 +66,36 @@ def console_row(data: dict) -> ConsoleRow:
     return ConsoleRow(int(data.get("seq", 0)), str(data.get("voice", "")), str(data.get("phase", "")),
                     int(data.get("trial", 0)), num("target_n"), int(data.get("track") or 0), num("amplitude"),
                     num("pitch"), reached, answer, num("latency_s"), bool(data.get("valid", True)))
+
+
+def while_drawing(work: Callable[[], T]) -> T:
+    """`work()` on a helper thread while the UI thread goes on with its timers and paints (input
+    and signals wait until it is done); its result, or its exception raised here. Creating a
+    session writes and fsyncs its folder: 50-300 ms on a busy disk, a visible freeze of both
+    windows when done on the UI thread (bench ui: ui_block_ms_max_session_start)."""
+    box: dict[str, Any] = {}
+
+    def run() -> None:
+        try:
+            box["value"] = work()
+        except BaseException as exc:  # noqa: BLE001 - re-raised on the caller's thread
+            box["error"] = exc
+
+    thread = threading.Thread(target=run, name="session-create", daemon=True)
+    thread.start()
+    loop = QEventLoop()
+    poll = QTimer()
+    poll.setInterval(2)
+    poll.timeout.connect(lambda: None if thread.is_alive() else loop.quit())
+    poll.start()
+    if thread.is_alive():
+        loop.exec(QEventLoop.ProcessEventsFlag.ExcludeUserInputEvents
+                  | QEventLoop.ProcessEventsFlag.ExcludeSocketNotifiers)
+    poll.stop()
+    thread.join()
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
 
 
 class KioskController(QObject, KioskParts):
@@ -96,6 +128,7 @@ class KioskController(QObject, KioskParts):
         self._voice = ""
         self._ended_reported = False
         self._shut = False
+        self._starting = False
         self._windowed = False
         self._closing: threading.Thread | None = None  # engine.close() of the last session
         self.wizard = None
@@ -166,6 +199,8 @@ class KioskController(QObject, KioskParts):
     # ------------------------------------------------------------------ session control
 
     def start_session(self, participant_id: str, first_voice: str = "", config_path: str = "") -> bool:
+        if self._starting:
+            return False  # a Start while the last one is still creating its session folder
         if self.engine is not None and self.engine.state.value != "end":
             self.operator.show_message("A session is running; abort it first.", error=True)
             return False
@@ -183,14 +218,22 @@ class KioskController(QObject, KioskParts):
         self._stop_idle()
         tapped = TappedPipeline(make_pipeline(config, self.source), self.feed)
         pipeline = tapped if self.streams is None else lsl.TappedPipeline(tapped, self.streams.push_block)
+        def create():
+            return new_session(config, self.source, participant_id, data_dir=self.data_dir, player=self.player,
+                               clock=self.clock, pipeline=pipeline, voices=voices, agent_factory=self.agent_factory,
+                               extra_meta={"kiosk": {"demo": self.live_profile is not None}})
+        self._starting = True
         try:
-            engine = new_session(config, self.source, participant_id, data_dir=self.data_dir, player=self.player,
-                                 clock=self.clock, pipeline=pipeline, voices=voices,
-                                 agent_factory=self.agent_factory,
-                                 extra_meta={"kiosk": {"demo": self.live_profile is not None}})
+            # real time: the windows keep drawing while the folder is written (a virtual clock has nobody waiting)
+            engine = create() if self.virtual else while_drawing(create)
         except (RobopatientError, OSError) as exc:
             self.operator.show_message(f"Cannot start: {exc}", error=True)
             self._start_idle()
+            return False
+        finally:
+            self._starting = False
+        if self._shut:  # the kiosk was closed while the session was being created
+            engine.close()
             return False
         self.engine = engine
         if self.streams is not None:
