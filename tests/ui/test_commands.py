@@ -94,7 +94,7 @@ def test_bench_ui_judges_the_start_of_a_session_on_its_own(bench_ui):
     start = out["ui_block_ms_max_session_start"]
     assert 0 < start < 5000  # generous: this machine stalls at random; the target (50 ms) is the bench's
     assert out["session_start_to_stimulus_s"] > 2.0  # the tare (2 s) and the practice trials come first
-    assert 0 < out["start_session_call_ms"] <= start + 1.0  # the Start call blocks the UI thread: within it
+    assert out["start_session_call_ms"] > 0  # the folder is written meanwhile; the windows go on drawing
     verdict = next(v for v in out["verdicts"] if v["key"] == "ui_block_ms_max_session_start")
     assert verdict["value"] == start and verdict["bound"] == 50.0
     assert verdict["verdict"] == ("PASS" if start <= 50.0 else "FAIL")
