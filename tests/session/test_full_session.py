@@ -18,7 +18,7 @@ from robopatient.session import logs
 from robopatient.session.export import export_reference, palpation_trace
 from robopatient.session.schedule import build_plan
 
-pytestmark = pytest.mark.slow  # one whole study-length session (two voices, every block)
+pytestmark = pytest.mark.realtime  # one whole study-length session (two voices, every block), its wall time bounded
 
 PARTICIPANT = "S5"
 

@@ -31,6 +31,7 @@ def _beats_during(work) -> tuple[list[float], object]:
     return beats, result
 
 
+@pytest.mark.realtime
 def test_work_runs_beside_the_ui_thread_and_its_error_comes_back(qapp):
     beats, result = _beats_during(lambda: ctl.while_drawing(lambda: time.sleep(0.3) or threading.current_thread().name))
     assert result == "session-create"
@@ -55,6 +56,7 @@ def live_kiosk(qtbot, tmp_path):
     player.close()
 
 
+@pytest.mark.realtime
 def test_start_writes_the_session_while_the_windows_keep_drawing(live_kiosk, monkeypatch):
     made_on = []
     real = ctl.new_session

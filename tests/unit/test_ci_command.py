@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import re
 from pathlib import Path
 
@@ -22,12 +23,12 @@ def test_ci_runs_the_readme_test_command():
 
 
 def test_the_steps_select_every_test_once():
-    # each step's -m expression, evaluated for the four kinds of test there are
     steps = re.findall(r'pytest -m "?([^"&]+?)"?(?: -n| &&|$)', _readme_command())
     assert len(steps) >= 2, steps
-    for slow in (False, True):
-        for packaging in (False, True):
-            if packaging and not slow:
-                continue  # the packaging marker makes a test slow (tests/conftest.py)
-            chosen = [s for s in steps if eval(s, {}, {"slow": slow, "packaging": packaging})]  # noqa: S307
-            assert len(chosen) == 1, (steps, slow, packaging, chosen)
+    kinds = sorted(set(re.findall(r"\b(?!and\b|or\b|not\b)\w+", " ".join(steps))) - {"slow"})
+    for bits in itertools.product((False, True), repeat=len(kinds)):
+        marks = dict(zip(kinds, bits))
+        for plain_slow in (False, True):  # every kind makes a test slow (tests/conftest.py)
+            marks["slow"] = plain_slow or any(bits)
+            chosen = [s for s in steps if eval(s, {}, marks)]  # a marker expression is a Python one
+            assert len(chosen) == 1, (marks, chosen)
