@@ -427,8 +427,12 @@ class TeachController(QObject, KioskParts):
         if self.xapi_sender is not None:
             self.xapi_sender.notify()  # its statements go to the outbox and out, off the UI thread
         if engine.trainee_id:
-            threading.Thread(target=self._compare, args=(engine.trainee_id, Path(engine.folder)),
-                             name="trainee-progress", daemon=True).start()
+            # joined at shutdown like the exam closes: a thread must not drop the controller's last
+            # reference (a QObject deleted off the UI thread deadlocks against the windows' teardown)
+            progress = threading.Thread(target=self._compare, args=(engine.trainee_id, Path(engine.folder)),
+                                        name="trainee-progress", daemon=True)
+            progress.start()
+            self._closing.append(progress)
 
     def _compare(self, trainee: str, folder: Path) -> None:
         """The one line of the debrief screen, from the trainee index (a worker thread: reading many
