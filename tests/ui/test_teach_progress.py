@@ -7,6 +7,8 @@ from __future__ import annotations
 import dataclasses
 import json
 
+import pytest
+
 from PySide6.QtCore import Qt
 
 from robopatient.clock import VirtualClock
@@ -31,6 +33,9 @@ def _past_exam(data, name: str, score: float, missed_force: bool) -> None:
                        "detail": "Force within the safe limit", "tip": "press no harder than needed"}]}))
 
 
+# Real time (the pacer at 40x, the xAPI sender's retries), and on two workers it hung twice: the
+# sender thread's garbage collection freed Qt objects while the UI thread deleted widgets.
+@pytest.mark.realtime
 def test_progress_line_trainee_page_and_outbox(qtbot, tmp_path, screenshots, monkeypatch):
     from robopatient.audio import open_player
 
