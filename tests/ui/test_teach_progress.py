@@ -8,7 +8,6 @@ import dataclasses
 import json
 
 import pytest
-
 from PySide6.QtCore import Qt
 
 from robopatient.clock import VirtualClock
