@@ -21,6 +21,7 @@ from robopatient.face.pack import FacePackError
 from robopatient.records import lsl
 from robopatient.signal import make_pipeline
 from robopatient.sources.base import Source
+from robopatient.ui.kiosk import collection
 from robopatient.ui.kiosk.feed import ForceFeed, IdleReader
 from robopatient.ui.kiosk.input import KioskInput
 from robopatient.ui.kiosk.screens import gui_app, place_kiosk_windows
@@ -85,6 +86,7 @@ class KioskParts:
     _pipeline = None  # the idle reader's (the calibration wizard works on it)
     _windowed = False
     _shut = False
+    _disposed = False
     wizard: Any = None  # the calibration wizard last opened
 
     def _windows(self) -> tuple:
@@ -133,6 +135,7 @@ class KioskParts:
             self._display.start()
         self._slow.start()
         self._start_idle()
+        collection.start()
 
     def quit(self) -> None:
         self.shutdown()
@@ -153,9 +156,14 @@ class KioskParts:
         close_kiosk_windows(self.input, self._screens_changed, *self._windows())
 
     def dispose(self) -> None:
-        """Delete the windows now: Qt objects left for interpreter exit can crash it (pyqtgraph)."""
+        """Delete the windows now: Qt objects left for interpreter exit can crash it (pyqtgraph).
+        Once: a second call finds nothing left to delete."""
+        if self._disposed:
+            return
+        self._disposed = True
         self.shutdown()
         delete_windows(*self._windows())
+        collection.stop()  # after the windows are gone: no worker may free a widget meanwhile
 
     def place_windows(self, windowed: bool | None = None) -> None:
         """(Re)place both windows on their configured screens; called again on screen changes."""
