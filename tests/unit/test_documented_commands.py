@@ -183,7 +183,9 @@ def test_a_documented_command_exists_as_written(doc, line, text):
     assert problem is None, f"{doc}:{line}: robopatient {text}: {problem}"
 
 
-NUMBER = r"\s*(?:-?\d+(?:\.\d+)?|nan|inf)"
+# A number as printed: thousands grouped or not (331,842 here may be 1,541,947 on a faster machine).
+DIGITS = r"-?\d{1,3}(?:,\d{3})+(?:\.\d+)?|-?\d+(?:\.\d+)?"
+NUMBER = rf"\s*(?:{DIGITS}|nan|inf)"
 
 
 def line_pattern(shown: str) -> re.Pattern:
@@ -196,10 +198,10 @@ def line_pattern(shown: str) -> re.Pattern:
         elif "/" in token and re.search(r"[A-Za-z]", token):
             parts.append(r"\S+")  # a path: where the reader's files are is theirs
         else:
-            for piece in re.split(r"(\.\.\.|-?\d+(?:\.\d+)?|\bnan\b)", token):
+            for piece in re.split(rf"(\.\.\.|{DIGITS}|\bnan\b)", token):
                 if piece == "...":
                     parts.append(".*")
-                elif re.fullmatch(r"-?\d+(?:\.\d+)?|nan", piece):
+                elif re.fullmatch(rf"{DIGITS}|nan", piece):
                     parts.append(NUMBER)
                 else:
                     parts.append(re.escape(piece))
@@ -330,6 +332,10 @@ def test_shown_output_is_compared_by_shape():
         "EXAM exams/trainee_appendicitis_20270101-000001")
     assert line_pattern("score 100/100").fullmatch("score 68/100") and not line_pattern("PASS").fullmatch("FAIL")
     assert line_pattern("score ... [0.516, 0.567]").fullmatch("score 0.5 [   nan,   nan]")
+    rate = line_pattern("pain model: 331,842 frames/s; 119 frames/s")  # a faster machine prints more groups
+    assert rate.fullmatch("pain model: 1,541,947 frames/s; 713 frames/s")
+    assert rate.fullmatch("pain model: 842 frames/s; 7 frames/s")
+    assert not rate.fullmatch("pain model: 1,541,947 frames per s; 713 frames/s")
     shown = ["8 of 8 checks passed or skipped; all good."]
     assert compare(shown, "CHECK RESULT\n8 of 8 checks passed or skipped; all good.\n", "") is not None  # one left out
     assert compare(["...", *shown], "CHECK RESULT\n8 of 8 checks passed or skipped; all good.\n", "") is None
