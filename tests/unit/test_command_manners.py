@@ -58,7 +58,10 @@ def _wait_for(proc: subprocess.Popen, prefix: str, timeout: float = 60.0) -> str
 
 
 @pytest.mark.realtime
-def test_ctrl_c_in_session_resume_ends_with_an_end_line(tmp_path):
+@pytest.mark.parametrize("after_s", [0.0, 1.0], ids=["as-it-starts", "running"])
+def test_ctrl_c_in_session_resume_ends_with_an_end_line(tmp_path, after_s):
+    """Ctrl+C as the resumed session starts (before its loop runs) or while it runs: the session
+    ends marked aborted, with its END line."""
     cfg = tmp_path / "short.toml"
     cfg.write_text(SHORT.replace("trials_per_voice = 3", "trials_per_voice = 30"))
     live = command("session", "run", "--config", cfg, "--participant", "P1", "--audio", "none",
@@ -70,7 +73,7 @@ def test_ctrl_c_in_session_resume_ends_with_an_end_line(tmp_path):
     second = subprocess.Popen(command("session", "resume", folder, "--audio", "none"), stdin=subprocess.PIPE,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _wait_for(second, "SESSION ")
-    time.sleep(1.0)
+    time.sleep(after_s)
     second.send_signal(signal.SIGINT)
     out, err = second.communicate(timeout=30)
     assert second.returncode == 130, err

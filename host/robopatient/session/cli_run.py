@@ -12,7 +12,9 @@ ended, 1 if it ended with an error or was aborted, 2 on bad input or a source th
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import signal
 import sys
 import threading
 import time
@@ -109,7 +111,8 @@ def drive(engine, source, autopilot, quiet: bool) -> int:
         if engine.virtual:
             engine.run_virtual(autopilot)
         else:
-            engine.start()
+            with _stops_held_back():
+                engine.start()
             if autopilot is not None:
                 autopilot.start()
             else:
@@ -131,6 +134,26 @@ def drive(engine, source, autopilot, quiet: bool) -> int:
           f"wall={time.perf_counter() - t0:.2f}s folder={engine.folder}"
           + (f" error={snap.error}" if snap.error else ""), flush=True)
     return 130 if interrupted else 1 if (snap.error or snap.aborted) else 0
+
+
+@contextlib.contextmanager
+def _stops_held_back():
+    """Ctrl+C / SIGTERM while the engine starts are held back and raised once it runs: a stop that
+    lands before the engine's loop exists would queue an abort nobody handles (the session then
+    waited 5 s and ended unmarked, or hung)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, _frame: held.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    if held:
+        raise KeyboardInterrupt
 
 
 def _printer(total: int):
